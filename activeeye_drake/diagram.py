@@ -1,0 +1,179 @@
+"""The rig's Diagram, wired in one place from a Scenario.
+
+Exported ports (``<name>`` is ``left_camera`` or ``right_camera``):
+
+=================================  ======  ==================================
+port                               size    meaning
+=================================  ======  ==================================
+``iiwa.position_command``          in 7    commanded joint angles, rad
+``<name>.pan_tilt_command``        in 2    commanded pan, tilt, rad
+``<name>.focal_length_command_mm`` in 1    commanded focal length, mm
+``iiwa.state``                     out 14  joint angles (rad) and rates (rad/s)
+``<name>.pan_tilt_state``          out 4   pan, tilt (rad) and their rates
+``<name>.frame``                   out     CameraFrame (abstract): the image
+=================================  ======  ==================================
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.geometry import (Meshcat, MeshcatVisualizer, MeshcatVisualizerParams,
+                              MakeRenderEngineVtk, RenderEngineVtkParams, Role,
+                              SceneGraph)
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
+
+from activeeye_drake.scenario import Scenario, ScenarioError
+from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, RigModels, add_rig_models,
+                                   imperfection_transform)
+from activeeye_drake.systems.camera import ZoomCamera
+from activeeye_drake.systems.lens import ZoomLens
+
+RENDERER_NAME = "vtk"
+# Background colour where no geometry is (RGB in [0, 1]); the room's wall and
+# floor fill most views anyway.
+CLEAR_COLOUR = (0.55, 0.55, 0.55)
+
+
+@dc.dataclass
+class Rig:
+    """The built Diagram and handles into it."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    models: RigModels
+    cameras: dict[str, ZoomCamera]
+    lenses: dict[str, ZoomLens]
+    scenario: Scenario
+    meshcat_visualizer: MeshcatVisualizer | None = None
+
+    def initial_commands(self) -> dict[str, np.ndarray]:
+        """The command of every exported input port that holds the rig still at
+        its initial configuration, keyed by port name."""
+        commands = {"iiwa.position_command": np.radians(self.scenario.iiwa.q0_deg)}
+        plant_context = self.plant.CreateDefaultContext()
+        for name in CAMERA_NAMES:
+            unit = self.models.pan_tilt[name]
+            commands[f"{name}.pan_tilt_command"] = self.plant.GetPositions(plant_context, unit)
+            commands[f"{name}.focal_length_command_mm"] = np.array(
+                [self.scenario.lens.initial_focal_length_mm])
+        return commands
+
+    def hold_commands(self, root_context: Context, **overrides: np.ndarray) -> None:
+        """Fixes every exported command port: to ``overrides[port]`` (dots in the
+        port name written as ``__``) or else to its initial command."""
+        commands = self.initial_commands()
+        for key, value in overrides.items():
+            port = key.replace("__", ".")
+            if port not in commands:
+                raise KeyError(f"no command port named {port}")
+            commands[port] = np.asarray(value, float)
+        for port, value in commands.items():
+            self.diagram.GetInputPort(port).FixValue(root_context, value)
+
+    def camera_frame(self, root_context: Context, name: str):
+        """The latest CameraFrame of a camera (reads state; never renders)."""
+        return self.diagram.GetOutputPort(f"{name}.frame").Eval(root_context)
+
+
+def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
+    """Builds the whole rig: plant and scene graph, the IIWA under joint position
+    control with gravity compensation, the pan-tilt units, the zoom lenses and
+    the rendering cameras, and (optionally) Meshcat."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(
+        RenderEngineVtkParams(default_clear_color=list(CLEAR_COLOUR))))
+    models = add_rig_models(plant, scenario)
+    plant.Finalize()
+    _check_joint_limits(plant, models, scenario)
+    time_step = scenario.plant_config.time_step
+
+    # Exact gravity compensation of every body (the IIWA's own controller does
+    # this); the plant's PD servos then hold the commanded positions.
+    gravity = builder.AddNamedSystem(
+        "gravity_compensation",
+        InverseDynamics(plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
+    builder.Connect(plant.get_state_output_port(), gravity.get_input_port_estimated_state())
+    builder.Connect(gravity.get_output_port_generalized_force(),
+                    plant.get_applied_generalized_force_input_port())
+
+    iiwa_command = builder.AddNamedSystem(
+        "iiwa.command_to_desired_state",
+        StateInterpolatorWithDiscreteDerivative(len(IIWA_JOINTS), time_step,
+                                                suppress_initial_transient=True))
+    builder.Connect(iiwa_command.get_output_port(),
+                    plant.get_desired_state_input_port(models.iiwa))
+    builder.ExportInput(iiwa_command.get_input_port(), "iiwa.position_command")
+    builder.ExportOutput(plant.get_state_output_port(models.iiwa), "iiwa.state")
+
+    X_T_shift, X_C_turn = imperfection_transform(scenario.head.imperfections)
+    cameras, lenses = {}, {}
+    for name in CAMERA_NAMES:
+        unit = models.pan_tilt[name]
+        pan_tilt = builder.AddNamedSystem(
+            f"{name}.pan_tilt_command_to_desired_state",
+            StateInterpolatorWithDiscreteDerivative(2, time_step,
+                                                    suppress_initial_transient=True))
+        builder.Connect(pan_tilt.get_output_port(), plant.get_desired_state_input_port(unit))
+        builder.ExportInput(pan_tilt.get_input_port(), f"{name}.pan_tilt_command")
+        builder.ExportOutput(plant.get_state_output_port(unit), f"{name}.pan_tilt_state")
+
+        is_right = name == "right_camera"
+        lens = builder.AddNamedSystem(f"{name}.lens", ZoomLens(
+            scenario.lens,
+            focal_scale=1.0 + (scenario.head.imperfections.focal_mismatch if is_right else 0.0)))
+        builder.ExportInput(lens.get_input_port(), f"{name}.focal_length_command_mm")
+
+        X_TC = plant.GetFrameByName("camera_optical", unit).GetFixedPoseInBodyFrame()
+        if is_right:
+            X_TC = X_T_shift @ X_TC @ X_C_turn
+        tilt_body = plant.GetBodyByName("tilt_link", unit)
+        camera = builder.AddNamedSystem(name, ZoomCamera(
+            scenario.sensor, plant.GetBodyFrameIdOrThrow(tilt_body.index()), X_TC,
+            RENDERER_NAME))
+        builder.Connect(scene_graph.get_query_output_port(),
+                        camera.GetInputPort("geometry_query"))
+        builder.Connect(lens.GetOutputPort("focal_length_mm"),
+                        camera.GetInputPort("focal_length_mm"))
+        builder.ExportOutput(camera.GetOutputPort("frame"), f"{name}.frame")
+        cameras[name], lenses[name] = camera, lens
+
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, prefix="illustration"))
+    diagram = builder.Build()
+    diagram.set_name("activeeye_rig")
+    return Rig(diagram=diagram, plant=plant, scene_graph=scene_graph, models=models,
+               cameras=cameras, lenses=lenses, scenario=scenario,
+               meshcat_visualizer=visualizer)
+
+
+def _check_joint_limits(plant: MultibodyPlant, models: RigModels, scenario: Scenario) -> None:
+    for i, joint_name in enumerate(IIWA_JOINTS):
+        joint = plant.GetJointByName(joint_name, models.iiwa)
+        lo, hi = np.degrees(joint.position_lower_limits()[0]), np.degrees(
+            joint.position_upper_limits()[0])
+        q = scenario.iiwa.q0_deg[i]
+        if not lo <= q <= hi:
+            raise ScenarioError(
+                f"iiwa.q0_deg[{i}] = {q} is outside {joint_name}'s limits "
+                f"[{lo:.1f}, {hi:.1f}] deg")
+    context = plant.CreateDefaultContext()
+    for name, unit in models.pan_tilt.items():
+        for joint_name in ("pan", "tilt"):
+            joint = plant.GetJointByName(joint_name, unit)
+            q = joint.get_angle(context)
+            if not joint.position_lower_limits()[0] <= q <= joint.position_upper_limits()[0]:
+                raise ScenarioError(
+                    f"head.initial_aim_point_W_m = {scenario.head.initial_aim_point_W_m} "
+                    f"needs {name} {joint_name} = {np.degrees(q):.1f} deg, outside its "
+                    "limits")

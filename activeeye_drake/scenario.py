@@ -1,0 +1,229 @@
+"""The scenario: every number that defines a simulated experiment, loaded from YAML.
+
+A scenario is a tree of dataclasses read with Drake's ``yaml_load_typed``, so an
+unknown key, a missing structure or a wrong type is an error for free. Values
+are checked once, here, and any bad one raises :class:`ScenarioError` with a
+one-line message that names it.
+"""
+
+
+import dataclasses as dc
+import math
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+
+
+class ScenarioError(ValueError):
+    """A scenario value that cannot be simulated; the message names it."""
+
+
+@dc.dataclass
+class LensConfig:
+    """A motorised zoom lens (the same model for both cameras)."""
+
+    # Focal length at the start of a simulation, mm.
+    initial_focal_length_mm: float = 25.0
+    # The lens's zoom range, mm.
+    min_focal_length_mm: float = 12.5
+    max_focal_length_mm: float = 75.0
+    # How fast the zoom motor moves the focal length, mm/s.
+    zoom_rate_mm_per_s: float = 20.0
+    # Period of the lens motor's update, s.
+    update_period_s: float = 0.01
+
+
+@dc.dataclass
+class SensorConfig:
+    """The camera's image sensor (default: 1/2-inch, 640 x 480, 10 um pixels)."""
+
+    width_px: int = 640
+    height_px: int = 480
+    # Side of one square pixel, mm.
+    pixel_pitch_mm: float = 0.010
+    # Each pixel integrates light over its area: the renderer point-samples a
+    # picture this many times finer on each axis and the sensor averages it down.
+    oversampling: int = 3
+    # Time between frames, s (the camera renders once per period, nowhere else).
+    frame_period_s: float = 0.1
+    # Depth range the renderer draws, m; near clips the camera's own lens.
+    near_clip_m: float = 0.1
+    far_clip_m: float = 10.0
+
+
+@dc.dataclass
+class MountingImperfections:
+    """How the right camera is mounted differently from the left (the reference).
+
+    These are the small errors of a real head that eq. (1) of the paper is built
+    to tolerate.
+    """
+
+    # Roll of the right camera about its optical axis, degrees.
+    cyclotorsion_deg: float = 0.0
+    # Extra downward tilt of the right camera about its image x axis, degrees.
+    tilt_difference_deg: float = 0.0
+    # Height of the right camera's optical centre above the left's, mm.
+    vertical_offset_mm: float = 0.0
+    # Fractional error of the right lens's focal length: f_right = (1 + m) f.
+    focal_mismatch: float = 0.0
+
+
+@dc.dataclass
+class HeadConfig:
+    """The active stereo head: a mount with two pan-tilt units and cameras."""
+
+    # Top centre of the head's mounting bar in the world (robot base) frame, m.
+    position_W_m: list[float] = dc.field(default_factory=lambda: [2.6, 0.0, 0.75])
+    # Distance between the two pan axes, along world Y, m.
+    baseline_m: float = 0.94
+    # Both cameras start turned towards this world point, m.
+    initial_aim_point_W_m: list[float] = dc.field(
+        default_factory=lambda: [0.6, 0.06, 0.40])
+    # PD gains of the pan-tilt motors (position servo in the plant).
+    kp_Nm_per_rad: float = 20.0
+    kd_Nms_per_rad: float = 1.0
+    imperfections: MountingImperfections = dc.field(
+        default_factory=MountingImperfections)
+
+
+@dc.dataclass
+class IiwaConfig:
+    """The KUKA IIWA 14 and its joint position servo."""
+
+    # Initial (and default commanded) joint angles, degrees.
+    q0_deg: list[float] = dc.field(
+        default_factory=lambda: [16.17, 11.4, 5.74, -104.58, 41.97, -33.71, -38.03])
+    # Joint stiffness and damping of the position servo (plant PD, with exact
+    # gravity compensation on top).
+    kp_Nm_per_rad: list[float] = dc.field(
+        default_factory=lambda: [4000.0, 4000.0, 2500.0, 2500.0, 1000.0, 600.0, 400.0])
+    kd_Nms_per_rad: list[float] = dc.field(
+        default_factory=lambda: [150.0, 150.0, 80.0, 80.0, 20.0, 10.0, 5.0])
+
+
+@dc.dataclass
+class PoseConfig:
+    """A pose in the world frame: translation and roll-pitch-yaw."""
+
+    xyz_m: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dc.dataclass
+class Scenario:
+    """One simulated experiment of the active stereo rig."""
+
+    # Seed of the one random generator a run may use.
+    random_seed: int = 0
+    # Simulated time a plain run lasts, s.
+    simulation_duration_s: float = 2.0
+    # The physics: a discrete plant at 1 kHz, SAP contact (needed for plant PD).
+    plant_config: MultibodyPlantConfig = dc.field(
+        default_factory=lambda: MultibodyPlantConfig(
+            time_step=0.001, discrete_contact_approximation="sap"))
+    iiwa: IiwaConfig = dc.field(default_factory=IiwaConfig)
+    head: HeadConfig = dc.field(default_factory=HeadConfig)
+    lens: LensConfig = dc.field(default_factory=LensConfig)
+    sensor: SensorConfig = dc.field(default_factory=SensorConfig)
+    # Pose of the target disk's centre frame (+x out of its face).
+    target_disk_pose: PoseConfig = dc.field(
+        default_factory=lambda: PoseConfig(xyz_m=[0.6, 0.0, 0.42]))
+
+
+def load_scenario(filename: "str | Path | None" = None,
+                  scenario_text: str = "{}") -> Scenario:
+    """Reads a scenario from a YAML file (or the defaults), then applies
+    ``scenario_text`` (YAML) on top of it, and validates the result.
+
+    Raises ScenarioError with a one-line message on a missing file, an unknown
+    key, a wrong type or a value out of range.
+    """
+    scenario = Scenario()
+    if filename is not None:
+        path = Path(filename)
+        if not path.is_file():
+            raise ScenarioError(f"scenario file not found: {path}")
+        scenario = _load(dict(filename=str(path)), scenario, str(path))
+    scenario = _load(dict(data=scenario_text), scenario, "scenario text")
+    validate_scenario(scenario)
+    return scenario
+
+
+def _load(source: dict, defaults: Scenario, where: str) -> Scenario:
+    try:
+        return yaml_load_typed(schema=Scenario, defaults=defaults, **source)
+    except RuntimeError as e:
+        first_line = str(e).strip().splitlines()[0] if str(e).strip() else repr(e)
+        raise ScenarioError(f"{where}: {first_line}") from None
+
+
+def _require(condition: bool, message: str) -> None:
+    if not condition:
+        raise ScenarioError(message)
+
+
+def _finite(value: float) -> bool:
+    return isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def validate_scenario(s: Scenario) -> None:
+    """Raises ScenarioError naming the first value that cannot be simulated.
+
+    Joint-limit checks need the model and happen where the plant is built
+    (see ``diagram.build_rig``).
+    """
+    lens = s.lens
+    for name in ("initial_focal_length_mm", "min_focal_length_mm",
+                 "max_focal_length_mm", "zoom_rate_mm_per_s", "update_period_s"):
+        value = getattr(lens, name)
+        _require(_finite(value) and value > 0,
+                 f"lens.{name} = {value} must be a positive number")
+    _require(lens.min_focal_length_mm <= lens.initial_focal_length_mm
+             <= lens.max_focal_length_mm,
+             f"lens.initial_focal_length_mm = {lens.initial_focal_length_mm} is "
+             f"outside the zoom range [{lens.min_focal_length_mm}, "
+             f"{lens.max_focal_length_mm}] mm")
+    sensor = s.sensor
+    for name in ("width_px", "height_px", "oversampling"):
+        value = getattr(sensor, name)
+        _require(isinstance(value, int) and value > 0,
+                 f"sensor.{name} = {value} must be a positive integer")
+    for name in ("pixel_pitch_mm", "frame_period_s", "near_clip_m", "far_clip_m"):
+        value = getattr(sensor, name)
+        _require(_finite(value) and value > 0,
+                 f"sensor.{name} = {value} must be a positive number")
+    _require(sensor.near_clip_m < sensor.far_clip_m,
+             f"sensor.near_clip_m = {sensor.near_clip_m} must be less than "
+             f"sensor.far_clip_m = {sensor.far_clip_m}")
+    _require(_finite(s.simulation_duration_s) and s.simulation_duration_s >= 0,
+             f"simulation_duration_s = {s.simulation_duration_s} must be >= 0")
+    _require(s.plant_config.time_step > 0,
+             f"plant_config.time_step = {s.plant_config.time_step} must be > 0 "
+             "(the rig needs a discrete plant)")
+    _require(len(s.iiwa.q0_deg) == 7,
+             f"iiwa.q0_deg has {len(s.iiwa.q0_deg)} values, the IIWA has 7 joints")
+    for name in ("kp_Nm_per_rad", "kd_Nms_per_rad"):
+        gains = getattr(s.iiwa, name)
+        _require(len(gains) == 7 and all(_finite(g) and g >= 0 for g in gains),
+                 f"iiwa.{name} = {gains} must be 7 non-negative numbers")
+    head = s.head
+    for name in ("position_W_m", "initial_aim_point_W_m"):
+        value = getattr(head, name)
+        _require(len(value) == 3 and all(_finite(x) for x in value),
+                 f"head.{name} = {value} must be 3 numbers")
+    _require(_finite(head.baseline_m) and head.baseline_m > 0,
+             f"head.baseline_m = {head.baseline_m} must be a positive number")
+    imp = head.imperfections
+    _require(abs(imp.focal_mismatch) < 0.5,
+             f"head.imperfections.focal_mismatch = {imp.focal_mismatch} must lie "
+             "in (-0.5, 0.5)")
+    for name in ("cyclotorsion_deg", "tilt_difference_deg"):
+        value = getattr(imp, name)
+        _require(_finite(value) and abs(value) <= 10,
+                 f"head.imperfections.{name} = {value} must lie in [-10, 10] deg")
+    for field in ("xyz_m", "rpy_deg"):
+        value = getattr(s.target_disk_pose, field)
+        _require(len(value) == 3 and all(_finite(x) for x in value),
+                 f"target_disk_pose.{field} = {value} must be 3 numbers")

@@ -1,0 +1,115 @@
+"""The rig's models in one MultibodyPlant: the IIWA with its reference disk, the
+target disk, the stereo head (mount and two pan-tilt units) and the room."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
+
+from activeeye_drake.optics import pan_tilt_towards
+from activeeye_drake.resources import model_path
+from activeeye_drake.scenario import MountingImperfections, Scenario
+
+CAMERA_NAMES = ("left_camera", "right_camera")
+# Pan-tilt unit geometry, from models/pan_tilt_unit.sdf: the tilt axis (and the
+# optical centre on it) stands this high above the unit's base frame.
+TILT_AXIS_HEIGHT_M = 0.11
+IIWA_JOINTS = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
+
+
+@dc.dataclass(frozen=True)
+class RigModels:
+    """Model instances of the rig in its plant."""
+
+    iiwa: ModelInstanceIndex
+    reference_disk: ModelInstanceIndex
+    target_disk: ModelInstanceIndex
+    head_mount: ModelInstanceIndex
+    lab: ModelInstanceIndex
+    # Pan-tilt unit of each camera, keyed by camera name.
+    pan_tilt: dict[str, ModelInstanceIndex]
+
+
+def pose_from_config(xyz_m, rpy_deg) -> RigidTransform:
+    return RigidTransform(RollPitchYaw(np.radians(rpy_deg)), np.asarray(xyz_m, float))
+
+
+def X_W_head_mount(scenario: Scenario) -> RigidTransform:
+    """The head mount's frame: at the bar's top centre, +x towards the robot."""
+    return RigidTransform(RotationMatrix.MakeZRotation(np.pi), scenario.head.position_W_m)
+
+
+def X_H_pan_tilt_base(camera: str, baseline_m: float) -> RigidTransform:
+    """Pose of a pan-tilt unit's base in the head mount frame (+y: head's left)."""
+    side = 1.0 if camera == "left_camera" else -1.0
+    return RigidTransform([0.0, side * baseline_m / 2.0, 0.0])
+
+
+def imperfection_transform(imp: MountingImperfections) -> tuple[RigidTransform, RigidTransform]:
+    """How the right camera's optical frame departs from its nominal mount.
+
+    Returns ``(X_T_shift, X_C_turn)``: a translation in the tilt-link frame (the
+    vertical offset, +z up) applied before the nominal optical frame, and a
+    rotation in the optical frame (cyclotorsion about the optical axis, then
+    extra tilt about the image x axis, positive looking down) applied after.
+    """
+    X_T_shift = RigidTransform([0.0, 0.0, imp.vertical_offset_mm / 1000.0])
+    R_turn = (RotationMatrix.MakeZRotation(np.radians(imp.cyclotorsion_deg))
+              @ RotationMatrix.MakeXRotation(-np.radians(imp.tilt_difference_deg)))
+    return X_T_shift, RigidTransform(R_turn, [0.0, 0.0, 0.0])
+
+
+def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
+    """Parses and places every model of the rig; call before Finalize()."""
+    parser = Parser(plant)
+    lab = parser.AddModels(str(model_path("lab.sdf")))[0]
+    iiwa = parser.AddModels(str(model_path("iiwa14.sdf")))[0]
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", iiwa))
+    reference = parser.AddModels(str(model_path("reference_disk.sdf")))[0]
+    plant.WeldFrames(plant.GetFrameByName("iiwa_link_ee", iiwa),
+                     plant.GetFrameByName("holder_mount", reference))
+    target = parser.AddModels(str(model_path("target_disk.sdf")))[0]
+    # The target stands still on its stand: a free body with gravity off and no
+    # collision geometry, so its pose is context state that a trial can re-draw.
+    plant.gravity_field().set_enabled(target, False)
+    plant.SetDefaultFloatingBaseBodyPose(
+        plant.GetBodyByName("target_disk", target),
+        pose_from_config(scenario.target_disk_pose.xyz_m, scenario.target_disk_pose.rpy_deg))
+
+    head = scenario.head
+    X_WH = X_W_head_mount(scenario)
+    mount = parser.AddModels(str(model_path("stereo_head_mount.sdf")))[0]
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("mount", mount), X_WH)
+    pan_tilt = {}
+    for camera in CAMERA_NAMES:
+        parser.SetAutoRenaming(True)
+        unit = parser.AddModels(str(model_path("pan_tilt_unit.sdf")))[0]
+        parser.SetAutoRenaming(False)
+        plant.RenameModelInstance(unit, f"{camera}_pan_tilt")
+        X_WU = X_WH @ X_H_pan_tilt_base(camera, head.baseline_m)
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", unit), X_WU)
+        pan, tilt = pan_tilt_towards(X_WU.inverse() @ np.asarray(head.initial_aim_point_W_m),
+                                     TILT_AXIS_HEIGHT_M)
+        plant.GetJointByName("pan", unit).set_default_angle(pan)
+        plant.GetJointByName("tilt", unit).set_default_angle(tilt)
+        for joint_name in ("pan", "tilt"):
+            _set_gains(plant, unit, joint_name, head.kp_Nm_per_rad, head.kd_Nms_per_rad)
+        pan_tilt[camera] = unit
+
+    q0 = np.radians(scenario.iiwa.q0_deg)
+    for i, joint_name in enumerate(IIWA_JOINTS):
+        plant.GetJointByName(joint_name, iiwa).set_default_angle(q0[i])
+        _set_gains(plant, iiwa, joint_name, scenario.iiwa.kp_Nm_per_rad[i],
+                   scenario.iiwa.kd_Nms_per_rad[i])
+    return RigModels(iiwa=iiwa, reference_disk=reference, target_disk=target,
+                     head_mount=mount, lab=lab, pan_tilt=pan_tilt)
+
+
+def _set_gains(plant, instance, joint_name: str, kp: float, kd: float) -> None:
+    # The SDFormat parser names each joint's actuator after the joint.
+    plant.GetJointActuatorByName(joint_name, instance).set_controller_gains(
+        PdControllerGains(p=kp, d=kd))

@@ -1,0 +1,1 @@
+"""Drake LeafSystems of the rig: thin wrappers around the plain functions."""

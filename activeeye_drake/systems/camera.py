@@ -1,0 +1,109 @@
+"""A colour camera whose intrinsics follow its zoom lens, frame by frame."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import (ClippingRange, ColorRenderCamera, FrameId, QueryObject,
+                              RenderCameraCore)
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+
+from activeeye_drake.optics import intrinsics_matrix, principal_point_px
+from activeeye_drake.scenario import SensorConfig
+from activeeye_drake.sensor import integrate_pixels, render_camera_info
+
+
+@dc.dataclass(frozen=True)
+class CameraTruth:
+    """What the simulator knows about a frame and the method must not use:
+    for tests, ground truth and scoring only."""
+
+    # Intrinsics the frame was rendered with (pixel-centre convention).
+    K: np.ndarray
+    # Pose of the camera (optical) frame in the world at capture, 4x4.
+    X_WC: np.ndarray
+    focal_length_mm: float
+
+
+@dc.dataclass(frozen=True)
+class CameraFrame:
+    """One captured image and what a user of the camera legitimately knows."""
+
+    # (H, W, 3) uint8 RGB; empty (0, 0, 3) before the first capture.
+    rgb: np.ndarray
+    # Simulation time of the capture, s; NaN before the first capture.
+    time_s: float
+    # The principal point, pixel-centre coordinates (the image centre).
+    principal_point_px: np.ndarray
+    truth: CameraTruth | None = None
+
+    @property
+    def captured(self) -> bool:
+        return self.rgb.size > 0
+
+
+class ZoomCamera(LeafSystem):
+    """Renders a colour image through the SceneGraph QueryObject once per frame
+    period (a periodic unrestricted update) and holds it as state, so nothing
+    else can make it render.
+
+    Inputs: ``geometry_query`` (QueryObject), ``focal_length_mm`` (1, the lens's
+    current focal length). Output: ``frame`` (CameraFrame). Parameter: the mount
+    pose ``X_PC`` of the optical frame in the parent (tilt link) frame, which
+    carries the mounting imperfections; change it per context with
+    :meth:`SetMountPose`.
+    """
+
+    def __init__(self, sensor: SensorConfig, parent_frame_id: FrameId,
+                 X_PC: RigidTransform, renderer_name: str):
+        super().__init__()
+        self._sensor = sensor
+        self._parent = parent_frame_id
+        self._renderer = renderer_name
+        self._clipping = ClippingRange(sensor.near_clip_m, sensor.far_clip_m)
+        self._query = self.DeclareAbstractInputPort(
+            "geometry_query", AbstractValue.Make(QueryObject()))
+        self._focal = self.DeclareVectorInputPort("focal_length_mm", 1)
+        self._mount = self.DeclareAbstractParameter(AbstractValue.Make(RigidTransform(X_PC)))
+        empty = CameraFrame(rgb=np.zeros((0, 0, 3), np.uint8), time_s=float("nan"),
+                            principal_point_px=self.principal_point())
+        self._frame = self.DeclareAbstractState(AbstractValue.Make(empty))
+        self.DeclareStateOutputPort("frame", self._frame)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period_sec=sensor.frame_period_s, offset_sec=0.0, update=self._capture)
+
+    def principal_point(self) -> np.ndarray:
+        return principal_point_px(self._sensor.width_px, self._sensor.height_px)
+
+    def SetMountPose(self, context, X_PC: RigidTransform) -> None:
+        context.get_mutable_abstract_parameter(int(self._mount)).set_value(X_PC)
+
+    def GetMountPose(self, context) -> RigidTransform:
+        return context.get_abstract_parameter(int(self._mount)).get_value()
+
+    def intrinsics(self, context) -> np.ndarray:
+        """K at the lens's current focal length (pixel-centre convention)."""
+        s = self._sensor
+        return intrinsics_matrix(self._focal.Eval(context)[0], s.pixel_pitch_mm,
+                                 s.width_px, s.height_px)
+
+    def _capture(self, context, state):
+        s = self._sensor
+        K = self.intrinsics(context)
+        core = RenderCameraCore(self._renderer,
+                                render_camera_info(K, s.width_px, s.height_px, s.oversampling),
+                                self._clipping, RigidTransform())
+        query_object = self._query.Eval(context)
+        X_PC = self.GetMountPose(context)
+        fine = query_object.RenderColorImage(
+            ColorRenderCamera(core, show_window=False), self._parent, X_PC).data
+        rgb = integrate_pixels(fine[:, :, :3], s.oversampling)
+        X_WC = query_object.GetPoseInWorld(self._parent) @ X_PC
+        frame = CameraFrame(
+            rgb=rgb, time_s=context.get_time(), principal_point_px=self.principal_point(),
+            truth=CameraTruth(K=K, X_WC=X_WC.GetAsMatrix4(),
+                              focal_length_mm=float(self._focal.Eval(context)[0])))
+        state.get_mutable_abstract_state(int(self._frame)).set_value(frame)

@@ -1,0 +1,37 @@
+"""A motorised zoom lens: the focal length follows its command at a finite rate."""
+
+from __future__ import annotations
+
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from activeeye_drake.optics import step_focal_length
+from activeeye_drake.scenario import LensConfig
+
+
+class ZoomLens(LeafSystem):
+    """Input ``focal_length_command_mm`` (1); output ``focal_length_mm`` (1), the
+    lens's true focal length (discrete state, updated every lens period).
+
+    ``focal_scale`` models a lens that is not the nominal one: at command f it
+    settles at ``focal_scale * f`` (the focal mismatch between two lenses).
+    """
+
+    def __init__(self, config: LensConfig, focal_scale: float = 1.0):
+        super().__init__()
+        self._config = config
+        self._scale = float(focal_scale)
+        self._command = self.DeclareVectorInputPort("focal_length_command_mm", 1)
+        self._focal = self.DeclareDiscreteState(
+            BasicVector([self._scale * config.initial_focal_length_mm]))
+        self.DeclareStateOutputPort("focal_length_mm", self._focal)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=config.update_period_s, offset_sec=0.0, update=self._step)
+
+    def _step(self, context, discrete_state):
+        c = self._config
+        current = context.get_discrete_state(self._focal).GetAtIndex(0)
+        command = self._scale * self._command.Eval(context)[0]
+        discrete_state.get_mutable_vector(self._focal).SetAtIndex(
+            0, step_focal_length(current, command, c.zoom_rate_mm_per_s,
+                                 c.update_period_s, self._scale * c.min_focal_length_mm,
+                                 self._scale * c.max_focal_length_mm))

@@ -1,0 +1,22 @@
+# The default rig: the paper's geometry (head 2.0 m in front of the target,
+# baseline 0.94 m), a 1/2-inch 640x480 sensor with 10 um pixels, zoom from 25 mm.
+# Every key is optional; see activeeye_drake/scenario.py for meanings and units.
+random_seed: 0
+simulation_duration_s: 2.0
+head:
+  position_W_m: [2.6, 0.0, 0.75]
+  baseline_m: 0.94
+  initial_aim_point_W_m: [0.6, 0.06, 0.40]
+lens:
+  initial_focal_length_mm: 25.0
+sensor:
+  width_px: 640
+  height_px: 480
+  pixel_pitch_mm: 0.010
+target_disk_pose:
+  xyz_m: [0.6, 0.0, 0.42]
+  rpy_deg: [0.0, 0.0, 0.0]
+iiwa:
+  # Holds the reference disk facing the head, its bottom-left corner 70 mm to
+  # the right of and 83 mm above the target's top-right corner (found by IK).
+  q0_deg: [16.17, 11.4, 5.74, -104.58, 41.97, -33.71, -38.03]
