@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
-from pydrake.geometry import (Meshcat, MeshcatVisualizer, MeshcatVisualizerParams,
+from pydrake.geometry import (LightParameter, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams,
                               MakeRenderEngineVtk, RenderEngineVtkParams, Role,
                               SceneGraph)
 from pydrake.math import RigidTransform
@@ -38,6 +38,16 @@ RENDERER_NAME = "vtk"
 # Background colour where no geometry is (RGB in [0, 1]); the room's wall and
 # floor fill most views anyway.
 CLEAR_COLOUR = (0.55, 0.55, 0.55)
+# A lamp on each camera and a room light from behind the head, both lighting
+# what faces the head: the disks' faces come out bright and their 3.3 mm edge
+# strips several times darker, as a tracker of the face (not the silhouette)
+# needs; the room light's downward part keeps the floor from going black.
+LIGHTS = (
+    LightParameter(type="directional", frame="camera", direction=[0.0, 0.0, 1.0],
+                   intensity=0.7),
+    LightParameter(type="directional", frame="world", direction=[-1.0, 0.0, -0.35],
+                   intensity=0.45),
+)
 
 
 @dc.dataclass
@@ -88,8 +98,8 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
     the rendering cameras, and (optionally) Meshcat."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
-    scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(
-        RenderEngineVtkParams(default_clear_color=list(CLEAR_COLOUR))))
+    scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams(
+        default_clear_color=list(CLEAR_COLOUR), lights=list(LIGHTS))))
     models = add_rig_models(plant, scenario)
     plant.Finalize()
     _check_joint_limits(plant, models, scenario)

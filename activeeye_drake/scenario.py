@@ -94,7 +94,7 @@ class IiwaConfig:
 
     # Initial (and default commanded) joint angles, degrees.
     q0_deg: list[float] = dc.field(
-        default_factory=lambda: [16.17, 11.4, 5.74, -104.58, 41.97, -33.71, -38.03])
+        default_factory=lambda: [14.75, 12.46, 6.01, -106.97, 37.08, -35.73, -32.92])
     # Joint stiffness and damping of the position servo (plant PD, with exact
     # gravity compensation on top).
     kp_Nm_per_rad: list[float] = dc.field(

@@ -13,6 +13,7 @@ optical axis lands at ``CameraInfo.center - 0.5`` in pixel-centre coordinates.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 from pydrake.systems.sensors import CameraInfo
 
@@ -37,11 +38,12 @@ def render_camera_info(K: np.ndarray, width_px: int, height_px: int,
 
 
 def integrate_pixels(fine_image: np.ndarray, oversampling: int) -> np.ndarray:
-    """Box-filters an (s*H, s*W, C) uint8 image down to (H, W, C) uint8."""
+    """Box-filters an (s*H, s*W, C) uint8 image down to (H, W, C) uint8: each
+    output pixel is the rounded mean of its s x s block (OpenCV's INTER_AREA
+    is exactly that for an integer factor)."""
     s = int(oversampling)
+    image = np.ascontiguousarray(fine_image)
     if s == 1:
-        return np.ascontiguousarray(fine_image)
-    h, w = fine_image.shape[0] // s, fine_image.shape[1] // s
-    blocks = fine_image[: h * s, : w * s].reshape(h, s, w, s, -1).astype(np.float32)
-    mean = blocks.mean(axis=(1, 3))
-    return np.clip(np.rint(mean), 0, 255).astype(np.uint8)
+        return image
+    h, w = image.shape[0] // s, image.shape[1] // s
+    return cv2.resize(image[: h * s, : w * s], (w, h), interpolation=cv2.INTER_AREA)

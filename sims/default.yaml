@@ -17,6 +17,6 @@ target_disk_pose:
   xyz_m: [0.6, 0.0, 0.42]
   rpy_deg: [0.0, 0.0, 0.0]
 iiwa:
-  # Holds the reference disk facing the head, its bottom-left corner 70 mm to
-  # the right of and 83 mm above the target's top-right corner (found by IK).
-  q0_deg: [16.17, 11.4, 5.74, -104.58, 41.97, -33.71, -38.03]
+  # Holds the reference disk facing the head, its bottom-left corner 60 mm to
+  # the right of and 60 mm above the target's top-right corner (found by IK).
+  q0_deg: [14.75, 12.46, 6.01, -106.97, 37.08, -35.73, -32.92]

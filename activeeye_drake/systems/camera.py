@@ -91,6 +91,11 @@ class ZoomCamera(LeafSystem):
                                  s.width_px, s.height_px)
 
     def _capture(self, context, state):
+        state.get_mutable_abstract_state(int(self._frame)).set_value(self.render(context))
+
+    def render(self, context) -> CameraFrame:
+        """Renders a frame now, from this system's context (for the periodic
+        capture, and for tests and benchmarks that need an image on demand)."""
         s = self._sensor
         K = self.intrinsics(context)
         core = RenderCameraCore(self._renderer,
@@ -102,8 +107,7 @@ class ZoomCamera(LeafSystem):
             ColorRenderCamera(core, show_window=False), self._parent, X_PC).data
         rgb = integrate_pixels(fine[:, :, :3], s.oversampling)
         X_WC = query_object.GetPoseInWorld(self._parent) @ X_PC
-        frame = CameraFrame(
+        return CameraFrame(
             rgb=rgb, time_s=context.get_time(), principal_point_px=self.principal_point(),
             truth=CameraTruth(K=K, X_WC=X_WC.GetAsMatrix4(),
                               focal_length_mm=float(self._focal.Eval(context)[0])))
-        state.get_mutable_abstract_state(int(self._frame)).set_value(frame)

@@ -1,0 +1,15 @@
+import os
+
+import pytest
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+from activeeye_drake.diagram import build_rig  # noqa: E402
+from activeeye_drake.scenario import load_scenario  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def rig():
+    """The default rig (sims/default.yaml), built once per test module."""
+    from activeeye_drake.resources import scenario_path
+    return build_rig(load_scenario(scenario_path("default.yaml")))

@@ -1,0 +1,62 @@
+"""The arm's joint servo and a whole-Diagram simulation."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from activeeye_drake.scene import CAMERA_NAMES
+
+# The steady-state error this rig promises for a held joint command (rad);
+# README states the figure measured.
+HOLD_TOLERANCE_RAD = 1e-5
+
+
+def test_whole_diagram_simulates_two_seconds_and_the_arm_holds(rig):
+    context = rig.diagram.CreateDefaultContext()
+    q0 = np.radians(rig.scenario.iiwa.q0_deg)
+    # A commanded pose 3-6 degrees away from the start on every joint.
+    q_command = q0 + np.radians([5.0, -4.0, 3.0, 6.0, -5.0, 4.0, -3.0])
+    rig.hold_commands(context, iiwa__position_command=q_command)
+    simulator = Simulator(rig.diagram, context)
+    simulator.AdvanceTo(2.0)
+    q = rig.diagram.GetOutputPort("iiwa.state").Eval(context)[:7]
+    v = rig.diagram.GetOutputPort("iiwa.state").Eval(context)[7:]
+    assert np.abs(q - q_command).max() < HOLD_TOLERANCE_RAD
+    assert np.abs(v).max() < 1e-4
+    # The pan-tilt units hold their initial aim, and each camera captured at
+    # its frame rate, the last frame within one period of the end.
+    initial = rig.initial_commands()
+    for name in CAMERA_NAMES:
+        pan_tilt = rig.diagram.GetOutputPort(f"{name}.pan_tilt_state").Eval(context)[:2]
+        np.testing.assert_allclose(pan_tilt, initial[f"{name}.pan_tilt_command"], atol=1e-5)
+        frame = rig.camera_frame(context, name)
+        assert frame.captured
+        assert 2.0 - rig.scenario.sensor.frame_period_s - 1e-9 <= frame.time_s <= 2.0
+
+
+def test_pan_tilt_follows_a_command(rig):
+    context = rig.diagram.CreateDefaultContext()
+    initial = rig.initial_commands()["left_camera.pan_tilt_command"]
+    goal = initial + np.radians([3.0, -2.0])
+    rig.hold_commands(context, left_camera__pan_tilt_command=goal)
+    Simulator(rig.diagram, context).AdvanceTo(1.0)
+    state = rig.diagram.GetOutputPort("left_camera.pan_tilt_state").Eval(context)
+    np.testing.assert_allclose(state[:2], goal, atol=1e-4)
+
+
+def test_lens_zooms_at_its_rate(rig):
+    context = rig.diagram.CreateDefaultContext()
+    lens = rig.scenario.lens
+    rig.hold_commands(context, right_camera__focal_length_command_mm=[45.0])
+    simulator = Simulator(rig.diagram, context)
+    lens_context = rig.lenses["right_camera"].GetMyContextFromRoot(context)
+    mismatch = 1.0 + rig.scenario.head.imperfections.focal_mismatch
+    simulator.AdvanceTo(0.5)
+    focal = rig.lenses["right_camera"].GetOutputPort("focal_length_mm").Eval(lens_context)[0]
+    # 0.5 s at the zoom rate: updates at t = 0, 0.01, ..., 0.49 have acted
+    # (the one at t = 0.5 belongs to the next step).
+    expected = lens.initial_focal_length_mm + lens.zoom_rate_mm_per_s * 0.5
+    assert focal == pytest.approx(mismatch * expected, rel=1e-9)
+    simulator.AdvanceTo(2.0)
+    focal = rig.lenses["right_camera"].GetOutputPort("focal_length_mm").Eval(lens_context)[0]
+    assert focal == pytest.approx(mismatch * 45.0, rel=1e-12)

@@ -1,0 +1,24 @@
+"""`activeeye view --record` writes a self-contained Meshcat replay and the images."""
+
+import subprocess
+import sys
+
+import cv2
+
+
+def test_view_records_a_replay_and_writes_both_images(tmp_path):
+    html = tmp_path / "rig.html"
+    result = subprocess.run(
+        [sys.executable, "-m", "activeeye_drake.cli", "view", "--duration", "0.25",
+         "--record", str(html), "--images", str(tmp_path)],
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "Meshcat: http://" in result.stdout
+    text = html.read_text()
+    # Self-contained: the viewer's script is inlined and the recording is in it.
+    assert "<script" in text and "animation" in text.lower()
+    assert "src=\"http" not in text
+    for name in ("left_camera", "right_camera"):
+        image = cv2.imread(str(tmp_path / f"{name}.png"))
+        assert image.shape == (480, 640, 3)
+        assert image.std() > 10  # a real scene, not a blank frame

@@ -1,0 +1,90 @@
+"""The pixel convention, pinned down once: a known point lands where the
+intrinsics say, within 0.1 px, at every oversampling factor."""
+
+import numpy as np
+import pytest
+from pydrake.geometry import (Box, ClippingRange, ColorRenderCamera, MakeRenderEngineVtk,
+                              RenderCameraCore, RenderEngineVtkParams)
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
+
+from activeeye_drake.optics import intrinsics_matrix, project_points
+from activeeye_drake.sensor import integrate_pixels, render_camera_info
+
+# Fronto-parallel squares (side 20 mm) 1.5 m in front of a camera at the world
+# origin looking along +z; their images are similar squares, so the
+# intensity-weighted centroid of each is exactly the image of its centre.
+CENTRES = [(0.0, 0.0), (0.11, -0.07), (-0.16, 0.05), (0.023, 0.131)]
+DEPTH_M = 1.5
+
+
+@pytest.fixture(scope="module")
+def square_scene():
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(
+        RenderEngineVtkParams(default_clear_color=[0, 0, 0])))
+    for i, (x, y) in enumerate(CENTRES):
+        plant.RegisterVisualGeometry(plant.world_body(), RigidTransform([x, y, DEPTH_M]),
+                                     Box(0.02, 0.02, 0.001), f"square_{i}",
+                                     np.array([1.0, 1.0, 1.0, 1.0]))
+    plant.Finalize()
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
+    # The QueryObject refers into the context: keep the diagram and context alive.
+    yield query, scene_graph.world_frame_id()
+    del query, context, diagram
+
+
+def centroids(image: np.ndarray) -> list[np.ndarray]:
+    """Intensity-weighted centroid of each lit blob (pixel-centre coordinates)."""
+    import cv2
+    weight = image[:, :, 0].astype(float)
+    count, labels = cv2.connectedComponents((weight > 0).astype(np.uint8))
+    rows, cols = np.mgrid[0:image.shape[0], 0:image.shape[1]]
+    out = []
+    for label in range(1, count):
+        w = weight * (labels == label)
+        out.append(np.array([(w * cols).sum(), (w * rows).sum()]) / w.sum())
+    return out
+
+
+# Point sampling (oversampling 1) quantises each edge to whole pixels, so a
+# centroid can be off by up to half a pixel there; integrating over the pixel
+# area (oversampling >= 2) brings it within 0.1 px.
+@pytest.mark.parametrize("oversampling, tolerance_px", [(1, 0.5), (2, 0.1), (3, 0.1),
+                                                        (4, 0.1)])
+@pytest.mark.parametrize("focal_mm", [25.0, 45.0])
+def test_known_points_land_where_the_intrinsics_say(square_scene, oversampling,
+                                                    tolerance_px, focal_mm):
+    query, world = square_scene
+    width, height = 640, 480
+    K = intrinsics_matrix(focal_mm, 0.010, width, height)
+    info = render_camera_info(K, width, height, oversampling)
+    camera = ColorRenderCamera(RenderCameraCore("vtk", info, ClippingRange(0.1, 10.0),
+                                                RigidTransform()), False)
+    fine = query.RenderColorImage(camera, world, RigidTransform()).data[:, :, :3]
+    image = integrate_pixels(fine, oversampling)
+    assert image.shape == (height, width, 3)
+    expected = project_points(K, np.eye(4), np.array([[x, y, DEPTH_M] for x, y in CENTRES]))
+    visible = [e for e in expected if 40 < e[0] < width - 40 and 40 < e[1] < height - 40]
+    assert visible
+    found = centroids(image)
+    for e in visible:
+        nearest = min(found, key=lambda c: np.linalg.norm(c - e))
+        assert np.abs(nearest - e).max() < tolerance_px, (nearest, e)
+
+
+def test_the_on_axis_square_sits_on_the_image_centre(square_scene):
+    # Independent of K's arithmetic: the centre of a 640 x 480 sensor is pixel
+    # (319.5, 239.5) in pixel-centre coordinates.
+    query, world = square_scene
+    K = intrinsics_matrix(25.0, 0.010, 640, 480)
+    camera = ColorRenderCamera(RenderCameraCore(
+        "vtk", render_camera_info(K, 640, 480, 1), ClippingRange(0.1, 10.0),
+        RigidTransform()), False)
+    image = query.RenderColorImage(camera, world, RigidTransform()).data[:, :, :3]
+    on_axis = min(centroids(image), key=lambda c: np.linalg.norm(c - [319.5, 239.5]))
+    np.testing.assert_allclose(on_axis, [319.5, 239.5], atol=0.1)

@@ -1,0 +1,57 @@
+"""Bad input is refused with one line that names it."""
+
+import subprocess
+import sys
+
+import pytest
+from pydrake.common.yaml import yaml_dump_typed
+
+from activeeye_drake.diagram import build_rig
+from activeeye_drake.resources import scenario_path
+from activeeye_drake.scenario import ScenarioError, load_scenario
+
+
+def test_default_file_equals_built_in_defaults():
+    # Compared as YAML: the plant config is a C++ object without value equality.
+    assert yaml_dump_typed(load_scenario(scenario_path("default.yaml"))) == \
+        yaml_dump_typed(load_scenario())
+
+
+@pytest.mark.parametrize("text, named", [
+    ("{bogus_key: 1}", "bogus_key"),
+    ("{lens: {zoom_speed: 3}}", "zoom_speed"),
+    ("{lens: {initial_focal_length_mm: -25}}", "lens.initial_focal_length_mm = -25"),
+    ("{sensor: {oversampling: 0}}", "sensor.oversampling = 0"),
+    ("{head: {imperfections: {focal_mismatch: 0.9}}}", "focal_mismatch = 0.9"),
+    ("{iiwa: {q0_deg: [0, 0, 0]}}", "iiwa.q0_deg"),
+])
+def test_bad_scenario_values_are_named(text, named):
+    with pytest.raises(ScenarioError, match=named.replace("[", r"\[")) as info:
+        load_scenario(scenario_text=text)
+    assert "\n" not in str(info.value)
+
+
+def test_pose_outside_joint_limits_is_named():
+    scenario = load_scenario(scenario_text="{iiwa: {q0_deg: [0, 0, 0, 125, 0, 0, 0]}}")
+    with pytest.raises(ScenarioError, match=r"iiwa.q0_deg\[3\] = 125.0 is outside iiwa_joint_4"):
+        build_rig(scenario)
+
+
+def test_missing_file_is_named(tmp_path):
+    with pytest.raises(ScenarioError, match="nothere.yaml"):
+        load_scenario(tmp_path / "nothere.yaml")
+
+
+@pytest.mark.parametrize("args, named", [
+    (["--scenario", "no/such/file.yaml"], "no/such/file.yaml"),
+    (["--scenario_text", "{lens: {initial_focal_length_mm: -1}}"], "initial_focal_length_mm"),
+    (["--scenario_text", "{unknown_thing: 2}"], "unknown_thing"),
+    (["--scenario_text", "{iiwa: {q0_deg: [0, 0, 0, 0, 0, 0, 200]}}"], "iiwa_joint_7"),
+])
+def test_command_line_exits_2_with_one_line(args, named):
+    result = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "view", *args],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    errors = [line for line in result.stderr.splitlines() if line.startswith("activeeye:")]
+    assert len(errors) == 1 and named in errors[0]
+    assert "Traceback" not in result.stderr
