@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from pydrake.geometry import (Box, ClippingRange, ColorRenderCamera, MakeRenderEngineVtk,
                               RenderCameraCore, RenderEngineVtkParams)
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
@@ -14,8 +14,12 @@ from activeeye_drake.sensor import integrate_pixels, render_camera_info
 
 # Fronto-parallel squares (side 20 mm) 1.5 m in front of a camera at the world
 # origin looking along +z; their images are similar squares, so the
-# intensity-weighted centroid of each is exactly the image of its centre.
+# intensity-weighted centroid of each is exactly the image of its centre. Each
+# is turned in its plane so that its edges cross pixels at every phase (along
+# the pixel grid, sampling errors do not average out: see
+# benchmarks/oversampling.py).
 CENTRES = [(0.0, 0.0), (0.11, -0.07), (-0.16, 0.05), (0.023, 0.131)]
+TURNS_RAD = [0.0, 0.35, 0.8, 1.1]
 DEPTH_M = 1.5
 
 
@@ -25,8 +29,9 @@ def square_scene():
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(
         RenderEngineVtkParams(default_clear_color=[0, 0, 0])))
-    for i, (x, y) in enumerate(CENTRES):
-        plant.RegisterVisualGeometry(plant.world_body(), RigidTransform([x, y, DEPTH_M]),
+    for i, ((x, y), turn) in enumerate(zip(CENTRES, TURNS_RAD)):
+        plant.RegisterVisualGeometry(plant.world_body(), RigidTransform(
+            RotationMatrix.MakeZRotation(turn), [x, y, DEPTH_M]),
                                      Box(0.02, 0.02, 0.001), f"square_{i}",
                                      np.array([1.0, 1.0, 1.0, 1.0]))
     plant.Finalize()
@@ -52,9 +57,9 @@ def centroids(image: np.ndarray) -> list[np.ndarray]:
 
 
 # Point sampling (oversampling 1) quantises each edge to whole pixels, so a
-# centroid can be off by up to half a pixel there; integrating over the pixel
-# area (oversampling >= 2) brings it within 0.1 px.
-@pytest.mark.parametrize("oversampling, tolerance_px", [(1, 0.5), (2, 0.1), (3, 0.1),
+# centroid can be off by a few tenths of a pixel there; integrating over the
+# pixel area (oversampling >= 2) brings it within 0.1 px.
+@pytest.mark.parametrize("oversampling, tolerance_px", [(1, 0.25), (2, 0.1), (3, 0.1),
                                                         (4, 0.1)])
 @pytest.mark.parametrize("focal_mm", [25.0, 45.0])
 def test_known_points_land_where_the_intrinsics_say(square_scene, oversampling,
