@@ -9,24 +9,24 @@ from importlib.resources import files
 from pathlib import Path
 
 
-def _data_dir(kind: str) -> Path:
+def _data_file(kind: str, filename: str) -> Path:
     beside_package = Path(__file__).resolve().parent.parent / kind
     if beside_package.is_dir():
-        return beside_package
-    return Path(str(files(f"activeeye_drake.{kind}")))
+        path = beside_package / filename
+    else:
+        # A data package without __init__.py resolves to a MultiplexedPath,
+        # whose joinpath gives a real file path.
+        path = Path(str(files(f"activeeye_drake.{kind}").joinpath(filename)))
+    if not path.is_file():
+        raise FileNotFoundError(f"{kind} file not found: {path}")
+    return path
 
 
 def model_path(filename: str) -> Path:
     """Path of a model file in models/."""
-    path = _data_dir("models") / filename
-    if not path.is_file():
-        raise FileNotFoundError(f"model file not found: {path}")
-    return path
+    return _data_file("models", filename)
 
 
 def scenario_path(filename: str) -> Path:
     """Path of a scenario file in sims/."""
-    path = _data_dir("sims") / filename
-    if not path.is_file():
-        raise FileNotFoundError(f"scenario file not found: {path}")
-    return path
+    return _data_file("sims", filename)
