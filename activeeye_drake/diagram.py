@@ -38,15 +38,16 @@ RENDERER_NAME = "vtk"
 # Background colour where no geometry is (RGB in [0, 1]); the room's wall and
 # floor fill most views anyway.
 CLEAR_COLOUR = (0.55, 0.55, 0.55)
-# A lamp on each camera and a room light from behind the head, both lighting
-# what faces the head: the disks' faces come out bright and their 3.3 mm edge
-# strips several times darker, as a tracker of the face (not the silhouette)
-# needs; the room light's downward part keeps the floor from going black.
+# The room's lights, fixed in the world (a light fixed to a camera would shade
+# a window camera, turned a few degrees, differently from the full frame): a
+# lamp behind the head lighting what faces it, so that the disks' faces come
+# out bright and their 3.3 mm side strips dark, as a tracker of the face (not
+# the silhouette) needs; and a ceiling light for the floor.
 LIGHTS = (
-    LightParameter(type="directional", frame="camera", direction=[0.0, 0.0, 1.0],
-                   intensity=0.7),
-    LightParameter(type="directional", frame="world", direction=[-1.0, 0.0, -0.35],
-                   intensity=0.45),
+    LightParameter(type="directional", frame="world", direction=[-1.0, 0.0, -0.25],
+                   intensity=0.85),
+    LightParameter(type="directional", frame="world", direction=[-0.3, 0.0, -1.0],
+                   intensity=0.3),
 )
 
 

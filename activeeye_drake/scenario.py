@@ -45,6 +45,10 @@ class SensorConfig:
     # Each pixel integrates light over its area: the renderer point-samples a
     # picture this many times finer on each axis and the sensor averages it down.
     oversampling: int = 3
+    # Windows of the image that a tracker asks for (around the corners it
+    # follows) are integrated this many times finer per axis, at a fraction of
+    # the cost of oversampling the whole frame.
+    window_oversampling: int = 8
     # Time between frames, s (the camera renders once per period, nowhere else).
     frame_period_s: float = 0.1
     # Depth range the renderer draws, m; near clips the camera's own lens.
@@ -186,7 +190,7 @@ def validate_scenario(s: Scenario) -> None:
              f"outside the zoom range [{lens.min_focal_length_mm}, "
              f"{lens.max_focal_length_mm}] mm")
     sensor = s.sensor
-    for name in ("width_px", "height_px", "oversampling"):
+    for name in ("width_px", "height_px", "oversampling", "window_oversampling"):
         value = getattr(sensor, name)
         _require(isinstance(value, int) and value > 0,
                  f"sensor.{name} = {value} must be a positive integer")

@@ -8,12 +8,13 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (ClippingRange, ColorRenderCamera, FrameId, QueryObject,
                               RenderCameraCore)
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
 from activeeye_drake.optics import intrinsics_matrix, principal_point_px
 from activeeye_drake.scenario import SensorConfig
-from activeeye_drake.sensor import integrate_pixels, render_camera_info
+from activeeye_drake.sensor import (PixelWindow, integrate_pixels, integrate_window,
+                                    render_camera_info, window_camera, window_sample_map)
 
 
 @dc.dataclass(frozen=True)
@@ -39,6 +40,8 @@ class CameraFrame:
     # The principal point, pixel-centre coordinates (the image centre).
     principal_point_px: np.ndarray
     truth: CameraTruth | None = None
+    # Windows whose pixels were integrated at the finer window oversampling.
+    windows: tuple[PixelWindow, ...] = ()
 
     @property
     def captured(self) -> bool:
@@ -51,7 +54,10 @@ class ZoomCamera(LeafSystem):
     else can make it render.
 
     Inputs: ``geometry_query`` (QueryObject), ``focal_length_mm`` (1, the lens's
-    current focal length). Output: ``frame`` (CameraFrame). Parameter: the mount
+    current focal length), and optionally ``windows`` (a tuple of PixelWindow:
+    regions whose pixels are integrated at ``sensor.window_oversampling``, the
+    rest of the frame at ``sensor.oversampling``). Output: ``frame``
+    (CameraFrame). Parameter: the mount
     pose ``X_PC`` of the optical frame in the parent (tilt link) frame, which
     carries the mounting imperfections; change it per context with
     :meth:`SetMountPose`.
@@ -67,6 +73,7 @@ class ZoomCamera(LeafSystem):
         self._query = self.DeclareAbstractInputPort(
             "geometry_query", AbstractValue.Make(QueryObject()))
         self._focal = self.DeclareVectorInputPort("focal_length_mm", 1)
+        self._windows = self.DeclareAbstractInputPort("windows", AbstractValue.Make(()))
         self._mount = self.DeclareAbstractParameter(AbstractValue.Make(RigidTransform(X_PC)))
         empty = CameraFrame(rgb=np.zeros((0, 0, 3), np.uint8), time_s=float("nan"),
                             principal_point_px=self.principal_point())
@@ -106,8 +113,34 @@ class ZoomCamera(LeafSystem):
         fine = query_object.RenderColorImage(
             ColorRenderCamera(core, show_window=False), self._parent, X_PC).data
         rgb = integrate_pixels(fine[:, :, :3], s.oversampling)
+        requested = self._windows.Eval(context) if self._windows.HasValue(context) else ()
+        windows = []
+        for window in requested:
+            window = window.clipped(s.width_px, s.height_px)
+            if window is None:
+                continue
+            rgb[window.y0:window.y0 + window.height, window.x0:window.x0 + window.width] = \
+                self._render_window(query_object, K, X_PC, window)
+            windows.append(window)
         X_WC = query_object.GetPoseInWorld(self._parent) @ X_PC
         return CameraFrame(
             rgb=rgb, time_s=context.get_time(), principal_point_px=self.principal_point(),
             truth=CameraTruth(K=K, X_WC=X_WC.GetAsMatrix4(),
-                              focal_length_mm=float(self._focal.Eval(context)[0])))
+                              focal_length_mm=float(self._focal.Eval(context)[0])),
+            windows=tuple(windows))
+
+    def _render_window(self, query_object, K, X_PC, window: PixelWindow) -> np.ndarray:
+        """The window's pixels, integrated finely: rendered by a camera turned
+        towards the window (so CameraInfo accepts its principal point) and
+        mapped back by the rotation's homography, exact for a pinhole."""
+        s = self._sensor.window_oversampling
+        camera_V = window_camera(K, window, s)
+        core = RenderCameraCore(
+            self._renderer,
+            render_camera_info(camera_V.K, camera_V.width_px, camera_V.height_px, 1),
+            self._clipping, RigidTransform())
+        X_PV = X_PC @ RigidTransform(RotationMatrix(camera_V.R_CV), [0.0, 0.0, 0.0])
+        rendered = query_object.RenderColorImage(
+            ColorRenderCamera(core, show_window=False), self._parent, X_PV).data[:, :, :3]
+        map_x, map_y = window_sample_map(K, camera_V, window, s)
+        return integrate_window(rendered, map_x, map_y, s)
