@@ -39,15 +39,16 @@ RENDERER_NAME = "vtk"
 # floor fill most views anyway.
 CLEAR_COLOUR = (0.55, 0.55, 0.55)
 # The room's lights, fixed in the world (a light fixed to a camera would shade
-# a window camera, turned a few degrees, differently from the full frame): a
-# lamp behind the head lighting what faces it, so that the disks' faces come
-# out bright and their 3.3 mm side strips dark, as a tracker of the face (not
-# the silhouette) needs; and a ceiling light for the floor.
+# a window camera, turned a few degrees, differently from the full frame). A
+# level lamp behind the head lights what faces the head and leaves the disks'
+# 3.3 mm side and top strips unlit, so that the faces stand out from them (a
+# tracker measures the face, not the silhouette); a weak light from above
+# keeps the floor from going black without lighting the top strips much.
 LIGHTS = (
-    LightParameter(type="directional", frame="world", direction=[-1.0, 0.0, -0.25],
-                   intensity=0.85),
-    LightParameter(type="directional", frame="world", direction=[-0.3, 0.0, -1.0],
-                   intensity=0.3),
+    LightParameter(type="directional", frame="world", direction=[-1.0, 0.0, 0.0],
+                   intensity=0.9),
+    LightParameter(type="directional", frame="world", direction=[-1.0, 0.0, -1.0],
+                   intensity=0.07),
 )
 
 
