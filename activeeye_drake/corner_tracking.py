@@ -113,18 +113,19 @@ class FaceBlob:
 
 
 def detect_face(face: np.ndarray, appearance: DiskAppearance, config: TrackerConfig,
-                search: PixelWindow | None = None) -> tuple[FaceBlob | None, str]:
-    """The largest blob of face pixels (within ``search`` if given), or None
-    and the reason: not_found, too_small, ambiguous (two similar blobs) or
-    occluded (the outline is not a convex quadrilateral, border cuts aside)."""
-    height, width = face.shape
-    x0, y0, x1, y1 = 0, 0, width, height
-    if search is not None:
-        clip = search.clipped(width, height)
-        if clip is None:
-            return None, "not_found"
-        x0, y0, x1, y1 = clip.x0, clip.y0, clip.x0 + clip.width, clip.y0 + clip.height
-    mask = (face[y0:y1, x0:x1] > appearance.threshold).astype(np.uint8)
+                region: PixelWindow | None = None,
+                image_size: tuple[int, int] | None = None) -> tuple[FaceBlob | None, str]:
+    """The largest blob of face pixels, or None and the reason: not_found,
+    too_small, ambiguous (two similar blobs), occluded (the outline is not a
+    convex quadrilateral, border cuts aside) or outside_search_region.
+
+    ``face`` is the face-ness of the whole image, or of ``region`` of an image
+    of ``image_size = (width, height)``; the polygon is in image pixels.
+    """
+    crop_h, crop_w = face.shape
+    x0, y0 = (region.x0, region.y0) if region is not None else (0, 0)
+    width, height = image_size if image_size is not None else (crop_w, crop_h)
+    mask = (face > appearance.threshold).astype(np.uint8)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if count <= 1:
         return None, "not_found"
@@ -135,10 +136,14 @@ def detect_face(face: np.ndarray, appearance: DiskAppearance, config: TrackerCon
         return None, "too_small"
     if len(order) > 1 and areas[order[1]] > 0.3 * areas[order[0]]:
         return None, "ambiguous"
-    left, top = stats[best, cv2.CC_STAT_LEFT] + x0, stats[best, cv2.CC_STAT_TOP] + y0
+    left, top = stats[best, cv2.CC_STAT_LEFT], stats[best, cv2.CC_STAT_TOP]
     right = left + stats[best, cv2.CC_STAT_WIDTH] - 1
     bottom = top + stats[best, cv2.CC_STAT_HEIGHT] - 1
-    cut = bool(left <= 0 or top <= 0 or right >= width - 1 or bottom >= height - 1)
+    cut = bool(left + x0 <= 0 or top + y0 <= 0 or right + x0 >= width - 1
+               or bottom + y0 >= height - 1)
+    if not cut and (left <= 0 or top <= 0 or right >= crop_w - 1 or bottom >= crop_h - 1):
+        # Cut by the search region, not by the image: search the whole image.
+        return None, "outside_search_region"
     contours, _ = cv2.findContours((labels == best).astype(np.uint8), cv2.RETR_EXTERNAL,
                                    cv2.CHAIN_APPROX_NONE)
     contour = max(contours, key=cv2.contourArea)
@@ -264,37 +269,52 @@ def fit_quad(face: np.ndarray, quad: np.ndarray, config: TrackerConfig) -> np.nd
     return np.array([intersect_lines(lines[(i - 1) % 4], lines[i]) for i in range(4)])
 
 
+def _search_region(previous: DiskObservation, config: TrackerConfig, width: int,
+                   height: int) -> PixelWindow | None:
+    lo = np.floor(previous.corner_px).astype(int) - 3 * config.search_margin_px
+    hi = np.ceil(previous.corner_px).astype(int) + 3 * config.search_margin_px
+    if np.all(np.isfinite(previous.quad_px)):
+        lo = np.minimum(lo, np.floor(previous.quad_px.min(axis=0)).astype(int)
+                        - config.search_margin_px)
+        hi = np.maximum(hi, np.ceil(previous.quad_px.max(axis=0)).astype(int)
+                        + config.search_margin_px)
+    return PixelWindow(int(lo[0]), int(lo[1]), int(hi[0] - lo[0]),
+                       int(hi[1] - lo[1])).clipped(width, height)
+
+
 def observe_disk(rgb: np.ndarray, appearance: DiskAppearance, config: TrackerConfig,
                  previous: DiskObservation | None = None) -> DiskObservation:
-    """Finds and measures one disk: its face (searched near the previous
-    observation first, then in the whole image), its sub-pixel corner and,
-    when the whole face is in view, its fitted quad, size and edge height."""
-    face = face_ness(rgb, appearance.channel)
-    blob, reason = None, "not_found"
+    """Finds and measures one disk: its face (searched in a region around the
+    previous observation first, then in the whole image), its sub-pixel
+    corner and, when the whole face is in view, its fitted quad, size and
+    right-edge height."""
+    height, width = rgb.shape[:2]
+    blob, reason, region = None, "not_found", None
     if previous is not None and previous.found:
-        lo = np.floor(previous.corner_px).astype(int) - 3 * config.search_margin_px
-        hi = np.ceil(previous.corner_px).astype(int) + 3 * config.search_margin_px
-        if np.all(np.isfinite(previous.quad_px)):
-            lo = np.minimum(lo, np.floor(previous.quad_px.min(axis=0)).astype(int)
-                            - config.search_margin_px)
-            hi = np.maximum(hi, np.ceil(previous.quad_px.max(axis=0)).astype(int)
-                            + config.search_margin_px)
-        blob, reason = detect_face(face, appearance, config,
-                                   PixelWindow(lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1]))
+        region = _search_region(previous, config, width, height)
+        if region is not None:
+            face = face_ness(rgb[region.y0:region.y0 + region.height,
+                                 region.x0:region.x0 + region.width], appearance.channel)
+            blob, reason = detect_face(face, appearance, config, region, (width, height))
     if blob is None:
+        region = PixelWindow(0, 0, width, height)
+        face = face_ness(rgb, appearance.channel)
         blob, reason = detect_face(face, appearance, config)
     if blob is None:
         return DiskObservation(found=False, reason=reason)
-    height, width = face.shape
-    corner, before, after = corner_and_neighbours(blob.polygon, appearance.corner)
+    offset = np.array([region.x0, region.y0], float)
+    polygon = blob.polygon - offset
+    corner, before, after = corner_and_neighbours(polygon, appearance.corner)
     margin = config.profile_half_width_px + 2
-    if not (margin <= corner[0] <= width - 1 - margin and margin <= corner[1] <= height - 1 - margin):
+    corner_in_image = corner + offset
+    if not (margin <= corner_in_image[0] <= width - 1 - margin
+            and margin <= corner_in_image[1] <= height - 1 - margin):
         return DiskObservation(found=False, reason="out_of_view")
-    inside = blob.polygon.mean(axis=0)
+    inside = polygon.mean(axis=0)
     quad = np.full((4, 2), np.nan)
     try:
         if not blob.cut_by_border:
-            quad = fit_quad(face, order_quad(blob.polygon), config)
+            quad = fit_quad(face, order_quad(polygon), config)
             index = CORNER_INDEX[appearance.corner]
             corner, before, after = quad[index], quad[(index - 1) % 4], quad[(index + 1) % 4]
         corner, rms = fit_corner(face, corner, (before, after), inside, config)
@@ -303,8 +323,9 @@ def observe_disk(rgb: np.ndarray, appearance: DiskAppearance, config: TrackerCon
     except (ValueError, np.linalg.LinAlgError):
         return DiskObservation(found=False, reason="ambiguous")
     complete = bool(np.all(np.isfinite(quad)))
+    quad = quad + offset
     return DiskObservation(
-        found=True, corner_px=corner, quad_px=quad,
+        found=True, corner_px=corner + offset, quad_px=quad,
         size_px=float(np.sqrt(cv2.contourArea(quad.astype(np.float32)))) if complete
         else float("nan"),
         right_edge_height_px=float(quad[BOTTOM_RIGHT, 1] - quad[TOP_RIGHT, 1]) if complete
@@ -319,3 +340,60 @@ def corner_window(observation: DiskObservation, config: TrackerConfig) -> PixelW
     u, v = np.round(observation.corner_px).astype(int)
     h = config.window_half_size_px
     return PixelWindow(int(u) - h, int(v) - h, 2 * h, 2 * h)
+
+
+@dc.dataclass(frozen=True)
+class CameraObservation:
+    """Both disks in one camera's frame."""
+
+    time_s: float
+    principal_point_px: np.ndarray
+    target: DiskObservation
+    reference: DiskObservation
+
+    @property
+    def valid(self) -> bool:
+        return self.target.found and self.reference.found
+
+    @property
+    def reason(self) -> str:
+        """Why the observation is not valid ('' when it is)."""
+        missing = [f"{name} {disk.reason}" for name, disk in
+                   (("target", self.target), ("reference", self.reference)) if not disk.found]
+        return "; ".join(missing)
+
+    @property
+    def target_uv(self) -> np.ndarray:
+        """The target's top-right corner relative to the principal point, px."""
+        return self.target.corner_px - self.principal_point_px
+
+    @property
+    def reference_uv(self) -> np.ndarray:
+        """The reference's bottom-left corner relative to the principal point, px."""
+        return self.reference.corner_px - self.principal_point_px
+
+
+def no_observation(principal_point_px: np.ndarray, reason: str = "no_image") -> CameraObservation:
+    missing = DiskObservation(found=False, reason=reason)
+    return CameraObservation(time_s=float("nan"), principal_point_px=principal_point_px,
+                             target=missing, reference=missing)
+
+
+def observe_image(rgb: np.ndarray, time_s: float, principal_point_px: np.ndarray,
+                  config: TrackerConfig,
+                  previous: CameraObservation | None = None) -> CameraObservation:
+    """Tracks both disks in one image (near their previous positions first).
+    The disks are told apart by colour, so their corners cannot swap."""
+    return CameraObservation(
+        time_s=time_s, principal_point_px=principal_point_px,
+        target=observe_disk(rgb, TARGET, config, previous.target if previous else None),
+        reference=observe_disk(rgb, REFERENCE, config,
+                               previous.reference if previous else None))
+
+
+def observation_windows(observation: CameraObservation,
+                        config: TrackerConfig) -> tuple[PixelWindow, ...]:
+    """Windows to integrate finely in the next frame: around each tracked corner."""
+    windows = (corner_window(observation.target, config),
+               corner_window(observation.reference, config))
+    return tuple(w for w in windows if w is not None)

@@ -11,6 +11,8 @@ port                               size    meaning
 ``iiwa.state``                     out 14  joint angles (rad) and rates (rad/s)
 ``<name>.pan_tilt_state``          out 4   pan, tilt (rad) and their rates
 ``<name>.frame``                   out     CameraFrame (abstract): the image
+``<name>.observation``             out     CameraObservation: tracked corners
+``pseudo_image``                   out     PseudoImage: [u_t-u_f, v_t-v_f, rsd]
 =================================  ======  ==================================
 """
 
@@ -28,11 +30,14 @@ from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
+from activeeye_drake.corner_tracking import TrackerConfig
 from activeeye_drake.scenario import Scenario, ScenarioError
 from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, RigModels, add_rig_models,
                                    imperfection_transform)
 from activeeye_drake.systems.camera import ZoomCamera
 from activeeye_drake.systems.lens import ZoomLens
+from activeeye_drake.systems.pseudo_image import PseudoImageSystem
+from activeeye_drake.systems.tracker import CornerTracker
 
 RENDERER_NAME = "vtk"
 # Background colour where no geometry is (RGB in [0, 1]); the room's wall and
@@ -62,6 +67,7 @@ class Rig:
     models: RigModels
     cameras: dict[str, ZoomCamera]
     lenses: dict[str, ZoomLens]
+    trackers: dict[str, CornerTracker]
     scenario: Scenario
     meshcat_visualizer: MeshcatVisualizer | None = None
 
@@ -126,7 +132,13 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
     builder.ExportOutput(plant.get_state_output_port(models.iiwa), "iiwa.state")
 
     X_T_shift, X_C_turn = imperfection_transform(scenario.head.imperfections)
-    cameras, lenses = {}, {}
+    perception = scenario.perception
+    tracker_config = TrackerConfig(min_area_px=perception.min_area_px,
+                                   window_half_size_px=perception.window_half_size_px)
+    pseudo_image = builder.AddNamedSystem(
+        "pseudo_image", PseudoImageSystem(perception.rsd_method, perception.min_abs_v_px))
+    builder.ExportOutput(pseudo_image.GetOutputPort("pseudo_image"), "pseudo_image")
+    cameras, lenses, trackers = {}, {}, {}
     for name in CAMERA_NAMES:
         unit = models.pan_tilt[name]
         pan_tilt = builder.AddNamedSystem(
@@ -155,7 +167,17 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
         builder.Connect(lens.GetOutputPort("focal_length_mm"),
                         camera.GetInputPort("focal_length_mm"))
         builder.ExportOutput(camera.GetOutputPort("frame"), f"{name}.frame")
-        cameras[name], lenses[name] = camera, lens
+
+        tracker = builder.AddNamedSystem(f"{name}.tracker", CornerTracker(
+            tracker_config, scenario.sensor.frame_period_s, perception.tracker_delay_s,
+            camera.principal_point()))
+        builder.Connect(camera.GetOutputPort("frame"), tracker.GetInputPort("frame"))
+        builder.Connect(tracker.GetOutputPort("windows"), camera.GetInputPort("windows"))
+        builder.ExportOutput(tracker.GetOutputPort("observation"), f"{name}.observation")
+        side = name.split("_")[0]
+        builder.Connect(tracker.GetOutputPort("observation"),
+                        pseudo_image.GetInputPort(f"{side}_observation"))
+        cameras[name], lenses[name], trackers[name] = camera, lens, tracker
 
     visualizer = None
     if meshcat is not None:
@@ -165,7 +187,7 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
     diagram = builder.Build()
     diagram.set_name("activeeye_rig")
     return Rig(diagram=diagram, plant=plant, scene_graph=scene_graph, models=models,
-               cameras=cameras, lenses=lenses, scenario=scenario,
+               cameras=cameras, lenses=lenses, trackers=trackers, scenario=scenario,
                meshcat_visualizer=visualizer)
 
 

@@ -116,6 +116,23 @@ class PoseConfig:
 
 
 @dc.dataclass
+class PerceptionConfig:
+    """Corner tracking and the pseudo-image."""
+
+    # The trackers run this long after each capture, s (less than a frame).
+    tracker_delay_s: float = 0.001
+    # Half-size of the finely integrated window around each tracked corner, px.
+    window_half_size_px: int = 36
+    # A disk face with less apparent area is refused as too small, px.
+    min_area_px: float = 400.0
+    # "paper" (eq. 1, a vertical ratio per point) or "common_scale" (one ratio,
+    # from the target's right edge seen in both views).
+    rsd_method: str = "paper"
+    # Eq. (1)'s guard: |v| in the right image at least this, px.
+    min_abs_v_px: float = 40.0
+
+
+@dc.dataclass
 class Scenario:
     """One simulated experiment of the active stereo rig."""
 
@@ -131,6 +148,7 @@ class Scenario:
     head: HeadConfig = dc.field(default_factory=HeadConfig)
     lens: LensConfig = dc.field(default_factory=LensConfig)
     sensor: SensorConfig = dc.field(default_factory=SensorConfig)
+    perception: PerceptionConfig = dc.field(default_factory=PerceptionConfig)
     # Pose of the target disk's centre frame (+x out of its face).
     target_disk_pose: PoseConfig = dc.field(
         default_factory=lambda: PoseConfig(xyz_m=[0.6, 0.0, 0.42]))
@@ -212,6 +230,18 @@ def validate_scenario(s: Scenario) -> None:
         gains = getattr(s.iiwa, name)
         _require(len(gains) == 7 and all(_finite(g) and g >= 0 for g in gains),
                  f"iiwa.{name} = {gains} must be 7 non-negative numbers")
+    perception = s.perception
+    _require(perception.rsd_method in ("paper", "common_scale"),
+             f"perception.rsd_method = {perception.rsd_method!r} must be 'paper' or "
+             "'common_scale'")
+    _require(_finite(perception.tracker_delay_s)
+             and 0 < perception.tracker_delay_s < sensor.frame_period_s,
+             f"perception.tracker_delay_s = {perception.tracker_delay_s} must lie between 0 "
+             f"and sensor.frame_period_s = {sensor.frame_period_s}")
+    for name in ("window_half_size_px", "min_area_px", "min_abs_v_px"):
+        value = getattr(perception, name)
+        _require(_finite(value) and value > 0,
+                 f"perception.{name} = {value} must be a positive number")
     head = s.head
     for name in ("position_W_m", "initial_aim_point_W_m"):
         value = getattr(head, name)

@@ -5,8 +5,10 @@ the package (colour threshold, integer edge positions, least-squares lines)."""
 from __future__ import annotations
 
 import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
 
 from activeeye_drake.diagram import Rig
+from activeeye_drake.scene import CAMERA_NAMES
 
 # The disks' face colours in models/*.sdf, as the test knows them.
 TARGET_RGB = np.array([0.10, 0.25, 0.85])
@@ -80,3 +82,62 @@ def detect_corner(mask: np.ndarray, corner: str) -> np.ndarray:
             vertical.append((u, r))
     return _intersect(_fit_line(np.array(horizontal, float)),
                       _fit_line(np.array(vertical, float)))
+
+
+def random_pose(rig: Rig, context, rng: np.random.Generator,
+                focal_range_mm: tuple[float, float] = (22.0, 28.0)) -> None:
+    """Random arm (+-2.5 deg a joint), target (+-30 mm, +-8 deg), head
+    (+-1.5 deg pan and tilt) and focal length about the default scene."""
+    plant = rig.plant
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    q0 = np.radians(rig.scenario.iiwa.q0_deg)
+    set_iiwa(rig, context, q0 + np.radians(rng.uniform(-2.5, 2.5, 7)))
+    X_WT = RigidTransform(RollPitchYaw(np.radians(rng.uniform(-8, 8, 3))),
+                          np.array(rig.scenario.target_disk_pose.xyz_m)
+                          + rng.uniform(-0.03, 0.03, 3))
+    plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("target_disk"), X_WT)
+    default = plant.CreateDefaultContext()
+    for camera in CAMERA_NAMES:
+        pan, tilt = plant.GetPositions(default, rig.models.pan_tilt[camera])
+        set_pan_tilt(rig, context, camera, pan + np.radians(rng.uniform(-1.5, 1.5)),
+                     tilt + np.radians(rng.uniform(-1.5, 1.5)))
+        set_lens(rig, context, camera, rng.uniform(*focal_range_mm))
+
+
+def random_tracking_view(rig: Rig, context, rng: np.random.Generator) -> None:
+    """A random view for tracking accuracy: arm and target as random_pose, a
+    focal length in 25-45 mm, and each camera turned (with +-0.5 deg jitter)
+    towards the midpoint of the two corners, so that both are in view."""
+    from activeeye_drake.optics import pan_tilt_towards
+    from activeeye_drake.scene import TILT_AXIS_HEIGHT_M
+    random_pose(rig, context, rng, focal_range_mm=(25.0, 45.0))
+    plant = rig.plant
+    plant_context = plant.GetMyContextFromRoot(context)
+    midpoint = 0.5 * sum(plant.GetFrameByName(name).CalcPoseInWorld(plant_context).translation()
+                         for name in ("target_corner", "reference_corner"))
+    for camera in CAMERA_NAMES:
+        X_WU = plant.GetFrameByName("base", rig.models.pan_tilt[camera]).CalcPoseInWorld(
+            plant_context)
+        pan, tilt = pan_tilt_towards(X_WU.inverse() @ midpoint, TILT_AXIS_HEIGHT_M)
+        set_pan_tilt(rig, context, camera, pan + np.radians(rng.uniform(-0.5, 0.5)),
+                     tilt + np.radians(rng.uniform(-0.5, 0.5)))
+
+
+def track_twice(rig: Rig, context, camera: str, config=None):
+    """What the tracker system does over two frames: a full-image detection,
+    then a frame with finely integrated windows at the corners found, tracked
+    from the first. Returns the second observation and its frame."""
+    from pydrake.common.value import AbstractValue
+
+    from activeeye_drake.corner_tracking import (TrackerConfig, observation_windows,
+                                                 observe_image)
+    config = config or TrackerConfig()
+    system = rig.cameras[camera]
+    camera_context = system.GetMyMutableContextFromRoot(context)
+    system.GetInputPort("windows").FixValue(camera_context, AbstractValue.Make(()))
+    frame = system.render(camera_context)
+    first = observe_image(frame.rgb, 0.0, frame.principal_point_px, config)
+    system.GetInputPort("windows").FixValue(
+        camera_context, AbstractValue.Make(observation_windows(first, config)))
+    frame = system.render(camera_context)
+    return observe_image(frame.rgb, 0.0, frame.principal_point_px, config, first), frame

@@ -1,0 +1,49 @@
+"""The corner tracker of one camera, sampled once per frame."""
+
+from __future__ import annotations
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from activeeye_drake.corner_tracking import (TrackerConfig, no_observation, observation_windows,
+                                             observe_image)
+from activeeye_drake.sensor import PixelWindow
+
+
+class CornerTracker(LeafSystem):
+    """Input ``frame`` (CameraFrame). Outputs ``observation`` (CameraObservation,
+    state) and ``windows`` (tuple of PixelWindow, from state only: where the
+    camera should integrate finely in its next frame).
+
+    Updates ``delay_s`` after each capture (a periodic unrestricted update at
+    the frame period), so it reads the frame captured at that period's start.
+    """
+
+    def __init__(self, config: TrackerConfig, frame_period_s: float, delay_s: float,
+                 principal_point_px):
+        super().__init__()
+        self._config = config
+        self._frame = self.DeclareAbstractInputPort("frame", AbstractValue.Make(object()))
+        self._observation = self.DeclareAbstractState(
+            AbstractValue.Make(no_observation(principal_point_px)))
+        self.DeclareStateOutputPort("observation", self._observation)
+        self.DeclareAbstractOutputPort(
+            "windows", lambda: AbstractValue.Make(tuple[PixelWindow, ...]()),
+            self._calc_windows,
+            prerequisites_of_calc={self.abstract_state_ticket(self._observation)})
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period_sec=frame_period_s, offset_sec=delay_s, update=self._track)
+
+    def _track(self, context, state):
+        frame = self._frame.Eval(context)
+        previous = context.get_abstract_state(int(self._observation)).get_value()
+        if not frame.captured:
+            observation = no_observation(frame.principal_point_px)
+        else:
+            observation = observe_image(frame.rgb, frame.time_s, frame.principal_point_px,
+                                        self._config, previous)
+        state.get_mutable_abstract_state(int(self._observation)).set_value(observation)
+
+    def _calc_windows(self, context, output):
+        observation = context.get_abstract_state(int(self._observation)).get_value()
+        output.set_value(observation_windows(observation, self._config))

@@ -1,0 +1,84 @@
+"""Corner-tracking accuracy and cost over random rendered views.
+
+Each view draws a random arm pose, target pose, head aim and focal length
+(25-45 mm; see tests/rig_helpers.random_tracking_view); each camera detects
+the corners in a full frame, then tracks them in the next frame with finely
+integrated windows, as the tracker system does. Errors are against the
+ground-truth projection of the corner frames.
+
+    python benchmarks/tracking_accuracy.py [--views 100] [--scenario_text YAML]
+"""
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+
+from activeeye_drake.corner_tracking import TrackerConfig, observation_windows, observe_image  # noqa: E402
+from activeeye_drake.diagram import build_rig  # noqa: E402
+from activeeye_drake.ground_truth import frame_pixel  # noqa: E402
+from activeeye_drake.scenario import load_scenario  # noqa: E402
+from activeeye_drake.scene import CAMERA_NAMES  # noqa: E402
+from rig_helpers import random_tracking_view  # noqa: E402
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--views", type=int, default=100)
+    parser.add_argument("--scenario_text", default="{sensor: {oversampling: 1}}")
+    args = parser.parse_args()
+    rig = build_rig(load_scenario(scenario_text=args.scenario_text))
+    config = TrackerConfig(window_half_size_px=rig.scenario.perception.window_half_size_px)
+    errors = {"target": [], "reference": []}
+    failures = []
+    render_s, track_s, detect_s = [], [], []
+    for view in range(args.views):
+        context = rig.diagram.CreateDefaultContext()
+        random_tracking_view(rig, context, np.random.default_rng(1000 + view))
+        pair_render, pair_track, pair_detect = 0.0, 0.0, 0.0
+        for camera in CAMERA_NAMES:
+            system = rig.cameras[camera]
+            camera_context = system.GetMyMutableContextFromRoot(context)
+            system.GetInputPort("windows").FixValue(camera_context, AbstractValue.Make(()))
+            frame = system.render(camera_context)
+            start = time.perf_counter()
+            first = observe_image(frame.rgb, 0.0, frame.principal_point_px, config)
+            pair_detect += time.perf_counter() - start
+            system.GetInputPort("windows").FixValue(
+                camera_context, AbstractValue.Make(observation_windows(first, config)))
+            start = time.perf_counter()
+            frame = system.render(camera_context)
+            pair_render += time.perf_counter() - start
+            start = time.perf_counter()
+            observation = observe_image(frame.rgb, 0.0, frame.principal_point_px, config, first)
+            pair_track += time.perf_counter() - start
+            if not observation.valid:
+                failures.append((view, camera, observation.reason))
+                continue
+            errors["target"].append(observation.target_uv
+                                    - frame_pixel(rig, context, camera, "target_corner"))
+            errors["reference"].append(observation.reference_uv
+                                       - frame_pixel(rig, context, camera, "reference_corner"))
+        render_s.append(pair_render)
+        track_s.append(pair_track)
+        detect_s.append(pair_detect)
+    print(f"{args.views} views x 2 cameras, focal length 25-45 mm, scenario {args.scenario_text}")
+    for name, e in errors.items():
+        e = np.array(e)
+        rms, worst, mean = np.sqrt(np.mean(e ** 2, axis=0)), np.abs(e).max(axis=0), e.mean(axis=0)
+        print(f"  {name:9s} corner, {len(e)} images: RMS u {rms[0]:.3f} v {rms[1]:.3f} px, "
+              f"worst u {worst[0]:.3f} v {worst[1]:.3f} px, mean u {mean[0]:+.3f} "
+              f"v {mean[1]:+.3f} px")
+    print(f"  not tracked: {len(failures)} {failures[:5]}")
+    print(f"  per stereo pair: render (frame + 4 windows) {1e3 * np.median(render_s):.1f} ms, "
+          f"track in windows {1e3 * np.median(track_s):.1f} ms, "
+          f"full-image detection {1e3 * np.median(detect_s):.1f} ms (medians)")
+
+
+if __name__ == "__main__":
+    main()
