@@ -50,8 +50,9 @@ class TrackerConfig:
     # A face smaller than this (pixels of area) is refused as too small.
     min_area_px: float = 400.0
     # Edge points are sampled from this fraction of the edge's length away
-    # from the corner (clear of the rounded tip)...
-    edge_start_fraction: float = 0.10
+    # from the corner (clear of the rounded tip: a 2.5 mm radius is 2.8 % of
+    # a 90 mm edge)...
+    edge_start_fraction: float = 0.06
     # ...out to this fraction, or this many pixels, whichever is less.
     edge_end_fraction: float = 0.45
     edge_max_length_px: float = 30.0
@@ -77,6 +78,8 @@ class DiskObservation:
     corner_px: np.ndarray = dc.field(default_factory=lambda: np.full(2, np.nan))
     # The face's four corners from four fitted edges (TL, TR, BR, BL), px.
     quad_px: np.ndarray = dc.field(default_factory=lambda: np.full((4, 2), np.nan))
+    # Bounding box of the face's blob (x0, y0, x1, y1), px.
+    bbox_px: tuple = (0, 0, 0, 0)
     # Square root of the face's apparent area, px: the zoom-factor measure.
     size_px: float = float("nan")
     # Vertical extent of the face's right edge, px (a rigid edge seen by both
@@ -89,10 +92,12 @@ class DiskObservation:
 def face_ness(rgb: np.ndarray, channel: int) -> np.ndarray:
     """The dominant channel minus the larger of the other two, clipped at 0
     (float32, 0-255)."""
-    c = rgb.astype(np.float32)
     others = [i for i in range(3) if i != channel]
-    return np.maximum(c[:, :, channel] - np.maximum(c[:, :, others[0]], c[:, :, others[1]]),
-                      0.0)
+    rgb = np.ascontiguousarray(rgb)
+    dominant = np.ascontiguousarray(rgb[:, :, channel])
+    rest = cv2.max(np.ascontiguousarray(rgb[:, :, others[0]]),
+                   np.ascontiguousarray(rgb[:, :, others[1]]))
+    return cv2.subtract(dominant, rest).astype(np.float32)  # saturates at 0
 
 
 def order_quad(points: np.ndarray) -> np.ndarray:
@@ -110,6 +115,8 @@ class FaceBlob:
     polygon: np.ndarray
     cut_by_border: bool
     area_px: float
+    # Bounding box (x0, y0, x1, y1) in image pixels, inclusive.
+    bbox_px: tuple = (0, 0, 0, 0)
 
 
 def detect_face(face: np.ndarray, appearance: DiskAppearance, config: TrackerConfig,
@@ -156,8 +163,9 @@ def detect_face(face: np.ndarray, appearance: DiskAppearance, config: TrackerCon
         # A face cut by something in front of it is not the full quadrilateral.
         if cv2.contourArea(contour) < 0.93 * cv2.contourArea(polygon.astype(np.float32)):
             return None, "occluded"
-    return FaceBlob(polygon=polygon, cut_by_border=cut,
-                    area_px=float(cv2.contourArea(contour))), ""
+    return FaceBlob(polygon=polygon, cut_by_border=cut, area_px=float(cv2.contourArea(contour)),
+                    bbox_px=(int(left + x0), int(top + y0), int(right + x0),
+                             int(bottom + y0))), ""
 
 
 def corner_and_neighbours(polygon: np.ndarray, corner: str) -> tuple[np.ndarray, np.ndarray,
@@ -241,6 +249,8 @@ def fit_corner(face: np.ndarray, corner: np.ndarray, neighbours: tuple[np.ndarra
         direction = (neighbour - corner) / length
         d0 = config.edge_start_fraction * length
         d1 = min(config.edge_end_fraction * length, config.edge_max_length_px)
+        if d1 - d0 < 4.0:
+            raise ValueError("edge too short between the rounded tip and the window's end")
         outward = _outward(direction, inside - corner)
         points = edge_points(face, corner, direction, outward, np.arange(d0, d1, 0.5), config)
         if len(points) < 6:
@@ -262,7 +272,7 @@ def fit_quad(face: np.ndarray, quad: np.ndarray, config: TrackerConfig) -> np.nd
         direction = (b - a) / length
         outward = _outward(direction, centre - a)
         points = edge_points(face, a, direction, outward,
-                             np.arange(0.15 * length, 0.85 * length, 1.0), config)
+                             np.arange(0.15 * length, 0.85 * length, 2.0), config)
         if len(points) < 6:
             raise ValueError("too few edge points")
         lines.append(fit_line(points))
@@ -271,15 +281,10 @@ def fit_quad(face: np.ndarray, quad: np.ndarray, config: TrackerConfig) -> np.nd
 
 def _search_region(previous: DiskObservation, config: TrackerConfig, width: int,
                    height: int) -> PixelWindow | None:
-    lo = np.floor(previous.corner_px).astype(int) - 3 * config.search_margin_px
-    hi = np.ceil(previous.corner_px).astype(int) + 3 * config.search_margin_px
-    if np.all(np.isfinite(previous.quad_px)):
-        lo = np.minimum(lo, np.floor(previous.quad_px.min(axis=0)).astype(int)
-                        - config.search_margin_px)
-        hi = np.maximum(hi, np.ceil(previous.quad_px.max(axis=0)).astype(int)
-                        + config.search_margin_px)
-    return PixelWindow(int(lo[0]), int(lo[1]), int(hi[0] - lo[0]),
-                       int(hi[1] - lo[1])).clipped(width, height)
+    x0, y0, x1, y1 = previous.bbox_px
+    m = config.search_margin_px
+    return PixelWindow(x0 - m, y0 - m, x1 - x0 + 1 + 2 * m,
+                       y1 - y0 + 1 + 2 * m).clipped(width, height)
 
 
 def observe_disk(rgb: np.ndarray, appearance: DiskAppearance, config: TrackerConfig,
@@ -325,7 +330,7 @@ def observe_disk(rgb: np.ndarray, appearance: DiskAppearance, config: TrackerCon
     complete = bool(np.all(np.isfinite(quad)))
     quad = quad + offset
     return DiskObservation(
-        found=True, corner_px=corner + offset, quad_px=quad,
+        found=True, corner_px=corner + offset, quad_px=quad, bbox_px=blob.bbox_px,
         size_px=float(np.sqrt(cv2.contourArea(quad.astype(np.float32)))) if complete
         else float("nan"),
         right_edge_height_px=float(quad[BOTTOM_RIGHT, 1] - quad[TOP_RIGHT, 1]) if complete
@@ -397,3 +402,12 @@ def observation_windows(observation: CameraObservation,
     windows = (corner_window(observation.target, config),
                corner_window(observation.reference, config))
     return tuple(w for w in windows if w is not None)
+
+
+def tracker_config_for(min_area_px: float, window_half_size_px: int) -> TrackerConfig:
+    """The tracker's configuration for a scenario's perception settings: edges
+    are fitted out to where the finely integrated window still holds their
+    profiles."""
+    config = TrackerConfig(min_area_px=min_area_px, window_half_size_px=window_half_size_px)
+    reach = window_half_size_px - config.profile_half_width_px - 3.0
+    return dc.replace(config, edge_max_length_px=float(max(reach, 8.0)))

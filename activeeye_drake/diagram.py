@@ -30,7 +30,7 @@ from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
-from activeeye_drake.corner_tracking import TrackerConfig
+from activeeye_drake.corner_tracking import tracker_config_for
 from activeeye_drake.scenario import Scenario, ScenarioError
 from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, RigModels, add_rig_models,
                                    imperfection_transform)
@@ -45,15 +45,17 @@ RENDERER_NAME = "vtk"
 CLEAR_COLOUR = (0.55, 0.55, 0.55)
 # The room's lights, fixed in the world (a light fixed to a camera would shade
 # a window camera, turned a few degrees, differently from the full frame). A
-# level lamp behind the head lights what faces the head and leaves the disks'
-# 3.3 mm side and top strips unlit, so that the faces stand out from them (a
-# tracker measures the face, not the silhouette); a weak light from above
-# keeps the floor from going black without lighting the top strips much.
+# lamp behind the head, a little below the cameras and shining slightly
+# upwards, lights what faces the head and leaves the disks' 3.3 mm side and
+# top strips unlit (for disks turned up to about 8 degrees), so the faces stand
+# out from them: a tracker measures the face, not the silhouette, and a lit
+# strip narrower than a pixel cannot be told from the face. A faint light from
+# above keeps the floor from going fully black.
 LIGHTS = (
-    LightParameter(type="directional", frame="world", direction=[-1.0, 0.0, 0.0],
+    LightParameter(type="directional", frame="world", direction=[-1.0, 0.0, 0.15],
                    intensity=0.9),
     LightParameter(type="directional", frame="world", direction=[-1.0, 0.0, -1.0],
-                   intensity=0.07),
+                   intensity=0.04),
 )
 
 
@@ -133,8 +135,7 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
 
     X_T_shift, X_C_turn = imperfection_transform(scenario.head.imperfections)
     perception = scenario.perception
-    tracker_config = TrackerConfig(min_area_px=perception.min_area_px,
-                                   window_half_size_px=perception.window_half_size_px)
+    tracker_config = tracker_config_for(perception.min_area_px, perception.window_half_size_px)
     pseudo_image = builder.AddNamedSystem(
         "pseudo_image", PseudoImageSystem(perception.rsd_method, perception.min_abs_v_px))
     builder.ExportOutput(pseudo_image.GetOutputPort("pseudo_image"), "pseudo_image")

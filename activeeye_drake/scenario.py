@@ -48,7 +48,7 @@ class SensorConfig:
     # Windows of the image that a tracker asks for (around the corners it
     # follows) are integrated this many times finer per axis, at a fraction of
     # the cost of oversampling the whole frame.
-    window_oversampling: int = 8
+    window_oversampling: int = 6
     # Time between frames, s (the camera renders once per period, nowhere else).
     frame_period_s: float = 0.1
     # Depth range the renderer draws, m; near clips the camera's own lens.

@@ -19,7 +19,8 @@ from pydrake.common.value import AbstractValue
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from activeeye_drake.corner_tracking import TrackerConfig, observation_windows, observe_image  # noqa: E402
+from activeeye_drake.corner_tracking import (observation_windows, observe_image,  # noqa: E402
+                                             tracker_config_for)
 from activeeye_drake.diagram import build_rig  # noqa: E402
 from activeeye_drake.ground_truth import frame_pixel  # noqa: E402
 from activeeye_drake.scenario import load_scenario  # noqa: E402
@@ -33,7 +34,8 @@ def main():
     parser.add_argument("--scenario_text", default="{sensor: {oversampling: 1}}")
     args = parser.parse_args()
     rig = build_rig(load_scenario(scenario_text=args.scenario_text))
-    config = TrackerConfig(window_half_size_px=rig.scenario.perception.window_half_size_px)
+    perception = rig.scenario.perception
+    config = tracker_config_for(perception.min_area_px, perception.window_half_size_px)
     errors = {"target": [], "reference": []}
     failures = []
     render_s, track_s, detect_s = [], [], []
