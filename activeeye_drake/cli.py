@@ -44,11 +44,19 @@ def _view(args: argparse.Namespace) -> int:
     if args.images is not None:
         import cv2
         args.images.mkdir(parents=True, exist_ok=True)
+        from activeeye_drake.overlay import draw_tracking
         for name in CAMERA_NAMES:
             frame = rig.camera_frame(context, name)
             path = args.images / f"{name}.png"
             cv2.imwrite(str(path), np.ascontiguousarray(frame.rgb[:, :, ::-1]))
-            print(f"wrote {path} (t = {frame.time_s:.3f} s)")
+            observation = rig.diagram.GetOutputPort(f"{name}.observation").Eval(context)
+            tracked = draw_tracking(frame.rgb, observation, frame.windows)
+            cv2.imwrite(str(args.images / f"{name}_tracked.png"), tracked[:, :, ::-1])
+            print(f"wrote {path} and its _tracked overlay (t = {frame.time_s:.3f} s; "
+                  f"tracked at t = {observation.time_s:.3f} s)")
+        pseudo = rig.diagram.GetOutputPort("pseudo_image").Eval(context)
+        print("pseudo-image u = [u_t - u_f, v_t - v_f, rsd] = "
+              + (np.array2string(pseudo.u, precision=2) if pseudo.valid else pseudo.reason))
     if args.record:
         rig.meshcat_visualizer.StopRecording()
         rig.meshcat_visualizer.PublishRecording()
