@@ -108,3 +108,20 @@ def test_systems_in_the_diagram_match_ground_truth():
     # for the rsd 1 px plus the right-image difference times the ratios' error.
     np.testing.assert_allclose(measured.u[:2], expected.u[:2], atol=1.0)
     assert measured.u[2] == pytest.approx(expected.u[2], abs=2.0)
+
+
+def test_target_corner_hidden_behind_the_reference_is_occluded(fast_rig):
+    rig = fast_rig
+    context = rig.diagram.CreateDefaultContext()
+    plant = rig.plant
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    # Put the target 5 cm behind the reference disk, its top-right quarter
+    # hidden by it.
+    X_WR = plant.GetFrameByName("reference_disk").CalcPoseInWorld(plant_context)
+    body = plant.GetBodyByName("target_disk")
+    plant.SetFreeBodyPose(plant_context, body, RigidTransform(
+        X_WR.rotation(), X_WR.translation() + [-0.05, -0.04, -0.045]))
+    frame = render(rig, context, "left_camera")
+    observation = observe_image(frame.rgb, 0.0, frame.principal_point_px, TrackerConfig())
+    assert observation.reference.found
+    assert observation.target.reason == "occluded"
