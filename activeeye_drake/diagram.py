@@ -8,6 +8,7 @@ port                               size    meaning
 ``iiwa.position_command``          in 7    commanded joint angles, rad
 ``<name>.pan_tilt_command``        in 2    commanded pan, tilt, rad
 ``<name>.focal_length_command_mm`` in 1    commanded focal length, mm
+``cameras.capture_request``        in 1    optional: capture only when it changes
 ``iiwa.state``                     out 14  joint angles (rad) and rates (rad/s)
 ``<name>.pan_tilt_state``          out 4   pan, tilt (rad) and their rates
 ``<name>.frame``                   out     CameraFrame (abstract): the image
@@ -167,6 +168,12 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
                         camera.GetInputPort("geometry_query"))
         builder.Connect(lens.GetOutputPort("focal_length_mm"),
                         camera.GetInputPort("focal_length_mm"))
+        if name == CAMERA_NAMES[0]:
+            builder.ExportInput(camera.GetInputPort("capture_request"),
+                                "cameras.capture_request")
+        else:
+            builder.ConnectInput("cameras.capture_request",
+                                 camera.GetInputPort("capture_request"))
         builder.ExportOutput(camera.GetOutputPort("frame"), f"{name}.frame")
 
         tracker = builder.AddNamedSystem(f"{name}.tracker", CornerTracker(

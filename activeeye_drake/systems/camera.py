@@ -42,6 +42,8 @@ class CameraFrame:
     truth: CameraTruth | None = None
     # Windows whose pixels were integrated at the finer window oversampling.
     windows: tuple[PixelWindow, ...] = ()
+    # The capture request this frame answered (see ZoomCamera).
+    request: float = float("nan")
 
     @property
     def captured(self) -> bool:
@@ -56,8 +58,10 @@ class ZoomCamera(LeafSystem):
     Inputs: ``geometry_query`` (QueryObject), ``focal_length_mm`` (1, the lens's
     current focal length), and optionally ``windows`` (a tuple of PixelWindow:
     regions whose pixels are integrated at ``sensor.window_oversampling``, the
-    rest of the frame at ``sensor.oversampling``). Output: ``frame``
-    (CameraFrame). Parameter: the mount
+    rest of the frame at ``sensor.oversampling``) and ``capture_request`` (1):
+    when connected, the camera captures at a frame time only if the request
+    differs from the one its last frame answered, so a look-and-move servo
+    renders only when it looks. Output: ``frame`` (CameraFrame). Parameter: the mount
     pose ``X_PC`` of the optical frame in the parent (tilt link) frame, which
     carries the mounting imperfections; change it per context with
     :meth:`SetMountPose`.
@@ -74,6 +78,7 @@ class ZoomCamera(LeafSystem):
             "geometry_query", AbstractValue.Make(QueryObject()))
         self._focal = self.DeclareVectorInputPort("focal_length_mm", 1)
         self._windows = self.DeclareAbstractInputPort("windows", AbstractValue.Make(()))
+        self._request = self.DeclareVectorInputPort("capture_request", 1)
         self._mount = self.DeclareAbstractParameter(AbstractValue.Make(RigidTransform(X_PC)))
         empty = CameraFrame(rgb=np.zeros((0, 0, 3), np.uint8), time_s=float("nan"),
                             principal_point_px=self.principal_point())
@@ -98,7 +103,14 @@ class ZoomCamera(LeafSystem):
                                  s.width_px, s.height_px)
 
     def _capture(self, context, state):
-        state.get_mutable_abstract_state(int(self._frame)).set_value(self.render(context))
+        request = float("nan")
+        if self._request.HasValue(context):
+            request = float(self._request.Eval(context)[0])
+            last = context.get_abstract_state(int(self._frame)).get_value().request
+            if request == last:
+                return
+        frame = dc.replace(self.render(context), request=request)
+        state.get_mutable_abstract_state(int(self._frame)).set_value(frame)
 
     def render(self, context) -> CameraFrame:
         """Renders a frame now, from this system's context (for the periodic

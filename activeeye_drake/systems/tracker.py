@@ -37,6 +37,8 @@ class CornerTracker(LeafSystem):
     def _track(self, context, state):
         frame = self._frame.Eval(context)
         previous = context.get_abstract_state(int(self._observation)).get_value()
+        if frame.time_s == previous.time_s:
+            return  # no new frame since the last look
         if not frame.captured:
             observation = no_observation(frame.principal_point_px)
         else:
