@@ -67,6 +67,6 @@ def test_gaze_jacobian_and_step():
     np.testing.assert_allclose(G, G_true)
     uv, goal = np.array([30.0, -20.0]), np.array([0.0, -100.0])
     step = gaze_step(G, uv, goal, gain=1.0, max_step_rad=1.0)
-    np.testing.assert_allclose(uv + G_true @ step, goal)
+    np.testing.assert_allclose(uv + G_true @ step, goal, atol=1e-9)
     step = gaze_step(G, uv, goal, gain=1.0, max_step_rad=0.001)
     assert np.abs(step).max() == pytest.approx(0.001)
