@@ -99,8 +99,10 @@ class Rig:
             self.diagram.GetInputPort(port).FixValue(root_context, value)
 
     def camera_frame(self, root_context: Context, name: str):
-        """The latest CameraFrame of a camera (reads state; never renders)."""
-        return self.diagram.GetOutputPort(f"{name}.frame").Eval(root_context)
+        """The latest CameraFrame of a camera (reads state; never renders).
+        ``root_context`` may be the rig's own or that of a Diagram around it."""
+        return self.diagram.GetOutputPort(f"{name}.frame").Eval(
+            self.diagram.GetMyContextFromRoot(root_context))
 
 
 def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:

@@ -133,6 +133,91 @@ class PerceptionConfig:
 
 
 @dc.dataclass
+class ServoConfig:
+    """The uncalibrated look-and-move servo (the paper's sections 2.2 and 3)."""
+
+    # Focal length the lenses end at, mm (they start at lens.initial_focal_length_mm).
+    final_focal_length_mm: float = 25.0
+    # Zoom in stages of at most this much, each once the corners are close, mm.
+    zoom_step_mm: float = 10.0
+    # Turn the cameras to fixate the target after the zoom (else the head is
+    # static after the search stage).
+    fixate: bool = False
+    # Length of each of the three orthogonal probing moves, m.
+    probe_step_m: float = 0.01
+    # The reference corner approaches the point this far above the target
+    # corner, so neither disk hides the other's corner, m.
+    approach_offset_m: float = 0.004
+    # Fraction of the estimated remaining move taken per step, and its cap.
+    gain: float = 0.7
+    max_step_m: float = 0.03
+    # Next zoom stage once the servo error is below this, px.
+    zoom_trigger_px: float = 6.0
+    # Converged (switch visual feedback off, make the final move) below this, px.
+    converged_px: float = 0.3
+    # Broyden guard: steps shorter than this are not learned from, m; nor
+    # corrections larger than this fraction of |J|.
+    broyden_min_step_m: float = 0.0015
+    broyden_max_relative_change: float = 0.3
+    # A Jacobian whose condition number exceeds this is refused.
+    max_condition: float = 200.0
+    # The arm has settled when every joint turns slower than this, rad/s,
+    # and at least this long after a command, s.
+    settle_speed_rad_s: float = 0.003
+    min_settle_s: float = 0.15
+    # The commanded and measured flange positions may differ by this much
+    # once settled, m (else: out of reach).
+    reach_tolerance_m: float = 0.002
+    # Where the search stage puts the target corner in both images: u = 0,
+    # v this far above the principal point (negative: above), px at the
+    # initial focal length; and how near is near enough, px.
+    search_goal_v_px: float = -60.0
+    search_tolerance_px: float = 20.0
+    # Where fixation holds the target corner (v, px; u = 0) and how precisely.
+    fixation_goal_v_px: float = -100.0
+    fixation_tolerance_px: float = 3.0
+    # Size of the gaze controller's probing turns, rad.
+    gaze_probe_rad: float = 0.005
+    # The supervisor's period, s.
+    tick_s: float = 0.02
+    # Failure limits: looks without a valid pseudo-image in a row; seconds a
+    # look may take; steps without 10 % progress; looks in all; seconds in a stage.
+    lost_track_looks: int = 3
+    look_timeout_s: float = 0.5
+    no_progress_steps: int = 6
+    max_looks: int = 150
+    stage_timeout_s: float = 30.0
+
+
+@dc.dataclass
+class TrialRandomization:
+    """What each trial draws from its seed (uniformly, within these ranges)."""
+
+    # Target disk: position within +- this on each axis of target_disk_pose, m,
+    # and turned by up to this much about a random axis, degrees.
+    target_position_range_m: float = 0.05
+    target_tilt_range_deg: float = 10.0
+    # Reference corner's start: this far from the target corner, m, at this
+    # elevation above the horizontal, degrees, to a random side.
+    reference_distance_m: list[float] = dc.field(default_factory=lambda: [0.08, 0.15])
+    reference_elevation_deg: list[float] = dc.field(default_factory=lambda: [30.0, 60.0])
+    # Head mounting imperfections within +- these.
+    cyclotorsion_deg: float = 1.0
+    tilt_difference_deg: float = 0.5
+    vertical_offset_mm: float = 5.0
+    focal_mismatch: float = 0.02
+
+
+@dc.dataclass
+class TrialConfig:
+    """One trial: randomised set-up, then the servo until done or failed."""
+
+    randomization: TrialRandomization = dc.field(default_factory=TrialRandomization)
+    # Simulated time after which a trial that has not ended fails, s.
+    max_sim_time_s: float = 90.0
+
+
+@dc.dataclass
 class Scenario:
     """One simulated experiment of the active stereo rig."""
 
@@ -149,6 +234,8 @@ class Scenario:
     lens: LensConfig = dc.field(default_factory=LensConfig)
     sensor: SensorConfig = dc.field(default_factory=SensorConfig)
     perception: PerceptionConfig = dc.field(default_factory=PerceptionConfig)
+    servo: ServoConfig = dc.field(default_factory=ServoConfig)
+    trial: TrialConfig = dc.field(default_factory=TrialConfig)
     # Pose of the target disk's centre frame (+x out of its face).
     target_disk_pose: PoseConfig = dc.field(
         default_factory=lambda: PoseConfig(xyz_m=[0.6, 0.0, 0.42]))
@@ -242,6 +329,18 @@ def validate_scenario(s: Scenario) -> None:
         value = getattr(perception, name)
         _require(_finite(value) and value > 0,
                  f"perception.{name} = {value} must be a positive number")
+    servo = s.servo
+    _require(s.lens.min_focal_length_mm <= servo.final_focal_length_mm
+             <= s.lens.max_focal_length_mm,
+             f"servo.final_focal_length_mm = {servo.final_focal_length_mm} is outside the "
+             f"zoom range [{s.lens.min_focal_length_mm}, {s.lens.max_focal_length_mm}] mm")
+    for name in ("zoom_step_mm", "probe_step_m", "gain", "max_step_m", "zoom_trigger_px",
+                 "converged_px", "max_condition", "settle_speed_rad_s", "tick_s",
+                 "look_timeout_s", "stage_timeout_s", "gaze_probe_rad"):
+        value = getattr(servo, name)
+        _require(_finite(value) and value > 0,
+                 f"servo.{name} = {value} must be a positive number")
+    _require(0 < servo.gain <= 1, f"servo.gain = {servo.gain} must lie in (0, 1]")
     head = s.head
     for name in ("position_W_m", "initial_aim_point_W_m"):
         value = getattr(head, name)

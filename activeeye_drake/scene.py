@@ -113,3 +113,13 @@ def _set_gains(plant, instance, joint_name: str, kp: float, kd: float) -> None:
     # The SDFormat parser names each joint's actuator after the joint.
     plant.GetJointActuatorByName(joint_name, instance).set_controller_gains(
         PdControllerGains(p=kp, d=kd))
+
+
+def make_arm_control_plant() -> MultibodyPlant:
+    """The robot's own model, as its controller knows it: the IIWA alone,
+    welded at the world origin (for forward and differential kinematics)."""
+    plant = MultibodyPlant(time_step=0.0)
+    iiwa = Parser(plant).AddModels(str(model_path("iiwa14.sdf")))[0]
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", iiwa))
+    plant.Finalize()
+    return plant

@@ -19,19 +19,25 @@ class ZoomLens(LeafSystem):
     def __init__(self, config: LensConfig, focal_scale: float = 1.0):
         super().__init__()
         self._config = config
-        self._scale = float(focal_scale)
         self._command = self.DeclareVectorInputPort("focal_length_command_mm", 1)
+        self._scale = self.DeclareNumericParameter(BasicVector([float(focal_scale)]))
         self._focal = self.DeclareDiscreteState(
-            BasicVector([self._scale * config.initial_focal_length_mm]))
+            BasicVector([float(focal_scale) * config.initial_focal_length_mm]))
         self.DeclareStateOutputPort("focal_length_mm", self._focal)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=config.update_period_s, offset_sec=0.0, update=self._step)
 
+    def SetFocalScale(self, context, focal_scale: float) -> None:
+        """A lens of another scale (per context), starting at its initial focal length."""
+        context.get_mutable_numeric_parameter(self._scale).SetAtIndex(0, focal_scale)
+        context.SetDiscreteState(self._focal, [focal_scale * self._config.initial_focal_length_mm])
+
     def _step(self, context, discrete_state):
         c = self._config
+        scale = context.get_numeric_parameter(self._scale).GetAtIndex(0)
         current = context.get_discrete_state(self._focal).GetAtIndex(0)
-        command = self._scale * self._command.Eval(context)[0]
+        command = scale * self._command.Eval(context)[0]
         discrete_state.get_mutable_vector(self._focal).SetAtIndex(
             0, step_focal_length(current, command, c.zoom_rate_mm_per_s,
-                                 c.update_period_s, self._scale * c.min_focal_length_mm,
-                                 self._scale * c.max_focal_length_mm))
+                                 c.update_period_s, scale * c.min_focal_length_mm,
+                                 scale * c.max_focal_length_mm))

@@ -1,0 +1,94 @@
+"""The servo supervisor: a thin LeafSystem around servo.ServoLogic."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import LeafSystem
+
+from activeeye_drake.scenario import ServoConfig
+from activeeye_drake.servo import CAMERAS, Look, Memory, ServoLogic
+
+
+class ServoSupervisor(LeafSystem):
+    """Inputs: ``pseudo_image`` (PseudoImage), ``left_observation`` and
+    ``right_observation`` (CameraObservation), ``iiwa_state`` (14, measured).
+    Outputs: ``X_WE_desired`` (RigidTransform of the flange, orientation held),
+    ``<camera>.pan_tilt_command`` (2), ``focal_length_command_mm`` (1),
+    ``capture_request`` (1) and ``memory`` (the Memory, for reports).
+    State: the Memory, advanced every ``config.tick_s`` by a periodic
+    unrestricted update."""
+
+    def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, control_plant,
+                 R_WE: RotationMatrix, initial: Memory):
+        super().__init__()
+        self._logic = ServoLogic(config, zoom_rate_mm_per_s)
+        self._plant = control_plant
+        self._plant_context = control_plant.CreateDefaultContext()
+        self._flange = control_plant.GetFrameByName("iiwa_link_ee")
+        self._q_limits = (control_plant.GetPositionLowerLimits(),
+                          control_plant.GetPositionUpperLimits())
+        self._R_WE = RotationMatrix(R_WE)
+        self._pseudo = self.DeclareAbstractInputPort("pseudo_image", AbstractValue.Make(object()))
+        self._obs = {c: self.DeclareAbstractInputPort(f"{c.split('_')[0]}_observation",
+                                                      AbstractValue.Make(object()))
+                     for c in CAMERAS}
+        self._iiwa = self.DeclareVectorInputPort("iiwa_state", 14)
+        self._memory = self.DeclareAbstractState(AbstractValue.Make(initial))
+        self.DeclareAbstractOutputPort(
+            "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose,
+            prerequisites_of_calc={self.abstract_state_ticket(self._memory)})
+        for c in CAMERAS:
+            self.DeclareVectorOutputPort(
+                f"{c}.pan_tilt_command", 2,
+                lambda context, out, c=c: out.SetFromVector(self._m(context).pan_tilt_command[c]),
+                prerequisites_of_calc={self.abstract_state_ticket(self._memory)})
+        self.DeclareVectorOutputPort(
+            "focal_length_command_mm", 1,
+            lambda context, out: out.SetAtIndex(0, self._m(context).focal_command_mm),
+            prerequisites_of_calc={self.abstract_state_ticket(self._memory)})
+        self.DeclareVectorOutputPort(
+            "capture_request", 1,
+            lambda context, out: out.SetAtIndex(0, float(self._m(context).look_id)),
+            prerequisites_of_calc={self.abstract_state_ticket(self._memory)})
+        self.DeclareStateOutputPort("memory", self._memory)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period_sec=config.tick_s, offset_sec=config.tick_s, update=self._tick)
+
+    def _m(self, context) -> Memory:
+        return context.get_abstract_state(int(self._memory)).get_value()
+
+    def set_memory(self, context, memory: Memory) -> None:
+        context.get_mutable_abstract_state(int(self._memory)).set_value(memory)
+
+    def _calc_pose(self, context, output):
+        output.set_value(RigidTransform(self._R_WE, self._m(context).p_WE_command))
+
+    def _tick(self, context, state):
+        memory = copy.deepcopy(self._m(context))
+        if memory.finished:
+            return
+        x = self._iiwa.Eval(context)
+        q, v = x[:7], x[7:]
+        self._plant.SetPositions(self._plant_context, q)
+        p_WE = self._flange.CalcPoseInWorld(self._plant_context).translation()
+        self._logic.tick(memory, context.get_time(), self._look(context), q, v, self._q_limits,
+                         p_WE)
+        state.get_mutable_abstract_state(int(self._memory)).set_value(memory)
+
+    def _look(self, context) -> Look | None:
+        observations = {c: self._obs[c].Eval(context) for c in CAMERAS}
+        times = [o.time_s for o in observations.values()]
+        if not all(np.isfinite(times)):
+            return None
+        pseudo = self._pseudo.Eval(context)
+        return Look(
+            time_s=min(times), u=pseudo.u if pseudo.valid else None, u_reason=pseudo.reason,
+            target_uv={c: o.target_uv if o.target.found else None
+                       for c, o in observations.items()},
+            target_reason={c: o.target.reason for c, o in observations.items()},
+            target_size_px=observations["left_camera"].target.size_px)
+

@@ -1,0 +1,267 @@
+"""One seeded trial: the paper's task from a randomised start, scored against
+ground truth. A trial is a pure function of (scenario, seed)."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import time
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsIntegrator,
+                                                  DifferentialInverseKinematicsParameters,
+                                                  InverseKinematics)
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.solvers import Solve
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventStatus
+
+from activeeye_drake.diagram import Rig, build_rig
+from activeeye_drake.ground_truth import frame_position_in_world
+from activeeye_drake.scenario import MountingImperfections, Scenario
+from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
+from activeeye_drake.servo import DONE, FAILED, Memory, new_memory
+from activeeye_drake.systems.supervisor import ServoSupervisor
+
+DIFF_IK_TIME_STEP_S = 0.01
+
+
+@dc.dataclass
+class Trial:
+    """The trial Diagram (the rig, differential IK, the supervisor) and handles."""
+
+    diagram: Diagram
+    rig: Rig
+    supervisor: ServoSupervisor
+    diff_ik: DifferentialInverseKinematicsIntegrator
+    control_plant: MultibodyPlant
+    scenario: Scenario
+
+
+@dc.dataclass(frozen=True)
+class TrialSetup:
+    """What a seed drew."""
+
+    X_W_target: RigidTransform
+    q0: np.ndarray
+    imperfections: MountingImperfections
+    p_W_reference_start: np.ndarray
+
+
+def build_trial(scenario: Scenario, meshcat: Meshcat | None = None) -> Trial:
+    """The rig with the servo closed around it; build once, randomise per trial."""
+    builder = DiagramBuilder()
+    rig = build_rig(scenario, meshcat=meshcat)
+    builder.AddNamedSystem("rig", rig.diagram)
+    control_plant = make_arm_control_plant()
+    flange = control_plant.GetFrameByName("iiwa_link_ee")
+    parameters = DifferentialInverseKinematicsParameters(control_plant.num_positions(),
+                                                         control_plant.num_velocities())
+    parameters.set_joint_position_limits((control_plant.GetPositionLowerLimits(),
+                                          control_plant.GetPositionUpperLimits()))
+    parameters.set_joint_velocity_limits((0.5 * control_plant.GetVelocityLowerLimits(),
+                                          0.5 * control_plant.GetVelocityUpperLimits()))
+    diff_ik = builder.AddNamedSystem("diff_ik", DifferentialInverseKinematicsIntegrator(
+        control_plant, control_plant.world_frame(), flange, DIFF_IK_TIME_STEP_S, parameters))
+    q0 = np.radians(scenario.iiwa.q0_deg)
+    memory = _initial_memory(scenario, rig, control_plant, q0)
+    supervisor = builder.AddNamedSystem("supervisor", ServoSupervisor(
+        scenario.servo, scenario.lens.zoom_rate_mm_per_s, control_plant,
+        _flange_pose(control_plant, q0).rotation(), memory))
+
+    d, s = rig.diagram, supervisor
+    builder.Connect(s.GetOutputPort("X_WE_desired"), diff_ik.GetInputPort("X_AE_desired"))
+    builder.Connect(diff_ik.GetOutputPort("joint_positions"),
+                    d.GetInputPort("iiwa.position_command"))
+    for camera in CAMERA_NAMES:
+        builder.Connect(s.GetOutputPort(f"{camera}.pan_tilt_command"),
+                        d.GetInputPort(f"{camera}.pan_tilt_command"))
+        builder.Connect(s.GetOutputPort("focal_length_command_mm"),
+                        d.GetInputPort(f"{camera}.focal_length_command_mm"))
+        builder.Connect(d.GetOutputPort(f"{camera}.observation"),
+                        s.GetInputPort(f"{camera.split('_')[0]}_observation"))
+    builder.Connect(s.GetOutputPort("capture_request"), d.GetInputPort("cameras.capture_request"))
+    builder.Connect(d.GetOutputPort("pseudo_image"), s.GetInputPort("pseudo_image"))
+    builder.Connect(d.GetOutputPort("iiwa.state"), s.GetInputPort("iiwa_state"))
+    diagram = builder.Build()
+    diagram.set_name("activeeye_trial")
+    return Trial(diagram=diagram, rig=rig, supervisor=supervisor, diff_ik=diff_ik,
+                 control_plant=control_plant, scenario=scenario)
+
+
+def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:
+    context = control_plant.CreateDefaultContext()
+    control_plant.SetPositions(context, q)
+    return control_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
+
+
+def _initial_memory(scenario: Scenario, rig: Rig, control_plant, q0) -> Memory:
+    plant_context = rig.plant.CreateDefaultContext()
+    pan_tilt = {c: rig.plant.GetPositions(plant_context, rig.models.pan_tilt[c])
+                for c in CAMERA_NAMES}
+    return new_memory(scenario.servo, _flange_pose(control_plant, q0).translation(), pan_tilt,
+                      scenario.lens.initial_focal_length_mm)
+
+
+def draw_setup(trial: Trial, seed: int) -> TrialSetup:
+    """The seed's random target pose, reference start (solved by IK) and head
+    imperfections: the one place a trial's randomness enters."""
+    scenario = trial.scenario
+    r = scenario.trial.randomization
+    rng = np.random.default_rng(seed)
+    nominal = scenario.target_disk_pose
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    tilt = np.radians(rng.uniform(0.0, r.target_tilt_range_deg))
+    R_turn = RotationMatrix(RollPitchYaw(np.radians(nominal.rpy_deg))) @ \
+        RotationMatrix(_axis_angle(axis, tilt))
+    X_W_target = RigidTransform(R_turn, np.array(nominal.xyz_m)
+                                + rng.uniform(-1, 1, 3) * r.target_position_range_m)
+    rig_plant = trial.rig.plant
+    context = rig_plant.CreateDefaultContext()
+    rig_plant.SetFreeBodyPose(context, rig_plant.GetBodyByName("target_disk"), X_W_target)
+    p_target_corner = rig_plant.GetFrameByName("target_corner").CalcPoseInWorld(
+        context).translation()
+    distance = rng.uniform(*r.reference_distance_m)
+    elevation = np.radians(rng.uniform(*r.reference_elevation_deg))
+    side = rng.choice([-1.0, 1.0])
+    p_start = p_target_corner + distance * np.array(
+        [0.0, side * np.cos(elevation), np.sin(elevation)])
+    imperfections = MountingImperfections(
+        cyclotorsion_deg=rng.uniform(-1, 1) * r.cyclotorsion_deg,
+        tilt_difference_deg=rng.uniform(-1, 1) * r.tilt_difference_deg,
+        vertical_offset_mm=rng.uniform(-1, 1) * r.vertical_offset_mm,
+        focal_mismatch=rng.uniform(-1, 1) * r.focal_mismatch)
+    q0 = _solve_reference_start(trial, p_start)
+    return TrialSetup(X_W_target=X_W_target, q0=q0, imperfections=imperfections,
+                      p_W_reference_start=p_start)
+
+
+def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+def _solve_reference_start(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray:
+    """Joint angles that put the reference corner at ``p_W_corner`` with the
+    reference disk facing the head (its frame aligned with the world)."""
+    rig_plant = trial.rig.plant
+    context = rig_plant.CreateDefaultContext()
+    X_E_corner = rig_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context).inverse() \
+        @ rig_plant.GetFrameByName("reference_corner").CalcPoseInWorld(context)
+    X_E_disk = rig_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context).inverse() \
+        @ rig_plant.GetFrameByName("reference_disk").CalcPoseInWorld(context)
+    plant = trial.control_plant
+    flange = plant.GetFrameByName("iiwa_link_ee")
+    ik = InverseKinematics(plant)
+    p = X_E_corner.translation()
+    ik.AddPositionConstraint(flange, p, plant.world_frame(), p_W_corner - 1e-6,
+                             p_W_corner + 1e-6)
+    ik.AddOrientationConstraint(plant.world_frame(), RotationMatrix(), flange,
+                                X_E_disk.rotation(), 1e-6)
+    q_nominal = np.radians(trial.scenario.iiwa.q0_deg)
+    ik.prog().AddQuadraticErrorCost(np.eye(7), q_nominal, ik.q())
+    ik.prog().SetInitialGuess(ik.q(), q_nominal)
+    result = Solve(ik.prog())
+    if not result.is_success():
+        raise RuntimeError(f"no arm pose puts the reference corner at {p_W_corner}")
+    return result.GetSolution(ik.q())
+
+
+def set_up_context(trial: Trial, context: Context, setup: TrialSetup) -> None:
+    """Writes a drawn set-up into a trial context."""
+    rig = trial.rig
+    plant = rig.plant
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("target_disk"), setup.X_W_target)
+    plant.SetPositions(plant_context, rig.models.iiwa, setup.q0)
+    trial.diff_ik.SetPositions(trial.diff_ik.GetMyMutableContextFromRoot(context), setup.q0)
+    X_T_shift, X_C_turn = imperfection_transform(setup.imperfections)
+    right = rig.cameras["right_camera"]
+    right_context = right.GetMyMutableContextFromRoot(context)
+    X_TC = plant.GetFrameByName("camera_optical", rig.models.pan_tilt["right_camera"]) \
+        .GetFixedPoseInBodyFrame()
+    right.SetMountPose(right_context, X_T_shift @ X_TC @ X_C_turn)
+    rig.lenses["right_camera"].SetFocalScale(
+        rig.lenses["right_camera"].GetMyMutableContextFromRoot(context),
+        1.0 + setup.imperfections.focal_mismatch)
+    memory = _initial_memory(trial.scenario, rig, trial.control_plant, setup.q0)
+    trial.supervisor.set_memory(trial.supervisor.GetMyMutableContextFromRoot(context), memory)
+
+
+def supervisor_memory(trial: Trial, context: Context) -> Memory:
+    return trial.supervisor.GetOutputPort("memory").Eval(
+        trial.supervisor.GetMyContextFromRoot(context))
+
+
+def run_trial(trial: Trial, seed: int, simulator: Simulator | None = None,
+              on_context=None) -> dict:
+    """Runs one seeded trial to its end and returns its record (JSON-ready).
+
+    ``on_context(trial, context)``, if given, may alter the context after the
+    set-up (tests use it to make failures happen)."""
+    wall_start = time.perf_counter()
+    scenario = trial.scenario
+    setup = draw_setup(trial, seed)
+    context = trial.diagram.CreateDefaultContext()
+    set_up_context(trial, context, setup)
+    if on_context is not None:
+        on_context(trial, context)
+    simulator = Simulator(trial.diagram, context)
+    left_frames = {}
+
+    def monitor(root_context):
+        frame = trial.rig.camera_frame(root_context, "left_camera")
+        if frame.captured and frame.time_s not in left_frames:
+            left_frames[frame.time_s] = frame.truth.focal_length_mm
+        if supervisor_memory(trial, root_context).finished:
+            return EventStatus.ReachedTermination(trial.supervisor, "trial ended")
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    simulator.Initialize()
+    simulator.AdvanceTo(scenario.trial.max_sim_time_s)
+    memory = supervisor_memory(trial, context)
+    return trial_record(trial, context, seed, setup, memory, left_frames,
+                        time.perf_counter() - wall_start)
+
+
+def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, memory: Memory,
+                 left_focal_by_frame_time: dict, wall_time_s: float) -> dict:
+    rig = trial.rig
+    p_ref = frame_position_in_world(rig, context, "reference_corner")
+    p_tgt = frame_position_in_world(rig, context, "target_corner")
+    plant_context = rig.plant.GetMyContextFromRoot(context)
+    X_T = rig.plant.GetFreeBodyPose(plant_context, rig.plant.GetBodyByName("target_disk"))
+    if memory.stage == DONE:
+        converged, reason = True, ""
+    elif memory.stage == FAILED:
+        converged, reason = False, memory.reason
+    else:
+        converged, reason = False, f"timeout: trial still in stage {memory.stage}"
+    zooms = []
+    for z in memory.zooms:
+        before = left_focal_by_frame_time.get(z.get("start_s"))
+        after = left_focal_by_frame_time.get(z.get("end_s"))
+        zooms.append(dict(from_mm=z["from_mm"], to_mm=z["to_mm"],
+                          k_measured=z.get("k_measured"),
+                          k_true=(after / before) if before and after else None))
+    stage_times = {}
+    log = memory.stage_log + [("end", context.get_time())]
+    for (stage, start), (_, end) in zip(log[:-1], log[1:]):
+        stage_times[stage] = stage_times.get(stage, 0.0) + end - start
+    servo = trial.scenario.servo
+    return dict(
+        seed=seed, focal_mm=servo.final_focal_length_mm, fixate=servo.fixate,
+        converged=converged, reason=reason, iterations=memory.iterations,
+        looks=memory.looks, sim_time_s=context.get_time(), wall_time_s=wall_time_s,
+        error_mm=((p_ref - p_tgt) * 1000.0).tolist(),
+        q_iiwa=rig.plant.GetPositions(plant_context, rig.models.iiwa).tolist(),
+        X_W_target=dict(xyz=X_T.translation().tolist(),
+                        rpy=RollPitchYaw(X_T.rotation()).vector().tolist()),
+        p_W_reference_corner=p_ref.tolist(), p_W_target_corner=p_tgt.tolist(),
+        k_measured=[z["k_measured"] for z in zooms], k_true=[z["k_true"] for z in zooms],
+        jacobian_condition=memory.jacobian_condition,
+        stage_time_s=stage_times,
+        imperfections=dc.asdict(setup.imperfections))
