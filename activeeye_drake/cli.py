@@ -72,6 +72,82 @@ def _view(args: argparse.Namespace) -> int:
         return 0
 
 
+FOCAL_CHOICES_MM = (25, 35, 45)
+
+
+def _trial(args: argparse.Namespace) -> int:
+    import json
+
+    from activeeye_drake.trial import build_trial, run_trial
+
+    overrides = [args.scenario_text]
+    if args.focal is not None:
+        if args.focal not in FOCAL_CHOICES_MM:
+            raise ScenarioError(f"--focal {args.focal}: the paper's final focal lengths are "
+                                f"{', '.join(map(str, FOCAL_CHOICES_MM))} mm")
+        overrides.append(f"{{servo: {{final_focal_length_mm: {args.focal}}}}}")
+    if args.fixate:
+        overrides.append("{servo: {fixate: true}}")
+    scenario = load_scenario(args.scenario, overrides[0])
+    for text in overrides[1:]:
+        scenario = _apply(scenario, text)
+    meshcat = None
+    if args.meshcat or args.record:
+        from pydrake.geometry import StartMeshcat
+        meshcat = StartMeshcat()
+        print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    trial = build_trial(scenario, meshcat=meshcat)
+    visualizer = trial.rig.meshcat_visualizer
+    if args.record:
+        visualizer.StartRecording()
+    record = run_trial(trial, args.seed)
+    if args.record:
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
+        args.record.parent.mkdir(parents=True, exist_ok=True)
+        args.record.write_text(meshcat.StaticHtml())
+    print(trial_summary(record))
+    if args.record:
+        print(f"wrote {args.record}")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(record, indent=1) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _apply(scenario, text: str):
+    from pydrake.common.yaml import yaml_load_typed
+
+    from activeeye_drake.scenario import Scenario, validate_scenario
+    scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
+    validate_scenario(scenario)
+    return scenario
+
+
+def trial_summary(record: dict) -> str:
+    """One screen about a trial."""
+    from activeeye_drake.paper import one_pixel_error_mm
+    bound = one_pixel_error_mm(record["focal_mm"])
+    e = record["error_mm"]
+    lines = [
+        f"trial seed {record['seed']}: final focal length {record['focal_mm']:g} mm, "
+        f"{'fixating' if record['fixate'] else 'static'} head",
+        f"  {'converged' if record['converged'] else 'FAILED: ' + record['reason']} after "
+        f"{record['iterations']} servo steps, {record['looks']} looks, "
+        f"{record['sim_time_s']:.2f} s simulated, {record['wall_time_s']:.1f} s wall",
+        f"  error (reference - target corner), mm:  X {e[0]:+.3f}  Y {e[1]:+.3f}  Z {e[2]:+.3f}",
+        f"  one-pixel error at this focal length:   X {bound[0]:.3f}  Y {bound[1]:.3f}  "
+        f"Z {bound[2]:.3f}  (depth, lateral, vertical)",
+        f"  zoom factors k measured / true: "
+        + (", ".join(f"{m:.4f} / {t:.4f}" for m, t in zip(record["k_measured"], record["k_true"]))
+           or "no zoom"),
+        f"  Jacobian condition number {record['jacobian_condition']:.2f}",
+        "  stage times, s: " + ", ".join(f"{k} {v:.2f}" for k, v in record["stage_time_s"].items()),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="activeeye",
@@ -87,12 +163,31 @@ def main(argv: list[str] | None = None) -> int:
     view.add_argument("--images", type=Path, default=None, metavar="DIR",
                       help="write the two cameras' last images as PNG here")
     view.set_defaults(run=_view)
+    trial = commands.add_parser(
+        "trial", help="run one seeded trial of the paper's task and score it")
+    _add_scenario_arguments(trial)
+    trial.add_argument("--seed", type=int, default=0, help="the trial's seed (default 0)")
+    trial.add_argument("--focal", type=int, default=None, metavar="25|35|45",
+                       help="final focal length, mm (default: the scenario's)")
+    trial.add_argument("--fixate", action="store_true",
+                       help="fixate the target with the pan-tilt units after zooming")
+    trial.add_argument("--json", type=Path, default=None, metavar="FILE",
+                       help="write the trial's record as JSON")
+    trial.add_argument("--meshcat", action="store_true", help="show the trial in Meshcat")
+    trial.add_argument("--record", type=Path, default=None, metavar="FILE.html",
+                       help="write a self-contained Meshcat replay of the trial")
+    trial.set_defaults(run=_trial)
     args = parser.parse_args(argv)
     try:
         return args.run(args)
     except ScenarioError as e:
         print(f"activeeye: error: {e}", file=sys.stderr)
         return 2
+    except RuntimeError as e:
+        if "were unknown to the schema" in str(e) or "yaml" in str(e).lower():
+            print(f"activeeye: error: {str(e).splitlines()[0]}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":

@@ -43,14 +43,18 @@ class SensorConfig:
     # Side of one square pixel, mm.
     pixel_pitch_mm: float = 0.010
     # Each pixel integrates light over its area: the renderer point-samples a
-    # picture this many times finer on each axis and the sensor averages it down.
-    oversampling: int = 3
+    # picture this many times finer on each axis and the sensor averages it
+    # down. Full frames serve detection and the disks' apparent sizes, for
+    # which point sampling suffices (measured: see README); the windows around
+    # tracked corners, where sub-pixel accuracy is needed, use the next factor.
+    oversampling: int = 1
     # Windows of the image that a tracker asks for (around the corners it
     # follows) are integrated this many times finer per axis, at a fraction of
     # the cost of oversampling the whole frame.
     window_oversampling: int = 6
-    # Time between frames, s (the camera renders once per period, nowhere else).
-    frame_period_s: float = 0.1
+    # Time between frames, s: the camera renders once per period (and, when
+    # its capture_request input is connected, only if a new look was asked for).
+    frame_period_s: float = 0.02
     # Depth range the renderer draws, m; near clips the camera's own lens.
     near_clip_m: float = 0.1
     far_clip_m: float = 10.0

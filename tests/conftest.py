@@ -10,6 +10,9 @@ from activeeye_drake.scenario import load_scenario  # noqa: E402
 
 @pytest.fixture(scope="module")
 def rig():
-    """The default rig (sims/default.yaml), built once per test module."""
+    """The default rig (sims/default.yaml), built once per test module, its
+    cameras capturing every 0.1 s (they render at every frame when nothing
+    asks for looks)."""
     from activeeye_drake.resources import scenario_path
-    return build_rig(load_scenario(scenario_path("default.yaml")))
+    return build_rig(load_scenario(scenario_path("default.yaml"),
+                                   "{sensor: {frame_period_s: 0.1}}"))

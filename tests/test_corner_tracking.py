@@ -87,7 +87,7 @@ def test_disk_too_small_is_refused(fast_rig):
 
 
 def test_systems_in_the_diagram_match_ground_truth():
-    rig = build_rig(load_scenario(scenario_text="{sensor: {oversampling: 1}}"))
+    rig = build_rig(load_scenario(scenario_text="{sensor: {frame_period_s: 0.1}}"))
     context = rig.diagram.CreateDefaultContext()
     rig.hold_commands(context)
     Simulator(rig.diagram, context).AdvanceTo(0.35)
