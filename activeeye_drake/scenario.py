@@ -83,12 +83,12 @@ class HeadConfig:
     """The active stereo head: a mount with two pan-tilt units and cameras."""
 
     # Top centre of the head's mounting bar in the world (robot base) frame, m.
-    position_W_m: list[float] = dc.field(default_factory=lambda: [2.6, 0.0, 0.75])
+    position_W_m: list[float] = dc.field(default_factory=lambda: [2.75, 0.0, 0.75])
     # Distance between the two pan axes, along world Y, m.
     baseline_m: float = 0.94
     # Both cameras start turned towards this world point, m.
     initial_aim_point_W_m: list[float] = dc.field(
-        default_factory=lambda: [0.6, 0.06, 0.40])
+        default_factory=lambda: [0.75, 0.06, 0.40])
     # PD gains of the pan-tilt motors (position servo in the plant).
     kp_Nm_per_rad: float = 20.0
     kd_Nms_per_rad: float = 1.0
@@ -102,7 +102,7 @@ class IiwaConfig:
 
     # Initial (and default commanded) joint angles, degrees.
     q0_deg: list[float] = dc.field(
-        default_factory=lambda: [14.75, 12.46, 6.01, -106.97, 37.08, -35.73, -32.92])
+        default_factory=lambda: [12.1, 30.19, 4.17, -81.76, 36.31, -27.18, -35.35])
     # Joint stiffness and damping of the position servo (plant PD, with exact
     # gravity compensation on top).
     kp_Nm_per_rad: list[float] = dc.field(
@@ -242,7 +242,7 @@ class Scenario:
     trial: TrialConfig = dc.field(default_factory=TrialConfig)
     # Pose of the target disk's centre frame (+x out of its face).
     target_disk_pose: PoseConfig = dc.field(
-        default_factory=lambda: PoseConfig(xyz_m=[0.6, 0.0, 0.42]))
+        default_factory=lambda: PoseConfig(xyz_m=[0.75, 0.0, 0.42]))
 
 
 def load_scenario(filename: "str | Path | None" = None,

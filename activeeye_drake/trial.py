@@ -25,6 +25,9 @@ from activeeye_drake.servo import DONE, FAILED, Memory, new_memory
 from activeeye_drake.systems.supervisor import ServoSupervisor
 
 DIFF_IK_TIME_STEP_S = 0.01
+# The differential IK keeps the joints this far inside their limits, and a
+# trial's start is solved this far inside them, degrees.
+JOINT_MARGIN_DEG = 8.0
 
 
 @dc.dataclass
@@ -58,8 +61,9 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None) -> Trial:
     flange = control_plant.GetFrameByName("iiwa_link_ee")
     parameters = DifferentialInverseKinematicsParameters(control_plant.num_positions(),
                                                          control_plant.num_velocities())
-    parameters.set_joint_position_limits((control_plant.GetPositionLowerLimits(),
-                                          control_plant.GetPositionUpperLimits()))
+    margin = np.radians(JOINT_MARGIN_DEG)
+    parameters.set_joint_position_limits((control_plant.GetPositionLowerLimits() + margin,
+                                          control_plant.GetPositionUpperLimits() - margin))
     parameters.set_joint_velocity_limits((0.5 * control_plant.GetVelocityLowerLimits(),
                                           0.5 * control_plant.GetVelocityUpperLimits()))
     diff_ik = builder.AddNamedSystem("diff_ik", DifferentialInverseKinematicsIntegrator(
@@ -161,6 +165,10 @@ def _solve_reference_start(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray:
     ik.AddOrientationConstraint(plant.world_frame(), RotationMatrix(), flange,
                                 X_E_disk.rotation(), 1e-6)
     q_nominal = np.radians(trial.scenario.iiwa.q0_deg)
+    # Start well inside the joint limits, with room to servo.
+    margin = np.radians(JOINT_MARGIN_DEG)
+    ik.prog().AddBoundingBoxConstraint(plant.GetPositionLowerLimits() + margin,
+                                       plant.GetPositionUpperLimits() - margin, ik.q())
     ik.prog().AddQuadraticErrorCost(np.eye(7), q_nominal, ik.q())
     ik.prog().SetInitialGuess(ik.q(), q_nominal)
     result = Solve(ik.prog())
@@ -195,12 +203,13 @@ def supervisor_memory(trial: Trial, context: Context) -> Memory:
         trial.supervisor.GetMyContextFromRoot(context))
 
 
-def run_trial(trial: Trial, seed: int, simulator: Simulator | None = None,
-              on_context=None) -> dict:
+def run_trial(trial: Trial, seed: int, on_context=None, during=None) -> dict:
     """Runs one seeded trial to its end and returns its record (JSON-ready).
 
     ``on_context(trial, context)``, if given, may alter the context after the
-    set-up (tests use it to make failures happen)."""
+    set-up, and ``during(trial, context)`` is called every 0.1 s of simulated
+    time, between simulator advances, and may alter the context then (tests
+    use them to make failures happen)."""
     wall_start = time.perf_counter()
     scenario = trial.scenario
     setup = draw_setup(trial, seed)
@@ -221,7 +230,13 @@ def run_trial(trial: Trial, seed: int, simulator: Simulator | None = None,
 
     simulator.set_monitor(monitor)
     simulator.Initialize()
-    simulator.AdvanceTo(scenario.trial.max_sim_time_s)
+    end = scenario.trial.max_sim_time_s
+    if during is None:
+        simulator.AdvanceTo(end)
+    else:
+        while context.get_time() < end and not supervisor_memory(trial, context).finished:
+            simulator.AdvanceTo(min(end, context.get_time() + 0.1))
+            during(trial, context)
     memory = supervisor_memory(trial, context)
     return trial_record(trial, context, seed, setup, memory, left_frames,
                         time.perf_counter() - wall_start)

@@ -4,9 +4,9 @@
 random_seed: 0
 simulation_duration_s: 2.0
 head:
-  position_W_m: [2.6, 0.0, 0.75]
+  position_W_m: [2.75, 0.0, 0.75]
   baseline_m: 0.94
-  initial_aim_point_W_m: [0.6, 0.06, 0.40]
+  initial_aim_point_W_m: [0.75, 0.06, 0.40]
 lens:
   initial_focal_length_mm: 25.0
 sensor:
@@ -14,9 +14,9 @@ sensor:
   height_px: 480
   pixel_pitch_mm: 0.010
 target_disk_pose:
-  xyz_m: [0.6, 0.0, 0.42]
+  xyz_m: [0.75, 0.0, 0.42]
   rpy_deg: [0.0, 0.0, 0.0]
 iiwa:
   # Holds the reference disk facing the head, its bottom-left corner 60 mm to
   # the right of and 60 mm above the target's top-right corner (found by IK).
-  q0_deg: [14.75, 12.46, 6.01, -106.97, 37.08, -35.73, -32.92]
+  q0_deg: [12.1, 30.19, 4.17, -81.76, 36.31, -27.18, -35.35]

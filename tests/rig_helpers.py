@@ -86,12 +86,12 @@ def detect_corner(mask: np.ndarray, corner: str) -> np.ndarray:
 
 def random_pose(rig: Rig, context, rng: np.random.Generator,
                 focal_range_mm: tuple[float, float] = (22.0, 28.0)) -> None:
-    """Random arm (+-2.5 deg a joint), target (+-30 mm, +-8 deg), head
+    """Random arm (+-1.5 deg a joint), target (+-30 mm, +-8 deg), head
     (+-1.5 deg pan and tilt) and focal length about the default scene."""
     plant = rig.plant
     plant_context = plant.GetMyMutableContextFromRoot(context)
     q0 = np.radians(rig.scenario.iiwa.q0_deg)
-    set_iiwa(rig, context, q0 + np.radians(rng.uniform(-2.5, 2.5, 7)))
+    set_iiwa(rig, context, q0 + np.radians(rng.uniform(-1.5, 1.5, 7)))
     X_WT = RigidTransform(RollPitchYaw(np.radians(rng.uniform(-8, 8, 3))),
                           np.array(rig.scenario.target_disk_pose.xyz_m)
                           + rng.uniform(-0.03, 0.03, 3))

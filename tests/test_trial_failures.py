@@ -1,0 +1,117 @@
+"""Every failure reason, made to happen; and a stale Jacobian recovered from."""
+
+import copy
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+
+from activeeye_drake.scenario import load_scenario
+from activeeye_drake.servo import (ILL_CONDITIONED, JOINT_LIMIT, LOST_TRACK, NO_PROGRESS,
+                                   OUT_OF_REACH, OUT_OF_VIEW, TIMEOUT)
+from activeeye_drake.trial import build_trial, run_trial, supervisor_memory
+
+
+def trial_for(text: str = "{}"):
+    return build_trial(load_scenario(scenario_text=text))
+
+
+@pytest.fixture(scope="module")
+def trial():
+    return trial_for()
+
+
+def move_target(trial, context, shift):
+    plant = trial.rig.plant
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    body = plant.GetBodyByName("target_disk")
+    X = plant.GetFreeBodyPose(plant_context, body)
+    plant.SetFreeBodyPose(plant_context, body,
+                          RigidTransform(X.rotation(), X.translation() + shift))
+
+
+def test_hidden_target_is_out_of_view(trial):
+    record = run_trial(trial, 0, on_context=lambda t, c: move_target(t, c, [0, 0, -3.0]))
+    assert not record["converged"]
+    assert record["reason"].startswith(OUT_OF_VIEW)
+
+
+def test_target_beyond_the_arm_is_out_of_reach(trial):
+    # 0.3 m nearer the robot's base, still in view: the disk held facing the
+    # head cannot get there (the elbow would pass its limit), so the arm stops
+    # short of its command.
+    record = run_trial(trial, 0, on_context=lambda t, c: move_target(t, c, [-0.3, 0, 0]))
+    assert not record["converged"]
+    assert record["reason"] == OUT_OF_REACH
+
+
+def test_frozen_tracker_is_lost_track(trial):
+    def freeze(trial, context):
+        tracker = trial.rig.trackers["left_camera"]
+        if supervisor_memory(trial, context).stage == "approach":
+            tracker.Freeze(tracker.GetMyMutableContextFromRoot(context))
+
+    record = run_trial(trial, 0, during=freeze)
+    assert not record["converged"]
+    assert record["reason"].startswith(LOST_TRACK)
+
+
+def test_head_turned_behind_the_estimators_back_is_recovered(trial):
+    # Mid-approach the right camera is turned by 1 degree of pan without the
+    # supervisor knowing: its Jacobian no longer fits. By design the servo
+    # learns from its own steps (Broyden) and re-probes when it stops making
+    # progress; the trial must still end inside the one-pixel bound.
+    turned = []
+
+    def turn(trial, context):
+        memory = supervisor_memory(trial, context)
+        if not turned and memory.stage == "approach" and memory.iterations >= 2:
+            memory = copy.deepcopy(memory)
+            memory.pan_tilt_command["right_camera"] = (
+                memory.pan_tilt_command["right_camera"] + np.radians([1.0, 0.0]))
+            trial.supervisor.set_memory(trial.supervisor.GetMyMutableContextFromRoot(context),
+                                        memory)
+            turned.append(context.get_time())
+
+    record = run_trial(trial, 0, during=turn)
+    assert turned
+    assert record["converged"], record["reason"]
+    assert np.all(np.abs(record["error_mm"]) <= [1.79, 0.82, 0.82])
+
+
+def test_arm_at_a_joint_limit_is_reported():
+    trial = trial_for()
+
+    def near_limit(trial, context):
+        q = trial.rig.plant.GetPositions(trial.rig.plant.GetMyContextFromRoot(context),
+                                         trial.rig.models.iiwa).copy()
+        q[6] = np.radians(174.6)  # joint 7's limit is 175 degrees
+        plant_context = trial.rig.plant.GetMyMutableContextFromRoot(context)
+        trial.rig.plant.SetPositions(plant_context, trial.rig.models.iiwa, q)
+        trial.diff_ik.SetPositions(trial.diff_ik.GetMyMutableContextFromRoot(context), q)
+        memory = copy.deepcopy(supervisor_memory(trial, context))
+        trial.control_plant.SetPositions(ctx := trial.control_plant.CreateDefaultContext(), q)
+        memory.p_WE_command = trial.control_plant.GetFrameByName(
+            "iiwa_link_ee").CalcPoseInWorld(ctx).translation()
+        trial.supervisor.set_memory(trial.supervisor.GetMyMutableContextFromRoot(context),
+                                    memory)
+
+    record = run_trial(trial, 0, on_context=near_limit)
+    assert record["reason"] == JOINT_LIMIT
+
+
+def test_cameras_too_close_to_see_depth_give_an_ill_conditioned_jacobian():
+    # A 5 mm baseline leaves the rsd row ~200 times weaker than the image rows.
+    record = run_trial(trial_for("{head: {baseline_m: 0.005}}"), 0)
+    assert record["reason"].startswith(ILL_CONDITIONED)
+
+
+def test_a_servo_that_barely_moves_reports_no_progress():
+    record = run_trial(trial_for("{servo: {gain: 0.01}}"), 0)
+    assert record["reason"] == NO_PROGRESS
+
+
+def test_every_stage_has_a_time_out():
+    record = run_trial(trial_for("{servo: {stage_timeout_s: 0.3}}"), 0)
+    assert record["reason"].startswith(TIMEOUT)
+    assert "stage search" in record["reason"]
