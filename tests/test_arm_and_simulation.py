@@ -60,3 +60,20 @@ def test_lens_zooms_at_its_rate(rig):
     simulator.AdvanceTo(2.0)
     focal = rig.lenses["right_camera"].GetOutputPort("focal_length_mm").Eval(lens_context)[0]
     assert focal == pytest.approx(mismatch * 45.0, rel=1e-12)
+
+
+def test_cameras_capture_only_when_a_look_is_requested(rig):
+    context = rig.diagram.CreateDefaultContext()
+    rig.hold_commands(context)
+    request = rig.diagram.GetInputPort("cameras.capture_request")
+    request.FixValue(context, [0.0])
+    simulator = Simulator(rig.diagram, context)
+    simulator.AdvanceTo(0.45)
+    first = rig.camera_frame(context, "left_camera")
+    assert first.time_s == 0.0 and first.request == 0.0  # one capture, at the start
+    request.FixValue(context, [1.0])
+    simulator.AdvanceTo(0.75)
+    second = rig.camera_frame(context, "right_camera")
+    period = rig.scenario.sensor.frame_period_s
+    assert second.request == 1.0
+    assert 0.45 <= second.time_s <= 0.45 + period + 1e-9

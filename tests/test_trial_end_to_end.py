@@ -1,0 +1,68 @@
+"""Seeded end-to-end trials: the paper's task, scored against ground truth."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.scenario import load_scenario
+from activeeye_drake.trial import build_trial, run_trial
+
+
+def test_one_pixel_bound_is_the_papers_geometry():
+    # Baseline 940 mm, depth 2050 mm, 10 um pixels, 25 mm: a pixel spans
+    # 2050 * 0.01 / 25 = 0.82 mm across, and 2050^2 * 0.01 / (25 * 940) mm deep.
+    np.testing.assert_allclose(one_pixel_error_mm(25.0), [1.7883, 0.82, 0.82], atol=1e-4)
+    np.testing.assert_allclose(one_pixel_error_mm(45.0), one_pixel_error_mm(25.0) * 25 / 45)
+
+
+@pytest.mark.parametrize("focal, fixate, seed", [(25, False, 3), (45, True, 4)])
+def test_trial_converges_inside_the_one_pixel_bound(focal, fixate, seed):
+    trial = build_trial(load_scenario(scenario_text=(
+        f"{{servo: {{final_focal_length_mm: {focal}, fixate: {str(fixate).lower()}}}}}")))
+    record = run_trial(trial, seed)
+    assert record["converged"], record["reason"]
+    # The score is the ground truth: the corners' world positions.
+    error = np.array(record["p_W_reference_corner"]) - np.array(record["p_W_target_corner"])
+    np.testing.assert_allclose(record["error_mm"], 1000 * error)
+    assert np.all(np.abs(record["error_mm"]) <= one_pixel_error_mm(focal))
+    # Zooming, k measured from the images within 1 % of the lens's true ratio.
+    assert len(record["k_measured"]) == (0 if focal == 25 else 2)
+    for measured, true in zip(record["k_measured"], record["k_true"]):
+        assert measured == pytest.approx(true, rel=0.01)
+    if fixate:
+        assert record["stage_time_s"]["fixate"] > 0
+
+
+def test_a_trial_is_a_pure_function_of_scenario_and_seed(tmp_path):
+    runs = []
+    for _ in range(2):
+        out = tmp_path / f"trial_{len(runs)}.json"
+        result = subprocess.run(
+            [sys.executable, "-m", "activeeye_drake.cli", "trial", "--seed", "7", "--json",
+             str(out)], capture_output=True, text=True, timeout=600)
+        assert result.returncode == 0, result.stderr
+        assert "error (reference - target corner)" in result.stdout
+        runs.append(json.loads(out.read_text()))
+    for key in ("error_mm", "q_iiwa", "X_W_target", "iterations", "reason", "converged",
+                "p_W_reference_corner", "sim_time_s"):
+        assert runs[0][key] == runs[1][key], key
+    for key in ("seed", "focal_mm", "fixate", "wall_time_s", "k_measured", "k_true",
+                "jacobian_condition", "stage_time_s"):
+        assert key in runs[0]
+
+
+@pytest.mark.parametrize("args, named", [
+    (["--focal", "30"], "--focal 30"),
+    (["--scenario", "missing.yaml"], "missing.yaml"),
+    (["--scenario_text", "{servo: {zoom_speed: 1}}"], "zoom_speed"),
+])
+def test_bad_trial_command_line_exits_2(args, named):
+    result = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "trial", *args],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    lines = [l for l in result.stderr.splitlines() if l.startswith("activeeye:")]
+    assert len(lines) == 1 and named in lines[0] and "Traceback" not in result.stderr
