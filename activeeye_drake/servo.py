@@ -4,7 +4,9 @@ Look-and-move: the supervisor commands a move (arm, pan-tilt or zoom), waits
 until the arm has settled (and the zoom has run), asks the cameras for one
 stereo pair, and acts on the pseudo-image measured in it. Stages:
 
-    search -> probe -> approach <-> zoom -> [fixate -> probe] -> refine -> final -> done
+    search -> probe -> approach <-> zoom -> [fixate] -> probe -> refine -> final -> done
+
+(the second probe learns J near the target, where the linear model holds).
 
 Every stage has a time-out and every failure ends the trial with a named
 reason. Only image measurements, the robot's own joint sensing and its own
@@ -81,6 +83,9 @@ class Memory:
     errors_px: list = dc.field(default_factory=list)
     reprobed: bool = False
     fixated: bool = False
+    # A probe taken near the target (after fixation, or before refining):
+    # far from the target the linear model is only qualitative (section 2.2).
+    local_probe: bool = False
     size_before_px: float = float("nan")
     # Records for the trial's report.
     iterations: int = 0
@@ -207,7 +212,7 @@ class ServoLogic:
             return self._fail(m, t, f"{ILL_CONDITIONED} (condition {m.jacobian_condition:.0f})")
         m.J = J
         m.errors_px = []
-        self._enter(m, t, "refine" if m.fixated else "approach", look,
+        self._enter(m, t, "refine" if m.local_probe else "approach", look,
                     then=lambda: self._servo(m, t, look))
 
     def _on_approach(self, m: Memory, t: float, look: Look) -> None:
@@ -255,10 +260,12 @@ class ServoLogic:
         if m.stage == "approach" and size < self.c.zoom_trigger_px:
             if m.zoom_plan_mm:
                 return self._zoom(m, t, look)
+            m.local_probe = True
             if self.c.fixate and not m.fixated:
+                # Fixate, then learn J afresh for the turned head, near the target.
                 return self._enter(m, t, "fixate", look, then=lambda: self._on_fixate(m, t, look))
-            m.stage = "refine"
-            m.stage_log.append(("refine", t))
+            # Learn J afresh near the target before refining.
+            return self._enter(m, t, "probe", look, then=lambda: self._on_probe(m, t, look))
         if m.stage == "refine" and size < self.c.converged_px:
             # Visual feedback off: one last move, offset removed.
             m.stage, m.stage_started_s = "final", t
