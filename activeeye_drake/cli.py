@@ -19,9 +19,17 @@ def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
                              "'{lens: {initial_focal_length_mm: 35}}'")
 
 
+def _start_meshcat():
+    """Meshcat, looking at the workspace from behind the head's left side."""
+    from pydrake.geometry import StartMeshcat
+    meshcat = StartMeshcat()
+    meshcat.SetCameraPose(camera_in_world=[2.3, -1.6, 1.3], target_in_world=[0.7, 0.0, 0.45])
+    print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    return meshcat
+
+
 def _view(args: argparse.Namespace) -> int:
     import numpy as np
-    from pydrake.geometry import StartMeshcat
     from pydrake.systems.analysis import Simulator
 
     from activeeye_drake.diagram import build_rig
@@ -31,8 +39,7 @@ def _view(args: argparse.Namespace) -> int:
     duration = scenario.simulation_duration_s if args.duration is None else args.duration
     if duration < 0:
         raise ScenarioError(f"--duration = {duration} must be >= 0")
-    meshcat = StartMeshcat()
-    print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    meshcat = _start_meshcat()
     rig = build_rig(scenario, meshcat=meshcat)
     context = rig.diagram.CreateDefaultContext()
     rig.hold_commands(context)
@@ -93,9 +100,7 @@ def _trial(args: argparse.Namespace) -> int:
         scenario = _apply(scenario, text)
     meshcat = None
     if args.meshcat or args.record:
-        from pydrake.geometry import StartMeshcat
-        meshcat = StartMeshcat()
-        print(f"Meshcat: {meshcat.web_url()}", flush=True)
+        meshcat = _start_meshcat()
     trial = build_trial(scenario, meshcat=meshcat)
     visualizer = trial.rig.meshcat_visualizer
     if args.record:

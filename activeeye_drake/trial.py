@@ -278,5 +278,7 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         p_W_reference_corner=p_ref.tolist(), p_W_target_corner=p_tgt.tolist(),
         k_measured=[z["k_measured"] for z in zooms], k_true=[z["k_true"] for z in zooms],
         jacobian_condition=memory.jacobian_condition,
+        # The pseudo-image seen after the final move (feedback was off), px.
+        final_u=None if memory.final_u is None else memory.final_u.tolist(),
         stage_time_s=stage_times,
         imperfections=dc.asdict(setup.imperfections))
