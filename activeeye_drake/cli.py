@@ -49,18 +49,9 @@ def _view(args: argparse.Namespace) -> int:
         rig.meshcat_visualizer.StartRecording()
     simulator.AdvanceTo(duration)
     if args.images is not None:
-        import cv2
-        args.images.mkdir(parents=True, exist_ok=True)
-        from activeeye_drake.overlay import draw_tracking
-        for name in CAMERA_NAMES:
-            frame = rig.camera_frame(context, name)
-            path = args.images / f"{name}.png"
-            cv2.imwrite(str(path), np.ascontiguousarray(frame.rgb[:, :, ::-1]))
-            observation = rig.diagram.GetOutputPort(f"{name}.observation").Eval(context)
-            tracked = draw_tracking(frame.rgb, observation, frame.windows)
-            cv2.imwrite(str(args.images / f"{name}_tracked.png"), tracked[:, :, ::-1])
-            print(f"wrote {path} and its _tracked overlay (t = {frame.time_s:.3f} s; "
-                  f"tracked at t = {observation.time_s:.3f} s)")
+        from activeeye_drake.overlay import write_camera_images
+        for path in write_camera_images(rig, context, args.images):
+            print(f"wrote {path}")
         pseudo = rig.diagram.GetOutputPort("pseudo_image").Eval(context)
         print("pseudo-image u = [u_t - u_f, v_t - v_f, rsd] = "
               + (np.array2string(pseudo.u, precision=2) if pseudo.valid else pseudo.reason))
@@ -105,13 +96,15 @@ def _trial(args: argparse.Namespace) -> int:
     visualizer = trial.rig.meshcat_visualizer
     if args.record:
         visualizer.StartRecording()
-    record = run_trial(trial, args.seed)
+    record = run_trial(trial, args.seed, images_dir=args.images)
     if args.record:
         visualizer.StopRecording()
         visualizer.PublishRecording()
         args.record.parent.mkdir(parents=True, exist_ok=True)
         args.record.write_text(meshcat.StaticHtml())
     print(trial_summary(record))
+    if args.images:
+        print(f"wrote the last frames to {args.images}/")
     if args.record:
         print(f"wrote {args.record}")
     if args.json:
@@ -179,6 +172,8 @@ def main(argv: list[str] | None = None) -> int:
     trial.add_argument("--json", type=Path, default=None, metavar="FILE",
                        help="write the trial's record as JSON")
     trial.add_argument("--meshcat", action="store_true", help="show the trial in Meshcat")
+    trial.add_argument("--images", type=Path, default=None, metavar="DIR",
+                       help="write both cameras' last frames (and tracking overlays) here")
     trial.add_argument("--record", type=Path, default=None, metavar="FILE.html",
                        help="write a self-contained Meshcat replay of the trial")
     trial.set_defaults(run=_trial)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import cv2
 import numpy as np
 
@@ -43,3 +45,24 @@ def _draw_disk(image: np.ndarray, disk: DiskObservation, colour) -> None:
         a = (c[0] - d[0] * scale, c[1] - d[1] * scale)
         b = (c[0] + d[0] * scale, c[1] + d[1] * scale)
         cv2.line(image, a, b, colour, 1, cv2.LINE_AA, shift=4)
+
+
+def write_camera_images(rig, root_context, directory) -> list[Path]:
+    """Each camera's last frame, and the same with what its tracker saw, as
+    PNG files in ``directory``; returns their paths."""
+    from activeeye_drake.scene import CAMERA_NAMES
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name in CAMERA_NAMES:
+        frame = rig.camera_frame(root_context, name)
+        if not frame.captured:
+            continue
+        observation = rig.diagram.GetOutputPort(f"{name}.observation").Eval(
+            rig.diagram.GetMyContextFromRoot(root_context))
+        for suffix, image in (("", frame.rgb),
+                              ("_tracked", draw_tracking(frame.rgb, observation, frame.windows))):
+            path = directory / f"{name}{suffix}.png"
+            cv2.imwrite(str(path), np.ascontiguousarray(image[:, :, ::-1]))
+            written.append(path)
+    return written

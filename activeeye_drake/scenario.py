@@ -151,7 +151,7 @@ class ServoConfig:
     probe_step_m: float = 0.01
     # The reference corner approaches the point this far above the target
     # corner, so neither disk hides the other's corner, m.
-    approach_offset_m: float = 0.003
+    approach_offset_m: float = 0.0015
     # Fraction of the estimated remaining move taken per step, and its cap.
     gain: float = 0.7
     max_step_m: float = 0.03

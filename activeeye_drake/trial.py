@@ -19,6 +19,7 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventSta
 
 from activeeye_drake.diagram import Rig, build_rig
 from activeeye_drake.ground_truth import frame_position_in_world
+from activeeye_drake.overlay import write_camera_images
 from activeeye_drake.scenario import MountingImperfections, Scenario
 from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
 from activeeye_drake.servo import DONE, FAILED, Memory, new_memory
@@ -203,7 +204,8 @@ def supervisor_memory(trial: Trial, context: Context) -> Memory:
         trial.supervisor.GetMyContextFromRoot(context))
 
 
-def run_trial(trial: Trial, seed: int, on_context=None, during=None) -> dict:
+def run_trial(trial: Trial, seed: int, on_context=None, during=None,
+              images_dir=None) -> dict:
     """Runs one seeded trial to its end and returns its record (JSON-ready).
 
     ``on_context(trial, context)``, if given, may alter the context after the
@@ -238,6 +240,8 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None) -> dict:
             simulator.AdvanceTo(min(end, context.get_time() + 0.1))
             during(trial, context)
     memory = supervisor_memory(trial, context)
+    if images_dir is not None:
+        write_camera_images(trial.rig, context, images_dir)
     return trial_record(trial, context, seed, setup, memory, left_frames,
                         time.perf_counter() - wall_start)
 
