@@ -13,7 +13,8 @@ from activeeye_drake.scenario import ScenarioError, load_scenario
 def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", type=Path, default=None,
                         help="scenario YAML file (default: the built-in defaults, "
-                             "the same as sims/default.yaml)")
+                             "the same as sims/default.yaml; for campaign, "
+                             "sims/paper_experiment.yaml)")
     parser.add_argument("--scenario_text", default="{}",
                         help="YAML applied on top of the scenario, e.g. "
                              "'{lens: {initial_focal_length_mm: 35}}'")
@@ -114,6 +115,31 @@ def _trial(args: argparse.Namespace) -> int:
     return 0
 
 
+def _campaign(args: argparse.Namespace) -> int:
+    from activeeye_drake.campaign import RESULTS_FILE, run_campaign
+    from activeeye_drake.resources import scenario_path
+
+    path = args.scenario if args.scenario is not None else scenario_path("paper_experiment.yaml")
+    scenario = load_scenario(path, args.scenario_text)
+    if args.trials is not None and args.trials <= 0:
+        raise ScenarioError(f"--trials {args.trials} must be a positive number")
+    if args.workers <= 0:
+        raise ScenarioError(f"--workers {args.workers} must be a positive number")
+    records = run_campaign(scenario, args.out, trials=args.trials, workers=args.workers,
+                           scheduler=args.scheduler)
+    converged = sum(1 for r in records if r.get("converged"))
+    print(f"{len(records)} trials in {args.out / RESULTS_FILE}: {converged} converged, "
+          f"{len(records) - converged} failed")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from activeeye_drake.report import write_report
+    report = write_report(args.results, args.out)
+    print(f"wrote {report} and its figures")
+    return 0
+
+
 def _apply(scenario, text: str):
     from pydrake.common.yaml import yaml_load_typed
 
@@ -177,6 +203,23 @@ def main(argv: list[str] | None = None) -> int:
     trial.add_argument("--record", type=Path, default=None, metavar="FILE.html",
                        help="write a self-contained Meshcat replay of the trial")
     trial.set_defaults(run=_trial)
+    campaign = commands.add_parser(
+        "campaign", help="run the scenario's grid of trials (resumable, in parallel)")
+    _add_scenario_arguments(campaign)
+    campaign.set_defaults(scenario=None)
+    campaign.add_argument("--out", type=Path, required=True, metavar="DIR",
+                          help="results directory (DIR/trials.jsonl; a rerun resumes)")
+    campaign.add_argument("--trials", type=int, default=None,
+                          help="trials per cell (default: the scenario's)")
+    campaign.add_argument("--workers", type=int, default=2,
+                          help="local worker processes (default 2)")
+    campaign.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                          help="run on this Dask distributed scheduler instead")
+    campaign.set_defaults(run=_campaign)
+    report = commands.add_parser("report", help="figures and tables from a campaign")
+    report.add_argument("results", type=Path, metavar="DIR", help="a campaign's --out")
+    report.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR")
+    report.set_defaults(run=_report)
     args = parser.parse_args(argv)
     try:
         return args.run(args)

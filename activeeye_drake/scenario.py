@@ -222,6 +222,20 @@ class TrialConfig:
 
 
 @dc.dataclass
+class CampaignConfig:
+    """The grid of trials a campaign runs (the paper's section 4 by default)."""
+
+    # Head modes: "static" and/or "fixating".
+    heads: list[str] = dc.field(default_factory=lambda: ["static", "fixating"])
+    # Final focal lengths, mm.
+    focal_lengths_mm: list[float] = dc.field(default_factory=lambda: [25.0, 35.0, 45.0])
+    # Trials per cell; trial i of every cell uses seed first_seed + i, so each
+    # target placement is run in every cell, as the paper did.
+    trials_per_cell: int = 50
+    first_seed: int = 0
+
+
+@dc.dataclass
 class Scenario:
     """One simulated experiment of the active stereo rig."""
 
@@ -240,6 +254,7 @@ class Scenario:
     perception: PerceptionConfig = dc.field(default_factory=PerceptionConfig)
     servo: ServoConfig = dc.field(default_factory=ServoConfig)
     trial: TrialConfig = dc.field(default_factory=TrialConfig)
+    campaign: CampaignConfig = dc.field(default_factory=CampaignConfig)
     # Pose of the target disk's centre frame (+x out of its face).
     target_disk_pose: PoseConfig = dc.field(
         default_factory=lambda: PoseConfig(xyz_m=[0.75, 0.0, 0.42]))
@@ -345,6 +360,16 @@ def validate_scenario(s: Scenario) -> None:
         _require(_finite(value) and value > 0,
                  f"servo.{name} = {value} must be a positive number")
     _require(0 < servo.gain <= 1, f"servo.gain = {servo.gain} must lie in (0, 1]")
+    campaign = s.campaign
+    for head in campaign.heads:
+        _require(head in ("static", "fixating"),
+                 f"campaign.heads has {head!r}; each must be 'static' or 'fixating'")
+    for focal in campaign.focal_lengths_mm:
+        _require(_finite(focal) and s.lens.min_focal_length_mm <= focal
+                 <= s.lens.max_focal_length_mm,
+                 f"campaign.focal_lengths_mm has {focal}, outside the zoom range")
+    _require(isinstance(campaign.trials_per_cell, int) and campaign.trials_per_cell > 0,
+             f"campaign.trials_per_cell = {campaign.trials_per_cell} must be a positive integer")
     head = s.head
     for name in ("position_W_m", "initial_aim_point_W_m"):
         value = getattr(head, name)

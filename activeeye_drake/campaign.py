@@ -1,0 +1,185 @@
+"""Campaigns: the grid of seeded trials a scenario describes, run in parallel
+(a local process pool, or a Dask cluster), written as each trial finishes and
+resumable.
+
+Drake Diagrams cannot be pickled, so workers receive the scenario (as YAML)
+and a seed, build their trial Diagram once per cell and re-randomise a fresh
+Context for every trial.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses as dc
+import json
+import multiprocessing
+import os
+import traceback
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_dump_typed
+
+from activeeye_drake.scenario import Scenario, ScenarioError, load_scenario
+
+RESULTS_FILE = "trials.jsonl"
+
+
+@dc.dataclass(frozen=True)
+class TrialTask:
+    """One trial of a campaign: a cell of the grid and a seed."""
+
+    head: str            # "static" or "fixating"
+    focal_mm: float
+    seed: int
+
+    @property
+    def key(self) -> tuple:
+        return (self.head, float(self.focal_mm), int(self.seed))
+
+
+def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialTask]:
+    """Every trial of the scenario's grid, cell by cell (first ``trials`` per
+    cell if given)."""
+    c = scenario.campaign
+    n = c.trials_per_cell if trials is None else trials
+    return [TrialTask(head, float(focal), c.first_seed + i)
+            for head in c.heads for focal in c.focal_lengths_mm for i in range(n)]
+
+
+def read_results(path: Path) -> list[dict]:
+    """The records in a results file. A last line cut short by a crash is
+    ignored (it is rerun); any other unreadable line is an error."""
+    if not path.exists():
+        return []
+    lines = path.read_text().splitlines()
+    records = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            if number == len(lines):
+                break
+            raise ScenarioError(f"{path}: line {number} is not a JSON record") from None
+        if not isinstance(record, dict) or "campaign_key" not in record:
+            raise ScenarioError(f"{path}: line {number} is not a campaign trial record")
+        records.append(record)
+    return records
+
+
+def _append(path: Path, record: dict) -> None:
+    # One write per line, flushed and synced: a crash leaves whole lines.
+    with path.open("a") as f:
+        f.write(json.dumps(record) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _repair_tail(path: Path) -> None:
+    """Drops a last line cut short by a crash, so appends start on a new line."""
+    if path.exists():
+        text = path.read_text()
+        if text and not text.endswith("\n"):
+            path.write_text(text[: text.rfind("\n") + 1])
+
+
+# ---- the worker side -----------------------------------------------------
+_TRIALS: dict = {}
+
+
+def run_task(scenario_yaml: str, task: TrialTask) -> dict:
+    """Runs one campaign trial in this process (building its cell's trial
+    Diagram on first use) and returns its record; never raises."""
+    try:
+        from activeeye_drake.trial import build_trial, run_trial
+        cell = (scenario_yaml, task.head, task.focal_mm)
+        if cell not in _TRIALS:
+            scenario = load_scenario(scenario_text=scenario_yaml)
+            scenario.servo.final_focal_length_mm = task.focal_mm
+            scenario.servo.fixate = task.head == "fixating"
+            _TRIALS[cell] = build_trial(scenario)
+        record = run_trial(_TRIALS[cell], task.seed)
+        record["status"] = "finished"
+    except Exception as e:  # a crashed trial is recorded, the campaign goes on
+        record = dict(seed=task.seed, focal_mm=task.focal_mm, fixate=task.head == "fixating",
+                      converged=False, reason=f"crashed: {type(e).__name__}: {e}",
+                      status="crashed", traceback=traceback.format_exc(limit=5))
+    record.update(head=task.head, campaign_key=list(task.key))
+    return record
+
+
+# ---- the driver side -----------------------------------------------------
+def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
+                 workers: int = 2, scheduler: str | None = None,
+                 progress: bool = True) -> list[dict]:
+    """Runs the scenario's campaign grid into ``out_dir/trials.jsonl``,
+    skipping trials already there; returns every record of the campaign."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / RESULTS_FILE
+    _repair_tail(path)
+    done = {tuple(r["campaign_key"]): r for r in read_results(path)}
+    tasks = [t for t in campaign_tasks(scenario, trials) if _key(t.key) not in done]
+    scenario_yaml = yaml_dump_typed(scenario)
+    records = list(done.values())
+    bar = _progress_bar(len(tasks), len(done), progress)
+    failures = sum(1 for r in records if not r.get("converged"))
+    for record in _execute(scenario_yaml, tasks, workers, scheduler):
+        _append(path, record)
+        records.append(record)
+        failures += 0 if record.get("converged") else 1
+        if bar is not None:
+            bar.set_postfix(failures=failures)
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return records
+
+
+def _key(key) -> tuple:
+    head, focal, seed = key
+    return (head, float(focal), int(seed))
+
+
+def _progress_bar(total: int, already: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, desc=f"trials ({already} already done)", unit="trial")
+
+
+def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, scheduler: str | None):
+    if not tasks:
+        return
+    if scheduler is not None:
+        yield from _execute_dask(scenario_yaml, tasks, scheduler)
+        return
+    if workers <= 1:
+        for task in tasks:
+            yield run_task(scenario_yaml, task)
+        return
+    # Spawned (not forked) workers: each starts a clean interpreter and builds
+    # its own Diagrams.
+    context = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = [pool.submit(run_task, scenario_yaml, task) for task in tasks]
+        for future in cf.as_completed(futures):
+            yield future.result()
+
+
+def _execute_dask(scenario_yaml: str, tasks: list[TrialTask], scheduler):
+    """The same trials on a Dask distributed cluster; ``scheduler`` is its
+    address or a ``distributed.Client``-compatible cluster object."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ScenarioError("--scheduler needs Dask: pip install 'activeeye_drake[cluster]'") \
+            from None
+    client = Client(scheduler)
+    try:
+        futures = [client.submit(run_task, scenario_yaml, task, pure=False) for task in tasks]
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.close()

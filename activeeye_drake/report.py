@@ -1,0 +1,200 @@
+"""The campaign report: the paper's Figs. 3-6, convergence, and a Markdown
+summary that says which of the paper's findings this run reproduces."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from activeeye_drake.campaign import RESULTS_FILE, read_results
+from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.scenario import ScenarioError
+from activeeye_drake.statistics import AXES, CellStatistics, cell_statistics
+
+HEADS = ("static", "fixating")
+FIGURES = (
+    ("fig3_max_positive_error", "max_positive_mm", "Largest positive error (overshoot)", +1),
+    ("fig4_max_negative_error", "max_negative_mm", "Largest negative error", -1),
+    ("fig5_mean_error", "mean_mm", "Mean error", 0),
+    ("fig6_std_error", "std_mm", "Standard deviation of the error", +1),
+)
+AXIS_NAMES = {"X": "X (depth)", "Y": "Y (lateral)", "Z": "Z (vertical)"}
+
+
+def load_campaign(results_dir: Path) -> list[dict]:
+    path = Path(results_dir) / RESULTS_FILE
+    if not path.is_file():
+        raise ScenarioError(f"no campaign results at {path}")
+    records = read_results(path)
+    if not records:
+        raise ScenarioError(f"{path} holds no trial records")
+    for number, r in enumerate(records, start=1):
+        missing = [k for k in ("head", "focal_mm", "converged") if k not in r]
+        if missing or (r.get("converged") and "error_mm" not in r):
+            raise ScenarioError(f"{path}: record {number} lacks {missing or ['error_mm']}")
+    return records
+
+
+def campaign_statistics(records: list[dict]) -> list[CellStatistics]:
+    focals = sorted({float(r["focal_mm"]) for r in records})
+    heads = [h for h in HEADS if any(r["head"] == h for r in records)]
+    return [cell_statistics(records, head, focal, one_pixel_error_mm(focal))
+            for head in heads for focal in focals]
+
+
+def write_report(results_dir: Path, out_dir: Path) -> Path:
+    """Writes the figures (PNG) and report.md; returns the report's path."""
+    import matplotlib
+    matplotlib.use("Agg")
+    records = load_campaign(results_dir)
+    cells = campaign_statistics(records)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for name, field, title, bound_sign in FIGURES:
+        _error_figure(cells, field, title, bound_sign, out_dir / f"{name}.png")
+    _convergence_figure(cells, out_dir / "fig_convergence_iterations.png")
+    report = out_dir / "report.md"
+    report.write_text(_markdown(records, cells))
+    return report
+
+
+def _focals(cells):
+    return sorted({c.focal_mm for c in cells})
+
+
+def _error_figure(cells, field, title, bound_sign, path):
+    import matplotlib.pyplot as plt
+    focals = _focals(cells)
+    heads = [h for h in HEADS if any(c.head == h for c in cells)]
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), sharey=False)
+    width = 0.8 / max(len(heads), 1)
+    x = np.arange(len(focals))
+    for i, axis in enumerate(AXES):
+        ax = axes[i]
+        for j, head in enumerate(heads):
+            values = [next(getattr(c, field)[i] for c in cells
+                           if c.head == head and c.focal_mm == f) for f in focals]
+            ax.bar(x + (j - (len(heads) - 1) / 2) * width, values, width,
+                   label=f"{head} head", color=("tab:blue", "tab:orange")[j])
+        bound = np.array([one_pixel_error_mm(f)[i] for f in focals])
+        for sign in ((+1,) if bound_sign > 0 else (-1,) if bound_sign < 0 else (+1, -1)):
+            ax.plot(x, sign * bound, "k--", marker="_", markersize=20,
+                    label="one-pixel error" if sign == (bound_sign or 1) else None)
+        ax.axhline(0.0, color="grey", linewidth=0.8)
+        ax.set_xticks(x, [f"{f:g} mm" for f in focals])
+        ax.set_title(AXIS_NAMES[axis])
+        ax.set_ylabel("error (mm)")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"{title} for various final focal lengths")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _convergence_figure(cells, path):
+    import matplotlib.pyplot as plt
+    focals = _focals(cells)
+    heads = [h for h in HEADS if any(c.head == h for c in cells)]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6))
+    x = np.arange(len(focals))
+    width = 0.8 / max(len(heads), 1)
+    for j, head in enumerate(heads):
+        row = [next(c for c in cells if c.head == head and c.focal_mm == f) for f in focals]
+        offset = (j - (len(heads) - 1) / 2) * width
+        a.bar(x + offset, [100 * c.convergence_rate for c in row], width, label=f"{head} head")
+        b.bar(x + offset, [c.mean_iterations for c in row], width, label=f"{head} head")
+    for ax, label in ((a, "trials converged (%)"), (b, "mean servo steps")):
+        ax.set_xticks(x, [f"{f:g} mm" for f in focals])
+        ax.set_ylabel(label)
+        ax.grid(axis="y", alpha=0.3)
+    a.set_ylim(0, 105)
+    a.legend(fontsize=8)
+    fig.suptitle("Convergence and servo iterations")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fmt(v) -> str:
+    return "n/a" if not np.isfinite(v) else f"{v:+.3f}"
+
+
+def findings(cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
+    """(finding of the paper, verdict, evidence) for each of its claims."""
+    focals = _focals(cells)
+    out = []
+    lo, hi = focals[0], focals[-1]
+    improved = []
+    for head in {c.head for c in cells}:
+        a = next(c for c in cells if c.head == head and c.focal_mm == lo)
+        b = next(c for c in cells if c.head == head and c.focal_mm == hi)
+        improved += [(head, axis, a.rms_mm[i], b.rms_mm[i]) for i, axis in enumerate(AXES)]
+    better = [x for x in improved if x[3] < x[2]]
+    verdict = ("reproduced" if len(better) == len(improved)
+               else "partly reproduced" if better else "not reproduced")
+    out.append(("Accuracy improves as the focal length grows", verdict,
+                f"RMS error lower at {hi:g} mm than at {lo:g} mm for {len(better)} of "
+                f"{len(improved)} (head, axis) pairs: " + "; ".join(
+                    f"{h} {ax} {p:.3f} -> {q:.3f} mm" for h, ax, p, q in improved)))
+    if {"static", "fixating"} <= {c.head for c in cells}:
+        gaps = []
+        for f in focals:
+            s = next(c for c in cells if c.head == "static" and c.focal_mm == f)
+            x = next(c for c in cells if c.head == "fixating" and c.focal_mm == f)
+            for i, axis in enumerate(AXES):
+                gaps.append((f, axis, abs(s.rms_mm[i] - x.rms_mm[i]),
+                             max(s.rms_mm[i], x.rms_mm[i])))
+        small = [g for g in gaps if g[2] <= 0.5 * g[3]]
+        out.append(("Fixation has a negligible effect", "reproduced" if len(small) == len(gaps)
+                    else "partly reproduced" if small else "not reproduced",
+                    f"static and fixating RMS errors differ by at most half the larger in "
+                    f"{len(small)} of {len(gaps)} (focal, axis) pairs; largest difference "
+                    f"{max(g[2] for g in gaps):.3f} mm"))
+    for name, index, claim in (("depth (X)", [0], "Depth error within the one-pixel bound"),
+                               ("lateral and vertical (Y, Z)", [1, 2],
+                                "Lateral and vertical errors within the one-pixel bound "
+                                "(the paper's were not: rounded corners)")):
+        fractions = [c.inside_bound[i] for c in cells for i in index if c.converged]
+        inside = min(fractions) if fractions else float("nan")
+        out.append((claim, "yes" if inside == 1.0 else "no",
+                    f"{name}: the worst cell has {100 * inside:.0f} % of converged trials "
+                    "inside the bound"))
+    return out
+
+
+def _markdown(records, cells) -> str:
+    lines = ["# Campaign report", ""]
+    total = len(records)
+    converged = sum(1 for r in records if r.get("converged"))
+    crashed = sum(1 for r in records if r.get("status") == "crashed")
+    lines += [f"{total} trials, {converged} converged, {crashed} crashed. Errors are the "
+              "reference corner minus the target corner in the robot frame (X depth towards "
+              "the head, Y lateral, Z up), over converged trials, in mm. The one-pixel bound "
+              "is the paper's geometry (baseline 940 mm, depth 2050 mm, 10 um pixels).", ""]
+    lines += ["## Findings of the paper", "", "| finding | this run | evidence |", "|---|---|---|"]
+    lines += [f"| {a} | **{b}** | {c} |" for a, b, c in findings(cells)]
+    lines += ["", "## Figures", ""]
+    for name, _, title, _ in FIGURES:
+        lines += [f"![{title}]({name}.png)", ""]
+    lines += ["![Convergence and iterations](fig_convergence_iterations.png)", ""]
+    lines += ["## Numbers behind every figure", "",
+              "| head | focal | trials | converged | steps | axis | max + | max − | mean | "
+              "std | RMS | one-pixel bound | inside bound |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c in cells:
+        bound = one_pixel_error_mm(c.focal_mm)
+        for i, axis in enumerate(AXES):
+            lines.append(
+                f"| {c.head} | {c.focal_mm:g} mm | {c.trials} | {c.converged} | "
+                f"{c.mean_iterations:.1f} | {axis} | {_fmt(c.max_positive_mm[i])} | "
+                f"{_fmt(c.max_negative_mm[i])} | {_fmt(c.mean_mm[i])} | {_fmt(c.std_mm[i])} | "
+                f"{_fmt(c.rms_mm[i])} | ±{bound[i]:.3f} | {100 * c.inside_bound[i]:.0f} % |")
+    failures = [r for r in records if not r.get("converged")]
+    if failures:
+        lines += ["", "## Failed trials", "", "| head | focal | seed | reason |",
+                  "|---|---|---|---|"]
+        lines += [f"| {r['head']} | {float(r['focal_mm']):g} mm | {r.get('seed')} | "
+                  f"{r.get('reason', '')} |" for r in failures]
+    return "\n".join(lines) + "\n"

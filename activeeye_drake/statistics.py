@@ -1,0 +1,63 @@
+"""Campaign statistics, as the paper reports them (its Figs. 3-6)."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+AXES = ("X", "Y", "Z")
+
+
+@dc.dataclass(frozen=True)
+class CellStatistics:
+    """One cell of the grid (head mode, final focal length), per axis X/Y/Z."""
+
+    head: str
+    focal_mm: float
+    trials: int
+    converged: int
+    # Over converged trials, mm, each (3,): the largest overshoot (>= 0), the
+    # largest negative error (<= 0), the mean and the sample standard deviation.
+    max_positive_mm: np.ndarray
+    max_negative_mm: np.ndarray
+    mean_mm: np.ndarray
+    std_mm: np.ndarray
+    rms_mm: np.ndarray
+    mean_iterations: float
+    # Fraction of converged trials inside the one-pixel bound, per axis.
+    inside_bound: np.ndarray
+
+    @property
+    def convergence_rate(self) -> float:
+        return self.converged / self.trials if self.trials else float("nan")
+
+
+def error_statistics(errors_mm: np.ndarray) -> dict:
+    """Per-axis statistics of (N, 3) errors: largest positive (0 if none is),
+    largest negative (0 if none is), mean, sample standard deviation (ddof 1;
+    NaN for fewer than 2) and RMS."""
+    e = np.asarray(errors_mm, float).reshape(-1, 3)
+    if len(e) == 0:
+        nan = np.full(3, np.nan)
+        return dict(max_positive_mm=nan, max_negative_mm=nan, mean_mm=nan, std_mm=nan,
+                    rms_mm=nan)
+    return dict(max_positive_mm=np.maximum(e.max(axis=0), 0.0),
+                max_negative_mm=np.minimum(e.min(axis=0), 0.0),
+                mean_mm=e.mean(axis=0),
+                std_mm=e.std(axis=0, ddof=1) if len(e) > 1 else np.full(3, np.nan),
+                rms_mm=np.sqrt(np.mean(e ** 2, axis=0)))
+
+
+def cell_statistics(records: list[dict], head: str, focal_mm: float,
+                    bound_mm: np.ndarray) -> CellStatistics:
+    cell = [r for r in records if r.get("head") == head
+            and abs(float(r.get("focal_mm", -1)) - focal_mm) < 1e-9]
+    ok = [r for r in cell if r.get("converged")]
+    errors = np.array([r["error_mm"] for r in ok], float).reshape(-1, 3)
+    inside = (np.mean(np.abs(errors) <= bound_mm, axis=0) if len(errors)
+              else np.full(3, np.nan))
+    return CellStatistics(
+        head=head, focal_mm=focal_mm, trials=len(cell), converged=len(ok),
+        mean_iterations=float(np.mean([r["iterations"] for r in ok])) if ok else float("nan"),
+        inside_bound=inside, **error_statistics(errors))

@@ -1,0 +1,140 @@
+"""Campaigns: resumable, crash-proof, the same on a Dask cluster; the report."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from activeeye_drake.campaign import RESULTS_FILE, TrialTask, campaign_tasks, run_campaign
+from activeeye_drake.report import findings, campaign_statistics, write_report
+from activeeye_drake.scenario import load_scenario
+
+# One cell (static head, 25 mm): the cheapest real trials.
+ONE_CELL = "{campaign: {heads: [static], focal_lengths_mm: [25.0], trials_per_cell: 3}}"
+COMPARED = ("error_mm", "q_iiwa", "iterations", "converged", "reason", "X_W_target")
+
+
+def keys(path):
+    return [tuple(json.loads(line)["campaign_key"]) for line in path.read_text().splitlines()]
+
+
+def test_grid_is_the_scenarios():
+    scenario = load_scenario(scenario_text="{campaign: {trials_per_cell: 4, first_seed: 10}}")
+    tasks = campaign_tasks(scenario)
+    assert len(tasks) == 2 * 3 * 4
+    assert {t.seed for t in tasks} == {10, 11, 12, 13}
+    assert TrialTask("fixating", 45.0, 13) in tasks
+
+
+def test_killed_campaign_resumes_losing_nothing_and_repeating_nothing(tmp_path):
+    command = [sys.executable, "-m", "activeeye_drake.cli", "campaign", "--out", str(tmp_path),
+               "--workers", "1", "--scenario_text", ONE_CELL]
+    results = tmp_path / RESULTS_FILE
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline and not (results.exists() and results.read_text().count("\n")):
+        time.sleep(0.2)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    before = results.read_text().splitlines()
+    assert 1 <= len(before) < 3
+    # A crash in the middle of a write leaves a partial line: it must not count.
+    with results.open("a") as f:
+        f.write('{"seed": 2, "campaign_key": ["static", 25.0')
+    finished = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert finished.returncode == 0, finished.stderr
+    after = results.read_text().splitlines()
+    assert after[:len(before)] == before                     # nothing lost or rewritten
+    assert sorted(keys(results)) == [("static", 25.0, s) for s in range(3)]  # nothing twice
+    # A third run has nothing left to do.
+    again = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0 and results.read_text().splitlines() == after
+
+
+def test_local_cluster_gives_the_pools_results(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    scenario = load_scenario(scenario_text=ONE_CELL)
+    pool = run_campaign(scenario, tmp_path / "pool", trials=2, workers=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        dask = run_campaign(scenario, tmp_path / "dask", trials=2, scheduler=cluster.scheduler_address,
+                            progress=False)
+    by_key = {tuple(r["campaign_key"]): r for r in pool}
+    assert len(dask) == len(pool) == 2
+    for record in dask:
+        twin = by_key[tuple(record["campaign_key"])]
+        for key in COMPARED:
+            assert record[key] == twin[key], key
+
+
+def test_a_crashed_trial_is_recorded_and_the_campaign_goes_on(tmp_path):
+    # An arm that cannot start where the seed asks (no IK solution) crashes the
+    # trial's set-up; the campaign records it and runs the next.
+    scenario = load_scenario(scenario_text=(
+        "{campaign: {heads: [static], focal_lengths_mm: [25.0], trials_per_cell: 1},"
+        " trial: {randomization: {reference_distance_m: [2.0, 2.0]}}}"))
+    records = run_campaign(scenario, tmp_path, workers=1, progress=False)
+    assert len(records) == 1
+    assert records[0]["status"] == "crashed" and not records[0]["converged"]
+    assert "no arm pose" in records[0]["reason"]
+    assert keys(tmp_path / RESULTS_FILE) == [("static", 25.0, 0)]
+
+
+def synthetic_campaign(path, rng):
+    """Records shaped like the trial's: errors shrinking as 1/f, fixation alike."""
+    with (path / RESULTS_FILE).open("w") as f:
+        for head in ("static", "fixating"):
+            for focal in (25.0, 35.0, 45.0):
+                for seed in range(40):
+                    error = rng.normal(0, [0.3, 0.1, 0.1]) * 25 / focal
+                    f.write(json.dumps(dict(head=head, focal_mm=focal, seed=seed,
+                                            converged=seed != 39, iterations=9,
+                                            reason="" if seed != 39 else "lost_track",
+                                            error_mm=error.tolist(),
+                                            campaign_key=[head, focal, seed])) + "\n")
+
+
+def test_report_on_a_small_campaign(tmp_path):
+    synthetic_campaign(tmp_path, np.random.default_rng(0))
+    report = write_report(tmp_path, tmp_path / "report")
+    text = report.read_text()
+    for name in ("fig3_max_positive_error", "fig4_max_negative_error", "fig5_mean_error",
+                 "fig6_std_error", "fig_convergence_iterations"):
+        assert (tmp_path / "report" / f"{name}.png").stat().st_size > 10_000
+        assert f"{name}.png" in text
+    assert "lost_track" in text                              # failures listed
+    verdicts = {claim: verdict for claim, verdict, _ in
+                findings(campaign_statistics([json.loads(l) for l in
+                                              (tmp_path / RESULTS_FILE).read_text().splitlines()]))}
+    assert verdicts["Accuracy improves as the focal length grows"] == "reproduced"
+    assert verdicts["Depth error within the one-pixel bound"] == "yes"
+
+
+@pytest.mark.parametrize("content, named", [
+    ('{"head": "static", "campaign_key": ["static", 25.0, 0]}\nnot json at all\n'
+     '{"head": "static", "campaign_key": ["static", 25.0, 1]}\n', "line 2 is not a JSON record"),
+    ('[1, 2, 3]\n', "line 1 is not a campaign trial record"),
+    ('', "holds no trial records"),
+])
+def test_bad_results_files_give_one_line_errors(tmp_path, content, named):
+    (tmp_path / RESULTS_FILE).write_text(content)
+    result = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "report", str(tmp_path),
+                             "--out", str(tmp_path / "r")], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 2
+    lines = [l for l in result.stderr.splitlines() if l.startswith("activeeye:")]
+    assert len(lines) == 1 and named in lines[0], result.stderr
+
+
+def test_missing_results_and_unknown_keys_are_refused(tmp_path):
+    for args, named in ((["report", str(tmp_path / "none"), "--out", str(tmp_path)], "none"),
+                        (["campaign", "--out", str(tmp_path), "--scenario_text",
+                          "{campaign: {cells: 3}}"], "cells")):
+        result = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", *args],
+                                capture_output=True, text=True, timeout=120)
+        assert result.returncode == 2
+        assert named in result.stderr and "Traceback" not in result.stderr
