@@ -140,6 +140,17 @@ class PerceptionConfig:
 class ServoConfig:
     """The uncalibrated look-and-move servo (the paper's sections 2.2 and 3)."""
 
+    # "uncalibrated" (the paper's method) or "calibrated" (the baseline the
+    # paper argues against: projection matrices fitted once, triangulation).
+    controller: str = "uncalibrated"
+    # For the calibrated baseline: "as_calibrated" (calibrated at the final
+    # focal length, head still), "after_zoom" (calibrated at the initial focal
+    # length, then zoomed) or "after_fixation" (calibrated, then fixating).
+    baseline_condition: str = "as_calibrated"
+    # The baseline's calibration moves: the corners of a cube this wide, m;
+    # and its convergence threshold on the triangulated error, m.
+    calibration_cube_m: float = 0.03
+    converged_m: float = 0.00005
     # Focal length the lenses end at, mm (they start at lens.initial_focal_length_mm).
     final_focal_length_mm: float = 25.0
     # Zoom in stages of at most this much, each once the corners are close, mm.
@@ -360,6 +371,11 @@ def validate_scenario(s: Scenario) -> None:
         _require(_finite(value) and value > 0,
                  f"servo.{name} = {value} must be a positive number")
     _require(0 < servo.gain <= 1, f"servo.gain = {servo.gain} must lie in (0, 1]")
+    _require(servo.controller in ("uncalibrated", "calibrated"),
+             f"servo.controller = {servo.controller!r} must be 'uncalibrated' or 'calibrated'")
+    _require(servo.baseline_condition in ("as_calibrated", "after_zoom", "after_fixation"),
+             f"servo.baseline_condition = {servo.baseline_condition!r} must be "
+             "'as_calibrated', 'after_zoom' or 'after_fixation'")
     campaign = s.campaign
     for head in campaign.heads:
         _require(head in ("static", "fixating"),

@@ -51,6 +51,8 @@ class Look:
     target_reason: dict
     # The target's apparent size in the left image, px (NaN if not measured).
     target_size_px: float
+    # Per camera: the reference corner (centred px) or None.
+    reference_uv: dict = dc.field(default_factory=dict)
 
 
 @dc.dataclass
@@ -87,6 +89,12 @@ class Memory:
     # far from the target the linear model is only qualitative (section 2.2).
     local_probe: bool = False
     size_before_px: float = float("nan")
+    # The calibrated baseline: its calibration samples and projection matrices.
+    calibration: list = dc.field(default_factory=list)
+    projection: dict = dc.field(default_factory=dict)
+    calibration_start_m: np.ndarray | None = None
+    baseline_changed: bool = False
+    baseline_queue: list = dc.field(default_factory=list)
     # Records for the trial's report.
     iterations: int = 0
     zooms: list = dc.field(default_factory=list)       # dicts: from/to mm, k_measured, times
@@ -154,13 +162,114 @@ class ServoLogic:
             getattr(self, f"_on_{m.stage}")(m, t, look)
 
     # ---- stages ---------------------------------------------------------
+    @property
+    def calibrated(self) -> bool:
+        return self.c.controller == "calibrated"
+
     def _on_search(self, m: Memory, t: float, look: Look) -> None:
         goal = np.array([0.0, self.c.search_goal_v_px])
-        self._gaze(m, t, look, goal, self.c.search_tolerance_px, next_stage="probe")
+        self._gaze(m, t, look, goal, self.c.search_tolerance_px,
+                   next_stage="calibrate" if self.calibrated else "probe")
 
     def _on_fixate(self, m: Memory, t: float, look: Look) -> None:
         goal = np.array([0.0, self.c.fixation_goal_v_px])
         self._gaze(m, t, look, goal, self.c.fixation_tolerance_px, next_stage="probe")
+
+    # ---- the calibrated baseline ---------------------------------------
+    # search -> calibrate -> servo3d (approach) -> [zoom] -> per condition:
+    #   as_calibrated:  calibrate again (if zoomed)        -> servo3d -> final
+    #   after_zoom:     (nothing: the 25 mm calibration)    -> servo3d -> final
+    #   after_fixation: calibrate again (if zoomed), fixate -> servo3d -> final
+    def _baseline_changes(self, m: Memory) -> list:
+        zoomed = bool(m.zoom_plan_mm)
+        stages = ["baseline_zoom"] if zoomed else []
+        if self.c.baseline_condition in ("as_calibrated", "after_fixation") and zoomed:
+            stages.append("calibrate")
+        if self.c.baseline_condition == "after_fixation":
+            stages.append("fixate")
+        return stages + ["servo3d"]
+
+    def _next_baseline_stage(self, m: Memory, t: float, look: Look) -> None:
+        stage = m.baseline_queue.pop(0) if m.baseline_queue else "servo3d"
+        if stage == "calibrate":
+            m.calibration, m.calibration_start_m = [], None
+        self._enter(m, t, stage, look, then=lambda: getattr(self, f"_on_{stage}")(m, t, look))
+
+    def _on_baseline_zoom(self, m: Memory, t: float, look: Look) -> None:
+        if m.substep == 0:
+            target = self.c.final_focal_length_mm
+            m.zooms.append(dict(from_mm=m.focal_command_mm, to_mm=target,
+                                size_before_px=look.target_size_px, start_s=look.time_s))
+            m.zoom_plan_mm = []
+            m.zoom_ready_s = t + abs(target - m.focal_command_mm) / self.zoom_rate + 0.05
+            m.focal_command_mm = target
+            m.substep = 1
+            m.pending, m.pending_since_s = "move", t
+            return
+        # The baseline does not use it; the record compares it with the truth.
+        m.zooms[-1].update(k_measured=look.target_size_px / m.zooms[-1]["size_before_px"],
+                           end_s=look.time_s)
+        self._next_baseline_stage(m, t, look)
+
+    def _on_calibrate(self, m: Memory, t: float, look: Look) -> None:
+        """Moves the reference corner through the corners of a box at known
+        robot positions and fits each camera's projection matrix to its images."""
+        from activeeye_drake.servo_math import fit_projection_matrix
+        if any(look.reference_uv.get(c) is None for c in CAMERAS):
+            return self._lost(m, t, "reference corner not seen while calibrating")
+        m.invalid_looks = 0
+        if m.calibration_start_m is None:
+            m.calibration_start_m = m.p_WE_command.copy()
+        m.calibration.append((m.p_WE_command.copy(),
+                              {c: np.asarray(look.reference_uv[c]) for c in CAMERAS}))
+        d = self.c.calibration_cube_m
+        # A box above and behind the start, so the reference stays clear of
+        # the target; plus the start itself.
+        corners = [np.array([x, y, z]) for x in (-d / 2, d / 2) for y in (-d / 2, d / 2)
+                   for z in (0.0, d)]
+        if len(m.calibration) <= len(corners):
+            goal = m.calibration_start_m + corners[len(m.calibration) - 1]
+            return self._move_arm(m, t, goal - m.p_WE_command, learn=False)
+        points = np.array([p for p, _ in m.calibration])
+        m.projection = {c: fit_projection_matrix(points, np.array([uv[c] for _, uv in
+                                                                   m.calibration]))
+                        for c in CAMERAS}
+        self._next_baseline_stage(m, t, look)
+
+    def _on_servo3d(self, m: Memory, t: float, look: Look) -> None:
+        """Servo on the triangulated 3D difference, trusting the calibration."""
+        from activeeye_drake.servo_math import triangulate
+        if any(look.reference_uv.get(c) is None or look.target_uv.get(c) is None
+               for c in CAMERAS):
+            return self._lost(m, t, "a corner is not seen")
+        m.invalid_looks = 0
+        P_l, P_r = m.projection["left_camera"], m.projection["right_camera"]
+        T = triangulate(P_l, P_r, look.target_uv["left_camera"], look.target_uv["right_camera"])
+        F = triangulate(P_l, P_r, look.reference_uv["left_camera"],
+                        look.reference_uv["right_camera"])
+        offset = np.array([0.0, 0.0, self.c.approach_offset_m])
+        error = (T - F) - offset
+        size = float(np.abs(error).max())
+        m.errors_px.append(size)
+        n = self.c.no_progress_steps
+        if len(m.errors_px) > n and min(m.errors_px[-n:]) > 0.9 * min(m.errors_px[:-n]):
+            return self._fail(m, t, NO_PROGRESS)
+        if size < 0.005 and not m.baseline_changed:
+            # Close: what the head does now (zoom, fixate) per the condition.
+            m.baseline_changed = True
+            m.baseline_queue = self._baseline_changes(m)
+            m.errors_px = []
+            return self._next_baseline_stage(m, t, look)
+        m.iterations += 1
+        if size < self.c.converged_m and m.baseline_changed:
+            m.stage, m.stage_started_s = "final", t
+            m.stage_log.append(("final", t))
+            return self._move_arm(m, t, T - F, learn=False)
+        step = self.c.gain * error
+        length = float(np.linalg.norm(step))
+        if length > self.c.max_step_m:
+            step *= self.c.max_step_m / length
+        self._move_arm(m, t, step, learn=False)
 
     def _gaze(self, m: Memory, t: float, look: Look, goal: np.ndarray, tolerance: float,
               next_stage: str) -> None:
@@ -189,6 +298,8 @@ class ServoLogic:
         if all(np.abs(uv[c] - goal).max() <= tolerance for c in CAMERAS):
             if m.stage == "fixate":
                 m.fixated = True
+                if self.calibrated:
+                    return self._next_baseline_stage(m, t, look)
             return self._enter(m, t, next_stage, look)
         steps = {c: gaze_step(m.gaze_G[c], uv[c], goal, gain=0.9, max_step_rad=0.05)
                  for c in CAMERAS}

@@ -81,3 +81,37 @@ def gaze_step(G: np.ndarray, uv: np.ndarray, uv_goal: np.ndarray, gain: float,
     step = gain * np.linalg.solve(G, np.asarray(uv_goal, float) - np.asarray(uv, float))
     largest = float(np.abs(step).max())
     return step * (max_step_rad / largest) if largest > max_step_rad else step
+
+
+def fit_projection_matrix(p_W: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """A camera's 3x4 projection matrix from >= 6 non-coplanar world points
+    and their images (direct linear transform, Hartley-normalised): what a
+    calibrated controller fits once and then trusts."""
+    p_W, uv = np.asarray(p_W, float), np.asarray(uv, float)
+    if len(p_W) < 6:
+        raise ValueError(f"{len(p_W)} points: a projection matrix needs at least 6")
+    def normaliser(x):
+        centre = x.mean(axis=0)
+        scale = np.sqrt(x.shape[1]) / np.mean(np.linalg.norm(x - centre, axis=1))
+        T = np.eye(x.shape[1] + 1)
+        T[:-1, :-1] *= scale
+        T[:-1, -1] = -scale * centre
+        return T
+    T3, T2 = normaliser(p_W), normaliser(uv)
+    X = (T3 @ np.column_stack([p_W, np.ones(len(p_W))]).T).T
+    x = (T2 @ np.column_stack([uv, np.ones(len(uv))]).T).T
+    rows = []
+    for Xi, (u, v, w) in zip(X, x):
+        rows.append(np.concatenate([np.zeros(4), -w * Xi, v * Xi]))
+        rows.append(np.concatenate([w * Xi, np.zeros(4), -u * Xi]))
+    _, _, vt = np.linalg.svd(np.array(rows))
+    P = np.linalg.inv(T2) @ vt[-1].reshape(3, 4) @ T3
+    return P / np.linalg.norm(P[2, :3])
+
+
+def triangulate(P_left: np.ndarray, P_right: np.ndarray, uv_left, uv_right) -> np.ndarray:
+    """A world point from its images in two calibrated cameras (OpenCV)."""
+    import cv2
+    X = cv2.triangulatePoints(P_left, P_right, np.asarray(uv_left, float).reshape(2, 1),
+                              np.asarray(uv_right, float).reshape(2, 1))
+    return (X[:3] / X[3]).ravel()

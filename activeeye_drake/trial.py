@@ -273,6 +273,8 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
     servo = trial.scenario.servo
     return dict(
         seed=seed, focal_mm=servo.final_focal_length_mm, fixate=servo.fixate,
+        controller=servo.controller,
+        baseline_condition=servo.baseline_condition if servo.controller == "calibrated" else "",
         converged=converged, reason=reason, iterations=memory.iterations,
         looks=memory.looks, sim_time_s=context.get_time(), wall_time_s=wall_time_s,
         error_mm=((p_ref - p_tgt) * 1000.0).tolist(),

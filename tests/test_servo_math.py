@@ -70,3 +70,25 @@ def test_gaze_jacobian_and_step():
     np.testing.assert_allclose(uv + G_true @ step, goal, atol=1e-9)
     step = gaze_step(G, uv, goal, gain=1.0, max_step_rad=0.001)
     assert np.abs(step).max() == pytest.approx(0.001)
+
+
+def test_projection_fit_and_triangulation_recover_a_pinhole():
+    from activeeye_drake.servo_math import fit_projection_matrix, triangulate
+    rng = np.random.default_rng(1)
+    # Two pinholes 0.94 m apart, 2 m from the points, looking back along -x.
+    def camera(y):
+        R_CW = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])
+        t = -R_CW @ np.array([2.7, y, 0.8])
+        return np.diag([2500.0, 2500.0, 1.0]) @ np.column_stack([R_CW, t])
+    P_l, P_r = camera(-0.47), camera(0.47)
+    def project(P, p):
+        x = P @ np.append(p, 1.0)
+        return x[:2] / x[2]
+    points = np.array([0.7, 0.1, 0.5]) + rng.uniform(-0.02, 0.02, (9, 3))
+    fit_l = fit_projection_matrix(points, [project(P_l, p) for p in points])
+    fit_r = fit_projection_matrix(points, [project(P_r, p) for p in points])
+    q = np.array([0.71, 0.09, 0.48])
+    np.testing.assert_allclose(triangulate(fit_l, fit_r, project(P_l, q), project(P_r, q)), q,
+                               atol=1e-7)
+    with pytest.raises(ValueError, match="at least 6"):
+        fit_projection_matrix(points[:5], np.zeros((5, 2)))

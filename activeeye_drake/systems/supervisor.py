@@ -90,5 +90,7 @@ class ServoSupervisor(LeafSystem):
             target_uv={c: o.target_uv if o.target.found else None
                        for c, o in observations.items()},
             target_reason={c: o.target.reason for c, o in observations.items()},
-            target_size_px=observations["left_camera"].target.size_px)
+            target_size_px=observations["left_camera"].target.size_px,
+            reference_uv={c: o.reference_uv if o.reference.found else None
+                          for c, o in observations.items()})
 
