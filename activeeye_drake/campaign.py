@@ -31,10 +31,13 @@ class TrialTask:
     head: str            # "static" or "fixating"
     focal_mm: float
     seed: int
+    method: str = "uncalibrated"
 
     @property
     def key(self) -> tuple:
-        return (self.head, float(self.focal_mm), int(self.seed))
+        if self.method == "uncalibrated":
+            return (self.head, float(self.focal_mm), int(self.seed))
+        return (self.head, float(self.focal_mm), int(self.seed), self.method)
 
 
 def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialTask]:
@@ -42,8 +45,13 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
     cell if given)."""
     c = scenario.campaign
     n = c.trials_per_cell if trials is None else trials
-    return [TrialTask(head, float(focal), c.first_seed + i)
-            for head in c.heads for focal in c.focal_lengths_mm for i in range(n)]
+    tasks = []
+    for method in c.methods:
+        # The baseline runs with a static head; fixation is one of its conditions.
+        heads = c.heads if method == "uncalibrated" else ["static"]
+        tasks += [TrialTask(head, float(focal), c.first_seed + i, method)
+                  for head in heads for focal in c.focal_lengths_mm for i in range(n)]
+    return tasks
 
 
 def read_results(path: Path) -> list[dict]:
@@ -93,11 +101,14 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
     Diagram on first use) and returns its record; never raises."""
     try:
         from activeeye_drake.trial import build_trial, run_trial
-        cell = (scenario_yaml, task.head, task.focal_mm)
+        cell = (scenario_yaml, task.head, task.focal_mm, task.method)
         if cell not in _TRIALS:
             scenario = load_scenario(scenario_text=scenario_yaml)
             scenario.servo.final_focal_length_mm = task.focal_mm
             scenario.servo.fixate = task.head == "fixating"
+            if task.method != "uncalibrated":
+                scenario.servo.controller = "calibrated"
+                scenario.servo.baseline_condition = task.method.split(":")[1]
             _TRIALS[cell] = build_trial(scenario)
         record = run_trial(_TRIALS[cell], task.seed)
         record["status"] = "finished"
@@ -105,7 +116,7 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
         record = dict(seed=task.seed, focal_mm=task.focal_mm, fixate=task.head == "fixating",
                       converged=False, reason=f"crashed: {type(e).__name__}: {e}",
                       status="crashed", traceback=traceback.format_exc(limit=5))
-    record.update(head=task.head, campaign_key=list(task.key))
+    record.update(head=task.head, method=task.method, campaign_key=list(task.key))
     return record
 
 
@@ -119,7 +130,7 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / RESULTS_FILE
     _repair_tail(path)
-    done = {tuple(r["campaign_key"]): r for r in read_results(path)}
+    done = {_key(r["campaign_key"]): r for r in read_results(path)}
     tasks = [t for t in campaign_tasks(scenario, trials) if _key(t.key) not in done]
     scenario_yaml = yaml_dump_typed(scenario)
     records = list(done.values())
@@ -138,8 +149,8 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
 
 
 def _key(key) -> tuple:
-    head, focal, seed = key
-    return (head, float(focal), int(seed))
+    head, focal, seed, *method = key
+    return (head, float(focal), int(seed), *method)
 
 
 def _progress_bar(total: int, already: int, enabled: bool):

@@ -10,7 +10,7 @@ import numpy as np
 from activeeye_drake.campaign import RESULTS_FILE, read_results
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import ScenarioError
-from activeeye_drake.statistics import AXES, CellStatistics, cell_statistics
+from activeeye_drake.statistics import AXES, CellStatistics, cell_statistics, record_method
 
 HEADS = ("static", "fixating")
 FIGURES = (
@@ -36,11 +36,21 @@ def load_campaign(results_dir: Path) -> list[dict]:
     return records
 
 
-def campaign_statistics(records: list[dict]) -> list[CellStatistics]:
+def campaign_statistics(records: list[dict],
+                        method: str = "uncalibrated") -> list[CellStatistics]:
+    records = [r for r in records if record_method(r) == method]
     focals = sorted({float(r["focal_mm"]) for r in records})
     heads = [h for h in HEADS if any(r["head"] == h for r in records)]
-    return [cell_statistics(records, head, focal, one_pixel_error_mm(focal))
+    return [cell_statistics(records, head, focal, one_pixel_error_mm(focal), method)
             for head in heads for focal in focals]
+
+
+def method_comparison(records: list[dict]) -> dict[str, list[CellStatistics]]:
+    """Static-head statistics per method, when the campaign ran more than one."""
+    methods = sorted({record_method(r) for r in records},
+                     key=lambda m: (m != "uncalibrated", m))
+    return {m: [c for c in campaign_statistics(records, m) if c.head == "static"]
+            for m in methods}
 
 
 def write_report(results_dir: Path, out_dir: Path) -> Path:
@@ -49,14 +59,45 @@ def write_report(results_dir: Path, out_dir: Path) -> Path:
     matplotlib.use("Agg")
     records = load_campaign(results_dir)
     cells = campaign_statistics(records)
+    if not cells:
+        raise ScenarioError(f"{results_dir}: no trials of the uncalibrated method to report")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     for name, field, title, bound_sign in FIGURES:
         _error_figure(cells, field, title, bound_sign, out_dir / f"{name}.png")
     _convergence_figure(cells, out_dir / "fig_convergence_iterations.png")
+    comparison = method_comparison(records)
+    if len(comparison) > 1:
+        _method_figure(comparison, out_dir / "fig_methods_rms.png")
     report = out_dir / "report.md"
-    report.write_text(_markdown(records, cells))
+    report.write_text(_markdown(records, cells, comparison))
     return report
+
+
+def _method_figure(comparison: dict, path: Path) -> None:
+    import matplotlib.pyplot as plt
+    methods = list(comparison)
+    focals = sorted({c.focal_mm for cells in comparison.values() for c in cells})
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    width = 0.8 / len(methods)
+    x = np.arange(len(focals))
+    for i, axis in enumerate(AXES):
+        ax = axes[i]
+        for j, method in enumerate(methods):
+            values = [next((c.rms_mm[i] for c in comparison[method] if c.focal_mm == f), np.nan)
+                      for f in focals]
+            ax.bar(x + (j - (len(methods) - 1) / 2) * width, values, width, label=method)
+        ax.plot(x, [one_pixel_error_mm(f)[i] for f in focals], "k--", marker="_",
+                markersize=20, label="one-pixel error")
+        ax.set_xticks(x, [f"{f:g} mm" for f in focals])
+        ax.set_title(AXIS_NAMES[axis])
+        ax.set_ylabel("RMS error (mm)")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Uncalibrated (rsd) versus calibrated (triangulation) control, static head")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def _focals(cells):
@@ -164,7 +205,7 @@ def findings(cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
     return out
 
 
-def _markdown(records, cells) -> str:
+def _markdown(records, cells, comparison=None) -> str:
     lines = ["# Campaign report", ""]
     total = len(records)
     converged = sum(1 for r in records if r.get("converged"))
@@ -191,10 +232,27 @@ def _markdown(records, cells) -> str:
                 f"{c.mean_iterations:.1f} | {axis} | {_fmt(c.max_positive_mm[i])} | "
                 f"{_fmt(c.max_negative_mm[i])} | {_fmt(c.mean_mm[i])} | {_fmt(c.std_mm[i])} | "
                 f"{_fmt(c.rms_mm[i])} | ±{bound[i]:.3f} | {100 * c.inside_bound[i]:.0f} % |")
+    if comparison and len(comparison) > 1:
+        lines += ["", "## Uncalibrated versus calibrated control (static head)", "",
+                  "The calibrated baseline fits a projection matrix per camera to the reference "
+                  "corner's images at known arm positions, triangulates both corners "
+                  "(`cv2.triangulatePoints`) and servos on their 3D difference. Conditions: "
+                  "`as_calibrated` (calibrated again after zooming: the head as calibrated), "
+                  "`after_zoom` (calibrated at 25 mm, then zoomed), `after_fixation` "
+                  "(calibrated, then the cameras turn to fixate).", "",
+                  "![methods](fig_methods_rms.png)", "",
+                  "| method | focal | converged | RMS X | RMS Y | RMS Z | inside bound X / Y / Z |",
+                  "|---|---|---|---|---|---|---|"]
+        for method, method_cells in comparison.items():
+            for c in method_cells:
+                inside = " / ".join(f"{100 * v:.0f} %" for v in c.inside_bound)
+                lines.append(f"| {method} | {c.focal_mm:g} mm | {c.converged}/{c.trials} | "
+                             f"{c.rms_mm[0]:.3f} | {c.rms_mm[1]:.3f} | {c.rms_mm[2]:.3f} | "
+                             f"{inside} |")
     failures = [r for r in records if not r.get("converged")]
     if failures:
-        lines += ["", "## Failed trials", "", "| head | focal | seed | reason |",
-                  "|---|---|---|---|"]
-        lines += [f"| {r['head']} | {float(r['focal_mm']):g} mm | {r.get('seed')} | "
-                  f"{r.get('reason', '')} |" for r in failures]
+        lines += ["", "## Failed trials", "", "| method | head | focal | seed | reason |",
+                  "|---|---|---|---|---|"]
+        lines += [f"| {record_method(r)} | {r['head']} | {float(r['focal_mm']):g} mm | "
+                  f"{r.get('seed')} | {r.get('reason', '')} |" for r in failures]
     return "\n".join(lines) + "\n"

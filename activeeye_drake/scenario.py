@@ -15,6 +15,11 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 
+# Campaign methods: the paper's controller and the calibrated baseline's conditions.
+METHODS = ("uncalibrated", "calibrated:as_calibrated", "calibrated:after_zoom",
+           "calibrated:after_fixation")
+
+
 class ScenarioError(ValueError):
     """A scenario value that cannot be simulated; the message names it."""
 
@@ -236,6 +241,11 @@ class TrialConfig:
 class CampaignConfig:
     """The grid of trials a campaign runs (the paper's section 4 by default)."""
 
+    # Controllers: "uncalibrated" (the paper's) and/or the calibrated baseline
+    # in a condition: "calibrated:as_calibrated", "calibrated:after_zoom",
+    # "calibrated:after_fixation" (the baseline runs with the static head; its
+    # fixation is the after_fixation condition).
+    methods: list[str] = dc.field(default_factory=lambda: ["uncalibrated"])
     # Head modes: "static" and/or "fixating".
     heads: list[str] = dc.field(default_factory=lambda: ["static", "fixating"])
     # Final focal lengths, mm.
@@ -377,6 +387,9 @@ def validate_scenario(s: Scenario) -> None:
              f"servo.baseline_condition = {servo.baseline_condition!r} must be "
              "'as_calibrated', 'after_zoom' or 'after_fixation'")
     campaign = s.campaign
+    for method in campaign.methods:
+        _require(method in METHODS,
+                 f"campaign.methods has {method!r}; each must be one of {', '.join(METHODS)}")
     for head in campaign.heads:
         _require(head in ("static", "fixating"),
                  f"campaign.heads has {head!r}; each must be 'static' or 'fixating'")

@@ -49,9 +49,14 @@ def error_statistics(errors_mm: np.ndarray) -> dict:
                 rms_mm=np.sqrt(np.mean(e ** 2, axis=0)))
 
 
+def record_method(record: dict) -> str:
+    """The controller a campaign record ran ("uncalibrated" unless it says)."""
+    return record.get("method") or "uncalibrated"
+
+
 def cell_statistics(records: list[dict], head: str, focal_mm: float,
-                    bound_mm: np.ndarray) -> CellStatistics:
-    cell = [r for r in records if r.get("head") == head
+                    bound_mm: np.ndarray, method: str = "uncalibrated") -> CellStatistics:
+    cell = [r for r in records if r.get("head") == head and record_method(r) == method
             and abs(float(r.get("focal_mm", -1)) - focal_mm) < 1e-9]
     ok = [r for r in cell if r.get("converged")]
     errors = np.array([r["error_mm"] for r in ok], float).reshape(-1, 3)
