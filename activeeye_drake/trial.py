@@ -29,6 +29,8 @@ DIFF_IK_TIME_STEP_S = 0.01
 # The differential IK keeps the joints this far inside their limits, and a
 # trial's start is solved this far inside them, degrees.
 JOINT_MARGIN_DEG = 8.0
+# How many reference starts a seed may draw before giving up.
+START_DRAWS = 20
 
 
 @dc.dataclass
@@ -128,17 +130,30 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
     rig_plant.SetFreeBodyPose(context, rig_plant.GetBodyByName("target_disk"), X_W_target)
     p_target_corner = rig_plant.GetFrameByName("target_corner").CalcPoseInWorld(
         context).translation()
-    distance = rng.uniform(*r.reference_distance_m)
-    elevation = np.radians(rng.uniform(*r.reference_elevation_deg))
-    side = rng.choice([-1.0, 1.0])
-    p_start = p_target_corner + distance * np.array(
-        [0.0, side * np.cos(elevation), np.sin(elevation)])
+    def draw_start():
+        distance = rng.uniform(*r.reference_distance_m)
+        elevation = np.radians(rng.uniform(*r.reference_elevation_deg))
+        side = rng.choice([-1.0, 1.0])
+        return p_target_corner + distance * np.array(
+            [0.0, side * np.cos(elevation), np.sin(elevation)])
+
+    p_start = draw_start()
     imperfections = MountingImperfections(
         cyclotorsion_deg=rng.uniform(-1, 1) * r.cyclotorsion_deg,
         tilt_difference_deg=rng.uniform(-1, 1) * r.tilt_difference_deg,
         vertical_offset_mm=rng.uniform(-1, 1) * r.vertical_offset_mm,
         focal_mismatch=rng.uniform(-1, 1) * r.focal_mismatch)
-    q0 = _solve_reference_start(trial, p_start)
+    # A start the arm cannot reach (joints kept clear of their limits) is
+    # drawn again from the same generator; none in START_DRAWS is an error.
+    for _ in range(START_DRAWS):
+        try:
+            q0 = _solve_reference_start(trial, p_start)
+            break
+        except RuntimeError:
+            p_start = draw_start()
+    else:
+        raise RuntimeError(f"no arm pose reaches any of {START_DRAWS} reference starts "
+                           f"drawn for seed {seed}")
     return TrialSetup(X_W_target=X_W_target, q0=q0, imperfections=imperfections,
                       p_W_reference_start=p_start)
 
