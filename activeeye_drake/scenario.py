@@ -153,9 +153,11 @@ class ServoConfig:
     # length, then zoomed) or "after_fixation" (calibrated, then fixating).
     baseline_condition: str = "as_calibrated"
     # The baseline's calibration moves: the corners of a cube this wide, m;
-    # and its convergence threshold on the triangulated error, m.
+    # and its convergence threshold on the triangulated error, m (about what
+    # the rsd method's 0.3 px means at 25 mm: triangulation noise is larger
+    # than a tighter threshold).
     calibration_cube_m: float = 0.03
-    converged_m: float = 0.00005
+    converged_m: float = 0.0003
     # Focal length the lenses end at, mm (they start at lens.initial_focal_length_mm).
     final_focal_length_mm: float = 25.0
     # Zoom in stages of at most this much, each once the corners are close, mm.

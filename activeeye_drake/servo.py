@@ -223,9 +223,10 @@ class ServoLogic:
         m.calibration.append((m.p_WE_command.copy(),
                               {c: np.asarray(look.reference_uv[c]) for c in CAMERAS}))
         d = self.c.calibration_cube_m
-        # A box above and behind the start, so the reference stays clear of
-        # the target; plus the start itself.
-        corners = [np.array([x, y, z]) for x in (-d / 2, d / 2) for y in (-d / 2, d / 2)
+        # A box from the start towards the head or away, to the right and up:
+        # the reference disk lies up and right of its corner, so these moves
+        # keep it clear of the target's image; plus the start itself.
+        corners = [np.array([x, y, z]) for x in (-d / 2, d / 2) for y in (0.0, d)
                    for z in (0.0, d)]
         if len(m.calibration) <= len(corners):
             goal = m.calibration_start_m + corners[len(m.calibration) - 1]
