@@ -94,6 +94,8 @@ class Memory:
     projection: dict = dc.field(default_factory=dict)
     calibration_start_m: np.ndarray | None = None
     baseline_changed: bool = False
+    # The focal length the supervisor started at, mm.
+    zoom_base_mm: float = 25.0
     baseline_queue: list = dc.field(default_factory=list)
     # Records for the trial's report.
     iterations: int = 0
@@ -119,7 +121,7 @@ def new_memory(config: ServoConfig, p_WE: np.ndarray, pan_tilt: dict,
                focal_mm: float) -> Memory:
     memory = Memory(config=config, p_WE_command=np.array(p_WE, float),
                     pan_tilt_command={k: np.array(v, float) for k, v in pan_tilt.items()},
-                    focal_command_mm=focal_mm,
+                    focal_command_mm=focal_mm, zoom_base_mm=focal_mm,
                     zoom_plan_mm=zoom_plan(focal_mm, config.final_focal_length_mm,
                                            config.zoom_step_mm))
     memory.stage_log.append(("search", 0.0))
@@ -222,7 +224,8 @@ class ServoLogic:
             m.calibration_start_m = m.p_WE_command.copy()
         m.calibration.append((m.p_WE_command.copy(),
                               {c: np.asarray(look.reference_uv[c]) for c in CAMERAS}))
-        d = self.c.calibration_cube_m
+        # The box shrinks as the lenses zoom, so that it stays in view.
+        d = self.c.calibration_cube_m * m.zoom_base_mm / m.focal_command_mm
         # A box from the start towards the head or away, to the right and up:
         # the reference disk lies up and right of its corner, so these moves
         # keep it clear of the target's image; plus the start itself.
