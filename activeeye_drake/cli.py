@@ -34,7 +34,6 @@ def _view(args: argparse.Namespace) -> int:
     from pydrake.systems.analysis import Simulator
 
     from activeeye_drake.diagram import build_rig
-    from activeeye_drake.scene import CAMERA_NAMES
 
     scenario = load_scenario(args.scenario, args.scenario_text)
     duration = scenario.simulation_duration_s if args.duration is None else args.duration
@@ -163,7 +162,7 @@ def trial_summary(record: dict) -> str:
         f"  error (reference - target corner), mm:  X {e[0]:+.3f}  Y {e[1]:+.3f}  Z {e[2]:+.3f}",
         f"  one-pixel error at this focal length:   X {bound[0]:.3f}  Y {bound[1]:.3f}  "
         f"Z {bound[2]:.3f}  (depth, lateral, vertical)",
-        f"  zoom factors k measured / true: "
+        "  zoom factors k measured / true: "
         + (", ".join(f"{m:.4f} / {t:.4f}" for m, t in zip(record["k_measured"], record["k_true"]))
            or "no zoom"),
         f"  Jacobian condition number {record['jacobian_condition']:.2f}",

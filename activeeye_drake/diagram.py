@@ -25,7 +25,6 @@ import numpy as np
 from pydrake.geometry import (LightParameter, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams,
                               MakeRenderEngineVtk, RenderEngineVtkParams, Role,
                               SceneGraph)
-from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
