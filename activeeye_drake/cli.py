@@ -86,9 +86,7 @@ def _trial(args: argparse.Namespace) -> int:
         overrides.append(f"{{servo: {{final_focal_length_mm: {args.focal}}}}}")
     if args.fixate:
         overrides.append("{servo: {fixate: true}}")
-    scenario = load_scenario(args.scenario, overrides[0])
-    for text in overrides[1:]:
-        scenario = _apply(scenario, text)
+    scenario = load_scenario(args.scenario, *overrides)
     meshcat = None
     if args.meshcat or args.record:
         meshcat = _start_meshcat()
@@ -137,15 +135,6 @@ def _report(args: argparse.Namespace) -> int:
     report = write_report(args.results, args.out)
     print(f"wrote {report} and its figures")
     return 0
-
-
-def _apply(scenario, text: str):
-    from pydrake.common.yaml import yaml_load_typed
-
-    from activeeye_drake.scenario import Scenario, validate_scenario
-    scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
-    validate_scenario(scenario)
-    return scenario
 
 
 def trial_summary(record: dict) -> str:
@@ -225,11 +214,6 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as e:
         print(f"activeeye: error: {e}", file=sys.stderr)
         return 2
-    except RuntimeError as e:
-        if "were unknown to the schema" in str(e) or "yaml" in str(e).lower():
-            print(f"activeeye: error: {str(e).splitlines()[0]}", file=sys.stderr)
-            return 2
-        raise
 
 
 if __name__ == "__main__":

@@ -283,10 +283,11 @@ class Scenario:
         default_factory=lambda: PoseConfig(xyz_m=[0.75, 0.0, 0.42]))
 
 
-def load_scenario(filename: "str | Path | None" = None,
-                  scenario_text: str = "{}") -> Scenario:
+def load_scenario(filename: "str | Path | None" = None, scenario_text: str = "{}",
+                  *more_texts: str) -> Scenario:
     """Reads a scenario from a YAML file (or the defaults), then applies
-    ``scenario_text`` (YAML) on top of it, and validates the result.
+    ``scenario_text`` and any ``more_texts`` (YAML) on top of it in turn, and
+    validates the result.
 
     Raises ScenarioError with a one-line message on a missing file, an unknown
     key, a wrong type or a value out of range.
@@ -297,7 +298,8 @@ def load_scenario(filename: "str | Path | None" = None,
         if not path.is_file():
             raise ScenarioError(f"scenario file not found: {path}")
         scenario = _load(dict(filename=str(path)), scenario, str(path))
-    scenario = _load(dict(data=scenario_text), scenario, "scenario text")
+    for text in (scenario_text, *more_texts):
+        scenario = _load(dict(data=text), scenario, "scenario text")
     validate_scenario(scenario)
     return scenario
 

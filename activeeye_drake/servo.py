@@ -59,7 +59,6 @@ class Look:
 class Memory:
     """Everything the supervisor remembers; lives in its abstract state."""
 
-    config: ServoConfig
     p_WE_command: np.ndarray            # commanded flange position, m
     pan_tilt_command: dict              # camera -> (pan, tilt) rad
     focal_command_mm: float
@@ -119,7 +118,7 @@ def zoom_plan(initial_mm: float, final_mm: float, step_mm: float) -> list:
 
 def new_memory(config: ServoConfig, p_WE: np.ndarray, pan_tilt: dict,
                focal_mm: float) -> Memory:
-    memory = Memory(config=config, p_WE_command=np.array(p_WE, float),
+    memory = Memory(p_WE_command=np.array(p_WE, float),
                     pan_tilt_command={k: np.array(v, float) for k, v in pan_tilt.items()},
                     focal_command_mm=focal_mm, zoom_base_mm=focal_mm,
                     zoom_plan_mm=zoom_plan(focal_mm, config.final_focal_length_mm,
