@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 
 from activeeye_drake.sensor import PixelWindow
+from activeeye_drake.values import SharedOnCopy
 
 # Quad vertex order used throughout.
 TOP_LEFT, TOP_RIGHT, BOTTOM_RIGHT, BOTTOM_LEFT = range(4)
@@ -63,13 +64,10 @@ class TrackerConfig:
     # A tracked face is searched for within its last bounding box grown by
     # this margin (px) before a full-image search.
     search_margin_px: int = 40
-    # Half-size (px) of the finely integrated window requested around each
-    # tracked corner.
-    window_half_size_px: int = 36
 
 
 @dc.dataclass(frozen=True)
-class DiskObservation:
+class DiskObservation(SharedOnCopy):
     """One disk in one image: its tracked corner, or why it was not found."""
 
     found: bool
@@ -338,17 +336,8 @@ def observe_disk(rgb: np.ndarray, appearance: DiskAppearance, config: TrackerCon
         edge_fit_rms_px=rms)
 
 
-def corner_window(observation: DiskObservation, config: TrackerConfig) -> PixelWindow | None:
-    """The window of sensor pixels to integrate finely around a tracked corner."""
-    if not observation.found:
-        return None
-    u, v = np.round(observation.corner_px).astype(int)
-    h = config.window_half_size_px
-    return PixelWindow(int(u) - h, int(v) - h, 2 * h, 2 * h)
-
-
 @dc.dataclass(frozen=True)
-class CameraObservation:
+class CameraObservation(SharedOnCopy):
     """Both disks in one camera's frame."""
 
     time_s: float
@@ -396,18 +385,11 @@ def observe_image(rgb: np.ndarray, time_s: float, principal_point_px: np.ndarray
                                previous.reference if previous else None))
 
 
-def observation_windows(observation: CameraObservation,
-                        config: TrackerConfig) -> tuple[PixelWindow, ...]:
-    """Windows to integrate finely in the next frame: around each tracked corner."""
-    windows = (corner_window(observation.target, config),
-               corner_window(observation.reference, config))
-    return tuple(w for w in windows if w is not None)
-
-
 def tracker_config_for(min_area_px: float, window_half_size_px: int) -> TrackerConfig:
     """The tracker's configuration for a scenario's perception settings: edges
-    are fitted out to where the finely integrated window still holds their
-    profiles."""
-    config = TrackerConfig(min_area_px=min_area_px, window_half_size_px=window_half_size_px)
+    are fitted out to where the finely integrated windows still hold their
+    profiles (the camera integrates each corner's edges out to
+    ``edge_max_length_px`` plus the profiles' half-width and a margin)."""
+    config = TrackerConfig(min_area_px=min_area_px)
     reach = window_half_size_px - config.profile_half_width_px - 3.0
     return dc.replace(config, edge_max_length_px=float(max(reach, 8.0)))

@@ -32,12 +32,13 @@ from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
 from activeeye_drake.corner_tracking import tracker_config_for
 from activeeye_drake.scenario import Scenario, ScenarioError
-from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, RigModels, add_rig_models,
-                                   imperfection_transform)
+from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, TRACKED_CORNERS, RigModels,
+                                   add_rig_models, imperfection_transform, tracked_disk_face)
 from activeeye_drake.systems.camera import ZoomCamera
 from activeeye_drake.systems.lens import ZoomLens
 from activeeye_drake.systems.pseudo_image import PseudoImageSystem
 from activeeye_drake.systems.tracker import CornerTracker
+from activeeye_drake.timing import TimeAccount
 
 RENDERER_NAME = "vtk"
 # Background colour where no geometry is (RGB in [0, 1]); the room's wall and
@@ -71,6 +72,7 @@ class Rig:
     lenses: dict[str, ZoomLens]
     trackers: dict[str, CornerTracker]
     scenario: Scenario
+    timing: TimeAccount
     meshcat_visualizer: MeshcatVisualizer | None = None
 
     def initial_commands(self) -> dict[str, np.ndarray]:
@@ -104,10 +106,13 @@ class Rig:
             self.diagram.GetMyContextFromRoot(root_context))
 
 
-def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
+def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
+              timing: TimeAccount | None = None) -> Rig:
     """Builds the whole rig: plant and scene graph, the IIWA under joint position
     control with gravity compensation, the pan-tilt units, the zoom lenses and
-    the rendering cameras, and (optionally) Meshcat."""
+    the rendering cameras, and (optionally) Meshcat. ``timing`` collects the
+    wall time the cameras and trackers spend."""
+    timing = timing if timing is not None else TimeAccount()
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams(
@@ -142,6 +147,9 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
         "pseudo_image", PseudoImageSystem(perception.rsd_method, perception.min_abs_v_px))
     builder.ExportOutput(pseudo_image.GetOutputPort("pseudo_image"), "pseudo_image")
     cameras, lenses, trackers = {}, {}, {}
+    tracked = tuple(
+        (plant.GetBodyFrameIdOrThrow(plant.GetBodyByName(body).index()),
+         tracked_disk_face(plant, body, corner)) for body, corner in TRACKED_CORNERS)
     for name in CAMERA_NAMES:
         unit = models.pan_tilt[name]
         pan_tilt = builder.AddNamedSystem(
@@ -164,7 +172,9 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
         tilt_body = plant.GetBodyByName("tilt_link", unit)
         camera = builder.AddNamedSystem(name, ZoomCamera(
             scenario.sensor, plant.GetBodyFrameIdOrThrow(tilt_body.index()), X_TC,
-            RENDERER_NAME))
+            RENDERER_NAME, tracked=tracked, window_reach_px=tracker_config.edge_max_length_px,
+            window_margin_px=tracker_config.profile_half_width_px + 3.0,
+            background_rgb=tuple(int(round(255 * c)) for c in CLEAR_COLOUR), timing=timing))
         builder.Connect(scene_graph.get_query_output_port(),
                         camera.GetInputPort("geometry_query"))
         builder.Connect(lens.GetOutputPort("focal_length_mm"),
@@ -179,9 +189,12 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
 
         tracker = builder.AddNamedSystem(f"{name}.tracker", CornerTracker(
             tracker_config, scenario.sensor.frame_period_s, perception.tracker_delay_s,
-            camera.principal_point()))
+            camera.principal_point(), timing=timing,
+            error_model=(perception.error_model if scenario.sensor.fidelity == "projected"
+                         else None),
+            image_size_px=(scenario.sensor.width_px, scenario.sensor.height_px),
+            stream=CAMERA_NAMES.index(name)))
         builder.Connect(camera.GetOutputPort("frame"), tracker.GetInputPort("frame"))
-        builder.Connect(tracker.GetOutputPort("windows"), camera.GetInputPort("windows"))
         builder.ExportOutput(tracker.GetOutputPort("observation"), f"{name}.observation")
         side = name.split("_")[0]
         builder.Connect(tracker.GetOutputPort("observation"),
@@ -197,7 +210,7 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None) -> Rig:
     diagram.set_name("activeeye_rig")
     return Rig(diagram=diagram, plant=plant, scene_graph=scene_graph, models=models,
                cameras=cameras, lenses=lenses, trackers=trackers, scenario=scenario,
-               meshcat_visualizer=visualizer)
+               timing=timing, meshcat_visualizer=visualizer)
 
 
 def _check_joint_limits(plant: MultibodyPlant, models: RigModels, scenario: Scenario) -> None:

@@ -48,8 +48,10 @@ def _draw_disk(image: np.ndarray, disk: DiskObservation, colour) -> None:
 
 
 def write_camera_images(rig, root_context, directory) -> list[Path]:
-    """Each camera's last frame, and the same with what its tracker saw, as
-    PNG files in ``directory``; returns their paths."""
+    """Each camera's view, and the same with what its tracker saw in its last
+    frame, as PNG files in ``directory``; returns their paths. The view is
+    rendered whole now (a captured frame may hold only the tracked regions),
+    from the state the last frame was taken in or a later one."""
     from activeeye_drake.scene import CAMERA_NAMES
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -60,8 +62,10 @@ def write_camera_images(rig, root_context, directory) -> list[Path]:
             continue
         observation = rig.diagram.GetOutputPort(f"{name}.observation").Eval(
             rig.diagram.GetMyContextFromRoot(root_context))
-        for suffix, image in (("", frame.rgb),
-                              ("_tracked", draw_tracking(frame.rgb, observation, frame.windows))):
+        camera = rig.cameras[name]
+        rgb = camera.render(camera.GetMyContextFromRoot(root_context), full_frame=True).rgb
+        for suffix, image in (("", rgb),
+                              ("_tracked", draw_tracking(rgb, observation, frame.windows))):
             path = directory / f"{name}{suffix}.png"
             cv2.imwrite(str(path), np.ascontiguousarray(image[:, :, ::-1]))
             written.append(path)

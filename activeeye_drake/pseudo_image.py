@@ -18,6 +18,8 @@ import dataclasses as dc
 
 import numpy as np
 
+from activeeye_drake.values import SharedOnCopy
+
 # Method names a scenario may choose.
 PAPER = "paper"
 COMMON_SCALE = "common_scale"
@@ -74,7 +76,7 @@ def pseudo_image_vector(left_target, left_reference, rsd: float) -> np.ndarray:
 
 
 @dc.dataclass(frozen=True)
-class PseudoImage:
+class PseudoImage(SharedOnCopy):
     """The pseudo-image vector of one stereo pair, or why there is none."""
 
     valid: bool

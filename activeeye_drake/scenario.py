@@ -60,6 +60,15 @@ class SensorConfig:
     # Time between frames, s: the camera renders once per period (and, when
     # its capture_request input is connected, only if a new look was asked for).
     frame_period_s: float = 0.02
+    # "rendered": cameras render images and the trackers measure them; or
+    # "projected": nothing is rendered, each tracker's observation is the true
+    # projection of the corners plus perception.error_model (much faster,
+    # for large studies; the same servo, plant and differential IK).
+    fidelity: str = "rendered"
+    # Which pixels a frame renders: "tracked" (the rectangles holding the
+    # tracked disks, the only pixels the trackers read, the rest left at the
+    # background colour; a render costs its pixels) or "full" (every pixel).
+    render_region: str = "tracked"
     # Depth range the renderer draws, m; near clips the camera's own lens.
     near_clip_m: float = 0.1
     far_clip_m: float = 10.0
@@ -125,12 +134,42 @@ class PoseConfig:
 
 
 @dc.dataclass
+class DiskErrorModel:
+    """How the rendered tracker errs on one disk's corner, for the projected
+    fidelity level (sensor.fidelity: projected)."""
+
+    # Mean error (bias) and standard deviation of the tracked corner, (u, v) px.
+    bias_px: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    sigma_px: list[float] = dc.field(default_factory=lambda: [0.05, 0.05])
+    # Relative standard deviation of the face's apparent size and right-edge height.
+    size_sigma_fraction: float = 0.001
+
+
+@dc.dataclass
+class TrackerErrorModel:
+    """The rendered tracker's errors, measured by benchmarks/tracking_accuracy.py
+    (100 random views x 2 cameras, 25-45 mm, errors against the ground-truth
+    projection of the corner frames; see README, Perception)."""
+
+    # Target corner: mean u +0.015 v -0.024 px, sigma u 0.075 v 0.032 px;
+    # apparent size sigma 0.05 %.
+    target: DiskErrorModel = dc.field(default_factory=lambda: DiskErrorModel(
+        bias_px=[0.015, -0.024], sigma_px=[0.075, 0.032], size_sigma_fraction=0.0005))
+    # Reference corner: mean u -0.004 v -0.004 px, sigma u 0.062 v 0.035 px;
+    # apparent size sigma 0.08 %.
+    reference: DiskErrorModel = dc.field(default_factory=lambda: DiskErrorModel(
+        bias_px=[-0.004, -0.004], sigma_px=[0.062, 0.035], size_sigma_fraction=0.0008))
+
+
+@dc.dataclass
 class PerceptionConfig:
     """Corner tracking and the pseudo-image."""
 
     # The trackers run this long after each capture, s (less than a frame).
     tracker_delay_s: float = 0.001
-    # Half-size of the finely integrated window around each tracked corner, px.
+    # How far the finely integrated windows reach along each tracked edge from
+    # its corner, px: the tracker fits edge points out to 6 px less (the
+    # profiles' half-width and a margin).
     window_half_size_px: int = 36
     # A disk face with less apparent area is refused as too small, px.
     min_area_px: float = 400.0
@@ -139,6 +178,8 @@ class PerceptionConfig:
     rsd_method: str = "paper"
     # Eq. (1)'s guard: |v| in the right image at least this, px.
     min_abs_v_px: float = 40.0
+    # The tracker's error model, for sensor.fidelity: projected.
+    error_model: TrackerErrorModel = dc.field(default_factory=TrackerErrorModel)
 
 
 @dc.dataclass
@@ -266,10 +307,18 @@ class Scenario:
     random_seed: int = 0
     # Simulated time a plain run lasts, s.
     simulation_duration_s: float = 2.0
-    # The physics: a discrete plant at 1 kHz, SAP contact (needed for plant PD).
+    # The physics: a discrete plant at 200 Hz with SAP (needed for plant PD:
+    # SAP treats the joint servos implicitly, so the stiff arm is stable at
+    # this step; the arm holds its pose and settles as at 1 kHz, see
+    # tests/test_arm_and_simulation.py). SAP fails at 10 ms here.
     plant_config: MultibodyPlantConfig = dc.field(
         default_factory=lambda: MultibodyPlantConfig(
-            time_step=0.001, discrete_contact_approximation="sap"))
+            time_step=0.005, discrete_contact_approximation="sap"))
+    # Give the arm and the room their collision geometry. No trial touches
+    # anything, and with it every physics step runs contact queries and moves
+    # every geometry in the renderers: 0.086 s of wall time per simulated
+    # second against 0.026 s without (benchmarks/trial_timing.py).
+    collision_geometry: bool = False
     iiwa: IiwaConfig = dc.field(default_factory=IiwaConfig)
     head: HeadConfig = dc.field(default_factory=HeadConfig)
     lens: LensConfig = dc.field(default_factory=LensConfig)
@@ -347,6 +396,10 @@ def validate_scenario(s: Scenario) -> None:
         value = getattr(sensor, name)
         _require(_finite(value) and value > 0,
                  f"sensor.{name} = {value} must be a positive number")
+    _require(sensor.fidelity in ("rendered", "projected"),
+             f"sensor.fidelity = {sensor.fidelity!r} must be 'rendered' or 'projected'")
+    _require(sensor.render_region in ("tracked", "full"),
+             f"sensor.render_region = {sensor.render_region!r} must be 'tracked' or 'full'")
     _require(sensor.near_clip_m < sensor.far_clip_m,
              f"sensor.near_clip_m = {sensor.near_clip_m} must be less than "
              f"sensor.far_clip_m = {sensor.far_clip_m}")
@@ -369,6 +422,14 @@ def validate_scenario(s: Scenario) -> None:
              and 0 < perception.tracker_delay_s < sensor.frame_period_s,
              f"perception.tracker_delay_s = {perception.tracker_delay_s} must lie between 0 "
              f"and sensor.frame_period_s = {sensor.frame_period_s}")
+    for disk in ("target", "reference"):
+        model = getattr(perception.error_model, disk)
+        values = [*model.bias_px, *model.sigma_px, model.size_sigma_fraction]
+        _require(len(model.bias_px) == 2 and len(model.sigma_px) == 2
+                 and all(_finite(x) for x in values)
+                 and min(*model.sigma_px, model.size_sigma_fraction) >= 0,
+                 f"perception.error_model.{disk} = {dc.asdict(model)} needs two biases, two "
+                 "non-negative sigmas (px) and a non-negative size_sigma_fraction")
     for name in ("window_half_size_px", "min_area_px", "min_abs_v_px"):
         value = getattr(perception, name)
         _require(_finite(value) and value > 0,

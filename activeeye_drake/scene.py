@@ -4,6 +4,8 @@ target disk, the stereo head (mount and two pan-tilt units) and the room."""
 from __future__ import annotations
 
 import dataclasses as dc
+import re
+
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import Parser
@@ -13,6 +15,7 @@ from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
 from activeeye_drake.optics import pan_tilt_towards
 from activeeye_drake.resources import model_path
 from activeeye_drake.scenario import MountingImperfections, Scenario
+from activeeye_drake.sensor import TrackedFace
 
 CAMERA_NAMES = ("left_camera", "right_camera")
 # Pan-tilt unit geometry, from models/pan_tilt_unit.sdf: the tilt axis (and the
@@ -63,11 +66,21 @@ def imperfection_transform(imp: MountingImperfections) -> tuple[RigidTransform, 
     return X_T_shift, RigidTransform(R_turn, [0.0, 0.0, 0.0])
 
 
+def _add_model(parser: Parser, filename: str, collision_geometry: bool) -> ModelInstanceIndex:
+    """Parses one model of models/, without its collision elements unless
+    ``collision_geometry``."""
+    path = model_path(filename)
+    if collision_geometry:
+        return parser.AddModels(str(path))[0]
+    text = re.sub(r"<collision\b.*?</collision>", "", path.read_text(), flags=re.S)
+    return parser.AddModelsFromString(text, "sdf")[0]
+
+
 def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
     """Parses and places every model of the rig; call before Finalize()."""
     parser = Parser(plant)
-    lab = parser.AddModels(str(model_path("lab.sdf")))[0]
-    iiwa = parser.AddModels(str(model_path("iiwa14.sdf")))[0]
+    lab = _add_model(parser, "lab.sdf", scenario.collision_geometry)
+    iiwa = _add_model(parser, "iiwa14.sdf", scenario.collision_geometry)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", iiwa))
     reference = parser.AddModels(str(model_path("reference_disk.sdf")))[0]
     plant.WeldFrames(plant.GetFrameByName("iiwa_link_ee", iiwa),
@@ -107,6 +120,26 @@ def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
                    scenario.iiwa.kd_Nms_per_rad[i])
     return RigModels(iiwa=iiwa, reference_disk=reference, target_disk=target,
                      head_mount=mount, lab=lab, pan_tilt=pan_tilt)
+
+
+# The disks and the corner of each that the trackers measure.
+TRACKED_CORNERS = (("target_disk", "target_corner"), ("reference_disk", "reference_corner"))
+
+
+def tracked_disk_face(plant: MultibodyPlant, body_name: str, corner_frame: str) -> TrackedFace:
+    """A disk's tracked corner, the face vertices next to it and the disk's
+    eight box corners, in the disk's body frame. The disk frame sits at the
+    disk's centre (models/*_disk.sdf), so the face is the corner's position
+    mirrored in y and z, and the back face mirrors it in x too."""
+    frame = plant.GetFrameByName(corner_frame)
+    body_frame = plant.GetBodyByName(body_name).body_frame()
+    assert frame.body().index() == body_frame.body().index()
+    x, y, z = frame.GetFixedPoseInBodyFrame().translation()
+    outline = np.array([[sx * x, sy * y, sz * z] for sx in (1, -1) for sy in (1, -1)
+                        for sz in (1, -1)])
+    return TrackedFace(p_B_corner=np.array([x, y, z]),
+                       p_B_neighbours=np.array([[x, -y, z], [x, y, -z]]),
+                       p_B_outline=outline)
 
 
 def _set_gains(plant, instance, joint_name: str, kp: float, kd: float) -> None:

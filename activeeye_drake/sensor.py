@@ -19,6 +19,8 @@ import cv2
 import numpy as np
 from pydrake.systems.sensors import CameraInfo
 
+from activeeye_drake.values import SharedOnCopy
+
 # Where the renderer puts the optical axis, relative to CameraInfo's principal
 # point, in pixel-centre coordinates of the rendered image.
 RENDERER_PRINCIPAL_POINT_SHIFT_PX = -0.5
@@ -52,7 +54,7 @@ def integrate_pixels(fine_image: np.ndarray, oversampling: int) -> np.ndarray:
 
 
 @dc.dataclass(frozen=True)
-class PixelWindow:
+class PixelWindow(SharedOnCopy):
     """A rectangle of sensor pixels: columns x0 .. x0 + width - 1, rows
     y0 .. y0 + height - 1 (pixel indices)."""
 
@@ -109,27 +111,134 @@ def window_camera(K: np.ndarray, window: PixelWindow, oversampling: int,
     return WindowCamera(K=K_V, width_px=int(width), height_px=int(height), R_CV=R_CV)
 
 
+def window_homography(K: np.ndarray, camera: WindowCamera, window: PixelWindow,
+                      oversampling: int) -> np.ndarray:
+    """The 3x3 map from the fine sample grid of a window (``s x s`` samples
+    per sensor pixel: sample (row i, column j) at ``u = x0 - 0.5 + (j + 0.5)/s``)
+    to pixel coordinates of V's image: ``K_V R_VC K^-1`` (the pure rotation
+    between C and V) after the grid's scale and shift."""
+    s = int(oversampling)
+    grid_to_C = np.array([[1.0 / s, 0.0, window.x0 - 0.5 + 0.5 / s],
+                          [0.0, 1.0 / s, window.y0 - 0.5 + 0.5 / s],
+                          [0.0, 0.0, 1.0]])
+    return camera.K @ camera.R_CV.T @ np.linalg.inv(K) @ grid_to_C
+
+
 def window_sample_map(K: np.ndarray, camera: WindowCamera, window: PixelWindow,
                       oversampling: int) -> tuple[np.ndarray, np.ndarray]:
     """For each of the ``s x s`` sample points inside each window pixel (rows
     of an (s*h, s*w) grid), the position in V's image where that point's ray
-    lands: the homography K_V R_VC K^-1 of the pure rotation between them."""
+    lands (:func:`window_homography` applied to the grid)."""
     s = int(oversampling)
-    offsets = (np.arange(s) + 0.5) / s - 0.5
-    u = (window.x0 + np.arange(window.width)[:, None] + offsets[None, :]).ravel()
-    v = (window.y0 + np.arange(window.height)[:, None] + offsets[None, :]).ravel()
-    uu, vv = np.meshgrid(u, v)
-    rays_C = np.stack([uu, vv, np.ones_like(uu)], axis=-1) @ np.linalg.inv(K).T
-    image_V = rays_C @ camera.R_CV @ camera.K.T  # rows: K_V R_VC r_C
+    jj, ii = np.meshgrid(np.arange(s * window.width), np.arange(s * window.height))
+    grid = np.stack([jj, ii, np.ones_like(jj)], axis=-1).astype(float)
+    image_V = grid @ window_homography(K, camera, window, s).T
     map_x = (image_V[..., 0] / image_V[..., 2]).astype(np.float32)
     map_y = (image_V[..., 1] / image_V[..., 2]).astype(np.float32)
     return map_x, map_y
 
 
-def integrate_window(rendered_V: np.ndarray, map_x: np.ndarray, map_y: np.ndarray,
+def integrate_window(rendered_V: np.ndarray, homography: np.ndarray, window: PixelWindow,
                      oversampling: int) -> np.ndarray:
-    """The window's sensor pixels: V's image sampled at the map's points
-    (bilinear, at V's fine pitch) and box-averaged per sensor pixel."""
-    fine = cv2.remap(np.ascontiguousarray(rendered_V), map_x, map_y,
-                     interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    """The window's sensor pixels: V's image sampled at the window's fine
+    grid through ``homography`` (:func:`window_homography`; bilinear, at V's
+    fine pitch) and box-averaged per sensor pixel."""
+    s = int(oversampling)
+    fine = cv2.warpPerspective(np.ascontiguousarray(rendered_V), homography,
+                               (s * window.width, s * window.height),
+                               flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                               borderMode=cv2.BORDER_REPLICATE)
     return integrate_pixels(fine, oversampling)
+
+
+@dc.dataclass(frozen=True)
+class TrackedFace(SharedOnCopy):
+    """A rigid face whose corner a tracker measures, in its body's frame B
+    (m): the camera renders the body and integrates the corner's two edges
+    finely. The simulator's own knowledge, used to spend rendering where the
+    measured pixels are; the method never sees it."""
+
+    p_B_corner: np.ndarray       # (3,) the tracked corner
+    p_B_neighbours: np.ndarray   # (2, 3) the face's vertices next to it, along its two edges
+    p_B_outline: np.ndarray      # (N, 3) points whose projections bound the body as seen
+
+
+@dc.dataclass(frozen=True)
+class ProjectedFace(SharedOnCopy):
+    """Where a tracked face lies in one image, from the true poses and
+    intrinsics (pixel-centre coordinates): ground truth, for the projected
+    fidelity level, scoring and tests."""
+
+    corner_px: np.ndarray        # (2,) the tracked corner
+    face_px: np.ndarray          # (4, 2) the face's vertices: corner, neighbour, opposite, neighbour
+    outline_px: np.ndarray       # (N, 2) the body's outline points
+    depth_m: float               # mean depth of the face's vertices along the optical axis
+
+
+# ---- which pixels a frame renders -------------------------------------------
+# A render costs about 100 ns a pixel plus a fixed cost of about this many
+# pixels' worth (measured with Mesa's llvmpipe: benchmarks/trial_timing.py).
+RENDER_FIXED_COST_PX = 8000
+
+
+def bounding_window(points_px: np.ndarray, margin_px: float) -> PixelWindow | None:
+    """The smallest window of whole pixels holding every (finite) point grown
+    by ``margin_px``; None when no point is finite."""
+    p = np.asarray(points_px, float).reshape(-1, 2)
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if len(p) == 0:
+        return None
+    x0, y0 = np.floor(p.min(axis=0) - margin_px).astype(int)
+    x1, y1 = np.ceil(p.max(axis=0) + margin_px).astype(int)
+    return PixelWindow(int(x0), int(y0), int(x1 - x0 + 1), int(y1 - y0 + 1))
+
+
+def edge_window(corner_px: np.ndarray, neighbours_px: np.ndarray, reach_px: float,
+                margin_px: float) -> PixelWindow | None:
+    """The window around a corner that holds its two edges out to ``reach_px``
+    along each (towards the two neighbouring vertices), grown by ``margin_px``:
+    where a corner tracker samples its edge profiles."""
+    corner = np.asarray(corner_px, float)
+    points = [corner]
+    for neighbour in np.asarray(neighbours_px, float).reshape(-1, 2):
+        length = np.linalg.norm(neighbour - corner)
+        if np.isfinite(length) and length > 0:
+            points.append(corner + (neighbour - corner) * min(1.0, reach_px / length))
+    return bounding_window(np.array(points), margin_px)
+
+
+def _cover(a: PixelWindow, b: PixelWindow) -> PixelWindow:
+    x0, y0 = min(a.x0, b.x0), min(a.y0, b.y0)
+    x1 = max(a.x0 + a.width, b.x0 + b.width)
+    y1 = max(a.y0 + a.height, b.y0 + b.height)
+    return PixelWindow(x0, y0, x1 - x0, y1 - y0)
+
+
+def render_regions(boxes: list[PixelWindow | None], principal_point_px: np.ndarray,
+                   width_px: int, height_px: int) -> list[PixelWindow]:
+    """The rectangles to render so that every box is covered, each clipped to
+    the image and grown to hold the principal point (Drake's CameraInfo
+    refuses a principal point outside the image it describes), merged into
+    one when that renders fewer pixels (counting a render's fixed cost)."""
+    c = np.floor(np.asarray(principal_point_px, float)).astype(int)
+    centre = PixelWindow(int(c[0]) - 1, int(c[1]) - 1, 3, 3)
+    regions = []
+    for box in boxes:
+        box = None if box is None else box.clipped(width_px, height_px)
+        if box is not None:
+            regions.append(_cover(box, centre).clipped(width_px, height_px))
+    merged = True
+    while merged and len(regions) > 1:
+        merged = False
+        for i in range(len(regions)):
+            for j in range(i + 1, len(regions)):
+                a, b = regions[i], regions[j]
+                union = _cover(a, b)
+                if union.width * union.height <= (a.width * a.height + b.width * b.height
+                                                  + RENDER_FIXED_COST_PX):
+                    regions = [r for k, r in enumerate(regions) if k not in (i, j)] + [union]
+                    merged = True
+                    break
+            if merged:
+                break
+    return regions

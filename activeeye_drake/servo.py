@@ -16,6 +16,7 @@ focal length.
 
 from __future__ import annotations
 
+import copy
 import dataclasses as dc
 
 import numpy as np
@@ -106,6 +107,20 @@ class Memory:
     @property
     def finished(self) -> bool:
         return self.stage in (DONE, FAILED)
+
+    def __deepcopy__(self, memo) -> "Memory":
+        """Drake copies the supervisor's state before every tick (pydrake
+        clones a Python value with deepcopy). The servo replaces arrays and
+        never writes into one, and changes only lists, dicts and the dicts
+        held in lists, so a copy needs new containers, not new arrays."""
+        new = copy.copy(self)
+        for field in dc.fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, list):
+                setattr(new, field.name, [dict(x) if isinstance(x, dict) else x for x in value])
+            elif isinstance(value, dict):
+                setattr(new, field.name, dict(value))
+        return new
 
 
 def zoom_plan(initial_mm: float, final_mm: float, step_mm: float) -> list:

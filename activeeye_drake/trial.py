@@ -15,7 +15,7 @@ from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsI
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 
 from activeeye_drake.diagram import Rig, build_rig
 from activeeye_drake.ground_truth import frame_position_in_world
@@ -23,7 +23,9 @@ from activeeye_drake.overlay import write_camera_images
 from activeeye_drake.scenario import MountingImperfections, Scenario
 from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
 from activeeye_drake.servo import DONE, FAILED, Memory, new_memory
+from activeeye_drake.systems.capture_log import CaptureLog
 from activeeye_drake.systems.supervisor import ServoSupervisor
+from activeeye_drake.timing import TimeAccount, trial_breakdown
 
 DIFF_IK_TIME_STEP_S = 0.01
 # The differential IK keeps the joints this far inside their limits, and a
@@ -42,7 +44,10 @@ class Trial:
     supervisor: ServoSupervisor
     diff_ik: DifferentialInverseKinematicsIntegrator
     control_plant: MultibodyPlant
+    capture_log: CaptureLog
     scenario: Scenario
+    # Where each trial's wall time goes (reset by run_trial).
+    timing: TimeAccount
 
 
 @dc.dataclass(frozen=True)
@@ -53,12 +58,14 @@ class TrialSetup:
     q0: np.ndarray
     imperfections: MountingImperfections
     p_W_reference_start: np.ndarray
+    seed: int = 0
 
 
 def build_trial(scenario: Scenario, meshcat: Meshcat | None = None) -> Trial:
     """The rig with the servo closed around it; build once, randomise per trial."""
     builder = DiagramBuilder()
-    rig = build_rig(scenario, meshcat=meshcat)
+    timing = TimeAccount()
+    rig = build_rig(scenario, meshcat=meshcat, timing=timing)
     builder.AddNamedSystem("rig", rig.diagram)
     control_plant = make_arm_control_plant()
     flange = control_plant.GetFrameByName("iiwa_link_ee")
@@ -75,7 +82,9 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None) -> Trial:
     memory = _initial_memory(scenario, rig, control_plant, q0)
     supervisor = builder.AddNamedSystem("supervisor", ServoSupervisor(
         scenario.servo, scenario.lens.zoom_rate_mm_per_s, control_plant,
-        _flange_pose(control_plant, q0).rotation(), memory))
+        _flange_pose(control_plant, q0).rotation(), memory, timing=timing))
+    capture_log = builder.AddNamedSystem("left_camera.capture_log", CaptureLog(
+        scenario.sensor.frame_period_s, scenario.perception.tracker_delay_s))
 
     d, s = rig.diagram, supervisor
     builder.Connect(s.GetOutputPort("X_WE_desired"), diff_ik.GetInputPort("X_AE_desired"))
@@ -91,10 +100,12 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None) -> Trial:
     builder.Connect(s.GetOutputPort("capture_request"), d.GetInputPort("cameras.capture_request"))
     builder.Connect(d.GetOutputPort("pseudo_image"), s.GetInputPort("pseudo_image"))
     builder.Connect(d.GetOutputPort("iiwa.state"), s.GetInputPort("iiwa_state"))
+    builder.Connect(d.GetOutputPort("left_camera.frame"), capture_log.GetInputPort("frame"))
     diagram = builder.Build()
     diagram.set_name("activeeye_trial")
     return Trial(diagram=diagram, rig=rig, supervisor=supervisor, diff_ik=diff_ik,
-                 control_plant=control_plant, scenario=scenario)
+                 control_plant=control_plant, capture_log=capture_log, scenario=scenario,
+                 timing=timing)
 
 
 def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:
@@ -155,7 +166,7 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
         raise RuntimeError(f"no arm pose reaches any of {START_DRAWS} reference starts "
                            f"drawn for seed {seed}")
     return TrialSetup(X_W_target=X_W_target, q0=q0, imperfections=imperfections,
-                      p_W_reference_start=p_start)
+                      p_W_reference_start=p_start, seed=seed)
 
 
 def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -210,6 +221,8 @@ def set_up_context(trial: Trial, context: Context, setup: TrialSetup) -> None:
     rig.lenses["right_camera"].SetFocalScale(
         rig.lenses["right_camera"].GetMyMutableContextFromRoot(context),
         1.0 + setup.imperfections.focal_mismatch)
+    for tracker in rig.trackers.values():
+        tracker.SetSeed(tracker.GetMyMutableContextFromRoot(context), setup.seed)
     memory = _initial_memory(trial.scenario, rig, trial.control_plant, setup.q0)
     trial.supervisor.set_memory(trial.supervisor.GetMyMutableContextFromRoot(context), memory)
 
@@ -226,8 +239,11 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     ``on_context(trial, context)``, if given, may alter the context after the
     set-up, and ``during(trial, context)`` is called every 0.1 s of simulated
     time, between simulator advances, and may alter the context then (tests
-    use them to make failures happen)."""
+    use them to make failures happen). The supervisor stops the simulator when
+    the trial ends."""
     wall_start = time.perf_counter()
+    timing = trial.timing
+    timing.reset()
     scenario = trial.scenario
     setup = draw_setup(trial, seed)
     context = trial.diagram.CreateDefaultContext()
@@ -235,17 +251,8 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     if on_context is not None:
         on_context(trial, context)
     simulator = Simulator(trial.diagram, context)
-    left_frames = {}
-
-    def monitor(root_context):
-        frame = trial.rig.camera_frame(root_context, "left_camera")
-        if frame.captured and frame.time_s not in left_frames:
-            left_frames[frame.time_s] = frame.truth.focal_length_mm
-        if supervisor_memory(trial, root_context).finished:
-            return EventStatus.ReachedTermination(trial.supervisor, "trial ended")
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
+    setup_s = time.perf_counter() - wall_start
+    advance_start = time.perf_counter()
     simulator.Initialize()
     end = scenario.trial.max_sim_time_s
     if during is None:
@@ -254,15 +261,25 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
         while context.get_time() < end and not supervisor_memory(trial, context).finished:
             simulator.AdvanceTo(min(end, context.get_time() + 0.1))
             during(trial, context)
+    advance_s = time.perf_counter() - advance_start
     memory = supervisor_memory(trial, context)
     if images_dir is not None:
         write_camera_images(trial.rig, context, images_dir)
-    return trial_record(trial, context, seed, setup, memory, left_frames,
-                        time.perf_counter() - wall_start)
+    capture_log = trial.capture_log.GetOutputPort("log").Eval(
+        trial.capture_log.GetMyContextFromRoot(context))
+    record = trial_record(trial, context, seed, setup, memory, dict(capture_log))
+    wall_s = time.perf_counter() - wall_start
+    record.update(
+        wall_time_s=wall_s, timing_s=trial_breakdown(timing, setup_s, advance_s, wall_s),
+        render_calls=int(timing.counters.get("render_calls", 0)),
+        pixels_rendered=int(timing.counters.get("pixels_rendered", 0)))
+    return record
 
 
 def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, memory: Memory,
-                 left_focal_by_frame_time: dict, wall_time_s: float) -> dict:
+                 left_focal_by_frame_time: dict) -> dict:
+    """The record of an ended trial, scored against ground truth (its wall
+    time and breakdown are added by :func:`run_trial`)."""
     rig = trial.rig
     p_ref = frame_position_in_world(rig, context, "reference_corner")
     p_tgt = frame_position_in_world(rig, context, "target_corner")
@@ -291,7 +308,7 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         controller=servo.controller,
         baseline_condition=servo.baseline_condition if servo.controller == "calibrated" else "",
         converged=converged, reason=reason, iterations=memory.iterations,
-        looks=memory.looks, sim_time_s=context.get_time(), wall_time_s=wall_time_s,
+        looks=memory.looks, sim_time_s=context.get_time(),
         error_mm=((p_ref - p_tgt) * 1000.0).tolist(),
         q_iiwa=rig.plant.GetPositions(plant_context, rig.models.iiwa).tolist(),
         X_W_target=dict(xyz=X_T.translation().tolist(),

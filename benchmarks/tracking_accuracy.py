@@ -1,10 +1,12 @@
-"""Corner-tracking accuracy and cost over random rendered views.
+"""Corner-tracking accuracy and cost over random rendered views, and the
+error model the projected fidelity level takes from it.
 
 Each view draws a random arm pose, target pose, head aim and focal length
 (25-45 mm; see tests/rig_helpers.random_tracking_view); each camera detects
-the corners in a full frame, then tracks them in the next frame with finely
-integrated windows, as the tracker system does. Errors are against the
-ground-truth projection of the corner frames.
+the corners in a frame without fine windows, then tracks them in the next
+frame, which integrates the windows around the corners finely, as in a
+trial. Errors are against the ground-truth projection of the corner frames
+(and, for the apparent size, of the face's vertices).
 
     python benchmarks/tracking_accuracy.py [--views 100] [--scenario_text YAML]
 """
@@ -15,12 +17,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from activeeye_drake.corner_tracking import (observation_windows, observe_image,  # noqa: E402
-                                             tracker_config_for)
+from activeeye_drake.corner_tracking import observe_image, tracker_config_for  # noqa: E402
 from activeeye_drake.diagram import build_rig  # noqa: E402
 from activeeye_drake.ground_truth import frame_pixel  # noqa: E402
 from activeeye_drake.scenario import load_scenario  # noqa: E402
@@ -37,6 +37,7 @@ def main():
     perception = rig.scenario.perception
     config = tracker_config_for(perception.min_area_px, perception.window_half_size_px)
     errors = {"target": [], "reference": []}
+    size_errors = {"target": [], "reference": []}
     failures = []
     render_s, track_s, detect_s = [], [], []
     for view in range(args.views):
@@ -45,14 +46,11 @@ def main():
         pair_render, pair_track, pair_detect = 0.0, 0.0, 0.0
         for camera in CAMERA_NAMES:
             system = rig.cameras[camera]
-            camera_context = system.GetMyMutableContextFromRoot(context)
-            system.GetInputPort("windows").FixValue(camera_context, AbstractValue.Make(()))
-            frame = system.render(camera_context)
+            camera_context = system.GetMyContextFromRoot(context)
+            frame = system.render(camera_context, windows=())
             start = time.perf_counter()
             first = observe_image(frame.rgb, 0.0, frame.principal_point_px, config)
             pair_detect += time.perf_counter() - start
-            system.GetInputPort("windows").FixValue(
-                camera_context, AbstractValue.Make(observation_windows(first, config)))
             start = time.perf_counter()
             frame = system.render(camera_context)
             pair_render += time.perf_counter() - start
@@ -66,6 +64,12 @@ def main():
                                     - frame_pixel(rig, context, camera, "target_corner"))
             errors["reference"].append(observation.reference_uv
                                        - frame_pixel(rig, context, camera, "reference_corner"))
+            for name, disk, truth in (("target", observation.target, frame.truth.tracked[0]),
+                                      ("reference", observation.reference,
+                                       frame.truth.tracked[1])):
+                if np.isfinite(disk.size_px):
+                    true_size = np.sqrt(abs(_area(truth.face_px)))
+                    size_errors[name].append(disk.size_px / true_size - 1.0)
         render_s.append(pair_render)
         track_s.append(pair_track)
         detect_s.append(pair_detect)
@@ -73,13 +77,23 @@ def main():
     for name, e in errors.items():
         e = np.array(e)
         rms, worst, mean = np.sqrt(np.mean(e ** 2, axis=0)), np.abs(e).max(axis=0), e.mean(axis=0)
+        sigma = e.std(axis=0)
+        sizes = np.array(size_errors[name])
         print(f"  {name:9s} corner, {len(e)} images: RMS u {rms[0]:.3f} v {rms[1]:.3f} px, "
               f"worst u {worst[0]:.3f} v {worst[1]:.3f} px, mean u {mean[0]:+.3f} "
-              f"v {mean[1]:+.3f} px")
+              f"v {mean[1]:+.3f} px, sigma u {sigma[0]:.3f} v {sigma[1]:.3f} px; "
+              f"apparent size ({len(sizes)} whole faces): mean {sizes.mean():+.4f}, "
+              f"sigma {sizes.std():.4f} (relative)")
     print(f"  not tracked: {len(failures)} {failures[:5]}")
-    print(f"  per stereo pair: render (frame + 4 windows) {1e3 * np.median(render_s):.1f} ms, "
-          f"track in windows {1e3 * np.median(track_s):.1f} ms, "
-          f"full-image detection {1e3 * np.median(detect_s):.1f} ms (medians)")
+    print(f"  per stereo pair: render (tracked regions + 4 windows) "
+          f"{1e3 * np.median(render_s):.1f} ms, track in windows "
+          f"{1e3 * np.median(track_s):.1f} ms, full-image detection "
+          f"{1e3 * np.median(detect_s):.1f} ms (medians)")
+
+
+def _area(polygon) -> float:
+    x, y = np.asarray(polygon, float).T
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
 
 
 if __name__ == "__main__":

@@ -124,20 +124,15 @@ def random_tracking_view(rig: Rig, context, rng: np.random.Generator) -> None:
 
 
 def track_twice(rig: Rig, context, camera: str, config=None):
-    """What the tracker system does over two frames: a full-image detection,
-    then a frame with finely integrated windows at the corners found, tracked
-    from the first. Returns the second observation and its frame."""
-    from pydrake.common.value import AbstractValue
-
-    from activeeye_drake.corner_tracking import (TrackerConfig, observation_windows,
-                                                 observe_image)
+    """What the tracker system does over two frames: a full-image detection
+    in a frame without finely integrated windows, then a frame with the
+    camera's windows at the corners, tracked from the first. Returns the
+    second observation and its frame."""
+    from activeeye_drake.corner_tracking import TrackerConfig, observe_image
     config = config or TrackerConfig()
     system = rig.cameras[camera]
-    camera_context = system.GetMyMutableContextFromRoot(context)
-    system.GetInputPort("windows").FixValue(camera_context, AbstractValue.Make(()))
-    frame = system.render(camera_context)
+    camera_context = system.GetMyContextFromRoot(context)
+    frame = system.render(camera_context, windows=())
     first = observe_image(frame.rgb, 0.0, frame.principal_point_px, config)
-    system.GetInputPort("windows").FixValue(
-        camera_context, AbstractValue.Make(observation_windows(first, config)))
     frame = system.render(camera_context)
     return observe_image(frame.rgb, 0.0, frame.principal_point_px, config, first), frame

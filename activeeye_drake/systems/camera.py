@@ -11,14 +11,18 @@ from pydrake.geometry import (ClippingRange, ColorRenderCamera, FrameId, QueryOb
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
-from activeeye_drake.optics import intrinsics_matrix, principal_point_px
+from activeeye_drake.optics import intrinsics_matrix, principal_point_px, project_points
 from activeeye_drake.scenario import SensorConfig
-from activeeye_drake.sensor import (PixelWindow, integrate_pixels, integrate_window,
-                                    render_camera_info, window_camera, window_sample_map)
+from activeeye_drake.sensor import (PixelWindow, ProjectedFace, TrackedFace, bounding_window,
+                                    edge_window, integrate_pixels, integrate_window,
+                                    render_camera_info, render_regions, window_camera,
+                                    window_homography)
+from activeeye_drake.timing import TimeAccount
+from activeeye_drake.values import SharedOnCopy, frozen_array
 
 
 @dc.dataclass(frozen=True)
-class CameraTruth:
+class CameraTruth(SharedOnCopy):
     """What the simulator knows about a frame and the method must not use:
     for tests, ground truth and scoring only."""
 
@@ -27,10 +31,12 @@ class CameraTruth:
     # Pose of the camera (optical) frame in the world at capture, 4x4.
     X_WC: np.ndarray
     focal_length_mm: float
+    # Where each tracked face lies in the image (the camera's ``tracked`` order).
+    tracked: tuple[ProjectedFace, ...] = ()
 
 
 @dc.dataclass(frozen=True)
-class CameraFrame:
+class CameraFrame(SharedOnCopy):
     """One captured image and what a user of the camera legitimately knows."""
 
     # (H, W, 3) uint8 RGB; empty (0, 0, 3) before the first capture.
@@ -44,10 +50,14 @@ class CameraFrame:
     windows: tuple[PixelWindow, ...] = ()
     # The capture request this frame answered (see ZoomCamera).
     request: float = float("nan")
+    # The rectangles actually rendered; the rest of the frame is background.
+    regions: tuple[PixelWindow, ...] = ()
 
     @property
     def captured(self) -> bool:
-        return self.rgb.size > 0
+        """Whether the camera has captured (a projected-fidelity frame holds
+        no pixels, only its time and truth)."""
+        return bool(np.isfinite(self.time_s))
 
 
 class ZoomCamera(LeafSystem):
@@ -65,14 +75,31 @@ class ZoomCamera(LeafSystem):
     pose ``X_PC`` of the optical frame in the parent (tilt link) frame, which
     carries the mounting imperfections; change it per context with
     :meth:`SetMountPose`.
+
+    ``tracked`` lists the faces whose corners the trackers measure, each with
+    the geometry frame of its body. When ``windows`` is not connected, the
+    camera integrates finely a window around each tracked corner's two edges
+    (out to ``window_reach_px``), and with ``sensor.render_region: tracked``
+    it renders only the rectangles that hold the tracked bodies, leaving the
+    rest of the frame at the background colour: the trackers read nothing
+    else, so the frame they see is the one a full render would give there.
     """
 
     def __init__(self, sensor: SensorConfig, parent_frame_id: FrameId,
-                 X_PC: RigidTransform, renderer_name: str):
+                 X_PC: RigidTransform, renderer_name: str,
+                 tracked: tuple[tuple[FrameId, TrackedFace], ...] = (),
+                 window_reach_px: float = 30.0, window_margin_px: float = 6.0,
+                 background_rgb: tuple[int, int, int] = (140, 140, 140),
+                 timing: TimeAccount | None = None):
         super().__init__()
         self._sensor = sensor
         self._parent = parent_frame_id
         self._renderer = renderer_name
+        self._tracked = tuple(tracked)
+        self._window_reach_px = window_reach_px
+        self._window_margin_px = window_margin_px
+        self._background = np.array(background_rgb, np.uint8)
+        self._timing = timing if timing is not None else TimeAccount()
         self._clipping = ClippingRange(sensor.near_clip_m, sensor.far_clip_m)
         self._query = self.DeclareAbstractInputPort(
             "geometry_query", AbstractValue.Make(QueryObject()))
@@ -80,8 +107,8 @@ class ZoomCamera(LeafSystem):
         self._windows = self.DeclareAbstractInputPort("windows", AbstractValue.Make(()))
         self._request = self.DeclareVectorInputPort("capture_request", 1)
         self._mount = self.DeclareAbstractParameter(AbstractValue.Make(RigidTransform(X_PC)))
-        empty = CameraFrame(rgb=np.zeros((0, 0, 3), np.uint8), time_s=float("nan"),
-                            principal_point_px=self.principal_point())
+        empty = CameraFrame(rgb=frozen_array(np.zeros((0, 0, 3), np.uint8)),
+                            time_s=float("nan"), principal_point_px=self.principal_point())
         self._frame = self.DeclareAbstractState(AbstractValue.Make(empty))
         self.DeclareStateOutputPort("frame", self._frame)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
@@ -112,34 +139,96 @@ class ZoomCamera(LeafSystem):
         frame = dc.replace(self.render(context), request=request)
         state.get_mutable_abstract_state(int(self._frame)).set_value(frame)
 
-    def render(self, context) -> CameraFrame:
+    def render(self, context, full_frame: bool = False,
+               windows: tuple[PixelWindow, ...] | None = None) -> CameraFrame:
         """Renders a frame now, from this system's context (for the periodic
-        capture, and for tests and benchmarks that need an image on demand)."""
+        capture, and for tests, benchmarks and pictures that need an image on
+        demand; ``full_frame`` renders every pixel whatever the scenario says,
+        and ``windows``, if given, are the finely integrated ones instead of
+        the ``windows`` input's or the tracked corners')."""
         s = self._sensor
         K = self.intrinsics(context)
-        core = RenderCameraCore(self._renderer,
-                                render_camera_info(K, s.width_px, s.height_px, s.oversampling),
-                                self._clipping, RigidTransform())
         query_object = self._query.Eval(context)
         X_PC = self.GetMountPose(context)
-        fine = query_object.RenderColorImage(
-            ColorRenderCamera(core, show_window=False), self._parent, X_PC).data
-        rgb = integrate_pixels(fine[:, :, :3], s.oversampling)
-        requested = self._windows.Eval(context) if self._windows.HasValue(context) else ()
+        X_WC = (query_object.GetPoseInWorld(self._parent) @ X_PC).GetAsMatrix4()
+        seen = tuple(self._project_face(query_object, K, X_WC, frame_id, face)
+                     for frame_id, face in self._tracked)
+        truth = CameraTruth(K=K, X_WC=X_WC, focal_length_mm=float(self._focal.Eval(context)[0]),
+                            tracked=seen)
+        if s.fidelity == "projected" and not full_frame:
+            return CameraFrame(rgb=frozen_array(np.zeros((0, 0, 3), np.uint8)),
+                               time_s=context.get_time(),
+                               principal_point_px=self.principal_point(), truth=truth)
+        if full_frame or s.render_region == "full":
+            regions = [PixelWindow(0, 0, s.width_px, s.height_px)]
+        else:
+            regions = render_regions([bounding_window(face.outline_px, 2.0) for face in seen],
+                                     self.principal_point(), s.width_px, s.height_px)
+        with self._timing.part("sensor"):
+            rgb = np.empty((s.height_px, s.width_px, 3), np.uint8)
+            rgb[:] = self._background
+        for region in regions:
+            rgb[region.y0:region.y0 + region.height, region.x0:region.x0 + region.width] = \
+                self._render_region(query_object, K, X_PC, region)
+        if windows is not None:
+            requested = windows
+        elif self._windows.HasValue(context):
+            requested = self._windows.Eval(context)
+        else:
+            requested = [edge_window(face.corner_px, face.face_px[[1, 3]],
+                                     self._window_reach_px, self._window_margin_px)
+                         for face in seen]
         windows = []
         for window in requested:
-            window = window.clipped(s.width_px, s.height_px)
+            window = None if window is None else window.clipped(s.width_px, s.height_px)
             if window is None:
                 continue
             rgb[window.y0:window.y0 + window.height, window.x0:window.x0 + window.width] = \
                 self._render_window(query_object, K, X_PC, window)
             windows.append(window)
-        X_WC = query_object.GetPoseInWorld(self._parent) @ X_PC
         return CameraFrame(
-            rgb=rgb, time_s=context.get_time(), principal_point_px=self.principal_point(),
-            truth=CameraTruth(K=K, X_WC=X_WC.GetAsMatrix4(),
-                              focal_length_mm=float(self._focal.Eval(context)[0])),
-            windows=tuple(windows))
+            rgb=frozen_array(rgb), time_s=context.get_time(),
+            principal_point_px=self.principal_point(),
+            truth=truth, windows=tuple(windows), regions=tuple(regions))
+
+    @staticmethod
+    def _project_face(query_object, K, X_WC, frame_id, face: TrackedFace) -> ProjectedFace:
+        """A tracked face as this image sees it."""
+        X_WB = query_object.GetPoseInWorld(frame_id)
+        a, b = face.p_B_neighbours
+        p_B_face = np.array([face.p_B_corner, a, a + b - face.p_B_corner, b])
+        p_W_face = p_B_face @ X_WB.rotation().matrix().T + X_WB.translation()
+        p_W_outline = face.p_B_outline @ X_WB.rotation().matrix().T + X_WB.translation()
+        face_px = project_points(K, X_WC, p_W_face)
+        depth = (p_W_face - X_WC[:3, 3]) @ X_WC[:3, 2]
+        return ProjectedFace(corner_px=frozen_array(face_px[0]), face_px=frozen_array(face_px),
+                             outline_px=frozen_array(project_points(K, X_WC, p_W_outline)),
+                             depth_m=float(depth.mean()))
+
+    def _rendered(self, query_object, K_render: np.ndarray, width_px: int, height_px: int,
+                  oversampling: int, X_PV: RigidTransform) -> np.ndarray:
+        """One render of the scene through camera V (pose X_PV in the parent
+        frame) whose sensor pixels obey ``K_render``; (s*h, s*w, 3) uint8."""
+        core = RenderCameraCore(self._renderer,
+                                render_camera_info(K_render, width_px, height_px, oversampling),
+                                self._clipping, RigidTransform())
+        with self._timing.part("render"):
+            image = query_object.RenderColorImage(
+                ColorRenderCamera(core, show_window=False), self._parent, X_PV).data
+        self._timing.count("render_calls")
+        self._timing.count("pixels_rendered", image.shape[0] * image.shape[1])
+        return image[:, :, :3]
+
+    def _render_region(self, query_object, K, X_PC, region: PixelWindow) -> np.ndarray:
+        """A rectangle of the sensor's pixels at ``sensor.oversampling``: the
+        same camera with its principal point shifted into the rectangle."""
+        s = self._sensor.oversampling
+        K_region = K.copy()
+        K_region[0, 2] -= region.x0
+        K_region[1, 2] -= region.y0
+        fine = self._rendered(query_object, K_region, region.width, region.height, s, X_PC)
+        with self._timing.part("sensor"):
+            return integrate_pixels(fine, s)
 
     def _render_window(self, query_object, K, X_PC, window: PixelWindow) -> np.ndarray:
         """The window's pixels, integrated finely: rendered by a camera turned
@@ -147,12 +236,9 @@ class ZoomCamera(LeafSystem):
         mapped back by the rotation's homography, exact for a pinhole."""
         s = self._sensor.window_oversampling
         camera_V = window_camera(K, window, s)
-        core = RenderCameraCore(
-            self._renderer,
-            render_camera_info(camera_V.K, camera_V.width_px, camera_V.height_px, 1),
-            self._clipping, RigidTransform())
         X_PV = X_PC @ RigidTransform(RotationMatrix(camera_V.R_CV), [0.0, 0.0, 0.0])
-        rendered = query_object.RenderColorImage(
-            ColorRenderCamera(core, show_window=False), self._parent, X_PV).data[:, :, :3]
-        map_x, map_y = window_sample_map(K, camera_V, window, s)
-        return integrate_window(rendered, map_x, map_y, s)
+        rendered = self._rendered(query_object, camera_V.K, camera_V.width_px,
+                                  camera_V.height_px, 1, X_PV)
+        with self._timing.part("sensor"):
+            return integrate_window(rendered, window_homography(K, camera_V, window, s),
+                                    window, s)

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo import CAMERAS, Look, Memory, ServoLogic
+from activeeye_drake.timing import TimeAccount
 
 
 class ServoSupervisor(LeafSystem):
@@ -20,11 +19,13 @@ class ServoSupervisor(LeafSystem):
     ``<camera>.pan_tilt_command`` (2), ``focal_length_command_mm`` (1),
     ``capture_request`` (1) and ``memory`` (the Memory, for reports).
     State: the Memory, advanced every ``config.tick_s`` by a periodic
-    unrestricted update."""
+    unrestricted update, which asks the Simulator to stop once the trial has
+    ended (done or failed)."""
 
     def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, control_plant,
-                 R_WE: RotationMatrix, initial: Memory):
+                 R_WE: RotationMatrix, initial: Memory, timing: TimeAccount | None = None):
         super().__init__()
+        self._timing = timing if timing is not None else TimeAccount()
         self._logic = ServoLogic(config, zoom_rate_mm_per_s)
         self._plant = control_plant
         self._plant_context = control_plant.CreateDefaultContext()
@@ -68,16 +69,21 @@ class ServoSupervisor(LeafSystem):
         output.set_value(RigidTransform(self._R_WE, self._m(context).p_WE_command))
 
     def _tick(self, context, state):
-        memory = copy.deepcopy(self._m(context))
+        # The update's state starts as a copy of the context's: the memory is
+        # advanced in place there.
+        memory = state.get_mutable_abstract_state(int(self._memory)).get_mutable_value()
         if memory.finished:
-            return
-        x = self._iiwa.Eval(context)
-        q, v = x[:7], x[7:]
-        self._plant.SetPositions(self._plant_context, q)
-        p_WE = self._flange.CalcPoseInWorld(self._plant_context).translation()
-        self._logic.tick(memory, context.get_time(), self._look(context), q, v, self._q_limits,
-                         p_WE)
-        state.get_mutable_abstract_state(int(self._memory)).set_value(memory)
+            return EventStatus.ReachedTermination(self, f"trial ended: {memory.stage}")
+        with self._timing.part("control"):
+            x = self._iiwa.Eval(context)
+            q, v = x[:7], x[7:]
+            self._plant.SetPositions(self._plant_context, q)
+            p_WE = self._flange.CalcPoseInWorld(self._plant_context).translation()
+            self._logic.tick(memory, context.get_time(), self._look(context), q, v,
+                             self._q_limits, p_WE)
+        if memory.finished:
+            return EventStatus.ReachedTermination(self, f"trial ended: {memory.stage}")
+        return EventStatus.Succeeded()
 
     def _look(self, context) -> Look | None:
         observations = {c: self._obs[c].Eval(context) for c in CAMERAS}

@@ -2,44 +2,72 @@
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from activeeye_drake.corner_tracking import (TrackerConfig, no_observation, observation_windows,
-                                             observe_image)
-from activeeye_drake.sensor import PixelWindow
+from activeeye_drake.corner_tracking import TrackerConfig, no_observation, observe_image
+from activeeye_drake.projected_tracking import project_observation
+from activeeye_drake.scenario import TrackerErrorModel
+from activeeye_drake.timing import TimeAccount
 
 
 class CornerTracker(LeafSystem):
-    """Input ``frame`` (CameraFrame). Outputs ``observation`` (CameraObservation,
-    state) and ``windows`` (tuple of PixelWindow, from state only: where the
-    camera should integrate finely in its next frame).
+    """Input ``frame`` (CameraFrame). Output ``observation`` (CameraObservation,
+    state).
 
     Updates ``delay_s`` after each capture (a periodic unrestricted update at
     the frame period), so it reads the frame captured at that period's start.
     A numeric parameter ``active`` (1) can be set to 0 per context with
     :meth:`Freeze`: the tracker then holds its last observation, as a hung
     tracking process would (for fault-injection tests).
+
+    With an ``error_model`` it is the projected fidelity level's tracker: it
+    reads the frame's ground truth (the tracked faces' projections) instead of
+    its pixels and draws its errors from the model, seeded per context with
+    :meth:`SetSeed` (``stream`` tells the cameras' draws apart).
     """
 
     def __init__(self, config: TrackerConfig, frame_period_s: float, delay_s: float,
-                 principal_point_px):
+                 principal_point_px, timing: TimeAccount | None = None,
+                 error_model: TrackerErrorModel | None = None, image_size_px=(640, 480),
+                 stream: int = 0):
         super().__init__()
         self._config = config
+        self._timing = timing if timing is not None else TimeAccount()
+        self._error_model = error_model
+        self._image_size = tuple(int(x) for x in image_size_px)
+        self._frame_period_s = frame_period_s
+        self._stream = int(stream)
         self._frame = self.DeclareAbstractInputPort("frame", AbstractValue.Make(object()))
         self._active = self.DeclareNumericParameter(BasicVector([1.0]))
+        self._seed = self.DeclareNumericParameter(BasicVector([0.0]))
         self._observation = self.DeclareAbstractState(
             AbstractValue.Make(no_observation(principal_point_px)))
         self.DeclareStateOutputPort("observation", self._observation)
-        self.DeclareAbstractOutputPort(
-            "windows", lambda: AbstractValue.Make(tuple[PixelWindow, ...]()),
-            self._calc_windows,
-            prerequisites_of_calc={self.abstract_state_ticket(self._observation)})
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=frame_period_s, offset_sec=delay_s, update=self._track)
 
     def Freeze(self, context) -> None:
         context.get_mutable_numeric_parameter(self._active).SetAtIndex(0, 0.0)
+
+    def SetSeed(self, context, seed: int) -> None:
+        """The trial's seed, from which the projected level draws its errors."""
+        context.get_mutable_numeric_parameter(self._seed).SetAtIndex(0, float(seed))
+
+    def _observe(self, context, frame, previous):
+        if self._error_model is None:
+            return observe_image(frame.rgb, frame.time_s, frame.principal_point_px,
+                                 self._config, previous)
+        # Projected: the errors of frame n of this camera come from their own
+        # generator, a pure function of (seed, camera, n).
+        seed = int(context.get_numeric_parameter(self._seed).GetAtIndex(0))
+        n = int(round(frame.time_s / self._frame_period_s))
+        rng = np.random.default_rng([seed, self._stream, n])
+        target, reference = frame.truth.tracked
+        width, height = self._image_size
+        return project_observation(target, reference, frame.time_s, frame.principal_point_px,
+                                   width, height, self._config, self._error_model, rng)
 
     def _track(self, context, state):
         if context.get_numeric_parameter(self._active).GetAtIndex(0) == 0.0:
@@ -51,10 +79,6 @@ class CornerTracker(LeafSystem):
         if not frame.captured:
             observation = no_observation(frame.principal_point_px)
         else:
-            observation = observe_image(frame.rgb, frame.time_s, frame.principal_point_px,
-                                        self._config, previous)
+            with self._timing.part("tracking"):
+                observation = self._observe(context, frame, previous)
         state.get_mutable_abstract_state(int(self._observation)).set_value(observation)
-
-    def _calc_windows(self, context, output):
-        observation = context.get_abstract_state(int(self._observation)).get_value()
-        output.set_value(observation_windows(observation, self._config))

@@ -1,0 +1,122 @@
+"""Where a trial's time goes, rendered and projected, on the same seeds.
+
+Runs seeds 0..N-1 of the default scenario at each final focal length, static
+and fixating, once at each fidelity level, and prints the median of each part
+of the trials' ``timing_s`` (setup, physics, render, sensor, tracking,
+control, other), render calls and pixels rendered per trial, and the median
+wall time. Before that it measures the limits: one raw 640 x 480 render of
+this scene, and one simulated second of the rig with the cameras idle, with
+and without the arm's and the room's collision geometry.
+
+    python benchmarks/trial_timing.py [--seeds 10] [--focals 25,45]
+    LP_NUM_THREADS=1 python benchmarks/trial_timing.py   # one render thread,
+                                                         # as a campaign worker has
+"""
+
+import argparse
+import os
+import time
+
+import numpy as np
+from pydrake.geometry import ClippingRange, ColorRenderCamera, RenderCameraCore
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+
+from activeeye_drake.diagram import RENDERER_NAME, build_rig
+from activeeye_drake.resources import scenario_path
+from activeeye_drake.scenario import load_scenario
+from activeeye_drake.sensor import render_camera_info
+from activeeye_drake.timing import PARTS
+from activeeye_drake.trial import build_trial, run_trial
+
+
+def raw_render_ms(repeats: int = 20) -> float:
+    """One 640 x 480 colour render of the default scene through the
+    QueryObject, nothing else (the cost floor of a full frame)."""
+    rig = build_rig(load_scenario(scenario_path("default.yaml")))
+    context = rig.diagram.CreateDefaultContext()
+    rig.hold_commands(context)
+    camera = rig.cameras["left_camera"]
+    camera_context = camera.GetMyContextFromRoot(context)
+    K = camera.intrinsics(camera_context)
+    core = RenderCameraCore(RENDERER_NAME, render_camera_info(K, 640, 480, 1),
+                            ClippingRange(0.1, 10.0), RigidTransform())
+    query = camera.GetInputPort("geometry_query").Eval(camera_context)
+    parent = rig.plant.GetBodyFrameIdOrThrow(
+        rig.plant.GetBodyByName("tilt_link", rig.models.pan_tilt["left_camera"]).index())
+    render = lambda: query.RenderColorImage(ColorRenderCamera(core, False), parent,
+                                            camera.GetMountPose(camera_context))
+    render()
+    start = time.perf_counter()
+    for _ in range(repeats):
+        render()
+    return 1e3 * (time.perf_counter() - start) / repeats
+
+
+def idle_physics_s(collision: bool, seconds: float = 2.0) -> float:
+    """Wall time of one simulated second of the rig holding still, cameras idle."""
+    scenario = load_scenario(scenario_path("default.yaml"),
+                             f"{{sensor: {{frame_period_s: 100.0}}, "
+                             f"collision_geometry: {str(collision).lower()}}}")
+    rig = build_rig(scenario)
+    context = rig.diagram.CreateDefaultContext()
+    rig.hold_commands(context)
+    simulator = Simulator(rig.diagram, context)
+    simulator.AdvanceTo(0.0)
+    start = time.perf_counter()
+    simulator.AdvanceTo(seconds)
+    return (time.perf_counter() - start) / seconds
+
+
+def run_level(fidelity: str, seeds: int, focals: list[float]) -> list[dict]:
+    records = []
+    for fixate in (False, True):
+        for focal in focals:
+            scenario = load_scenario(scenario_path("default.yaml"),
+                                     f"{{sensor: {{fidelity: {fidelity}}}}}")
+            scenario.servo.final_focal_length_mm = focal
+            scenario.servo.fixate = fixate
+            trial = build_trial(scenario)
+            records += [run_trial(trial, seed) for seed in range(seeds)]
+    return records
+
+
+def print_table(fidelity: str, records: list[dict]) -> None:
+    median = lambda key: float(np.median([r[key] for r in records]))
+    parts = {p: float(np.median([r["timing_s"][p] for r in records])) for p in PARTS}
+    sums = [sum(r["timing_s"].values()) / r["wall_time_s"] for r in records]
+    converged = sum(r["converged"] for r in records)
+    print(f"{fidelity}: {len(records)} trials, {converged} converged; median wall "
+          f"{median('wall_time_s'):.2f} s (min {min(r['wall_time_s'] for r in records):.2f}, "
+          f"max {max(r['wall_time_s'] for r in records):.2f}); median {median('looks'):.0f} "
+          f"looks, {median('sim_time_s'):.2f} s simulated")
+    print("  median per trial, s: " + ", ".join(f"{p} {v:.3f}" for p, v in parts.items()))
+    print(f"  render calls {median('render_calls'):.0f}, pixels rendered "
+          f"{median('pixels_rendered') / 1e6:.2f} M per trial (medians); parts sum to "
+          f"{min(sums):.3f}-{max(sums):.3f} of the wall time")
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--focals", default="25,45")
+    args = parser.parse_args()
+    focals = [float(f) for f in args.focals.split(",")]
+    print(f"LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')}")
+    print(f"raw 640x480 render of this scene: {raw_render_ms():.1f} ms")
+    print(f"one simulated second, cameras idle: {idle_physics_s(False):.3f} s wall, "
+          f"{idle_physics_s(True):.3f} s with collision geometry")
+    levels = {}
+    for fidelity in ("rendered", "projected"):
+        levels[fidelity] = run_level(fidelity, args.seeds, focals)
+        print_table(fidelity, levels[fidelity])
+    rendered = {(r["seed"], r["focal_mm"], r["fixate"]): r["wall_time_s"]
+                for r in levels["rendered"]}
+    ratios = [rendered[(r["seed"], r["focal_mm"], r["fixate"])] / r["wall_time_s"]
+              for r in levels["projected"]]
+    print(f"rendered / projected wall time on the same trials: median {np.median(ratios):.1f}x "
+          f"(min {min(ratios):.1f}x, max {max(ratios):.1f}x)")
+
+
+if __name__ == "__main__":
+    main()
