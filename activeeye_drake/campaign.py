@@ -171,12 +171,27 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, scheduler
             yield run_task(scenario_yaml, task)
         return
     # Spawned (not forked) workers: each starts a clean interpreter and builds
-    # its own Diagrams.
+    # its own Diagrams, and renders on its share of the cores.
     context = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    threads = render_threads_per_worker(workers)
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                initializer=_set_render_threads,
+                                initargs=(threads,)) as pool:
         futures = [pool.submit(run_task, scenario_yaml, task) for task in tasks]
         for future in cf.as_completed(futures):
             yield future.result()
+
+
+def render_threads_per_worker(workers: int) -> int:
+    """Render threads for each of ``workers`` processes on this machine's
+    cores: Mesa's llvmpipe otherwise starts a thread per core in every
+    worker, and workers that oversubscribe the cores run slower."""
+    return max(1, (os.cpu_count() or 1) // max(workers, 1))
+
+
+def _set_render_threads(threads: int) -> None:
+    # Read by Mesa when a process first renders; a user's own setting wins.
+    os.environ.setdefault("LP_NUM_THREADS", str(threads))
 
 
 def _execute_dask(scenario_yaml: str, tasks: list[TrialTask], scheduler):

@@ -34,6 +34,46 @@ def test_whole_diagram_simulates_two_seconds_and_the_arm_holds(rig):
         assert 2.0 - rig.scenario.sensor.frame_period_s - 1e-9 <= frame.time_s <= 2.0
 
 
+def test_the_physics_step_moves_and_settles_the_arm_as_a_1khz_plant_does():
+    """The default discrete plant step (5 ms) against the same rig at 1 kHz:
+    a 0.5-1 degree step on every joint follows the same path (to 2e-3 rad
+    while it moves, under a tenth of the step) and is within the hold
+    tolerance at the end."""
+    from activeeye_drake.diagram import build_rig
+    from activeeye_drake.scenario import load_scenario
+    paths = {}
+    for time_step in (0.001, None):
+        text = "{sensor: {frame_period_s: 100.0}}" if time_step is None else (
+            f"{{sensor: {{frame_period_s: 100.0}}, plant_config: {{time_step: {time_step}}}}}")
+        rig = build_rig(load_scenario(scenario_text=text))
+        context = rig.diagram.CreateDefaultContext()
+        q_command = np.radians(rig.scenario.iiwa.q0_deg) + np.radians(
+            [1.0, -1.0, 0.5, 1.0, -1.0, 1.0, -0.5])
+        rig.hold_commands(context, iiwa__position_command=q_command)
+        simulator = Simulator(rig.diagram, context)
+        path = []
+        for t in np.arange(0.02, 0.801, 0.02):
+            simulator.AdvanceTo(t)
+            x = rig.diagram.GetOutputPort("iiwa.state").Eval(context)
+            path.append((x[:7] - q_command, np.abs(x[7:]).max()))
+        paths[time_step] = path
+    servo = load_scenario().servo
+    reference, default = paths[0.001], paths[None]
+    for (error_1k, _), (error, _) in zip(reference, default):
+        assert np.abs(error - error_1k).max() < 2e-3
+    assert np.abs(default[-1][0]).max() < HOLD_TOLERANCE_RAD
+    # Where the servo's settle rule (joint speeds under settle_speed_rad_s)
+    # lets it look: no later than at 1 kHz (the implicit step damps the last
+    # of the ringing), and with the joints within 2 % of the 1-degree step of
+    # their command, as at 1 kHz.
+    settled = [next(i for i in range(len(p)) if all(v < servo.settle_speed_rad_s
+                                                      for _, v in p[i:]))
+               for p in (reference, default)]
+    assert settled[1] <= settled[0]
+    for path, i in zip((reference, default), settled):
+        assert np.abs(path[i][0]).max() < 0.02 * np.radians(1.0)
+
+
 def test_pan_tilt_follows_a_command(rig):
     context = rig.diagram.CreateDefaultContext()
     initial = rig.initial_commands()["left_camera.pan_tilt_command"]

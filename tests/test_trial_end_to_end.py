@@ -35,6 +35,15 @@ def test_trial_converges_inside_the_one_pixel_bound(focal, fixate, seed):
         assert measured == pytest.approx(true, rel=0.01)
     if fixate:
         assert record["stage_time_s"]["fixate"] > 0
+    # Where the wall time went: the parts add up to it, and renders were made.
+    parts = record["timing_s"]
+    assert set(parts) == {"setup", "physics", "render", "sensor", "tracking", "control",
+                          "other"}
+    assert all(v >= 0 for v in parts.values())
+    assert sum(parts.values()) == pytest.approx(record["wall_time_s"], rel=0.05)
+    assert parts["render"] > 0 and record["render_calls"] > 0
+    # At most two tracked rectangles and two windows a camera a look.
+    assert record["render_calls"] <= 2 * 4 * record["looks"]
 
 
 def test_a_trial_is_a_pure_function_of_scenario_and_seed(tmp_path):

@@ -58,7 +58,9 @@ def test_window_pixels_equal_a_finely_oversampled_full_frame():
                 for p in (frame_pixel(rig, context, "left_camera", name, centred=False)
                           for name in ("target_corner", "reference_corner")))
             camera.GetInputPort("windows").FixValue(camera_context, AbstractValue.Make(windows))
-        frames.append(camera.render(camera_context, full_frame=True))
+        # The reference: every pixel rendered 6x finer, no windows.
+        frames.append(camera.render(camera_context, full_frame=True,
+                                    windows=None if with_windows else ()))
     windowed, reference = frames
     assert len(windowed.windows) == 2
     for w in windowed.windows:

@@ -1,0 +1,84 @@
+"""Which pixels a frame renders: the tracked disks' rectangles and the fine
+windows on each corner's edges, and that the tracker measures the same there
+as in a frame rendered whole."""
+
+import numpy as np
+import pytest
+
+from activeeye_drake.corner_tracking import observe_image, tracker_config_for
+from activeeye_drake.ground_truth import frame_pixel
+from activeeye_drake.scene import CAMERA_NAMES
+from activeeye_drake.sensor import PixelWindow, bounding_window, edge_window, render_regions
+from rig_helpers import random_tracking_view
+
+
+def test_edge_window_holds_both_edges_out_to_the_reach():
+    corner = np.array([100.3, 200.7])
+    neighbours = np.array([[20.0, 202.0], [101.0, 300.0]])  # left, and down
+    w = edge_window(corner, neighbours, reach_px=30.0, margin_px=6.0)
+    for n in neighbours:
+        end = corner + 30.0 * (n - corner) / np.linalg.norm(n - corner)
+        for p in (corner, end):
+            assert w.x0 + 6 <= p[0] + 1 and p[0] <= w.x0 + w.width - 6
+            assert w.y0 + 6 <= p[1] + 1 and p[1] <= w.y0 + w.height - 6
+    # Only the quadrant the edges leave into: nothing 10 px right of or above it.
+    assert w.x0 + w.width <= corner[0] + 8 and w.y0 >= corner[1] - 8
+
+
+def test_render_regions_cover_every_box_and_hold_the_principal_point():
+    centre = np.array([319.5, 239.5])
+    boxes = [PixelWindow(40, 30, 100, 90), PixelWindow(400, 300, 120, 100), None,
+             PixelWindow(600, 450, 100, 100)]  # the last one is cut by the border
+    regions = render_regions(boxes, centre, 640, 480)
+    covered = np.zeros((480, 640), bool)
+    for r in regions:
+        assert r.x0 <= 319 and r.x0 + r.width >= 321 and r.y0 <= 239 and r.y0 + r.height >= 241
+        assert r.x0 >= 0 and r.y0 >= 0 and r.x0 + r.width <= 640 and r.y0 + r.height <= 480
+        covered[r.y0:r.y0 + r.height, r.x0:r.x0 + r.width] = True
+    for b in boxes:
+        if b is not None:
+            b = b.clipped(640, 480)
+            assert covered[b.y0:b.y0 + b.height, b.x0:b.x0 + b.width].all()
+    # Two boxes on either side of the centre are cheaper as one rectangle.
+    merged = render_regions([PixelWindow(250, 200, 60, 60), PixelWindow(330, 200, 60, 60)],
+                            centre, 640, 480)
+    assert len(merged) == 1
+
+
+def test_bounding_window_ignores_points_behind_the_camera():
+    assert bounding_window(np.full((3, 2), np.nan), 2.0) is None
+    w = bounding_window(np.array([[10.2, 5.5], [np.nan, np.nan], [20.0, 9.0]]), 1.0)
+    assert (w.x0, w.y0, w.x0 + w.width - 1, w.y0 + w.height - 1) == (9, 4, 21, 10)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_tracked_regions_frame_measures_what_a_whole_frame_does(rig, seed):
+    """The tracker reads only the tracked disks' rectangles, so a frame that
+    renders just those gives the same corners (to 0.01 px: a few edge pixels
+    of a point-sampled render fall differently when the principal point
+    shifts) and sizes as a frame rendered whole, and its corners are as
+    accurate against the ground truth."""
+    context = rig.diagram.CreateDefaultContext()
+    random_tracking_view(rig, context, np.random.default_rng(300 + seed))
+    perception = rig.scenario.perception
+    config = tracker_config_for(perception.min_area_px, perception.window_half_size_px)
+    for camera in CAMERA_NAMES:
+        system = rig.cameras[camera]
+        camera_context = system.GetMyContextFromRoot(context)
+        observations = []
+        for full in (False, True):
+            frame = system.render(camera_context, full_frame=full)
+            first = observe_image(frame.rgb, 0.0, frame.principal_point_px, config)
+            observations.append(observe_image(frame.rgb, 0.0, frame.principal_point_px,
+                                              config, first))
+            if not full:
+                total = sum(r.width * r.height for r in frame.regions)
+                assert total < 0.75 * 640 * 480
+        regions, whole = observations
+        assert regions.valid and whole.valid
+        for a, b in ((regions.target, whole.target), (regions.reference, whole.reference)):
+            np.testing.assert_allclose(a.corner_px, b.corner_px, atol=0.01)
+            if np.isfinite(b.size_px):
+                assert a.size_px == pytest.approx(b.size_px, rel=1e-3)
+        truth = frame_pixel(rig, context, camera, "target_corner")
+        assert np.abs(regions.target_uv - truth).max() < 0.5
