@@ -35,8 +35,8 @@ class LensConfig:
     max_focal_length_mm: float = 75.0
     # How fast the zoom motor moves the focal length, mm/s.
     zoom_rate_mm_per_s: float = 20.0
-    # Period of the lens motor's update, s.
-    update_period_s: float = 0.01
+    # Period of the lens motor's update, s (0.4 mm a step at 20 mm/s).
+    update_period_s: float = 0.02
 
 
 @dc.dataclass
@@ -165,8 +165,9 @@ class TrackerErrorModel:
 class PerceptionConfig:
     """Corner tracking and the pseudo-image."""
 
-    # The trackers run this long after each capture, s (less than a frame).
-    tracker_delay_s: float = 0.001
+    # The trackers run this long after each capture, s (less than a frame; a
+    # multiple of the physics step, so their updates add no simulator steps).
+    tracker_delay_s: float = 0.005
     # How far the finely integrated windows reach along each tracked edge from
     # its corner, px: the tracker fits edge points out to 6 px less (the
     # profiles' half-width and a margin).

@@ -87,7 +87,7 @@ class WindowCamera:
 
 
 def window_camera(K: np.ndarray, window: PixelWindow, oversampling: int,
-                  margin_px: float = 2.0) -> WindowCamera:
+                  margin_px: float = 1.0) -> WindowCamera:
     """The turned, finer camera whose image covers ``window`` of C's image."""
     s = int(oversampling)
     centre = np.array([window.x0 + (window.width - 1) / 2.0,

@@ -22,10 +22,10 @@ def time_render(scenario_file, oversampling: int, repeats: int = 20) -> float:
     rig.hold_commands(context)
     camera = rig.cameras["left_camera"]
     camera_context = camera.GetMyContextFromRoot(context)
-    camera.render(camera_context)  # warm up the renderer
+    camera.render(camera_context, full_frame=True)  # warm up the renderer
     start = time.perf_counter()
     for _ in range(repeats):
-        camera.render(camera_context)
+        camera.render(camera_context, full_frame=True)
     return (time.perf_counter() - start) / repeats
 
 

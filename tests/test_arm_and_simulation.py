@@ -93,8 +93,8 @@ def test_lens_zooms_at_its_rate(rig):
     mismatch = 1.0 + rig.scenario.head.imperfections.focal_mismatch
     simulator.AdvanceTo(0.5)
     focal = rig.lenses["right_camera"].GetOutputPort("focal_length_mm").Eval(lens_context)[0]
-    # 0.5 s at the zoom rate: updates at t = 0, 0.01, ..., 0.49 have acted
-    # (the one at t = 0.5 belongs to the next step).
+    # 0.5 s at the zoom rate: the updates at t = 0, T, ..., 0.5 - T (T the
+    # lens's period) have acted; the one at t = 0.5 belongs to the next step.
     expected = lens.initial_focal_length_mm + lens.zoom_rate_mm_per_s * 0.5
     assert focal == pytest.approx(mismatch * expected, rel=1e-9)
     simulator.AdvanceTo(2.0)

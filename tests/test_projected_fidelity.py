@@ -105,7 +105,8 @@ def test_projected_observation_is_the_truth_within_the_error_model(projected_tri
     context = trial.diagram.CreateDefaultContext()
     set_up_context(trial, context, draw_setup(trial, 5))
     # After the first frame (t = 0) is tracked, before the head first moves.
-    Simulator(trial.diagram, context).AdvanceTo(0.005)
+    Simulator(trial.diagram, context).AdvanceTo(trial.scenario.perception.tracker_delay_s
+                                                + 0.001)
     model = trial.scenario.perception.error_model
     for camera in ("left_camera", "right_camera"):
         observation = trial.rig.diagram.GetOutputPort(f"{camera}.observation").Eval(
