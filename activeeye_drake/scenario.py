@@ -229,6 +229,10 @@ class ServoConfig:
     # and at least this long after a command, s.
     settle_speed_rad_s: float = 0.003
     min_settle_s: float = 0.15
+    # ...and the flange (from the joint angles) is this close to its commanded
+    # position, m, or has stopped short of it for settle_wait_s, s.
+    settle_position_m: float = 1e-5
+    settle_wait_s: float = 1.0
     # The commanded and measured flange positions may differ by this much
     # once settled, m (else: out of reach).
     reach_tolerance_m: float = 0.002
@@ -441,7 +445,8 @@ def validate_scenario(s: Scenario) -> None:
              f"servo.final_focal_length_mm = {servo.final_focal_length_mm} is outside the "
              f"zoom range [{s.lens.min_focal_length_mm}, {s.lens.max_focal_length_mm}] mm")
     for name in ("zoom_step_mm", "probe_step_m", "gain", "max_step_m", "zoom_trigger_px",
-                 "converged_px", "max_condition", "settle_speed_rad_s", "tick_s",
+                 "converged_px", "max_condition", "settle_speed_rad_s", "settle_position_m",
+                 "settle_wait_s", "tick_s",
                  "look_timeout_s", "stage_timeout_s", "gaze_probe_rad"):
         value = getattr(servo, name)
         _require(_finite(value) and value > 0,

@@ -157,7 +157,8 @@ class ServoLogic:
         if t - m.stage_started_s > self.c.stage_timeout_s:
             return self._fail(m, t, f"{TIMEOUT} in stage {m.stage}")
         if m.pending == "move":
-            if not self._settled(m, t, v):
+            if not self._settled(m, t, v, float(np.linalg.norm(p_WE_measured
+                                                                - m.p_WE_command))):
                 return
             lower, upper = q_limits
             if np.any(q - lower < np.radians(1.0)) or np.any(upper - q < np.radians(1.0)):
@@ -435,9 +436,18 @@ class ServoLogic:
         m.look_id += 1
         m.pending, m.pending_since_s = "look", t
 
-    def _settled(self, m: Memory, t: float, v: np.ndarray) -> bool:
-        return (t - m.pending_since_s >= self.c.min_settle_s and t >= m.zoom_ready_s
-                and float(np.abs(v).max()) < self.c.settle_speed_rad_s)
+    def _settled(self, m: Memory, t: float, v: np.ndarray, position_error_m: float) -> bool:
+        """The arm has settled: slow, and at its commanded position (by its
+        own joint sensing) or stopped short of it for ``settle_wait_s``, when
+        the reach check decides. A look taken while the arm still creeps
+        towards its command sees it short of where the servo thinks it is,
+        and the next move (the final one too) overshoots by that much."""
+        if t - m.pending_since_s < self.c.min_settle_s or t < m.zoom_ready_s:
+            return False
+        if float(np.abs(v).max()) >= self.c.settle_speed_rad_s:
+            return False
+        return (position_error_m < self.c.settle_position_m
+                or t - m.pending_since_s >= self.c.settle_wait_s)
 
     def _enter(self, m: Memory, t: float, stage: str, look: Look, then=None) -> None:
         m.stage, m.stage_started_s, m.substep = stage, t, 0
