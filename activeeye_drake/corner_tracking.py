@@ -320,6 +320,12 @@ def observe_disk(rgb: np.ndarray, appearance: DiskAppearance, config: TrackerCon
             quad = fit_quad(face, order_quad(polygon), config)
             index = CORNER_INDEX[appearance.corner]
             corner, before, after = quad[index], quad[(index - 1) % 4], quad[(index + 1) % 4]
+        else:
+            # The outline of a face cut by the border is only the coarse
+            # polygon of its hull (a few px off the edges): find the edges
+            # with profiles three times as wide first.
+            wide = dc.replace(config, profile_half_width_px=3 * config.profile_half_width_px)
+            corner, _ = fit_corner(face, corner, (before, after), inside, wide)
         corner, rms = fit_corner(face, corner, (before, after), inside, config)
         # Once more, from the refined corner (truer edge directions).
         corner, rms = fit_corner(face, corner, (before, after), inside, config)

@@ -172,7 +172,9 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
         tilt_body = plant.GetBodyByName("tilt_link", unit)
         camera = builder.AddNamedSystem(name, ZoomCamera(
             scenario.sensor, plant.GetBodyFrameIdOrThrow(tilt_body.index()), X_TC,
-            RENDERER_NAME, tracked=tracked, window_reach_px=tracker_config.edge_max_length_px,
+            RENDERER_NAME, tracked=tracked,
+            window_start_fraction=tracker_config.edge_start_fraction,
+            window_reach_px=tracker_config.edge_max_length_px,
             window_margin_px=tracker_config.profile_half_width_px + 3.0,
             background_rgb=tuple(int(round(255 * c)) for c in CLEAR_COLOUR), timing=timing))
         builder.Connect(scene_graph.get_query_output_port(),

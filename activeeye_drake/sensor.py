@@ -193,18 +193,26 @@ def bounding_window(points_px: np.ndarray, margin_px: float) -> PixelWindow | No
     return PixelWindow(int(x0), int(y0), int(x1 - x0 + 1), int(y1 - y0 + 1))
 
 
-def edge_window(corner_px: np.ndarray, neighbours_px: np.ndarray, reach_px: float,
-                margin_px: float) -> PixelWindow | None:
-    """The window around a corner that holds its two edges out to ``reach_px``
-    along each (towards the two neighbouring vertices), grown by ``margin_px``:
-    where a corner tracker samples its edge profiles."""
+def edge_windows(corner_px: np.ndarray, neighbours_px: np.ndarray, start_fraction: float,
+                 reach_px: float, margin_px: float) -> list[PixelWindow]:
+    """A window for each of a corner's two edges (towards the two neighbouring
+    vertices), holding the edge from ``start_fraction`` of its length (clear of
+    the rounded tip) out to ``reach_px`` from the corner, grown by
+    ``margin_px``: where a corner tracker samples its edge profiles."""
     corner = np.asarray(corner_px, float)
-    points = [corner]
+    windows = []
     for neighbour in np.asarray(neighbours_px, float).reshape(-1, 2):
-        length = np.linalg.norm(neighbour - corner)
-        if np.isfinite(length) and length > 0:
-            points.append(corner + (neighbour - corner) * min(1.0, reach_px / length))
-    return bounding_window(np.array(points), margin_px)
+        length = float(np.linalg.norm(neighbour - corner))
+        if not (np.isfinite(length) and length > 0):
+            continue
+        direction = (neighbour - corner) / length
+        start = max(start_fraction * length - 1.0, 0.0)
+        end = min(reach_px + 1.0, length)
+        window = bounding_window(np.array([corner + start * direction,
+                                           corner + max(end, start) * direction]), margin_px)
+        if window is not None:
+            windows.append(window)
+    return windows
 
 
 def _cover(a: PixelWindow, b: PixelWindow) -> PixelWindow:

@@ -95,8 +95,8 @@ def test_systems_in_the_diagram_match_ground_truth():
     for camera in CAMERA_NAMES:
         observation = rig.diagram.GetOutputPort(f"{camera}.observation").Eval(context)
         assert observation.valid
-        # The tracker asked for windows, the camera integrated them.
-        assert len(rig.camera_frame(context, camera).windows) == 2
+        # The camera integrated a window along each edge of both corners.
+        assert len(rig.camera_frame(context, camera).windows) == 4
         truth[camera] = (frame_pixel(rig, context, camera, "target_corner"),
                          frame_pixel(rig, context, camera, "reference_corner"))
         np.testing.assert_allclose(observation.target_uv, truth[camera][0], atol=0.5)

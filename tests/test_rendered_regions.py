@@ -8,21 +8,29 @@ import pytest
 from activeeye_drake.corner_tracking import observe_image, tracker_config_for
 from activeeye_drake.ground_truth import frame_pixel
 from activeeye_drake.scene import CAMERA_NAMES
-from activeeye_drake.sensor import PixelWindow, bounding_window, edge_window, render_regions
+from activeeye_drake.sensor import PixelWindow, bounding_window, edge_windows, render_regions
 from rig_helpers import random_tracking_view
 
 
-def test_edge_window_holds_both_edges_out_to_the_reach():
+def test_edge_windows_hold_each_edge_where_the_tracker_samples_it():
     corner = np.array([100.3, 200.7])
     neighbours = np.array([[20.0, 202.0], [101.0, 300.0]])  # left, and down
-    w = edge_window(corner, neighbours, reach_px=30.0, margin_px=6.0)
-    for n in neighbours:
-        end = corner + 30.0 * (n - corner) / np.linalg.norm(n - corner)
-        for p in (corner, end):
-            assert w.x0 + 6 <= p[0] + 1 and p[0] <= w.x0 + w.width - 6
-            assert w.y0 + 6 <= p[1] + 1 and p[1] <= w.y0 + w.height - 6
-    # Only the quadrant the edges leave into: nothing 10 px right of or above it.
-    assert w.x0 + w.width <= corner[0] + 8 and w.y0 >= corner[1] - 8
+    windows = edge_windows(corner, neighbours, start_fraction=0.06, reach_px=30.0,
+                           margin_px=6.0)
+    assert len(windows) == 2
+    for w, n in zip(windows, neighbours):
+        length = np.linalg.norm(n - corner)
+        direction = (n - corner) / length
+        normal = np.array([-direction[1], direction[0]])
+        # Every sample of every profile: 6 % of the edge out to 30 px along it,
+        # 4 px either side of it.
+        for d in np.linspace(0.06 * length, 30.0, 10):
+            for k in (-4.0, 4.0):
+                p = corner + d * direction + k * normal
+                assert w.x0 <= p[0] <= w.x0 + w.width - 1
+                assert w.y0 <= p[1] <= w.y0 + w.height - 1
+        # A thin strip along the edge, not the square the two edges span.
+        assert min(w.width, w.height) <= 16 and max(w.width, w.height) <= 44
 
 
 def test_render_regions_cover_every_box_and_hold_the_principal_point():

@@ -42,8 +42,8 @@ def test_trial_converges_inside_the_one_pixel_bound(focal, fixate, seed):
     assert all(v >= 0 for v in parts.values())
     assert sum(parts.values()) == pytest.approx(record["wall_time_s"], rel=0.05)
     assert parts["render"] > 0 and record["render_calls"] > 0
-    # At most two tracked rectangles and two windows a camera a look.
-    assert record["render_calls"] <= 2 * 4 * record["looks"]
+    # At most two tracked rectangles and two edge windows a corner, a camera a look.
+    assert record["render_calls"] <= 2 * (2 + 2 * 2) * record["looks"]
 
 
 def test_a_trial_is_a_pure_function_of_scenario_and_seed(tmp_path):

@@ -14,7 +14,7 @@ from pydrake.systems.framework import LeafSystem
 from activeeye_drake.optics import intrinsics_matrix, principal_point_px, project_points
 from activeeye_drake.scenario import SensorConfig
 from activeeye_drake.sensor import (PixelWindow, ProjectedFace, TrackedFace, bounding_window,
-                                    edge_window, integrate_pixels, integrate_window,
+                                    edge_windows, integrate_pixels, integrate_window,
                                     render_camera_info, render_regions, window_camera,
                                     window_homography)
 from activeeye_drake.timing import TimeAccount
@@ -78,8 +78,9 @@ class ZoomCamera(LeafSystem):
 
     ``tracked`` lists the faces whose corners the trackers measure, each with
     the geometry frame of its body. When ``windows`` is not connected, the
-    camera integrates finely a window around each tracked corner's two edges
-    (out to ``window_reach_px``), and with ``sensor.render_region: tracked``
+    camera integrates finely a window along each of a tracked corner's two
+    edges (from ``window_start_fraction`` of the edge's length out to
+    ``window_reach_px``: where the tracker samples them), and with ``sensor.render_region: tracked``
     it renders only the rectangles that hold the tracked bodies, leaving the
     rest of the frame at the background colour: the trackers read nothing
     else, so the frame they see is the one a full render would give there.
@@ -88,7 +89,8 @@ class ZoomCamera(LeafSystem):
     def __init__(self, sensor: SensorConfig, parent_frame_id: FrameId,
                  X_PC: RigidTransform, renderer_name: str,
                  tracked: tuple[tuple[FrameId, TrackedFace], ...] = (),
-                 window_reach_px: float = 30.0, window_margin_px: float = 6.0,
+                 window_start_fraction: float = 0.06, window_reach_px: float = 30.0,
+                 window_margin_px: float = 6.0,
                  background_rgb: tuple[int, int, int] = (140, 140, 140),
                  timing: TimeAccount | None = None):
         super().__init__()
@@ -96,6 +98,7 @@ class ZoomCamera(LeafSystem):
         self._parent = parent_frame_id
         self._renderer = renderer_name
         self._tracked = tuple(tracked)
+        self._window_start_fraction = window_start_fraction
         self._window_reach_px = window_reach_px
         self._window_margin_px = window_margin_px
         self._background = np.array(background_rgb, np.uint8)
@@ -175,9 +178,11 @@ class ZoomCamera(LeafSystem):
         elif self._windows.HasValue(context):
             requested = self._windows.Eval(context)
         else:
-            requested = [edge_window(face.corner_px, face.face_px[[1, 3]],
-                                     self._window_reach_px, self._window_margin_px)
-                         for face in seen]
+            requested = [window for face in seen
+                         for window in edge_windows(face.corner_px, face.face_px[[1, 3]],
+                                                    self._window_start_fraction,
+                                                    self._window_reach_px,
+                                                    self._window_margin_px)]
         windows = []
         for window in requested:
             window = None if window is None else window.clipped(s.width_px, s.height_px)
