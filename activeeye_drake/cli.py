@@ -157,6 +157,10 @@ def trial_summary(record: dict) -> str:
         f"  Jacobian condition number {record['jacobian_condition']:.2f}",
         "  stage times, s: " + ", ".join(f"{k} {v:.2f}" for k, v in record["stage_time_s"].items()),
     ]
+    if "timing_s" in record:
+        lines.append("  wall time, s: " + ", ".join(
+            f"{k} {v:.2f}" for k, v in record["timing_s"].items())
+            + f" ({record['render_calls']} renders, {record['pixels_rendered'] / 1e6:.1f} M px)")
     return "\n".join(lines)
 
 

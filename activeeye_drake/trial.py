@@ -267,7 +267,7 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
         write_camera_images(trial.rig, context, images_dir)
     capture_log = trial.capture_log.GetOutputPort("log").Eval(
         trial.capture_log.GetMyContextFromRoot(context))
-    record = trial_record(trial, context, seed, setup, memory, dict(capture_log))
+    record = trial_record(trial, context, seed, setup, memory, dict(capture_log.entries))
     wall_s = time.perf_counter() - wall_start
     record.update(
         wall_time_s=wall_s, timing_s=trial_breakdown(timing, setup_s, advance_s, wall_s),

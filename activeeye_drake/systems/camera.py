@@ -101,7 +101,8 @@ class ZoomCamera(LeafSystem):
         self._window_start_fraction = window_start_fraction
         self._window_reach_px = window_reach_px
         self._window_margin_px = window_margin_px
-        self._background = np.array(background_rgb, np.uint8)
+        self._blank = np.empty((sensor.height_px, sensor.width_px, 3), np.uint8)
+        self._blank[:] = np.array(background_rgb, np.uint8)
         self._timing = timing if timing is not None else TimeAccount()
         self._clipping = ClippingRange(sensor.near_clip_m, sensor.far_clip_m)
         self._query = self.DeclareAbstractInputPort(
@@ -168,8 +169,7 @@ class ZoomCamera(LeafSystem):
             regions = render_regions([bounding_window(face.outline_px, 2.0) for face in seen],
                                      self.principal_point(), s.width_px, s.height_px)
         with self._timing.part("sensor"):
-            rgb = np.empty((s.height_px, s.width_px, 3), np.uint8)
-            rgb[:] = self._background
+            rgb = self._blank.copy()
         for region in regions:
             rgb[region.y0:region.y0 + region.height, region.x0:region.x0 + region.width] = \
                 self._render_region(query_object, K, X_PC, region)

@@ -2,13 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses as dc
+
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
+from activeeye_drake.values import SharedOnCopy
+
+
+@dc.dataclass(frozen=True)
+class CaptureEntries(SharedOnCopy):
+    """``(time_s, focal_length_mm)`` of each captured frame, in order."""
+
+    entries: tuple[tuple[float, float], ...] = ()
+
 
 class CaptureLog(LeafSystem):
-    """Input ``frame`` (CameraFrame); output ``log``, a tuple of ``(time_s,
-    focal_length_mm)``, one per captured frame, in order. It reads the
+    """Input ``frame`` (CameraFrame); output ``log`` (CaptureEntries: ``(time_s,
+    focal_length_mm)``, one per captured frame, in order). It reads the
     frame's ground truth (the focal length it was rendered with), so it serves
     scoring only (the true zoom factor of each zoom); the method never reads it.
 
@@ -19,15 +30,15 @@ class CaptureLog(LeafSystem):
     def __init__(self, frame_period_s: float, delay_s: float):
         super().__init__()
         self._frame = self.DeclareAbstractInputPort("frame", AbstractValue.Make(object()))
-        self._log = self.DeclareAbstractState(AbstractValue.Make(()))
+        self._log = self.DeclareAbstractState(AbstractValue.Make(CaptureEntries()))
         self.DeclareStateOutputPort("log", self._log)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=frame_period_s, offset_sec=delay_s, update=self._update)
 
     def _update(self, context, state):
         frame = self._frame.Eval(context)
-        log = context.get_abstract_state(int(self._log)).get_value()
+        log = context.get_abstract_state(int(self._log)).get_value().entries
         if not frame.captured or (log and log[-1][0] == frame.time_s):
             return
         state.get_mutable_abstract_state(int(self._log)).set_value(
-            log + ((frame.time_s, frame.truth.focal_length_mm),))
+            CaptureEntries(log + ((frame.time_s, frame.truth.focal_length_mm),)))

@@ -79,8 +79,9 @@ class ServoSupervisor(LeafSystem):
             q, v = x[:7], x[7:]
             self._plant.SetPositions(self._plant_context, q)
             p_WE = self._flange.CalcPoseInWorld(self._plant_context).translation()
-            self._logic.tick(memory, context.get_time(), self._look(context), q, v,
-                             self._q_limits, p_WE)
+            # The logic reads a look only while it waits for one.
+            look = self._look(context) if memory.pending == "look" else None
+            self._logic.tick(memory, context.get_time(), look, q, v, self._q_limits, p_WE)
         if memory.finished:
             return EventStatus.ReachedTermination(self, f"trial ended: {memory.stage}")
         return EventStatus.Succeeded()
