@@ -151,14 +151,14 @@ class TrackerErrorModel:
     (100 random views x 2 cameras, 25-45 mm, errors against the ground-truth
     projection of the corner frames; see README, Perception)."""
 
-    # Target corner: mean u +0.015 v -0.024 px, sigma u 0.075 v 0.032 px;
+    # Target corner: mean u +0.016 v -0.024 px, sigma u 0.072 v 0.038 px;
     # apparent size sigma 0.05 %.
     target: DiskErrorModel = dc.field(default_factory=lambda: DiskErrorModel(
-        bias_px=[0.015, -0.024], sigma_px=[0.075, 0.032], size_sigma_fraction=0.0005))
-    # Reference corner: mean u -0.004 v -0.004 px, sigma u 0.062 v 0.035 px;
+        bias_px=[0.016, -0.024], sigma_px=[0.072, 0.038], size_sigma_fraction=0.0005))
+    # Reference corner: mean u -0.003 v -0.003 px, sigma u 0.062 v 0.035 px;
     # apparent size sigma 0.08 %.
     reference: DiskErrorModel = dc.field(default_factory=lambda: DiskErrorModel(
-        bias_px=[-0.004, -0.004], sigma_px=[0.062, 0.035], size_sigma_fraction=0.0008))
+        bias_px=[-0.003, -0.003], sigma_px=[0.062, 0.035], size_sigma_fraction=0.0008))
 
 
 @dc.dataclass

@@ -85,7 +85,7 @@ def main():
               f"apparent size ({len(sizes)} whole faces): mean {sizes.mean():+.4f}, "
               f"sigma {sizes.std():.4f} (relative)")
     print(f"  not tracked: {len(failures)} {failures[:5]}")
-    print(f"  per stereo pair: render (tracked regions + 4 windows) "
+    print(f"  per stereo pair: render (tracked regions + edge windows) "
           f"{1e3 * np.median(render_s):.1f} ms, track in windows "
           f"{1e3 * np.median(track_s):.1f} ms, full-image detection "
           f"{1e3 * np.median(detect_s):.1f} ms (medians)")
