@@ -24,6 +24,11 @@ def test_default_file_equals_built_in_defaults():
     ("{sensor: {oversampling: 0}}", "sensor.oversampling = 0"),
     ("{head: {imperfections: {focal_mismatch: 0.9}}}", "focal_mismatch = 0.9"),
     ("{iiwa: {q0_deg: [0, 0, 0]}}", "iiwa.q0_deg"),
+    ("{sensor: {fidelity: cartoon}}", "sensor.fidelity = 'cartoon'"),
+    ("{sensor: {render_region: some}}", "sensor.render_region = 'some'"),
+    ("{perception: {error_model: {target: {sigma_px: [0.1, -0.1]}}}}",
+     "perception.error_model.target"),
+    ("{servo: {settle_position_m: 0}}", "servo.settle_position_m = 0"),
 ])
 def test_bad_scenario_values_are_named(text, named):
     with pytest.raises(ScenarioError, match=named.replace("[", r"\[")) as info:
