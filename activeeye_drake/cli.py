@@ -218,6 +218,12 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as e:
         print(f"activeeye: error: {e}", file=sys.stderr)
         return 2
+    except RuntimeError as e:
+        # Drake's own failures (a contact solver that does not converge at
+        # too large a plant_config.time_step, say): one line, not a traceback.
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        print(f"activeeye: error: the simulation failed: {first}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -75,3 +75,15 @@ def test_bad_trial_command_line_exits_2(args, named):
     assert result.returncode == 2
     lines = [l for l in result.stderr.splitlines() if l.startswith("activeeye:")]
     assert len(lines) == 1 and named in lines[0] and "Traceback" not in result.stderr
+
+
+def test_a_simulation_that_fails_exits_1_with_one_line():
+    # SAP does not converge at a 50 ms step with the arm's collision geometry.
+    result = subprocess.run(
+        [sys.executable, "-m", "activeeye_drake.cli", "trial", "--focal", "45",
+         "--scenario_text", "{plant_config: {time_step: 0.05}, collision_geometry: true}"],
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode == 1
+    lines = [l for l in result.stderr.splitlines() if l.startswith("activeeye:")]
+    assert len(lines) == 1 and "simulation failed" in lines[0]
+    assert "Traceback" not in result.stderr
