@@ -314,15 +314,16 @@ class Scenario:
     simulation_duration_s: float = 2.0
     # The physics: a discrete plant at 200 Hz with SAP (needed for plant PD:
     # SAP treats the joint servos implicitly, so the stiff arm is stable at
-    # this step; the arm holds its pose and settles as at 1 kHz, see
-    # tests/test_arm_and_simulation.py). SAP fails at 10 ms here.
+    # this step; the arm holds its pose and moves as at 1 kHz, see
+    # tests/test_arm_and_simulation.py). At 10 ms the vertical error grew
+    # (projected level, 20 seeds: Z RMS 0.069 -> 0.115 mm at 25 mm).
     plant_config: MultibodyPlantConfig = dc.field(
         default_factory=lambda: MultibodyPlantConfig(
             time_step=0.005, discrete_contact_approximation="sap"))
     # Give the arm and the room their collision geometry. No trial touches
     # anything, and with it every physics step runs contact queries and moves
-    # every geometry in the renderers: 0.086 s of wall time per simulated
-    # second against 0.026 s without (benchmarks/trial_timing.py).
+    # every geometry in the renderers: 0.093 s of wall time per simulated
+    # second against 0.039 s without (benchmarks/trial_timing.py).
     collision_geometry: bool = False
     iiwa: IiwaConfig = dc.field(default_factory=IiwaConfig)
     head: HeadConfig = dc.field(default_factory=HeadConfig)
