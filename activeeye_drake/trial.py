@@ -314,6 +314,7 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         X_W_target=dict(xyz=X_T.translation().tolist(),
                         rpy=RollPitchYaw(X_T.rotation()).vector().tolist()),
         p_W_reference_corner=p_ref.tolist(), p_W_target_corner=p_tgt.tolist(),
+        p_W_reference_start=np.asarray(setup.p_W_reference_start).tolist(),
         k_measured=[z["k_measured"] for z in zooms], k_true=[z["k_true"] for z in zooms],
         jacobian_condition=memory.jacobian_condition,
         # The pseudo-image seen after the final move (feedback was off), px.

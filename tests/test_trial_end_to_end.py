@@ -35,6 +35,10 @@ def test_trial_converges_inside_the_one_pixel_bound(focal, fixate, seed):
         assert measured == pytest.approx(true, rel=0.01)
     if fixate:
         assert record["stage_time_s"]["fixate"] > 0
+    # The start the seed drew, 80-150 mm from the target corner (the default
+    # randomisation), and the corner got there.
+    start = np.array(record["p_W_reference_start"])
+    assert 0.08 - 1e-9 <= np.linalg.norm(start - record["p_W_target_corner"]) <= 0.15 + 1e-9
     # Where the wall time went: the parts add up to it, and renders were made.
     parts = record["timing_s"]
     assert set(parts) == {"setup", "physics", "render", "sensor", "tracking", "control",
