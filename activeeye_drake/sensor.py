@@ -19,7 +19,8 @@ import cv2
 import numpy as np
 from pydrake.systems.sensors import CameraInfo
 
-from activeeye_drake.values import SharedOnCopy
+from activeeye_drake.optics import project_points
+from activeeye_drake.values import SharedOnCopy, frozen_array
 
 # Where the renderer puts the optical axis, relative to CameraInfo's principal
 # point, in pixel-centre coordinates of the rendered image.
@@ -173,6 +174,24 @@ class ProjectedFace(SharedOnCopy):
     face_px: np.ndarray          # (4, 2) the face's vertices: corner, neighbour, opposite, neighbour
     outline_px: np.ndarray       # (N, 2) the body's outline points
     depth_m: float               # mean depth of the face's vertices along the optical axis
+
+
+def project_tracked_face(K: np.ndarray, X_WC: np.ndarray, X_WB: np.ndarray,
+                         face: TrackedFace) -> ProjectedFace:
+    """Where a tracked face of body B lies in camera C's image: its corner,
+    its four vertices (the fourth opposite the corner, the face being a
+    parallelogram), its body's outline, and the face's mean depth (m).
+    ``K`` the intrinsics, ``X_WC`` and ``X_WB`` 4x4 poses in the world."""
+    a, b = face.p_B_neighbours
+    p_B_face = np.array([face.p_B_corner, a, a + b - face.p_B_corner, b])
+    R_WB, p_WB = X_WB[:3, :3], X_WB[:3, 3]
+    p_W_face = p_B_face @ R_WB.T + p_WB
+    face_px = project_points(K, X_WC, p_W_face)
+    depth = (p_W_face - X_WC[:3, 3]) @ X_WC[:3, 2]
+    return ProjectedFace(corner_px=frozen_array(face_px[0]), face_px=frozen_array(face_px),
+                         outline_px=frozen_array(project_points(
+                             K, X_WC, face.p_B_outline @ R_WB.T + p_WB)),
+                         depth_m=float(depth.mean()))
 
 
 # ---- which pixels a frame renders -------------------------------------------

@@ -8,7 +8,9 @@ import pytest
 from activeeye_drake.corner_tracking import observe_image, tracker_config_for
 from activeeye_drake.ground_truth import frame_pixel
 from activeeye_drake.scene import CAMERA_NAMES
-from activeeye_drake.sensor import PixelWindow, bounding_window, edge_windows, render_regions
+from activeeye_drake.optics import intrinsics_matrix
+from activeeye_drake.sensor import (PixelWindow, TrackedFace, bounding_window, edge_windows,
+                                    project_tracked_face, render_regions)
 from rig_helpers import random_tracking_view
 
 
@@ -31,6 +33,22 @@ def test_edge_windows_hold_each_edge_where_the_tracker_samples_it():
                 assert w.y0 <= p[1] <= w.y0 + w.height - 1
         # A thin strip along the edge, not the square the two edges span.
         assert min(w.width, w.height) <= 16 and max(w.width, w.height) <= 44
+
+
+def test_a_face_square_on_projects_by_the_pinhole():
+    # Camera at the origin looking along +z; a 90 x 94 mm face 2 m away, its
+    # tracked corner 45 mm right of and 47 mm above the axis (v is down).
+    K = intrinsics_matrix(25.0, 0.010, 640, 480)   # f = 2500 px
+    face = TrackedFace(p_B_corner=np.array([0.045, -0.047, 0.0]),
+                       p_B_neighbours=np.array([[-0.045, -0.047, 0.0], [0.045, 0.047, 0.0]]),
+                       p_B_outline=np.array([[0.045, -0.047, 0.0]]))
+    X_WB = np.eye(4)
+    X_WB[2, 3] = 2.0
+    seen = project_tracked_face(K, np.eye(4), X_WB, face)
+    f, c = 2500.0, np.array([319.5, 239.5])
+    np.testing.assert_allclose(seen.corner_px, c + f * np.array([0.045, -0.047]) / 2.0)
+    np.testing.assert_allclose(seen.face_px[2], c + f * np.array([-0.045, 0.047]) / 2.0)
+    assert seen.depth_m == pytest.approx(2.0)
 
 
 def test_render_regions_cover_every_box_and_hold_the_principal_point():

@@ -11,12 +11,12 @@ from pydrake.geometry import (ClippingRange, ColorRenderCamera, FrameId, QueryOb
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
-from activeeye_drake.optics import intrinsics_matrix, principal_point_px, project_points
+from activeeye_drake.optics import intrinsics_matrix, principal_point_px
 from activeeye_drake.scenario import SensorConfig
 from activeeye_drake.sensor import (PixelWindow, ProjectedFace, TrackedFace, bounding_window,
                                     edge_windows, integrate_pixels, integrate_window,
-                                    render_camera_info, render_regions, window_camera,
-                                    window_homography)
+                                    project_tracked_face, render_camera_info, render_regions,
+                                    window_camera, window_homography)
 from activeeye_drake.timing import TimeAccount
 from activeeye_drake.values import SharedOnCopy, frozen_array
 
@@ -155,7 +155,9 @@ class ZoomCamera(LeafSystem):
         query_object = self._query.Eval(context)
         X_PC = self.GetMountPose(context)
         X_WC = (query_object.GetPoseInWorld(self._parent) @ X_PC).GetAsMatrix4()
-        seen = tuple(self._project_face(query_object, K, X_WC, frame_id, face)
+        seen = tuple(project_tracked_face(K, X_WC,
+                                          query_object.GetPoseInWorld(frame_id).GetAsMatrix4(),
+                                          face)
                      for frame_id, face in self._tracked)
         truth = CameraTruth(K=K, X_WC=X_WC, focal_length_mm=float(self._focal.Eval(context)[0]),
                             tracked=seen)
@@ -195,20 +197,6 @@ class ZoomCamera(LeafSystem):
             rgb=frozen_array(rgb), time_s=context.get_time(),
             principal_point_px=self.principal_point(),
             truth=truth, windows=tuple(windows), regions=tuple(regions))
-
-    @staticmethod
-    def _project_face(query_object, K, X_WC, frame_id, face: TrackedFace) -> ProjectedFace:
-        """A tracked face as this image sees it."""
-        X_WB = query_object.GetPoseInWorld(frame_id)
-        a, b = face.p_B_neighbours
-        p_B_face = np.array([face.p_B_corner, a, a + b - face.p_B_corner, b])
-        p_W_face = p_B_face @ X_WB.rotation().matrix().T + X_WB.translation()
-        p_W_outline = face.p_B_outline @ X_WB.rotation().matrix().T + X_WB.translation()
-        face_px = project_points(K, X_WC, p_W_face)
-        depth = (p_W_face - X_WC[:3, 3]) @ X_WC[:3, 2]
-        return ProjectedFace(corner_px=frozen_array(face_px[0]), face_px=frozen_array(face_px),
-                             outline_px=frozen_array(project_points(K, X_WC, p_W_outline)),
-                             depth_m=float(depth.mean()))
 
     def _rendered(self, query_object, K_render: np.ndarray, width_px: int, height_px: int,
                   oversampling: int, X_PV: RigidTransform) -> np.ndarray:
