@@ -171,7 +171,8 @@ class ProjectedFace(SharedOnCopy):
     fidelity level, scoring and tests."""
 
     corner_px: np.ndarray        # (2,) the tracked corner
-    face_px: np.ndarray          # (4, 2) the face's vertices: corner, neighbour, opposite, neighbour
+    # (4, 2) the face's vertices: corner, neighbour, opposite, neighbour
+    face_px: np.ndarray
     outline_px: np.ndarray       # (N, 2) the body's outline points
     depth_m: float               # mean depth of the face's vertices along the optical axis
 

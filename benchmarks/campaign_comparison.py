@@ -17,6 +17,10 @@ from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.report import campaign_statistics, load_campaign
 
 
+def _rms(cell) -> str:
+    return " / ".join(f"{v:.3f}" for v in cell.rms_mm)
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("a", type=Path)
@@ -38,15 +42,15 @@ def main():
             ok = [r for r in records if r.get("converged") and r.get("head") == key[0]
                   and abs(r["focal_mm"] - key[1]) < 1e-9]
             inside.append(sum(bool(np.all(np.abs(r["error_mm"]) <= bound)) for r in ok))
-        rms = lambda c: " / ".join(f"{v:.3f}" for v in c.rms_mm)
         diff = " / ".join(f"{v:+.3f}" for v in b.rms_mm - a.rms_mm)
         print(f"| {key[0]}, {key[1]:g} mm | {a.converged}/{a.trials} / {b.converged}/{b.trials}"
-              f" | {rms(a)} | {rms(b)} | {diff} | {inside[0]} / {inside[1]} |")
+              f" | {_rms(a)} | {_rms(b)} | {diff} | {inside[0]} / {inside[1]} |")
     for name, records in zip((name_a, name_b), runs):
         walls = [r["wall_time_s"] for r in records if "wall_time_s" in r]
+        failures = [(r["head"], r["focal_mm"], r["seed"], r["reason"]) for r in records
+                    if not r.get("converged")]
         print(f"\n{name}: {len(records)} trials, median trial {np.median(walls):.2f} s, "
-              f"mean {np.mean(walls):.2f} s (inside a worker); failures: "
-              f"{[(r['head'], r['focal_mm'], r['seed'], r['reason']) for r in records if not r.get('converged')]}")
+              f"mean {np.mean(walls):.2f} s (inside a worker); failures: {failures}")
 
 
 if __name__ == "__main__":

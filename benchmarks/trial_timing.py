@@ -44,8 +44,10 @@ def raw_render_ms(repeats: int = 20) -> float:
     query = camera.GetInputPort("geometry_query").Eval(camera_context)
     parent = rig.plant.GetBodyFrameIdOrThrow(
         rig.plant.GetBodyByName("tilt_link", rig.models.pan_tilt["left_camera"]).index())
-    render = lambda: query.RenderColorImage(ColorRenderCamera(core, False), parent,
-                                            camera.GetMountPose(camera_context))
+    def render():
+        query.RenderColorImage(ColorRenderCamera(core, False), parent,
+                               camera.GetMountPose(camera_context))
+
     render()
     start = time.perf_counter()
     for _ in range(repeats):
@@ -82,7 +84,9 @@ def run_level(fidelity: str, seeds: int, focals: list[float]) -> list[dict]:
 
 
 def print_table(fidelity: str, records: list[dict]) -> None:
-    median = lambda key: float(np.median([r[key] for r in records]))
+    def median(key: str) -> float:
+        return float(np.median([r[key] for r in records]))
+
     parts = {p: float(np.median([r["timing_s"][p] for r in records])) for p in PARTS}
     sums = [sum(r["timing_s"].values()) / r["wall_time_s"] for r in records]
     converged = sum(r["converged"] for r in records)

@@ -88,6 +88,6 @@ def test_a_simulation_that_fails_exits_1_with_one_line():
          "--scenario_text", "{plant_config: {time_step: 0.05}, collision_geometry: true}"],
         capture_output=True, text=True, timeout=300)
     assert result.returncode == 1
-    lines = [l for l in result.stderr.splitlines() if l.startswith("activeeye:")]
+    lines = [line for line in result.stderr.splitlines() if line.startswith("activeeye:")]
     assert len(lines) == 1 and "simulation failed" in lines[0]
     assert "Traceback" not in result.stderr
