@@ -30,9 +30,11 @@ from activeeye_drake.timing import PARTS
 from activeeye_drake.trial import build_trial, run_trial
 
 
-def raw_render_ms(repeats: int = 20) -> float:
+def raw_render_ms(repeats: int = 20, look_up: bool = False) -> float:
     """One 640 x 480 colour render of the default scene through the
-    QueryObject, nothing else (the cost floor of a full frame)."""
+    QueryObject, nothing else (the cost floor of a full frame); with
+    ``look_up`` the camera is turned to the empty space above the rig, so
+    every pixel is background (what the cheapest possible background costs)."""
     rig = build_rig(load_scenario(scenario_path("default.yaml")))
     context = rig.diagram.CreateDefaultContext()
     rig.hold_commands(context)
@@ -44,9 +46,14 @@ def raw_render_ms(repeats: int = 20) -> float:
     query = camera.GetInputPort("geometry_query").Eval(camera_context)
     parent = rig.plant.GetBodyFrameIdOrThrow(
         rig.plant.GetBodyByName("tilt_link", rig.models.pan_tilt["left_camera"]).index())
+    X_PC = camera.GetMountPose(camera_context)
+    if look_up:
+        # The optical axis (+z) along the tilt link's +z, nearly straight up:
+        # nothing of the rig is in view.
+        X_PC = RigidTransform()
+
     def render():
-        query.RenderColorImage(ColorRenderCamera(core, False), parent,
-                               camera.GetMountPose(camera_context))
+        query.RenderColorImage(ColorRenderCamera(core, False), parent, X_PC)
 
     render()
     start = time.perf_counter()
@@ -104,12 +111,16 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--focals", default="25,45")
+    parser.add_argument("--limits", action="store_true", help="print the limits only")
     args = parser.parse_args()
     focals = [float(f) for f in args.focals.split(",")]
     print(f"LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')}")
-    print(f"raw 640x480 render of this scene: {raw_render_ms():.1f} ms")
+    print(f"raw 640x480 render of this scene: {raw_render_ms():.1f} ms; of background only "
+          f"(the camera turned to the empty space above): {raw_render_ms(look_up=True):.1f} ms")
     print(f"one simulated second, cameras idle: {idle_physics_s(False):.3f} s wall, "
           f"{idle_physics_s(True):.3f} s with collision geometry")
+    if args.limits:
+        return
     levels = {}
     for fidelity in ("rendered", "projected"):
         levels[fidelity] = run_level(fidelity, args.seeds, focals)
