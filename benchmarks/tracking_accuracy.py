@@ -32,8 +32,13 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--views", type=int, default=100)
     parser.add_argument("--scenario_text", default="{sensor: {oversampling: 1}}")
+    parser.add_argument("--correlation", action="store_true",
+                        help="instead: how alike the reference corner's errors are in two "
+                             "views with the arm moved about a millimetre between them")
     args = parser.parse_args()
     rig = build_rig(load_scenario(scenario_text=args.scenario_text))
+    if args.correlation:
+        return error_correlation(rig, args.views)
     perception = rig.scenario.perception
     config = tracker_config_for(perception.min_area_px, perception.window_half_size_px)
     errors = {"target": [], "reference": []}
@@ -89,6 +94,50 @@ def main():
           f"{1e3 * np.median(render_s):.1f} ms, track in windows "
           f"{1e3 * np.median(track_s):.1f} ms, full-image detection "
           f"{1e3 * np.median(detect_s):.1f} ms (medians)")
+
+
+def error_correlation(rig, views: int) -> None:
+    """The reference corner's tracking error in a view and again after the
+    arm's first joint turns by 1.5 mrad (the corner moves about 1 mm, a
+    servo step near the target): the correlation of the two errors per axis
+    over the views and cameras, and the spread of their difference against
+    what independent errors would give (sqrt 2 times the spread)."""
+    from rig_helpers import set_iiwa
+    perception = rig.scenario.perception
+    config = tracker_config_for(perception.min_area_px, perception.window_half_size_px)
+    pairs = []
+    for view in range(views):
+        context = rig.diagram.CreateDefaultContext()
+        random_tracking_view(rig, context, np.random.default_rng(2000 + view))
+        q = rig.plant.GetPositions(rig.plant.GetMyContextFromRoot(context), rig.models.iiwa)
+        errors = []
+        for dq in (0.0, 0.0015):
+            set_iiwa(rig, context, q + np.array([dq, 0, 0, 0, 0, 0, 0]))
+            per_camera = []
+            for camera in CAMERA_NAMES:
+                system = rig.cameras[camera]
+                camera_context = system.GetMyContextFromRoot(context)
+                frame = system.render(camera_context, windows=())
+                first = observe_image(frame.rgb, 0.0, frame.principal_point_px, config)
+                frame = system.render(camera_context)
+                observation = observe_image(frame.rgb, 0.0, frame.principal_point_px, config,
+                                            first)
+                per_camera.append(observation.reference_uv - frame_pixel(
+                    rig, context, camera, "reference_corner") if observation.reference.found
+                    else np.full(2, np.nan))
+            errors.append(per_camera)
+        pairs += [(a, b) for a, b in zip(*errors)]
+    a = np.array([p[0] for p in pairs])
+    b = np.array([p[1] for p in pairs])
+    ok = np.all(np.isfinite(a), axis=1) & np.all(np.isfinite(b), axis=1)
+    a, b = a[ok], b[ok]
+    print(f"{views} views x 2 cameras ({len(a)} pairs tracked), the arm's first joint "
+          f"turned 1.5 mrad between the two looks")
+    for axis, name in enumerate("uv"):
+        r = np.corrcoef(a[:, axis], b[:, axis])[0, 1]
+        print(f"  reference corner {name}: correlation of the two errors {r:.2f}; spread of "
+              f"their difference {np.std(a[:, axis] - b[:, axis]):.3f} px against "
+              f"{np.sqrt(2) * np.std(a[:, axis]):.3f} px for independent errors")
 
 
 def _area(polygon) -> float:
