@@ -106,6 +106,7 @@ def error_correlation(rig, views: int) -> None:
     perception = rig.scenario.perception
     config = tracker_config_for(perception.min_area_px, perception.window_half_size_px)
     pairs = []
+    stereo = {"target": [], "reference": []}  # (left error, right error) in one view
     for view in range(views):
         context = rig.diagram.CreateDefaultContext()
         random_tracking_view(rig, context, np.random.default_rng(2000 + view))
@@ -113,7 +114,7 @@ def error_correlation(rig, views: int) -> None:
         errors = []
         for dq in (0.0, 0.0015):
             set_iiwa(rig, context, q + np.array([dq, 0, 0, 0, 0, 0, 0]))
-            per_camera = []
+            per_camera, per_camera_target = [], []
             for camera in CAMERA_NAMES:
                 system = rig.cameras[camera]
                 camera_context = system.GetMyContextFromRoot(context)
@@ -125,7 +126,13 @@ def error_correlation(rig, views: int) -> None:
                 per_camera.append(observation.reference_uv - frame_pixel(
                     rig, context, camera, "reference_corner") if observation.reference.found
                     else np.full(2, np.nan))
+                per_camera_target.append(observation.target_uv - frame_pixel(
+                    rig, context, camera, "target_corner") if observation.target.found
+                    else np.full(2, np.nan))
             errors.append(per_camera)
+            if dq == 0.0:
+                stereo["reference"].append(per_camera)
+                stereo["target"].append(per_camera_target)
         pairs += [(a, b) for a, b in zip(*errors)]
     a = np.array([p[0] for p in pairs])
     b = np.array([p[1] for p in pairs])
@@ -138,6 +145,12 @@ def error_correlation(rig, views: int) -> None:
         print(f"  reference corner {name}: correlation of the two errors {r:.2f}; spread of "
               f"their difference {np.std(a[:, axis] - b[:, axis]):.3f} px against "
               f"{np.sqrt(2) * np.std(a[:, axis]):.3f} px for independent errors")
+    for name, e in stereo.items():
+        e = np.array(e)  # (views, camera, axis)
+        e = e[np.all(np.isfinite(e), axis=(1, 2))]
+        r = [np.corrcoef(e[:, 0, axis], e[:, 1, axis])[0, 1] for axis in (0, 1)]
+        print(f"  {name} corner, left against right camera in the same view "
+              f"({len(e)} views): correlation u {r[0]:.2f}, v {r[1]:.2f}")
 
 
 def _area(polygon) -> float:
