@@ -114,12 +114,12 @@ class Memory:
         never writes into one, and changes only lists, dicts and the dicts
         held in lists, so a copy needs new containers, not new arrays."""
         new = copy.copy(self)
-        for field in dc.fields(self):
-            value = getattr(self, field.name)
-            if isinstance(value, list):
-                setattr(new, field.name, [dict(x) if isinstance(x, dict) else x for x in value])
-            elif isinstance(value, dict):
-                setattr(new, field.name, dict(value))
+        fields = new.__dict__  # the fields, without dataclasses.fields() at every tick
+        for name, value in self.__dict__.items():
+            if type(value) is list:
+                fields[name] = [dict(x) if type(x) is dict else x for x in value]
+            elif type(value) is dict:
+                fields[name] = dict(value)
         return new
 
 

@@ -87,12 +87,10 @@ class ZoomCamera(LeafSystem):
     """
 
     def __init__(self, sensor: SensorConfig, parent_frame_id: FrameId,
-                 X_PC: RigidTransform, renderer_name: str,
-                 tracked: tuple[tuple[FrameId, TrackedFace], ...] = (),
-                 window_start_fraction: float = 0.06, window_reach_px: float = 30.0,
-                 window_margin_px: float = 6.0,
-                 background_rgb: tuple[int, int, int] = (140, 140, 140),
-                 timing: TimeAccount | None = None):
+                 X_PC: RigidTransform, renderer_name: str, *,
+                 tracked: tuple[tuple[FrameId, TrackedFace], ...],
+                 window_start_fraction: float, window_reach_px: float, window_margin_px: float,
+                 background_rgb: tuple[int, int, int], timing: TimeAccount | None = None):
         super().__init__()
         self._sensor = sensor
         self._parent = parent_frame_id
