@@ -322,8 +322,9 @@ class Scenario:
             time_step=0.005, discrete_contact_approximation="sap"))
     # Give the arm and the room their collision geometry. No trial touches
     # anything, and with it every physics step runs contact queries and moves
-    # every geometry in the renderers: 0.083-0.093 s of wall time per
-    # simulated second against 0.034-0.039 s without (benchmarks/trial_timing.py).
+    # every geometry in the renderers: 0.083-0.180 s of wall time per
+    # simulated second against 0.034-0.046 s without (three runs of
+    # benchmarks/trial_timing.py).
     collision_geometry: bool = False
     iiwa: IiwaConfig = dc.field(default_factory=IiwaConfig)
     head: HeadConfig = dc.field(default_factory=HeadConfig)

@@ -45,6 +45,8 @@ def test_trial_converges_inside_the_one_pixel_bound(focal, fixate, seed):
                           "other"}
     assert all(v >= 0 for v in parts.values())
     assert sum(parts.values()) == pytest.approx(record["wall_time_s"], rel=0.05)
+    # ...and the measured parts, not the remainder, account for it.
+    assert parts["other"] < 0.05 * record["wall_time_s"]
     assert parts["render"] > 0 and record["render_calls"] > 0
     # At most two tracked rectangles and two edge windows a corner, a camera a look.
     assert record["render_calls"] <= 2 * (2 + 2 * 2) * record["looks"]
