@@ -8,6 +8,7 @@ from pydrake.systems.framework import Context
 
 from activeeye_drake.diagram import Rig
 from activeeye_drake.optics import centred_from_pixel, project_points
+from activeeye_drake.pseudo_image import pseudo_image_vector, relative_stereo_disparity
 
 
 def camera_pose_in_world(rig: Rig, root_context: Context, camera: str) -> np.ndarray:
@@ -53,3 +54,35 @@ def frame_pixel(rig: Rig, root_context: Context, camera: str, frame_name: str,
         return uv
     sensor = rig.scenario.sensor
     return centred_from_pixel(uv, sensor.width_px, sensor.height_px)
+
+
+def true_pseudo_image(rig: Rig, root_context: Context, p_W_target: np.ndarray,
+                      p_W_reference: np.ndarray) -> np.ndarray:
+    """The pseudo-image u (eq. 1) of two world points through the cameras'
+    true projections at the current state and focal lengths, px."""
+    sensor = rig.scenario.sensor
+    centred = {}
+    for camera in ("left_camera", "right_camera"):
+        for name, p in (("target", p_W_target), ("reference", p_W_reference)):
+            uv = project_world_point(rig, root_context, camera, np.asarray(p, float))
+            centred[camera, name] = centred_from_pixel(uv, sensor.width_px, sensor.height_px)
+    rsd = relative_stereo_disparity(
+        centred["left_camera", "target"], centred["left_camera", "reference"],
+        centred["right_camera", "target"], centred["right_camera", "reference"], 0.0)
+    return pseudo_image_vector(centred["left_camera", "target"],
+                               centred["left_camera", "reference"], rsd)
+
+
+def true_jacobian(rig: Rig, root_context: Context, step_m: float = 1e-3) -> np.ndarray:
+    """J_true of ``u = J (T - F)`` where the corners are now: central finite
+    differences of :func:`true_pseudo_image` as the reference corner moves by
+    ``step_m`` along each world axis (moving F by dF changes u by -J dF).
+    A diagnostic for records and tests; the method never sees it."""
+    T = frame_position_in_world(rig, root_context, "target_corner")
+    F = frame_position_in_world(rig, root_context, "reference_corner")
+    columns = []
+    for axis in np.eye(3):
+        du = (true_pseudo_image(rig, root_context, T, F + step_m * axis)
+              - true_pseudo_image(rig, root_context, T, F - step_m * axis))
+        columns.append(-du / (2.0 * step_m))
+    return np.column_stack(columns)

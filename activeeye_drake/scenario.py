@@ -9,6 +9,7 @@ one-line message that names it.
 
 import dataclasses as dc
 import math
+import typing
 from pathlib import Path
 
 from pydrake.common.yaml import yaml_load_typed
@@ -123,6 +124,11 @@ class IiwaConfig:
         default_factory=lambda: [4000.0, 4000.0, 2500.0, 2500.0, 1000.0, 600.0, 400.0])
     kd_Nms_per_rad: list[float] = dc.field(
         default_factory=lambda: [150.0, 150.0, 80.0, 80.0, 20.0, 10.0, 5.0])
+    # Differential IK's pull towards q0_deg in the null space of the flange's
+    # motion, 1/s (the arm is redundant: without it the elbow drifts from
+    # trial to trial). Small enough that the pull's joint speeds stay below
+    # the settle rule's servo.settle_speed_rad_s.
+    joint_centering_gain_per_s: float = 0.01
 
 
 @dc.dataclass
@@ -183,6 +189,59 @@ class PerceptionConfig:
     error_model: TrackerErrorModel = dc.field(default_factory=TrackerErrorModel)
 
 
+# The Jacobian estimators (servo.estimator), chosen in YAML by tag, e.g.
+# ``servo: {estimator: !Rls {forgetting: 0.9}}``. Each starts from the
+# probing moves' least-squares J; they differ in how they learn from the
+# servo's own steps (``servo.estimators``).
+
+
+@dc.dataclass
+class Broyden:
+    """Broyden's rank-one update, guarded (the project's original estimator):
+    steps shorter than ``min_step_m`` are not learned from (their image change
+    is mostly tracking noise), nor corrections larger than
+    ``max_relative_change`` of |J| (an outlier, or a model that no longer
+    holds: the servo re-probes when it stops making progress)."""
+
+    min_step_m: float = 0.0015
+    max_relative_change: float = 0.3
+
+
+@dc.dataclass
+class Rls:
+    """Recursive least squares with exponential forgetting: every row of J
+    shares the regressor (the move), so one 3 x 3 covariance serves all rows;
+    older steps weigh ``forgetting`` times less per step. Steps shorter than
+    ``min_step_m`` are not learned from."""
+
+    forgetting: float = 0.9
+    min_step_m: float = 0.0015
+
+
+@dc.dataclass
+class Kalman:
+    """A Kalman filter on vec(J) (9 states): J drifts as a random walk whose
+    standard deviation per step is ``process_noise_fraction`` of |J|, and
+    each step's image change is measured with ``measurement_noise_px``
+    standard deviation per component (the tracker's noise, through the
+    difference of two looks)."""
+
+    process_noise_fraction: float = 0.02
+    measurement_noise_px: float = 0.15
+
+
+@dc.dataclass
+class ReprobeOnly:
+    """No online update: J is the probes' and is learned afresh (three probing
+    moves) whenever the servo stops making progress, up to ``max_reprobes``
+    times in a trial."""
+
+    max_reprobes: int = 3
+
+
+JacobianEstimatorConfig = typing.Union[Broyden, Rls, Kalman, ReprobeOnly]
+
+
 @dc.dataclass
 class ServoConfig:
     """The uncalibrated look-and-move servo (the paper's sections 2.2 and 3)."""
@@ -219,12 +278,23 @@ class ServoConfig:
     zoom_trigger_px: float = 6.0
     # Converged (switch visual feedback off, make the final move) below this, px.
     converged_px: float = 0.3
-    # Broyden guard: steps shorter than this are not learned from, m; nor
-    # corrections larger than this fraction of |J|.
-    broyden_min_step_m: float = 0.0015
-    broyden_max_relative_change: float = 0.3
+    # How J is learned from the servo's own steps (see Broyden, Rls, Kalman,
+    # ReprobeOnly above).
+    estimator: JacobianEstimatorConfig = dc.field(default_factory=Broyden)
     # A Jacobian whose condition number exceeds this is refused.
     max_condition: float = 200.0
+    # Differential IK keeps every joint this far inside its limits, deg; a
+    # move that stops short of its command with a joint within
+    # joint_limit_check_deg of that bound fails as joint_limit (else
+    # target_out_of_reach).
+    joint_margin_deg: float = 8.0
+    joint_limit_check_deg: float = 0.5
+    # After a zoom command the servo waits for the nominal lens's travel,
+    # lengthened by this fraction (a lens whose focal lengths are up to this
+    # much longer than nominal travels that much further at the same rate),
+    # plus zoom_settle_s, s. Must cover the right lens's focal mismatch.
+    zoom_travel_margin: float = 0.1
+    zoom_settle_s: float = 0.05
     # The arm has settled when every joint turns slower than this, rad/s,
     # and at least this long after a command, s.
     settle_speed_rad_s: float = 0.003
@@ -377,6 +447,32 @@ def _finite(value: float) -> bool:
     return isinstance(value, (int, float)) and math.isfinite(value)
 
 
+def _validate_estimator(e) -> None:
+    tag = type(e).__name__
+    if isinstance(e, Broyden):
+        _require(_finite(e.min_step_m) and e.min_step_m >= 0,
+                 f"servo.estimator !Broyden min_step_m = {e.min_step_m} must be >= 0")
+        _require(_finite(e.max_relative_change) and e.max_relative_change > 0,
+                 f"servo.estimator !Broyden max_relative_change = {e.max_relative_change} "
+                 "must be > 0")
+    elif isinstance(e, Rls):
+        _require(_finite(e.forgetting) and 0 < e.forgetting <= 1,
+                 f"servo.estimator !Rls forgetting = {e.forgetting} must lie in (0, 1]")
+        _require(_finite(e.min_step_m) and e.min_step_m >= 0,
+                 f"servo.estimator !Rls min_step_m = {e.min_step_m} must be >= 0")
+    elif isinstance(e, Kalman):
+        for name in ("process_noise_fraction", "measurement_noise_px"):
+            value = getattr(e, name)
+            _require(_finite(value) and value > 0,
+                     f"servo.estimator !Kalman {name} = {value} must be > 0")
+    elif isinstance(e, ReprobeOnly):
+        _require(isinstance(e.max_reprobes, int) and e.max_reprobes >= 0,
+                 f"servo.estimator !ReprobeOnly max_reprobes = {e.max_reprobes} must be "
+                 "an integer >= 0")
+    else:
+        raise ScenarioError(f"servo.estimator: unknown estimator {tag}")
+
+
 def validate_scenario(s: Scenario) -> None:
     """Raises ScenarioError naming the first value that cannot be simulated.
 
@@ -447,13 +543,36 @@ def validate_scenario(s: Scenario) -> None:
              f"servo.final_focal_length_mm = {servo.final_focal_length_mm} is outside the "
              f"zoom range [{s.lens.min_focal_length_mm}, {s.lens.max_focal_length_mm}] mm")
     for name in ("zoom_step_mm", "probe_step_m", "gain", "max_step_m", "zoom_trigger_px",
-                 "converged_px", "max_condition", "settle_speed_rad_s", "settle_position_m",
-                 "settle_wait_s", "tick_s",
-                 "look_timeout_s", "stage_timeout_s", "gaze_probe_rad"):
+                 "converged_px", "converged_m", "calibration_cube_m", "max_condition",
+                 "settle_speed_rad_s", "settle_position_m", "settle_wait_s", "min_settle_s",
+                 "reach_tolerance_m", "search_tolerance_px", "fixation_tolerance_px",
+                 "tick_s", "look_timeout_s", "stage_timeout_s", "gaze_probe_rad",
+                 "joint_margin_deg", "joint_limit_check_deg"):
         value = getattr(servo, name)
         _require(_finite(value) and value > 0,
                  f"servo.{name} = {value} must be a positive number")
+    for name in ("approach_offset_m", "zoom_travel_margin", "zoom_settle_s"):
+        value = getattr(servo, name)
+        _require(_finite(value) and value >= 0,
+                 f"servo.{name} = {value} must be a number >= 0")
+    for name in ("search_goal_v_px", "fixation_goal_v_px"):
+        value = getattr(servo, name)
+        _require(_finite(value), f"servo.{name} = {value} must be a finite number")
+    for name in ("lost_track_looks", "no_progress_steps", "max_looks"):
+        value = getattr(servo, name)
+        _require(isinstance(value, int) and value >= 1,
+                 f"servo.{name} = {value} must be an integer >= 1")
     _require(0 < servo.gain <= 1, f"servo.gain = {servo.gain} must lie in (0, 1]")
+    _require(servo.final_focal_length_mm >= s.lens.initial_focal_length_mm,
+             f"servo.final_focal_length_mm = {servo.final_focal_length_mm} is below "
+             f"lens.initial_focal_length_mm = {s.lens.initial_focal_length_mm}: the servo "
+             "zooms in, never out")
+    _require(servo.joint_margin_deg < 45,
+             f"servo.joint_margin_deg = {servo.joint_margin_deg} must be below 45")
+    _validate_estimator(servo.estimator)
+    _require(s.iiwa.joint_centering_gain_per_s >= 0 and _finite(s.iiwa.joint_centering_gain_per_s),
+             f"iiwa.joint_centering_gain_per_s = {s.iiwa.joint_centering_gain_per_s} must be "
+             "a number >= 0")
     _require(servo.controller in ("uncalibrated", "calibrated"),
              f"servo.controller = {servo.controller!r} must be 'uncalibrated' or 'calibrated'")
     _require(servo.baseline_condition in ("as_calibrated", "after_zoom", "after_fixation"),
@@ -491,3 +610,9 @@ def validate_scenario(s: Scenario) -> None:
         value = getattr(s.target_disk_pose, field)
         _require(len(value) == 3 and all(_finite(x) for x in value),
                  f"target_disk_pose.{field} = {value} must be 3 numbers")
+    mismatch = abs(s.head.imperfections.focal_mismatch) + abs(
+        s.trial.randomization.focal_mismatch)
+    _require(s.servo.zoom_travel_margin >= mismatch,
+             f"servo.zoom_travel_margin = {s.servo.zoom_travel_margin} must cover the right "
+             f"lens's focal mismatch ({mismatch:g}: head.imperfections.focal_mismatch plus "
+             "trial.randomization.focal_mismatch), or a zoom is looked at before it ends")

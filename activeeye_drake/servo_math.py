@@ -37,6 +37,53 @@ def broyden_update(J: np.ndarray, dF: np.ndarray, du: np.ndarray, min_step_m: fl
     return J + correction, True
 
 
+def probe_information(dF: np.ndarray) -> np.ndarray:
+    """The 3 x 3 information ``S S^T`` of probing moves ``dF`` (3 x n, m):
+    what least squares over those moves knows about each row of J."""
+    S = np.atleast_2d(np.asarray(dF, float))
+    return S @ S.T
+
+
+def rls_update(J: np.ndarray, P: np.ndarray, dF: np.ndarray, du: np.ndarray,
+               forgetting: float) -> tuple[np.ndarray, np.ndarray]:
+    """One step of recursive least squares with exponential forgetting for
+    ``du = J s``, ``s = -dF`` (the reference corner moved by ``dF``; every row of
+    J has the same regressor ``s``). ``P`` (3 x 3) is the regressors' inverse
+    information; ``forgetting`` in (0, 1] discounts each older step."""
+    s = -np.asarray(dF, float)
+    Ps = P @ s
+    gain = Ps / (forgetting + float(s @ Ps))
+    J_new = J + np.outer(np.asarray(du, float) - J @ s, gain)
+    P_new = (P - np.outer(gain, Ps)) / forgetting
+    return J_new, 0.5 * (P_new + P_new.T)
+
+
+def kalman_update(J: np.ndarray, P: np.ndarray, dF: np.ndarray, du: np.ndarray,
+                  process_variance: float, measurement_variance: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """One predict-and-correct step of a Kalman filter on ``x = vec(J)``
+    (column-major, 9 states) with a random-walk model ``x' = x + w``,
+    ``w ~ N(0, process_variance I)``, measured through ``du = (s^T (x) I3) x + n``,
+    ``n ~ N(0, measurement_variance I3)``, ``s = -dF``. ``P`` is 9 x 9."""
+    s = -np.asarray(dF, float)
+    x = np.asarray(J, float).reshape(-1, order="F")
+    P = P + process_variance * np.eye(9)
+    H = np.kron(s.reshape(1, 3), np.eye(3))
+    innovation = np.asarray(du, float) - H @ x
+    S = H @ P @ H.T + measurement_variance * np.eye(3)
+    K = np.linalg.solve(S, H @ P).T
+    x = x + K @ innovation
+    P = (np.eye(9) - K @ H) @ P
+    return x.reshape(3, 3, order="F"), 0.5 * (P + P.T)
+
+
+def kalman_initial_covariance(dF: np.ndarray, measurement_variance: float) -> np.ndarray:
+    """vec(J)'s covariance after least squares over probing moves ``dF``
+    (3 x n), each image change measured with ``measurement_variance`` per
+    component: ``measurement_variance * inv(S S^T) (x) I3``."""
+    return measurement_variance * np.kron(np.linalg.inv(probe_information(dF)), np.eye(3))
+
+
 def servo_displacement(J: np.ndarray, u: np.ndarray, u_goal: np.ndarray, gain: float,
                        max_step_m: float) -> np.ndarray:
     """The reference corner's next move (m): a fraction ``gain`` of the move

@@ -18,11 +18,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 
 from activeeye_drake.diagram import Rig, build_rig
-from activeeye_drake.ground_truth import frame_position_in_world
+from activeeye_drake.ground_truth import frame_position_in_world, true_jacobian
 from activeeye_drake.overlay import write_camera_images
 from activeeye_drake.scenario import MountingImperfections, Scenario
 from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
-from activeeye_drake.servo import DONE, FAILED, Memory, new_memory
+from activeeye_drake.servo import DONE, FAILED, Controller, Memory, make_controller, new_memory
 from activeeye_drake.systems.capture_log import CaptureLog
 from activeeye_drake.systems.supervisor import ServoSupervisor
 from activeeye_drake.timing import TimeAccount, trial_breakdown
@@ -30,7 +30,6 @@ from activeeye_drake.timing import TimeAccount, trial_breakdown
 DIFF_IK_TIME_STEP_S = 0.01
 # The differential IK keeps the joints this far inside their limits, and a
 # trial's start is solved this far inside them, degrees.
-JOINT_MARGIN_DEG = 8.0
 # How many reference starts a seed may draw before giving up.
 START_DRAWS = 20
 
@@ -48,6 +47,8 @@ class Trial:
     scenario: Scenario
     # Where each trial's wall time goes (reset by run_trial).
     timing: TimeAccount
+    # The control law the supervisor's executor runs.
+    controller: Controller
 
 
 @dc.dataclass(frozen=True)
@@ -71,17 +72,21 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None) -> Trial:
     flange = control_plant.GetFrameByName("iiwa_link_ee")
     parameters = DifferentialInverseKinematicsParameters(control_plant.num_positions(),
                                                          control_plant.num_velocities())
-    margin = np.radians(JOINT_MARGIN_DEG)
-    parameters.set_joint_position_limits((control_plant.GetPositionLowerLimits() + margin,
-                                          control_plant.GetPositionUpperLimits() - margin))
+    margin = np.radians(scenario.servo.joint_margin_deg)
+    q_limits = (control_plant.GetPositionLowerLimits() + margin,
+                control_plant.GetPositionUpperLimits() - margin)
+    parameters.set_joint_position_limits(q_limits)
     parameters.set_joint_velocity_limits((0.5 * control_plant.GetVelocityLowerLimits(),
                                           0.5 * control_plant.GetVelocityUpperLimits()))
     diff_ik = builder.AddNamedSystem("diff_ik", DifferentialInverseKinematicsIntegrator(
         control_plant, control_plant.world_frame(), flange, DIFF_IK_TIME_STEP_S, parameters))
     q0 = np.radians(scenario.iiwa.q0_deg)
-    memory = _initial_memory(scenario, rig, control_plant, q0)
+    parameters.set_nominal_joint_position(q0)
+    parameters.set_joint_centering_gain(scenario.iiwa.joint_centering_gain_per_s * np.eye(7))
+    controller = make_controller(scenario.servo, scenario.lens.initial_focal_length_mm)
+    memory = _initial_memory(controller, rig, control_plant, q0)
     supervisor = builder.AddNamedSystem("supervisor", ServoSupervisor(
-        scenario.servo, scenario.lens.zoom_rate_mm_per_s, control_plant,
+        scenario.servo, scenario.lens.zoom_rate_mm_per_s, controller, control_plant, q_limits,
         _flange_pose(control_plant, q0).rotation(), memory, timing=timing))
     capture_log = builder.AddNamedSystem("left_camera.capture_log", CaptureLog(
         scenario.sensor.frame_period_s, scenario.perception.tracker_delay_s))
@@ -105,7 +110,7 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None) -> Trial:
     diagram.set_name("activeeye_trial")
     return Trial(diagram=diagram, rig=rig, supervisor=supervisor, diff_ik=diff_ik,
                  control_plant=control_plant, capture_log=capture_log, scenario=scenario,
-                 timing=timing)
+                 timing=timing, controller=controller)
 
 
 def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:
@@ -114,12 +119,12 @@ def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform
     return control_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
 
 
-def _initial_memory(scenario: Scenario, rig: Rig, control_plant, q0) -> Memory:
+def _initial_memory(controller: Controller, rig: Rig, control_plant, q0) -> Memory:
     plant_context = rig.plant.CreateDefaultContext()
     pan_tilt = {c: rig.plant.GetPositions(plant_context, rig.models.pan_tilt[c])
                 for c in CAMERA_NAMES}
-    return new_memory(scenario.servo, _flange_pose(control_plant, q0).translation(), pan_tilt,
-                      scenario.lens.initial_focal_length_mm)
+    return new_memory(controller, _flange_pose(control_plant, q0).translation(), pan_tilt,
+                      rig.scenario.lens.initial_focal_length_mm)
 
 
 def draw_setup(trial: Trial, seed: int) -> TrialSetup:
@@ -193,7 +198,7 @@ def _solve_reference_start(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray:
                                 X_E_disk.rotation(), 1e-6)
     q_nominal = np.radians(trial.scenario.iiwa.q0_deg)
     # Start well inside the joint limits, with room to servo.
-    margin = np.radians(JOINT_MARGIN_DEG)
+    margin = np.radians(trial.scenario.servo.joint_margin_deg)
     ik.prog().AddBoundingBoxConstraint(plant.GetPositionLowerLimits() + margin,
                                        plant.GetPositionUpperLimits() - margin, ik.q())
     ik.prog().AddQuadraticErrorCost(np.eye(7), q_nominal, ik.q())
@@ -223,7 +228,7 @@ def set_up_context(trial: Trial, context: Context, setup: TrialSetup) -> None:
         1.0 + setup.imperfections.focal_mismatch)
     for tracker in rig.trackers.values():
         tracker.SetSeed(tracker.GetMyMutableContextFromRoot(context), setup.seed)
-    memory = _initial_memory(trial.scenario, rig, trial.control_plant, setup.q0)
+    memory = _initial_memory(trial.controller, rig, trial.control_plant, setup.q0)
     trial.supervisor.set_memory(trial.supervisor.GetMyMutableContextFromRoot(context), memory)
 
 
@@ -303,11 +308,17 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
     for (stage, start), (_, end) in zip(log[:-1], log[1:]):
         stage_times[stage] = stage_times.get(stage, 0.0) + end - start
     servo = trial.scenario.servo
+    summary = trial.controller.summary(memory.controller)
+    jacobian_error = None
+    if summary.J is not None:
+        J_true = true_jacobian(rig, context)
+        jacobian_error = float(np.linalg.norm(summary.J - J_true) / np.linalg.norm(J_true))
     return dict(
         seed=seed, focal_mm=servo.final_focal_length_mm, fixate=servo.fixate,
         controller=servo.controller,
         baseline_condition=servo.baseline_condition if servo.controller == "calibrated" else "",
-        converged=converged, reason=reason, iterations=memory.iterations,
+        estimator=summary.estimator,
+        converged=converged, reason=reason, iterations=summary.iterations,
         looks=memory.looks, sim_time_s=context.get_time(),
         error_mm=((p_ref - p_tgt) * 1000.0).tolist(),
         q_iiwa=rig.plant.GetPositions(plant_context, rig.models.iiwa).tolist(),
@@ -316,8 +327,11 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         p_W_reference_corner=p_ref.tolist(), p_W_target_corner=p_tgt.tolist(),
         p_W_reference_start=np.asarray(setup.p_W_reference_start).tolist(),
         k_measured=[z["k_measured"] for z in zooms], k_true=[z["k_true"] for z in zooms],
-        jacobian_condition=memory.jacobian_condition,
+        jacobian_condition=summary.jacobian_condition,
+        # |J_estimated - J_true| / |J_true| at the end (a diagnostic only: J_true
+        # is the ground-truth projection's, which the method never sees).
+        jacobian_error=jacobian_error,
         # The pseudo-image seen after the final move (feedback was off), px.
-        final_u=None if memory.final_u is None else memory.final_u.tolist(),
+        final_u=None if summary.final_u is None else summary.final_u.tolist(),
         stage_time_s=stage_times,
         imperfections=dc.asdict(setup.imperfections))

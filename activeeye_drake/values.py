@@ -9,6 +9,8 @@ never written after construction can be shared instead of copied: the
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 
@@ -27,3 +29,25 @@ def frozen_array(array: np.ndarray) -> np.ndarray:
     array = np.asarray(array)
     array.flags.writeable = False
     return array
+
+
+class CopiesContainers:
+    """Mixin for the mutable state dataclasses a servo advances in place.
+
+    Drake copies a system's abstract state before each of its updates. These
+    states replace their arrays and never write into one, and change only
+    lists, dicts, the dicts held in lists, and nested states of this kind; so
+    a copy needs new containers (and copies of the nested states), not new
+    arrays."""
+
+    def __deepcopy__(self, memo):
+        new = copy.copy(self)
+        fields = new.__dict__
+        for name, value in self.__dict__.items():
+            if type(value) is list:
+                fields[name] = [dict(x) if type(x) is dict else x for x in value]
+            elif type(value) is dict:
+                fields[name] = dict(value)
+            elif isinstance(value, CopiesContainers):
+                fields[name] = value.__deepcopy__(memo)
+        return new

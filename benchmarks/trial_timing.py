@@ -5,8 +5,11 @@ and fixating, once at each fidelity level, and prints the median of each part
 of the trials' ``timing_s`` (setup, physics, render, sensor, tracking,
 control, other), render calls and pixels rendered per trial, and the median
 wall time. Before that it measures the limits: one raw 640 x 480 render of
-this scene, and one simulated second of the rig with the cameras idle, with
-and without the arm's and the room's collision geometry.
+this scene, one simulated second of the rig with the cameras idle, with
+and without the arm's and the room's collision geometry, and the physics
+floor: a simulated second of the trial's plant and differential IK with no
+Python events, which bounds how much faster than rendered any projected
+trial on this plant can be (printed last, as a ceiling on the ratio).
 
     python benchmarks/trial_timing.py [--seeds 10] [--focals 25,45]
     LP_NUM_THREADS=1 python benchmarks/trial_timing.py   # one render thread,
@@ -27,7 +30,7 @@ from activeeye_drake.resources import scenario_path
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.sensor import render_camera_info
 from activeeye_drake.timing import PARTS
-from activeeye_drake.trial import build_trial, run_trial
+from activeeye_drake.trial import build_trial, draw_setup, run_trial, set_up_context
 
 
 def raw_render_ms(repeats: int = 20, look_up: bool = False) -> float:
@@ -77,6 +80,26 @@ def idle_physics_s(collision: bool, seconds: float = 2.0) -> float:
     return (time.perf_counter() - start) / seconds
 
 
+def physics_floor_s(seconds: float = 4.0) -> float:
+    """Wall time of one simulated second of the trial's Diagram with every
+    Python event pushed out of reach (cameras, trackers, lenses, supervisor):
+    what is left is what both fidelity levels share and neither can shed, the
+    5 ms SAP plant with its servos, gravity compensation and differential IK at
+    100 Hz, holding seed 0's start."""
+    scenario = load_scenario(
+        scenario_path("default.yaml"),
+        "{sensor: {fidelity: projected, frame_period_s: 100.0}, "
+        "lens: {update_period_s: 100.0}, servo: {tick_s: 100.0}}")
+    trial = build_trial(scenario)
+    context = trial.diagram.CreateDefaultContext()
+    set_up_context(trial, context, draw_setup(trial, 0))
+    simulator = Simulator(trial.diagram, context)
+    simulator.AdvanceTo(0.0)
+    start = time.perf_counter()
+    simulator.AdvanceTo(seconds)
+    return (time.perf_counter() - start) / seconds
+
+
 def run_level(fidelity: str, seeds: int, focals: list[float]) -> list[dict]:
     records = []
     for fixate in (False, True):
@@ -119,6 +142,9 @@ def main():
           f"(the camera turned to the empty space above): {raw_render_ms(look_up=True):.1f} ms")
     print(f"one simulated second, cameras idle: {idle_physics_s(False):.3f} s wall, "
           f"{idle_physics_s(True):.3f} s with collision geometry")
+    floor = physics_floor_s()
+    print(f"one simulated second of the trial's plant, servos and differential IK alone "
+          f"(no Python events): {floor:.4f} s wall")
     if args.limits:
         return
     levels = {}
@@ -131,6 +157,12 @@ def main():
               for r in levels["projected"]]
     print(f"rendered / projected wall time on the same trials: median {np.median(ratios):.1f}x "
           f"(min {min(ratios):.1f}x, max {max(ratios):.1f}x)")
+    # No projected trial can cost less than its share of the floor: the
+    # largest ratio any projected level on this plant could reach.
+    ceilings = [rendered[(r["seed"], r["focal_mm"], r["fixate"])] / (floor * r["sim_time_s"])
+                for r in levels["projected"]]
+    print(f"rendered wall time / the physics floor over the same simulated time: median "
+          f"{np.median(ceilings):.1f}x (the ceiling of that ratio)")
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ from pydrake.math import RigidTransform
 
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.servo import (ILL_CONDITIONED, JOINT_LIMIT, LOST_TRACK, NO_PROGRESS,
-                                   OUT_OF_REACH, OUT_OF_VIEW, TIMEOUT)
+                                   OUT_OF_VIEW, TIMEOUT)
 from activeeye_drake.trial import build_trial, run_trial, supervisor_memory
 
 
@@ -36,13 +36,17 @@ def test_hidden_target_is_out_of_view(trial):
     assert record["reason"].startswith(OUT_OF_VIEW)
 
 
-def test_target_beyond_the_arm_is_out_of_reach(trial):
+def test_target_that_pins_the_elbow_is_a_joint_limit(trial):
     # 0.3 m nearer the robot's base, still in view: the disk held facing the
-    # head cannot get there (the elbow would pass its limit), so the arm stops
-    # short of its command.
+    # head cannot get there. The elbow stops at the bound differential IK
+    # keeps it inside (servo.joint_margin_deg from its limit), so the arm
+    # stops short of its command with a joint pinned: joint_limit, not
+    # target_out_of_reach (tests/test_servo_controllers.py tells the two apart).
     record = run_trial(trial, 0, on_context=lambda t, c: move_target(t, c, [-0.3, 0, 0]))
     assert not record["converged"]
-    assert record["reason"] == OUT_OF_REACH
+    assert record["reason"] == JOINT_LIMIT
+    bound = 120.0 - trial.scenario.servo.joint_margin_deg  # the elbow's limit is 120 deg
+    assert abs(abs(np.degrees(record["q_iiwa"][3])) - bound) < 0.5
 
 
 def test_frozen_tracker_is_lost_track(trial):
@@ -65,7 +69,7 @@ def test_head_turned_behind_the_estimators_back_is_recovered(trial):
 
     def turn(trial, context):
         memory = supervisor_memory(trial, context)
-        if not turned and memory.stage == "approach" and memory.iterations >= 2:
+        if not turned and memory.stage == "approach" and memory.controller.iterations >= 2:
             memory = copy.deepcopy(memory)
             memory.pan_tilt_command["right_camera"] = (
                 memory.pan_tilt_command["right_camera"] + np.radians([1.0, 0.0]))

@@ -1,4 +1,4 @@
-"""The servo supervisor: a thin LeafSystem around servo.ServoLogic."""
+"""The servo supervisor: a thin LeafSystem around the look-and-move executor."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from activeeye_drake.scenario import ServoConfig
-from activeeye_drake.servo import CAMERAS, Look, Memory, ServoLogic
+from activeeye_drake.servo import CAMERAS, Controller, Look, LookAndMoveExecutor, Memory
 from activeeye_drake.timing import TimeAccount
 
 
@@ -22,16 +22,17 @@ class ServoSupervisor(LeafSystem):
     unrestricted update, which asks the Simulator to stop once the trial has
     ended (done or failed)."""
 
-    def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, control_plant,
-                 R_WE: RotationMatrix, initial: Memory, timing: TimeAccount | None = None):
+    def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller,
+                 control_plant, q_limits: tuple[np.ndarray, np.ndarray], R_WE: RotationMatrix,
+                 initial: Memory, timing: TimeAccount | None = None):
+        """``q_limits``: the joint limits differential IK keeps the arm inside."""
         super().__init__()
         self._timing = timing if timing is not None else TimeAccount()
-        self._logic = ServoLogic(config, zoom_rate_mm_per_s)
+        self._logic = LookAndMoveExecutor(config, zoom_rate_mm_per_s, controller)
         self._plant = control_plant
         self._plant_context = control_plant.CreateDefaultContext()
         self._flange = control_plant.GetFrameByName("iiwa_link_ee")
-        self._q_limits = (control_plant.GetPositionLowerLimits(),
-                          control_plant.GetPositionUpperLimits())
+        self._q_limits = q_limits
         self._R_WE = RotationMatrix(R_WE)
         self._pseudo = self.DeclareAbstractInputPort("pseudo_image", AbstractValue.Make(object()))
         self._obs = {c: self.DeclareAbstractInputPort(f"{c.split('_')[0]}_observation",

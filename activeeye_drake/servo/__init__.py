@@ -1,0 +1,30 @@
+"""The servo: a look-and-move executor running a pluggable controller.
+
+- ``protocol``: looks, actions, and the Controller and JacobianEstimator protocols;
+- ``executor``: the look-and-move executor and its Memory;
+- ``uncalibrated``: the paper's controller; ``calibrated``: the baseline;
+  ``gaze``: the pan-tilt control that search and fixation share;
+- ``estimators``: Broyden, RLS with forgetting, Kalman on vec(J), re-probe only.
+"""
+
+from activeeye_drake.scenario import ServoConfig
+from activeeye_drake.servo.calibrated import CalibratedController
+from activeeye_drake.servo.estimators import ESTIMATOR_NAMES, make_estimator
+from activeeye_drake.servo.executor import LookAndMoveExecutor, Memory, new_memory
+from activeeye_drake.servo.protocol import (CAMERAS, DONE, FAILED, ILL_CONDITIONED, JOINT_LIMIT,
+                                            LOST_TRACK, NO_PROGRESS, OUT_OF_REACH, OUT_OF_VIEW,
+                                            TIMEOUT, Controller, Look)
+from activeeye_drake.servo.uncalibrated import UncalibratedController
+
+
+def make_controller(config: ServoConfig, initial_focal_mm: float) -> Controller:
+    """The controller ``config.controller`` names, with its estimator."""
+    if config.controller == "calibrated":
+        return CalibratedController(config, initial_focal_mm)
+    return UncalibratedController(config, make_estimator(config.estimator), initial_focal_mm)
+
+
+__all__ = ["CAMERAS", "DONE", "ESTIMATOR_NAMES", "FAILED", "ILL_CONDITIONED", "JOINT_LIMIT",
+           "LOST_TRACK", "NO_PROGRESS", "OUT_OF_REACH", "OUT_OF_VIEW", "TIMEOUT",
+           "CalibratedController", "Controller", "Look", "LookAndMoveExecutor", "Memory",
+           "UncalibratedController", "make_controller", "make_estimator", "new_memory"]

@@ -1,0 +1,158 @@
+"""The calibrated baseline the paper argues against: each camera's projection
+matrix is fitted once from the reference corner's images at known robot
+positions, and the servo then trusts triangulation.
+
+Stages: search -> calibrate -> servo3d (approach) -> [changes] -> servo3d -> final -> done,
+where the changes, made once the corners are close, depend on the condition:
+
+- ``as_calibrated``: zoom to the final focal length and calibrate again there;
+- ``after_zoom``: zoom, keeping the initial focal length's calibration;
+- ``after_fixation``: zoom and calibrate again (if it zooms), then fixate.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from activeeye_drake.scenario import ServoConfig
+from activeeye_drake.servo.gaze import GazeController, GazeState
+from activeeye_drake.servo.protocol import (CAMERAS, NO_PROGRESS, Action, ControllerSummary,
+                                            Done, Fail, Look, LookAgain, MoveArm, Situation,
+                                            Zoom)
+from activeeye_drake.servo.uncalibrated import stalled
+from activeeye_drake.servo_math import fit_projection_matrix, triangulate
+from activeeye_drake.values import CopiesContainers
+
+# The triangulated error below which the head makes its condition's changes, m.
+CHANGE_AT_M = 0.005
+
+
+def calibration_box(d: float) -> list[np.ndarray]:
+    """The calibration moves' corners relative to the start, m: a box from
+    the start towards the head or away, to the right and up. The reference
+    disk lies up and right of its corner, so these moves keep it clear of the
+    target's image."""
+    return [np.array([x, y, z]) for x in (-d / 2, d / 2) for y in (0.0, d) for z in (0.0, d)]
+
+
+@dc.dataclass
+class CalibratedState(CopiesContainers):
+    stage: str = "search"
+    gaze: GazeState = dc.field(default_factory=GazeState)
+    calibration: list = dc.field(default_factory=list)   # (p_WE, {camera: uv})
+    calibration_start_m: np.ndarray | None = None
+    projection: dict = dc.field(default_factory=dict)    # camera -> 3 x 4
+    changed: bool = False
+    queue: list = dc.field(default_factory=list)         # the changes still to make
+    zoom_requested: bool = False
+    errors_m: list = dc.field(default_factory=list)
+    iterations: int = 0
+    final_u: np.ndarray | None = None
+
+
+class CalibratedController:
+    """The baseline in one of its conditions (``servo.baseline_condition``)."""
+
+    def __init__(self, config: ServoConfig, initial_focal_mm: float):
+        self.c = config
+        self.gaze = GazeController(config)
+        self._zooms = config.final_focal_length_mm > initial_focal_mm
+        self._stages = dict(search=self._gaze, fixate=self._gaze, calibrate=self._calibrate,
+                            baseline_zoom=self._zoom, servo3d=self._servo3d, final=self._final)
+
+    def initial_state(self) -> CalibratedState:
+        return CalibratedState()
+
+    def act(self, s: CalibratedState, look: Look, situation: Situation) -> Action:
+        return self._stages[s.stage](s, look, situation)
+
+    def summary(self, s: CalibratedState) -> ControllerSummary:
+        return ControllerSummary(iterations=s.iterations, jacobian_condition=float("nan"),
+                                 final_u=s.final_u, J=None, estimator="")
+
+    def changes(self) -> list[str]:
+        """The stages the condition makes once the corners are close."""
+        stages = ["baseline_zoom"] if self._zooms else []
+        if self.c.baseline_condition in ("as_calibrated", "after_fixation") and self._zooms:
+            stages.append("calibrate")
+        if self.c.baseline_condition == "after_fixation":
+            stages.append("fixate")
+        return stages + ["servo3d"]
+
+    def _next(self, s, look, situation) -> Action:
+        s.stage = s.queue.pop(0) if s.queue else "servo3d"
+        s.gaze = GazeState()
+        if s.stage == "calibrate":
+            s.calibration, s.calibration_start_m = [], None
+        return self._stages[s.stage](s, look, situation)
+
+    def _gaze(self, s, look, situation) -> Action:
+        action = self.gaze.act(s.gaze, look, s.stage)
+        if action is not None:
+            return action
+        if s.stage == "search":
+            s.stage = "calibrate"
+            return LookAgain("calibrate")
+        return self._next(s, look, situation)
+
+    def _calibrate(self, s, look, situation) -> Action:
+        """Moves the reference corner through the corners of a box at known
+        robot positions and fits each camera's projection matrix to its images."""
+        if any(look.reference_uv.get(c) is None for c in CAMERAS):
+            return LookAgain(s.stage, unusable="reference corner not seen while calibrating")
+        command = np.array(situation.flange_command_m, float)
+        if s.calibration_start_m is None:
+            s.calibration_start_m = command
+        s.calibration.append((command, {c: np.asarray(look.reference_uv[c]) for c in CAMERAS}))
+        # The box shrinks as the lenses zoom, so that it stays in view.
+        box = calibration_box(self.c.calibration_cube_m * situation.initial_focal_mm
+                              / situation.focal_command_mm)
+        if len(s.calibration) <= len(box):
+            goal = s.calibration_start_m + box[len(s.calibration) - 1]
+            return MoveArm(s.stage, goal - command)
+        points = np.array([p for p, _ in s.calibration])
+        s.projection = {c: fit_projection_matrix(points, np.array([uv[c] for _, uv in
+                                                                   s.calibration]))
+                        for c in CAMERAS}
+        return self._next(s, look, situation)
+
+    def _zoom(self, s, look, situation) -> Action:
+        if not s.zoom_requested:
+            s.zoom_requested = True
+            return Zoom(s.stage, self.c.final_focal_length_mm)
+        return self._next(s, look, situation)
+
+    def _servo3d(self, s, look, situation) -> Action:
+        """Servo on the triangulated 3D difference, trusting the calibration."""
+        if any(look.reference_uv.get(c) is None or look.target_uv.get(c) is None
+               for c in CAMERAS):
+            return LookAgain(s.stage, unusable="a corner is not seen")
+        P_l, P_r = s.projection["left_camera"], s.projection["right_camera"]
+        T = triangulate(P_l, P_r, look.target_uv["left_camera"], look.target_uv["right_camera"])
+        F = triangulate(P_l, P_r, look.reference_uv["left_camera"],
+                        look.reference_uv["right_camera"])
+        error = (T - F) - np.array([0.0, 0.0, self.c.approach_offset_m])
+        size = float(np.abs(error).max())
+        s.errors_m.append(size)
+        if stalled(s.errors_m, self.c.no_progress_steps):
+            return Fail(NO_PROGRESS)
+        if size < CHANGE_AT_M and not s.changed:
+            # Close: what the head does now (zoom, fixate) per the condition.
+            s.changed, s.queue, s.errors_m = True, self.changes(), []
+            return self._next(s, look, situation)
+        s.iterations += 1
+        if size < self.c.converged_m and s.changed:
+            s.stage = "final"
+            return MoveArm("final", T - F)
+        step = self.c.gain * error
+        length = float(np.linalg.norm(step))
+        if length > self.c.max_step_m:
+            step *= self.c.max_step_m / length
+        return MoveArm(s.stage, step)
+
+    def _final(self, s, look, situation) -> Action:
+        # Visual feedback is off: this look only records where the move ended.
+        s.final_u = None if look.u is None else np.asarray(look.u)
+        return Done()

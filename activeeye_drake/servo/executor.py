@@ -1,0 +1,184 @@
+"""The look-and-move executor, as plain Python (no Drake types).
+
+It commands a move (arm, pan-tilt or zoom), waits until the arm has settled
+(and the zoom has run), checks the move (reach, joint limits), asks the
+cameras for one stereo pair, and hands the look to its controller, which says
+what to do next. It owns the stage and look time-outs, the count of unusable
+looks, and the trial's log; any controller (``servo.protocol.Controller``)
+plugs in.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from typing import Any
+
+import numpy as np
+
+from activeeye_drake.scenario import ServoConfig
+from activeeye_drake.servo.protocol import (DONE, FAILED, JOINT_LIMIT, LOST_TRACK, OUT_OF_REACH,
+                                            TIMEOUT, Action, Controller, Done, Fail, Look,
+                                            LookAgain, MoveArm, Situation, TurnHead, Zoom)
+from activeeye_drake.servo_math import zoom_factor
+from activeeye_drake.values import CopiesContainers
+
+
+@dc.dataclass
+class Memory(CopiesContainers):
+    """Everything the executor remembers; lives in the supervisor's abstract state."""
+
+    p_WE_command: np.ndarray            # commanded flange position, m
+    pan_tilt_command: dict              # camera -> (pan, tilt) rad
+    focal_command_mm: float
+    initial_focal_mm: float
+    controller: Any                     # the controller's own state dataclass
+    stage: str = "search"
+    reason: str = ""
+    stage_started_s: float = 0.0
+    pending: str = "look"               # "look", "move" or ""
+    pending_since_s: float = 0.0
+    zoom_ready_s: float = 0.0
+    look_id: int = 0
+    looks: int = 0
+    unusable_looks: int = 0             # in a row
+    # Records for the trial's report.
+    zooms: list = dc.field(default_factory=list)       # dicts: from/to mm, k_measured, times
+    stage_log: list = dc.field(default_factory=list)   # (stage, start time s)
+
+    @property
+    def finished(self) -> bool:
+        return self.stage in (DONE, FAILED)
+
+
+def new_memory(controller: Controller, p_WE: np.ndarray, pan_tilt: dict,
+               focal_mm: float) -> Memory:
+    memory = Memory(p_WE_command=np.array(p_WE, float),
+                    pan_tilt_command={k: np.array(v, float) for k, v in pan_tilt.items()},
+                    focal_command_mm=focal_mm, initial_focal_mm=focal_mm,
+                    controller=controller.initial_state())
+    memory.stage = memory.controller.stage
+    memory.stage_log.append((memory.stage, 0.0))
+    return memory
+
+
+def pinned_joints(q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                  margin_rad: float) -> np.ndarray:
+    """Indices of the joints within ``margin_rad`` of a limit."""
+    return np.flatnonzero((q - lower < margin_rad) | (upper - q < margin_rad))
+
+
+class LookAndMoveExecutor:
+    """Advances a Memory by one supervisor tick, running ``controller``."""
+
+    def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller):
+        self.c = config
+        self.zoom_rate = zoom_rate_mm_per_s
+        self.controller = controller
+
+    def tick(self, m: Memory, t: float, look: Look | None, q: np.ndarray, v: np.ndarray,
+             q_limits: tuple[np.ndarray, np.ndarray], p_WE_measured: np.ndarray) -> None:
+        """``q_limits`` are the limits differential IK keeps the joints inside."""
+        if m.finished:
+            return
+        if t - m.stage_started_s > self.c.stage_timeout_s:
+            return self._fail(m, t, f"{TIMEOUT} in stage {m.stage}")
+        if m.pending == "move":
+            short_m = float(np.linalg.norm(p_WE_measured - m.p_WE_command))
+            if not self._settled(m, t, v, short_m):
+                return
+            if short_m > self.c.reach_tolerance_m:
+                # Stopped short: a joint held at its limit, or beyond reach.
+                pinned = pinned_joints(q, *q_limits, np.radians(self.c.joint_limit_check_deg))
+                return self._fail(m, t, JOINT_LIMIT if pinned.size else OUT_OF_REACH)
+            self._request_look(m, t)
+            return
+        if m.pending == "look":
+            if look is None or not look.time_s >= m.pending_since_s:
+                if t - m.pending_since_s > self.c.look_timeout_s:
+                    return self._fail(m, t, f"{LOST_TRACK}: no new observation")
+                return
+            m.pending = ""
+            m.looks += 1
+            if m.looks > self.c.max_looks:
+                return self._fail(m, t, f"{TIMEOUT}: more than {self.c.max_looks} looks")
+            self._log_zoom_end(m, look)
+            situation = Situation(time_s=t, flange_command_m=m.p_WE_command,
+                                  focal_command_mm=m.focal_command_mm,
+                                  initial_focal_mm=m.initial_focal_mm)
+            self._apply(m, t, look, self.controller.act(m.controller, look, situation))
+
+    # ---- actions --------------------------------------------------------
+    def _apply(self, m: Memory, t: float, look: Look, action: Action) -> None:
+        if isinstance(action, Fail):
+            return self._fail(m, t, action.reason)
+        self._set_stage(m, t, action.stage)
+        if isinstance(action, LookAgain) and action.unusable:
+            m.unusable_looks += 1
+            if m.unusable_looks >= self.c.lost_track_looks:
+                return self._fail(m, t, f"{LOST_TRACK} ({action.unusable})")
+        else:
+            m.unusable_looks = 0
+        if isinstance(action, Done):
+            m.pending = ""
+        elif isinstance(action, LookAgain):
+            self._request_look(m, t)
+        elif isinstance(action, MoveArm):
+            m.p_WE_command = m.p_WE_command + np.asarray(action.move_m, float)
+            m.pending, m.pending_since_s = "move", t
+        elif isinstance(action, TurnHead):
+            for camera, turn in action.turn_rad.items():
+                m.pan_tilt_command[camera] = m.pan_tilt_command[camera] + turn
+            m.pending, m.pending_since_s = "move", t
+        elif isinstance(action, Zoom):
+            m.zooms.append(dict(from_mm=m.focal_command_mm, to_mm=action.to_mm,
+                                size_before_px=look.target_size_px, start_s=look.time_s))
+            m.zoom_ready_s = t + self.zoom_time_s(m.focal_command_mm, action.to_mm)
+            m.focal_command_mm = action.to_mm
+            m.pending, m.pending_since_s = "move", t
+        else:
+            raise TypeError(f"a controller returned {action!r}, which is not an action")
+
+    def zoom_time_s(self, from_mm: float, to_mm: float) -> float:
+        """How long the lenses take to go from one command to another: the
+        nominal travel, lengthened for a lens that is up to
+        ``zoom_travel_margin`` longer than nominal (its motor runs further at
+        the same rate), plus ``zoom_settle_s``."""
+        travel = abs(to_mm - from_mm) / self.zoom_rate
+        return travel * (1.0 + self.c.zoom_travel_margin) + self.c.zoom_settle_s
+
+    def _log_zoom_end(self, m: Memory, look: Look) -> None:
+        """The first look after a zoom that measured the target's size gives
+        its k (the record compares it with the truth)."""
+        if m.zooms and "end_s" not in m.zooms[-1] and np.isfinite(look.target_size_px):
+            zoom = m.zooms[-1]
+            if np.isfinite(zoom["size_before_px"]) and zoom["size_before_px"] > 0:
+                zoom.update(k_measured=zoom_factor(zoom["size_before_px"], look.target_size_px),
+                            size_after_px=look.target_size_px, end_s=look.time_s)
+
+    def _set_stage(self, m: Memory, t: float, stage: str) -> None:
+        if stage != m.stage:
+            m.stage, m.stage_started_s = stage, t
+            m.stage_log.append((stage, t))
+
+    def _request_look(self, m: Memory, t: float) -> None:
+        m.look_id += 1
+        m.pending, m.pending_since_s = "look", t
+
+    def _settled(self, m: Memory, t: float, v: np.ndarray, position_error_m: float) -> bool:
+        """The arm has settled: slow, and at its commanded position (by its
+        own joint sensing) or stopped short of it for ``settle_wait_s``, when
+        the reach check decides. A look taken while the arm still creeps
+        towards its command sees it short of where the servo thinks it is,
+        and the next move (the final one too) overshoots by that much."""
+        if t - m.pending_since_s < self.c.min_settle_s or t < m.zoom_ready_s:
+            return False
+        if float(np.abs(v).max()) >= self.c.settle_speed_rad_s:
+            return False
+        return (position_error_m < self.c.settle_position_m
+                or t - m.pending_since_s >= self.c.settle_wait_s)
+
+    def _fail(self, m: Memory, t: float, reason: str) -> None:
+        m.reason = reason
+        m.stage, m.stage_started_s = FAILED, t
+        m.stage_log.append((FAILED, t))
+        m.pending = ""

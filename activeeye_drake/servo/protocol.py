@@ -1,0 +1,170 @@
+"""What the look-and-move executor and its controllers say to each other.
+
+A controller is given each look (one stereo pair's measurements) and the
+executor's situation (its commands, the time), and returns an action: move the
+arm, turn the head, zoom, look again, done, or fail with a reason. It keeps its
+own state dataclass, which the executor holds for it. A Jacobian estimator
+learns the image-to-robot model ``u = J (T - F)`` from probing moves and the
+servo's own steps; its estimates are immutable values.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from typing import Any, Protocol
+
+import numpy as np
+
+from activeeye_drake.values import SharedOnCopy
+
+DONE, FAILED = "done", "failed"
+CAMERAS = ("left_camera", "right_camera")
+
+# Failure reasons.
+LOST_TRACK = "lost_track"
+ILL_CONDITIONED = "ill_conditioned_jacobian"
+NO_PROGRESS = "no_progress"
+JOINT_LIMIT = "joint_limit"
+OUT_OF_REACH = "target_out_of_reach"
+OUT_OF_VIEW = "target_out_of_view"
+TIMEOUT = "timeout"
+
+
+@dc.dataclass(frozen=True)
+class Look(SharedOnCopy):
+    """One stereo pair's measurements, as the executor receives them."""
+
+    time_s: float
+    # Pseudo-image u (3,) or None with a reason.
+    u: np.ndarray | None
+    u_reason: str
+    # Per camera: the target corner (centred px) or None, and its reason.
+    target_uv: dict
+    target_reason: dict
+    # The target's apparent size in the left image, px (NaN if not measured).
+    target_size_px: float
+    # Per camera: the reference corner (centred px) or None.
+    reference_uv: dict = dc.field(default_factory=dict)
+
+
+@dc.dataclass(frozen=True)
+class Situation(SharedOnCopy):
+    """What a controller may know of the executor when it decides: its own
+    commands (never the cameras' intrinsics, poses or true focal length)."""
+
+    time_s: float
+    flange_command_m: np.ndarray      # the commanded flange position, m
+    focal_command_mm: float           # the lenses' current command
+    initial_focal_mm: float           # the command the trial started at
+
+
+# ---- actions -------------------------------------------------------------
+# Each names the stage the controller is in once it has decided (the stage the
+# next look belongs to): the executor logs stage changes and times each stage.
+
+@dc.dataclass(frozen=True)
+class MoveArm:
+    """Move the flange (and so the reference corner) by ``move_m``, then look."""
+
+    stage: str
+    move_m: np.ndarray
+
+
+@dc.dataclass(frozen=True)
+class TurnHead:
+    """Turn each camera's pan-tilt unit by ``turn_rad[camera]`` (pan, tilt), then look."""
+
+    stage: str
+    turn_rad: dict
+
+
+@dc.dataclass(frozen=True)
+class Zoom:
+    """Drive both lenses to ``to_mm``, then look."""
+
+    stage: str
+    to_mm: float
+
+
+@dc.dataclass(frozen=True)
+class LookAgain:
+    """Look again without moving. With ``unusable`` the look just taken could
+    not be used (why): the executor fails the trial with ``lost_track`` after
+    ``servo.lost_track_looks`` of those in a row."""
+
+    stage: str
+    unusable: str = ""
+
+
+@dc.dataclass(frozen=True)
+class Done:
+    """The servo has ended; the last move's result is its answer."""
+
+    stage: str = DONE
+
+
+@dc.dataclass(frozen=True)
+class Fail:
+    """The trial fails with a named reason."""
+
+    reason: str
+    stage: str = FAILED
+
+
+Action = MoveArm | TurnHead | Zoom | LookAgain | Done | Fail
+
+
+@dc.dataclass(frozen=True)
+class ControllerSummary:
+    """What a trial's record takes from a controller's state."""
+
+    iterations: int
+    jacobian_condition: float
+    # The pseudo-image seen after the final move, px (None if not measured).
+    final_u: np.ndarray | None
+    # The controller's final estimate of J (None if it has none).
+    J: np.ndarray | None
+    estimator: str
+
+
+class Controller(Protocol):
+    """A look-and-move control law."""
+
+    def initial_state(self) -> Any:
+        """A fresh state dataclass (the executor holds it)."""
+
+    def act(self, state: Any, look: Look, situation: Situation) -> Action:
+        """Advances ``state`` in place with one look and says what to do next."""
+
+    def summary(self, state: Any) -> ControllerSummary:
+        ...
+
+
+@dc.dataclass(frozen=True)
+class JacobianEstimate(SharedOnCopy):
+    """An estimator's belief about J: the estimate and whatever the estimator
+    carries with it (a covariance), never changed in place."""
+
+    J: np.ndarray
+    P: np.ndarray | None = None
+
+
+class JacobianEstimator(Protocol):
+    """Learns J of ``u = J (T - F)`` (px per m)."""
+
+    name: str
+
+    def initialise(self, du: np.ndarray, dF: np.ndarray) -> JacobianEstimate:
+        """From probing moves: column i of ``dF`` (3 x n, m) moved the reference
+        corner and changed the pseudo-image by column i of ``du`` (3 x n, px)."""
+
+    def update(self, estimate: JacobianEstimate, dF: np.ndarray,
+               du: np.ndarray) -> JacobianEstimate:
+        """From one servo step: the reference corner moved by ``dF`` (3,) and the
+        pseudo-image changed by ``du`` (3,)."""
+
+    def rescale(self, estimate: JacobianEstimate, k: float) -> JacobianEstimate:
+        """After a zoom by k = f'/f (eq. 5)."""
+
+    def reprobes(self) -> int:
+        """How many times a trial may learn J afresh when progress stalls."""
