@@ -10,6 +10,7 @@ Context for every trial.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import copy
 import dataclasses as dc
 import json
 import multiprocessing
@@ -19,7 +20,7 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_dump_typed
 
-from activeeye_drake.scenario import Scenario, ScenarioError, load_scenario
+from activeeye_drake.scenario import Scenario, ScenarioError, load_scenario, validate_scenario
 
 RESULTS_FILE = "trials.jsonl"
 
@@ -28,16 +29,23 @@ RESULTS_FILE = "trials.jsonl"
 class TrialTask:
     """One trial of a campaign: a cell of the grid and a seed."""
 
-    head: str            # "static" or "fixating"
+    head: str            # "static", "fixating" or "turned"
     focal_mm: float
     seed: int
     method: str = "uncalibrated"
+    # Index into campaign.estimators (-1: servo.estimator), and its label.
+    estimator_index: int = -1
+    estimator: str = ""
 
     @property
     def key(self) -> tuple:
-        if self.method == "uncalibrated":
-            return (self.head, float(self.focal_mm), int(self.seed))
-        return (self.head, float(self.focal_mm), int(self.seed), self.method)
+        """Every campaign key has this one shape."""
+        return (self.method, self.estimator, self.head, float(self.focal_mm), int(self.seed))
+
+
+def estimator_label(config) -> str:
+    """An estimator config as records name it, e.g. ``Rls(forgetting=0.9, min_step_m=0.0015)``."""
+    return repr(config)
 
 
 def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialTask]:
@@ -45,13 +53,41 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
     cell if given)."""
     c = scenario.campaign
     n = c.trials_per_cell if trials is None else trials
+    estimators = (list(enumerate(c.estimators)) if c.estimators
+                  else [(-1, scenario.servo.estimator)])
     tasks = []
     for method in c.methods:
-        # The baseline runs with a static head; fixation is one of its conditions.
-        heads = c.heads if method == "uncalibrated" else ["static"]
-        tasks += [TrialTask(head, float(focal), c.first_seed + i, method)
-                  for head in heads for focal in c.focal_lengths_mm for i in range(n)]
+        if method == "uncalibrated":
+            variants = [(i, estimator_label(e)) for i, e in estimators]
+            heads = c.heads
+        else:
+            # The baseline estimates no J, and runs with a static head:
+            # fixation is one of its conditions.
+            variants, heads = [(-1, "")], ["static"]
+        tasks += [TrialTask(head, float(focal), c.first_seed + i, method, index, label)
+                  for index, label in variants for head in heads
+                  for focal in c.focal_lengths_mm for i in range(n)]
     return tasks
+
+
+def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:
+    """The scenario of a task's cell, validated again."""
+    cell = copy.deepcopy(scenario)
+    servo = cell.servo
+    servo.final_focal_length_mm = task.focal_mm
+    servo.fixate = task.head == "fixating"
+    if task.head != "turned":
+        cell.trial.head_turn.turn_deg = [0.0, 0.0]
+    if task.method != "uncalibrated":
+        servo.controller = "calibrated"
+        servo.baseline_condition = task.method.split(":")[1]
+    elif task.estimator_index >= 0:
+        servo.estimator = cell.campaign.estimators[task.estimator_index]
+    # The cell's own one-cell grid.
+    cell.campaign.methods, cell.campaign.heads = [task.method], [task.head]
+    cell.campaign.focal_lengths_mm, cell.campaign.estimators = [task.focal_mm], []
+    validate_scenario(cell)
+    return cell
 
 
 def read_results(path: Path) -> list[dict]:
@@ -101,22 +137,18 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
     Diagram on first use) and returns its record; never raises."""
     try:
         from activeeye_drake.trial import build_trial, run_trial
-        cell = (scenario_yaml, task.head, task.focal_mm, task.method)
+        cell = (scenario_yaml, task.head, task.focal_mm, task.method, task.estimator_index)
         if cell not in _TRIALS:
             scenario = load_scenario(scenario_text=scenario_yaml)
-            scenario.servo.final_focal_length_mm = task.focal_mm
-            scenario.servo.fixate = task.head == "fixating"
-            if task.method != "uncalibrated":
-                scenario.servo.controller = "calibrated"
-                scenario.servo.baseline_condition = task.method.split(":")[1]
-            _TRIALS[cell] = build_trial(scenario)
+            _TRIALS[cell] = build_trial(cell_scenario(scenario, task))
         record = run_trial(_TRIALS[cell], task.seed)
         record["status"] = "finished"
     except Exception as e:  # a crashed trial is recorded, the campaign goes on
         record = dict(seed=task.seed, focal_mm=task.focal_mm, fixate=task.head == "fixating",
                       converged=False, reason=f"crashed: {type(e).__name__}: {e}",
                       status="crashed", traceback=traceback.format_exc(limit=5))
-    record.update(head=task.head, method=task.method, campaign_key=list(task.key))
+    record.update(head=task.head, method=task.method, estimator_config=task.estimator,
+                  campaign_key=list(task.key))
     return record
 
 
@@ -149,8 +181,11 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
 
 
 def _key(key) -> tuple:
-    head, focal, seed, *method = key
-    return (head, float(focal), int(seed), *method)
+    if len(key) != 5:
+        raise ScenarioError(f"campaign key {key} is not (method, estimator, head, focal, seed): "
+                            "a results file from an older version; run it into a new --out")
+    method, estimator, head, focal, seed = key
+    return (method, estimator, head, float(focal), int(seed))
 
 
 def _progress_bar(total: int, already: int, enabled: bool):

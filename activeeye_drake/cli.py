@@ -70,7 +70,6 @@ def _view(args: argparse.Namespace) -> int:
         return 0
 
 
-FOCAL_CHOICES_MM = (25, 35, 45)
 
 
 def _trial(args: argparse.Namespace) -> int:
@@ -80,10 +79,8 @@ def _trial(args: argparse.Namespace) -> int:
 
     overrides = [args.scenario_text]
     if args.focal is not None:
-        if args.focal not in FOCAL_CHOICES_MM:
-            raise ScenarioError(f"--focal {args.focal}: the paper's final focal lengths are "
-                                f"{', '.join(map(str, FOCAL_CHOICES_MM))} mm")
-        overrides.append(f"{{servo: {{final_focal_length_mm: {args.focal}}}}}")
+        # Any focal length the lens reaches (validated with the scenario).
+        overrides.append(f"{{servo: {{final_focal_length_mm: {args.focal!r}}}}}")
     if args.fixate:
         overrides.append("{servo: {fixate: true}}")
     scenario = load_scenario(args.scenario, *overrides)
@@ -94,7 +91,8 @@ def _trial(args: argparse.Namespace) -> int:
     visualizer = trial.rig.meshcat_visualizer
     if args.record:
         visualizer.StartRecording()
-    record = run_trial(trial, args.seed, images_dir=args.images)
+    seed = scenario.random_seed if args.seed is None else args.seed
+    record = run_trial(trial, seed, images_dir=args.images)
     if args.record:
         visualizer.StopRecording()
         visualizer.PublishRecording()
@@ -131,7 +129,7 @@ def _campaign(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from activeeye_drake.report import write_report
+    from activeeye_drake.analysis.report import write_report
     report = write_report(args.results, args.out)
     print(f"wrote {report} and its figures")
     return 0
@@ -182,9 +180,12 @@ def main(argv: list[str] | None = None) -> int:
     trial = commands.add_parser(
         "trial", help="run one seeded trial of the paper's task and score it")
     _add_scenario_arguments(trial)
-    trial.add_argument("--seed", type=int, default=0, help="the trial's seed (default 0)")
-    trial.add_argument("--focal", type=int, default=None, metavar="25|35|45",
-                       help="final focal length, mm (default: the scenario's)")
+    trial.add_argument("--seed", type=int, default=None,
+                       help="the trial's seed (default: the scenario's random_seed)")
+    trial.add_argument("--focal", type=float, default=None, metavar="MM",
+                       help="final focal length, mm, anywhere from the lens's initial focal "
+                            "length to its longest (the paper's: 25, 35, 45; default: the "
+                            "scenario's)")
     trial.add_argument("--fixate", action="store_true",
                        help="fixate the target with the pan-tilt units after zooming")
     trial.add_argument("--json", type=Path, default=None, metavar="FILE",

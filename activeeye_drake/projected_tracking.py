@@ -3,7 +3,7 @@ projection of the disks, plus the rendered tracker's measured error model.
 
 Nothing is rendered. Each disk's corner is where its corner frame projects,
 displaced by a bias and Gaussian noise per image axis (the statistics that
-``benchmarks/tracking_accuracy.py`` measures of the rendered tracker); its
+``analysis/benchmarks/tracking_accuracy.py`` measures of the rendered tracker); its
 apparent size (what the zoom factor k is measured from) and its right edge's
 height (the common vertical scale) are the true ones times ``1 + noise``. A
 disk is reported missing for the reasons the rendered tracker gives where a

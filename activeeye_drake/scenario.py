@@ -21,6 +21,10 @@ METHODS = ("uncalibrated", "calibrated:as_calibrated", "calibrated:after_zoom",
            "calibrated:after_fixation")
 
 
+# Campaign head modes.
+HEADS = ("static", "fixating", "turned")
+
+
 class ScenarioError(ValueError):
     """A scenario value that cannot be simulated; the message names it."""
 
@@ -153,7 +157,7 @@ class DiskErrorModel:
 
 @dc.dataclass
 class TrackerErrorModel:
-    """The rendered tracker's errors, measured by benchmarks/tracking_accuracy.py
+    """The rendered tracker's errors, measured by analysis/benchmarks/tracking_accuracy.py
     (100 random views x 2 cameras, 25-45 mm, errors against the ground-truth
     projection of the corner frames; see README, Perception)."""
 
@@ -347,10 +351,25 @@ class TrialRandomization:
 
 
 @dc.dataclass
+class HeadTurnConfig:
+    """A turn of one camera's pan-tilt unit during the servo, behind the
+    method's back (a bumped head, a unit that slips): once the servo has been
+    ``after_s`` in ``stage``, the unit's command is offset by ``turn_deg``
+    (pan, tilt) for the rest of the trial. Off while ``turn_deg`` is zero;
+    campaign head mode ``turned`` is the static head with this turn."""
+
+    camera: str = "right_camera"
+    turn_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    stage: str = "approach"
+    after_s: float = 0.6
+
+
+@dc.dataclass
 class TrialConfig:
     """One trial: randomised set-up, then the servo until done or failed."""
 
     randomization: TrialRandomization = dc.field(default_factory=TrialRandomization)
+    head_turn: HeadTurnConfig = dc.field(default_factory=HeadTurnConfig)
     # Simulated time after which a trial that has not ended fails, s.
     max_sim_time_s: float = 90.0
 
@@ -364,8 +383,12 @@ class CampaignConfig:
     # "calibrated:after_fixation" (the baseline runs with the static head; its
     # fixation is the after_fixation condition).
     methods: list[str] = dc.field(default_factory=lambda: ["uncalibrated"])
-    # Head modes: "static" and/or "fixating".
+    # Head modes: "static", "fixating" and/or "turned" (the static head with
+    # trial.head_turn applied mid-servo, behind the method's back).
     heads: list[str] = dc.field(default_factory=lambda: ["static", "fixating"])
+    # Jacobian estimators: every uncalibrated cell runs once with each (empty:
+    # servo.estimator only). YAML tags, e.g. [!Broyden {}, !Rls {forgetting: 0.9}].
+    estimators: list[JacobianEstimatorConfig] = dc.field(default_factory=list)
     # Final focal lengths, mm.
     focal_lengths_mm: list[float] = dc.field(default_factory=lambda: [25.0, 35.0, 45.0])
     # Trials per cell; trial i of every cell uses seed first_seed + i, so each
@@ -378,7 +401,8 @@ class CampaignConfig:
 class Scenario:
     """One simulated experiment of the active stereo rig."""
 
-    # Seed of the one random generator a run may use.
+    # The seed `activeeye trial` runs when no --seed is given (a trial's
+    # randomness comes from its seed alone; campaigns use campaign.first_seed).
     random_seed: int = 0
     # Simulated time a plain run lasts, s.
     simulation_duration_s: float = 2.0
@@ -394,7 +418,7 @@ class Scenario:
     # anything, and with it every physics step runs contact queries and moves
     # every geometry in the renderers: 0.083-0.180 s of wall time per
     # simulated second against 0.034-0.046 s without (three runs of
-    # benchmarks/trial_timing.py).
+    # analysis/benchmarks/trial_timing.py).
     collision_geometry: bool = False
     iiwa: IiwaConfig = dc.field(default_factory=IiwaConfig)
     head: HeadConfig = dc.field(default_factory=HeadConfig)
@@ -583,8 +607,19 @@ def validate_scenario(s: Scenario) -> None:
         _require(method in METHODS,
                  f"campaign.methods has {method!r}; each must be one of {', '.join(METHODS)}")
     for head in campaign.heads:
-        _require(head in ("static", "fixating"),
-                 f"campaign.heads has {head!r}; each must be 'static' or 'fixating'")
+        _require(head in HEADS,
+                 f"campaign.heads has {head!r}; each must be one of {', '.join(HEADS)}")
+    turn = s.trial.head_turn
+    _require("turned" not in campaign.heads or any(turn.turn_deg),
+             "campaign.heads has 'turned' but trial.head_turn.turn_deg is zero")
+    for estimator in campaign.estimators:
+        _validate_estimator(estimator)
+    _require(turn.camera in ("left_camera", "right_camera"),
+             f"trial.head_turn.camera = {turn.camera!r} must be 'left_camera' or 'right_camera'")
+    _require(len(turn.turn_deg) == 2 and all(_finite(x) and abs(x) <= 10 for x in turn.turn_deg),
+             f"trial.head_turn.turn_deg = {turn.turn_deg} must be 2 angles within 10 deg")
+    _require(_finite(turn.after_s) and turn.after_s >= 0,
+             f"trial.head_turn.after_s = {turn.after_s} must be a number >= 0")
     for focal in campaign.focal_lengths_mm:
         _require(_finite(focal) and s.lens.min_focal_length_mm <= focal
                  <= s.lens.max_focal_length_mm,

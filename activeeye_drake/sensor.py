@@ -197,7 +197,7 @@ def project_tracked_face(K: np.ndarray, X_WC: np.ndarray, X_WB: np.ndarray,
 
 # ---- which pixels a frame renders -------------------------------------------
 # A render costs about 100 ns a pixel plus a fixed cost of about this many
-# pixels' worth (measured with Mesa's llvmpipe: benchmarks/trial_timing.py).
+# pixels' worth (measured with Mesa's llvmpipe: analysis/benchmarks/trial_timing.py).
 RENDER_FIXED_COST_PX = 8000
 
 

@@ -24,6 +24,7 @@ from activeeye_drake.scenario import MountingImperfections, Scenario
 from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
 from activeeye_drake.servo import DONE, FAILED, Controller, Memory, make_controller, new_memory
 from activeeye_drake.systems.capture_log import CaptureLog
+from activeeye_drake.systems.head_turn import HeadTurn
 from activeeye_drake.systems.supervisor import ServoSupervisor
 from activeeye_drake.timing import TimeAccount, trial_breakdown
 
@@ -49,6 +50,8 @@ class Trial:
     timing: TimeAccount
     # The control law the supervisor's executor runs.
     controller: Controller
+    # The turn behind the method's back (None unless trial.head_turn is set).
+    head_turn: HeadTurn | None = None
 
 
 @dc.dataclass(frozen=True)
@@ -95,9 +98,18 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None) -> Trial:
     builder.Connect(s.GetOutputPort("X_WE_desired"), diff_ik.GetInputPort("X_AE_desired"))
     builder.Connect(diff_ik.GetOutputPort("joint_positions"),
                     d.GetInputPort("iiwa.position_command"))
+    head_turn = None
+    turn = scenario.trial.head_turn
+    if any(turn.turn_deg):
+        head_turn = builder.AddNamedSystem(f"{turn.camera}.head_turn",
+                                           HeadTurn(turn, scenario.servo.tick_s))
+        builder.Connect(s.GetOutputPort("memory"), head_turn.GetInputPort("memory"))
     for camera in CAMERA_NAMES:
-        builder.Connect(s.GetOutputPort(f"{camera}.pan_tilt_command"),
-                        d.GetInputPort(f"{camera}.pan_tilt_command"))
+        command = s.GetOutputPort(f"{camera}.pan_tilt_command")
+        if head_turn is not None and camera == turn.camera:
+            builder.Connect(command, head_turn.GetInputPort("pan_tilt_command"))
+            command = head_turn.GetOutputPort("pan_tilt_command")
+        builder.Connect(command, d.GetInputPort(f"{camera}.pan_tilt_command"))
         builder.Connect(s.GetOutputPort("focal_length_command_mm"),
                         d.GetInputPort(f"{camera}.focal_length_command_mm"))
         builder.Connect(d.GetOutputPort(f"{camera}.observation"),
@@ -110,7 +122,7 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None) -> Trial:
     diagram.set_name("activeeye_trial")
     return Trial(diagram=diagram, rig=rig, supervisor=supervisor, diff_ik=diff_ik,
                  control_plant=control_plant, capture_log=capture_log, scenario=scenario,
-                 timing=timing, controller=controller)
+                 timing=timing, controller=controller, head_turn=head_turn)
 
 
 def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:
@@ -281,6 +293,10 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     return record
 
 
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
 def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, memory: Memory,
                  left_focal_by_frame_time: dict) -> dict:
     """The record of an ended trial, scored against ground truth (its wall
@@ -331,6 +347,9 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         # |J_estimated - J_true| / |J_true| at the end (a diagnostic only: J_true
         # is the ground-truth projection's, which the method never sees).
         jacobian_error=jacobian_error,
+        # When trial.head_turn turned the head behind the method's back, s.
+        head_turn_s=(None if trial.head_turn is None else _finite_or_none(
+            trial.head_turn.turned_at_s(trial.head_turn.GetMyContextFromRoot(context)))),
         # The pseudo-image seen after the final move (feedback was off), px.
         final_u=None if summary.final_u is None else summary.final_u.tolist(),
         stage_time_s=stage_times,

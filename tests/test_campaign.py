@@ -9,12 +9,13 @@ import time
 import numpy as np
 import pytest
 
-from activeeye_drake.campaign import RESULTS_FILE, TrialTask, campaign_tasks, run_campaign
-from activeeye_drake.report import findings, campaign_statistics, write_report
+from activeeye_drake.campaign import RESULTS_FILE, campaign_tasks, cell_scenario, run_campaign
+from activeeye_drake.analysis.report import findings, campaign_statistics, write_report
 from activeeye_drake.scenario import load_scenario
 
 # One cell (static head, 25 mm): the cheapest real trials.
 ONE_CELL = "{campaign: {heads: [static], focal_lengths_mm: [25.0], trials_per_cell: 3}}"
+BROYDEN = "Broyden(min_step_m=0.0015, max_relative_change=0.3)"
 COMPARED = ("error_mm", "q_iiwa", "iterations", "converged", "reason", "X_W_target")
 
 
@@ -27,7 +28,26 @@ def test_grid_is_the_scenarios():
     tasks = campaign_tasks(scenario)
     assert len(tasks) == 2 * 3 * 4
     assert {t.seed for t in tasks} == {10, 11, 12, 13}
-    assert TrialTask("fixating", 45.0, 13) in tasks
+    assert {t.key for t in tasks if t.head == "fixating" and t.focal_mm == 45.0} == {
+        ("uncalibrated", BROYDEN, "fixating", 45.0, s) for s in range(10, 14)}
+
+
+def test_every_estimator_and_method_gets_its_cells_with_one_key_shape():
+    scenario = load_scenario(scenario_text=(
+        "{campaign: {methods: [uncalibrated, 'calibrated:after_zoom'], heads: [static, turned],"
+        " focal_lengths_mm: [45.0], trials_per_cell: 2, estimators: [!Broyden {}, !Rls {}]},"
+        " trial: {head_turn: {turn_deg: [1.0, 0.0]}}}"))
+    tasks = campaign_tasks(scenario)
+    # 2 estimators x 2 heads x 2 seeds, and the baseline's static head x 2 seeds.
+    assert len(tasks) == 8 + 2
+    assert {len(t.key) for t in tasks} == {5}
+    assert len({t.key for t in tasks}) == len(tasks)
+    rls = next(t for t in tasks if t.estimator.startswith("Rls"))
+    cell = cell_scenario(scenario, rls)
+    assert type(cell.servo.estimator).__name__ == "Rls"
+    static = next(t for t in tasks if t.head == "static" and t.method == "uncalibrated")
+    assert not any(cell_scenario(scenario, static).trial.head_turn.turn_deg)
+    assert any(cell_scenario(scenario, rls).trial.head_turn.turn_deg) == (rls.head == "turned")
 
 
 def test_killed_campaign_resumes_losing_nothing_and_repeating_nothing(tmp_path):
@@ -44,12 +64,13 @@ def test_killed_campaign_resumes_losing_nothing_and_repeating_nothing(tmp_path):
     assert 1 <= len(before) < 3
     # A crash in the middle of a write leaves a partial line: it must not count.
     with results.open("a") as f:
-        f.write('{"seed": 2, "campaign_key": ["static", 25.0')
+        f.write('{"seed": 2, "campaign_key": ["uncalibrated", "Broyden(')
     finished = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert finished.returncode == 0, finished.stderr
     after = results.read_text().splitlines()
     assert after[:len(before)] == before                     # nothing lost or rewritten
-    assert sorted(keys(results)) == [("static", 25.0, s) for s in range(3)]  # nothing twice
+    assert sorted(keys(results)) == [("uncalibrated", BROYDEN, "static", 25.0, s)
+                                     for s in range(3)]  # nothing twice
     # A third run has nothing left to do.
     again = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0 and results.read_text().splitlines() == after
@@ -81,7 +102,7 @@ def test_a_crashed_trial_is_recorded_and_the_campaign_goes_on(tmp_path):
     assert len(records) == 1
     assert records[0]["status"] == "crashed" and not records[0]["converged"]
     assert "no arm pose" in records[0]["reason"]
-    assert keys(tmp_path / RESULTS_FILE) == [("static", 25.0, 0)]
+    assert keys(tmp_path / RESULTS_FILE) == [("uncalibrated", BROYDEN, "static", 25.0, 0)]
 
 
 def synthetic_campaign(path, rng):
@@ -95,7 +116,8 @@ def synthetic_campaign(path, rng):
                                             converged=seed != 39, iterations=9,
                                             reason="" if seed != 39 else "lost_track",
                                             error_mm=error.tolist(),
-                                            campaign_key=[head, focal, seed])) + "\n")
+                                            campaign_key=["uncalibrated", BROYDEN, head,
+                                                          focal, seed])) + "\n")
 
 
 def test_report_on_a_small_campaign(tmp_path):

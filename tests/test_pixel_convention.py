@@ -17,7 +17,7 @@ from activeeye_drake.sensor import integrate_pixels, render_camera_info
 # intensity-weighted centroid of each is exactly the image of its centre. Each
 # is turned in its plane so that its edges cross pixels at every phase (along
 # the pixel grid, sampling errors do not average out: see
-# benchmarks/oversampling.py).
+# analysis/benchmarks/oversampling.py).
 CENTRES = [(0.0, 0.0), (0.11, -0.07), (-0.16, 0.05), (0.023, 0.131)]
 TURNS_RAD = [0.0, 0.35, 0.8, 1.1]
 DEPTH_M = 1.5

@@ -29,6 +29,21 @@ def test_default_file_equals_built_in_defaults():
     ("{perception: {error_model: {target: {sigma_px: [0.1, -0.1]}}}}",
      "perception.error_model.target"),
     ("{servo: {settle_position_m: 0}}", "servo.settle_position_m = 0"),
+    ("{servo: {no_progress_steps: 0}}", "servo.no_progress_steps = 0"),
+    ("{servo: {lost_track_looks: 0}}", "servo.lost_track_looks = 0"),
+    ("{servo: {max_looks: -1}}", "servo.max_looks = -1"),
+    ("{servo: {converged_m: 0}}", "servo.converged_m = 0"),
+    ("{servo: {calibration_cube_m: -0.03}}", "servo.calibration_cube_m = -0.03"),
+    ("{servo: {min_settle_s: 0}}", "servo.min_settle_s = 0"),
+    ("{servo: {final_focal_length_mm: 15}}", "servo.final_focal_length_mm = 15.0 is below"),
+    ("{servo: {estimator: !Rls {forgetting: 1.5}}}", "!Rls forgetting = 1.5"),
+    ("{servo: {estimator: !Broyden {max_relative_change: 0}}}",
+     "!Broyden max_relative_change = 0"),
+    ("{servo: {estimator: !Kalman {measurement_noise_px: -1}}}",
+     "!Kalman measurement_noise_px = -1"),
+    ("{servo: {estimator: !ReprobeOnly {max_reprobes: -1}}}", "!ReprobeOnly max_reprobes = -1"),
+    ("{servo: {estimator: !Newton {}}}", "'Newton'"),
+    ("{head: {imperfections: {focal_mismatch: 0.2}}}", "servo.zoom_travel_margin = 0.1"),
 ])
 def test_bad_scenario_values_are_named(text, named):
     with pytest.raises(ScenarioError, match=named.replace("[", r"\[")) as info:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from activeeye_drake.statistics import cell_statistics, error_statistics
+from activeeye_drake.analysis.statistics import cell_statistics, error_statistics
 
 
 def test_error_statistics_by_hand():

@@ -71,7 +71,9 @@ def test_a_trial_is_a_pure_function_of_scenario_and_seed(tmp_path):
 
 
 @pytest.mark.parametrize("args, named", [
-    (["--focal", "30"], "--focal 30"),
+    (["--focal", "100"], "servo.final_focal_length_mm = 100.0 is outside the zoom range"),
+    (["--focal", "20"], "servo.final_focal_length_mm = 20.0 is below"),
+    (["--scenario_text", "{servo: {estimator: !Newton {}}}"], "'Newton'"),
     (["--scenario", "missing.yaml"], "missing.yaml"),
     (["--scenario_text", "{servo: {zoom_speed: 1}}"], "zoom_speed"),
 ])
@@ -93,3 +95,13 @@ def test_a_simulation_that_fails_exits_1_with_one_line():
     lines = [line for line in result.stderr.splitlines() if line.startswith("activeeye:")]
     assert len(lines) == 1 and "simulation failed" in lines[0]
     assert "Traceback" not in result.stderr
+
+
+def test_the_scenarios_random_seed_is_the_trials_default_seed(tmp_path):
+    out = tmp_path / "trial.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "activeeye_drake.cli", "trial", "--json", str(out),
+         "--scenario_text", "{random_seed: 5, sensor: {fidelity: projected}}"],
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert json.loads(out.read_text())["seed"] == 5

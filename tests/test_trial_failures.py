@@ -60,25 +60,27 @@ def test_frozen_tracker_is_lost_track(trial):
     assert record["reason"].startswith(LOST_TRACK)
 
 
-def test_head_turned_behind_the_estimators_back_is_recovered(trial):
-    # Mid-approach the right camera is turned by 1 degree of pan without the
-    # supervisor knowing: its Jacobian no longer fits. By design the servo
-    # learns from its own steps (Broyden) and re-probes when it stops making
-    # progress; the trial must still end inside the one-pixel bound.
-    turned = []
+def test_head_turned_behind_the_estimators_back_is_recovered():
+    # Mid-approach the right camera's pan-tilt unit turns by 1 degree of pan
+    # without the supervisor knowing (trial.head_turn, a system between the
+    # supervisor's command and the unit): its Jacobian no longer fits. By
+    # design the servo learns from its own steps (Broyden) and re-probes when
+    # it stops making progress; the trial must still end inside the one-pixel
+    # bound.
+    trial = trial_for("{trial: {head_turn: {turn_deg: [1.0, 0.0]}}}")
+    pan_past_command = []
 
-    def turn(trial, context):
-        memory = supervisor_memory(trial, context)
-        if not turned and memory.stage == "approach" and memory.controller.iterations >= 2:
-            memory = copy.deepcopy(memory)
-            memory.pan_tilt_command["right_camera"] = (
-                memory.pan_tilt_command["right_camera"] + np.radians([1.0, 0.0]))
-            trial.supervisor.set_memory(trial.supervisor.GetMyMutableContextFromRoot(context),
-                                        memory)
-            turned.append(context.get_time())
+    def watch(trial, context):
+        # The right unit's pan (the plant's) against the supervisor's command.
+        plant = trial.rig.plant
+        pan = plant.GetPositions(plant.GetMyContextFromRoot(context),
+                                 trial.rig.models.pan_tilt["right_camera"])[0]
+        command = supervisor_memory(trial, context).pan_tilt_command["right_camera"][0]
+        pan_past_command.append(np.degrees(pan - command))
 
-    record = run_trial(trial, 0, during=turn)
-    assert turned
+    record = run_trial(trial, 0, during=watch)
+    assert record["head_turn_s"] is not None and record["head_turn_s"] < record["sim_time_s"]
+    assert abs(pan_past_command[0]) < 0.01 and abs(pan_past_command[-1] - 1.0) < 0.01
     assert record["converged"], record["reason"]
     assert np.all(np.abs(record["error_mm"]) <= [1.79, 0.82, 0.82])
 

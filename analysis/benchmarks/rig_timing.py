@@ -1,7 +1,7 @@
 """Times the rig: one rendered 640x480 image per oversampling factor, one
 simulated second with the cameras idle, and the arm's steady-state error.
 
-    python benchmarks/rig_timing.py [--scenario sims/default.yaml]
+    python analysis/benchmarks/rig_timing.py [--scenario sims/default.yaml]
 """
 
 import argparse

@@ -3,7 +3,7 @@ RMS error per axis, the change, the campaigns' wall times per trial; e.g.
 the rendered and the projected fidelity level on the same seeds, or a
 campaign before and after a change.
 
-    python benchmarks/campaign_comparison.py RUN_A RUN_B [--names rendered,projected]
+    python analysis/benchmarks/campaign_comparison.py RUN_A RUN_B [--names rendered,projected]
 
 Prints a Markdown table.
 """
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from activeeye_drake.paper import one_pixel_error_mm
-from activeeye_drake.report import campaign_statistics, load_campaign
+from activeeye_drake.analysis.report import campaign_statistics, load_campaign
 
 
 def _rms(cell) -> str:

@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
+from activeeye_drake.analysis.statistics import (AXES, CellStatistics, cell_statistics,
+                                                 record_estimator, record_method)
 from activeeye_drake.campaign import RESULTS_FILE, read_results
 from activeeye_drake.paper import one_pixel_error_mm
-from activeeye_drake.scenario import ScenarioError
-from activeeye_drake.statistics import AXES, CellStatistics, cell_statistics, record_method
+from activeeye_drake.scenario import HEADS, ScenarioError
 
-HEADS = ("static", "fixating")
 FIGURES = (
     ("fig3_max_positive_error", "max_positive_mm", "Largest positive error (overshoot)", +1),
     ("fig4_max_negative_error", "max_negative_mm", "Largest negative error", -1),
@@ -36,9 +36,23 @@ def load_campaign(results_dir: Path) -> list[dict]:
     return records
 
 
-def campaign_statistics(records: list[dict],
-                        method: str = "uncalibrated") -> list[CellStatistics]:
+def estimators_in(records: list[dict]) -> list[str]:
+    """The Jacobian estimators the uncalibrated trials ran, in campaign order."""
+    seen = []
+    for r in records:
+        if record_method(r) == "uncalibrated" and record_estimator(r) not in seen:
+            seen.append(record_estimator(r))
+    return seen
+
+
+def campaign_statistics(records: list[dict], method: str = "uncalibrated",
+                        estimator: str | None = None) -> list[CellStatistics]:
+    """Per (head, focal) cell of one method; for the uncalibrated method, of
+    one estimator (default: the campaign's first)."""
     records = [r for r in records if record_method(r) == method]
+    if method == "uncalibrated" and records:
+        estimator = estimator if estimator is not None else estimators_in(records)[0]
+        records = [r for r in records if record_estimator(r) == estimator]
     focals = sorted({float(r["focal_mm"]) for r in records})
     heads = [h for h in HEADS if any(r["head"] == h for r in records)]
     return [cell_statistics(records, head, focal, one_pixel_error_mm(focal), method)
@@ -69,9 +83,57 @@ def write_report(results_dir: Path, out_dir: Path) -> Path:
     comparison = method_comparison(records)
     if len(comparison) > 1:
         _method_figure(comparison, out_dir / "fig_methods_rms.png")
+    estimators = estimator_comparison(records)
+    if len(estimators) > 1:
+        _estimator_figure(estimators, out_dir / "fig_estimators.png")
     report = out_dir / "report.md"
-    report.write_text(_markdown(records, cells, comparison))
+    report.write_text(_markdown(records, cells, comparison, estimators))
     return report
+
+
+def estimator_comparison(records: list[dict]) -> dict[str, list[CellStatistics]]:
+    """Per Jacobian estimator, the uncalibrated method's cells."""
+    return {e: campaign_statistics(records, "uncalibrated", e) for e in estimators_in(records)}
+
+
+def short_names(labels: list[str]) -> dict[str, str]:
+    """``Rls(forgetting=0.9, ...)`` -> ``Rls``, unless two labels share a class."""
+    classes = [label.split("(")[0] for label in labels]
+    return {label: (c if classes.count(c) == 1 else label) for label, c in zip(labels, classes)}
+
+
+def _estimator_figure(estimators: dict, path: Path) -> None:
+    import matplotlib.pyplot as plt
+    names = short_names(list(estimators))
+    cells = [(c.head, c.focal_mm) for c in next(iter(estimators.values()))]
+    panels = [("trials converged (%)", lambda c: 100 * c.convergence_rate),
+              ("mean looks", lambda c: c.mean_looks),
+              ("final |J - J_true| / |J_true| (median)", lambda c: c.median_jacobian_error)]
+    panels += [(f"RMS error {AXIS_NAMES[a]} (mm)", lambda c, i=i: c.rms_mm[i])
+               for i, a in enumerate(AXES)]
+    fig, axes = plt.subplots(2, 3, figsize=(15, 7.5))
+    x = np.arange(len(cells))
+    width = 0.8 / len(estimators)
+    for ax, (label, value) in zip(axes.ravel(), panels):
+        for j, (estimator, stats) in enumerate(estimators.items()):
+            by_cell = {(c.head, c.focal_mm): c for c in stats}
+            ax.bar(x + (j - (len(estimators) - 1) / 2) * width,
+                   [value(by_cell[k]) if k in by_cell else np.nan for k in cells], width,
+                   label=names[estimator])
+        if label.startswith("RMS"):
+            i = [f"RMS error {AXIS_NAMES[a]} (mm)" for a in AXES].index(label)
+            ax.plot(x, [one_pixel_error_mm(f)[i] for _, f in cells], "k_", markersize=25,
+                    label="one-pixel error")
+        ax.set_xticks(x, [f"{h}\n{f:g} mm" for h, f in cells], fontsize=8)
+        ax.set_title(label, fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0, 0].set_ylim(0, 105)
+    axes[0, 0].legend(fontsize=8, loc="lower left")
+    axes[1, 0].legend(fontsize=8)
+    fig.suptitle("Jacobian estimators compared on the same seeds (uncalibrated method)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def _method_figure(comparison: dict, path: Path) -> None:
@@ -117,7 +179,7 @@ def _error_figure(cells, field, title, bound_sign, path):
             values = [next(getattr(c, field)[i] for c in cells
                            if c.head == head and c.focal_mm == f) for f in focals]
             ax.bar(x + (j - (len(heads) - 1) / 2) * width, values, width,
-                   label=f"{head} head", color=("tab:blue", "tab:orange")[j])
+                   label=f"{head} head", color=("tab:blue", "tab:orange", "tab:green")[j])
         bound = np.array([one_pixel_error_mm(f)[i] for f in focals])
         for sign in ((+1,) if bound_sign > 0 else (-1,) if bound_sign < 0 else (+1, -1)):
             ax.plot(x, sign * bound, "k--", marker="_", markersize=20,
@@ -205,7 +267,7 @@ def findings(cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
     return out
 
 
-def _markdown(records, cells, comparison=None) -> str:
+def _markdown(records, cells, comparison=None, estimators=None) -> str:
     lines = ["# Campaign report", ""]
     total = len(records)
     converged = sum(1 for r in records if r.get("converged"))
@@ -249,10 +311,32 @@ def _markdown(records, cells, comparison=None) -> str:
                 lines.append(f"| {method} | {c.focal_mm:g} mm | {c.converged}/{c.trials} | "
                              f"{c.rms_mm[0]:.3f} | {c.rms_mm[1]:.3f} | {c.rms_mm[2]:.3f} | "
                              f"{inside} |")
+    if estimators and len(estimators) > 1:
+        names = short_names(list(estimators))
+        lines += ["", "## Jacobian estimators compared", "",
+                  "Every estimator ran the same seeds. Figures 3-6 above are of the first: "
+                  f"{next(iter(estimators))}. The Jacobian error is the final estimate's "
+                  "|J - J_true| / |J_true|, J_true from the ground-truth projection by finite "
+                  "differences (a diagnostic the method never sees). `turned` is the static "
+                  "head with `trial.head_turn` applied mid-servo.", "",
+                  "![estimators](fig_estimators.png)", "",
+                  "| estimator | head | focal | converged | looks | RMS X | RMS Y | RMS Z | "
+                  "inside bound X / Y / Z | Jacobian error (median) |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
+        for estimator, stats in estimators.items():
+            for c in stats:
+                inside = " / ".join(f"{100 * v:.0f} %" for v in c.inside_bound)
+                lines.append(f"| {names[estimator]} | {c.head} | {c.focal_mm:g} mm | "
+                             f"{c.converged}/{c.trials} | {c.mean_looks:.1f} | "
+                             f"{c.rms_mm[0]:.3f} | {c.rms_mm[1]:.3f} | {c.rms_mm[2]:.3f} | "
+                             f"{inside} | {c.median_jacobian_error:.3f} |")
+        lines += ["", "Estimators: " + "; ".join(f"{names[e]} = `{e}`" for e in estimators)]
     failures = [r for r in records if not r.get("converged")]
     if failures:
-        lines += ["", "## Failed trials", "", "| method | head | focal | seed | reason |",
-                  "|---|---|---|---|---|"]
-        lines += [f"| {record_method(r)} | {r['head']} | {float(r['focal_mm']):g} mm | "
-                  f"{r.get('seed')} | {r.get('reason', '')} |" for r in failures]
+        lines += ["", "## Failed trials", "",
+                  "| method | estimator | head | focal | seed | reason |",
+                  "|---|---|---|---|---|---|"]
+        lines += [f"| {record_method(r)} | {record_estimator(r).split('(')[0]} | {r['head']} | "
+                  f"{float(r['focal_mm']):g} mm | {r.get('seed')} | {r.get('reason', '')} |"
+                  for r in failures]
     return "\n".join(lines) + "\n"

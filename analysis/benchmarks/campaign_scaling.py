@@ -7,7 +7,7 @@ on its share of the cores (one render thread each with 2 workers on 2 cores);
 the single worker is run twice, with one render thread (a 2-worker campaign's
 worker, alone) and with one per core (what it gets on its own).
 
-    python benchmarks/campaign_scaling.py [--trials 40] [--fidelity rendered]
+    python analysis/benchmarks/campaign_scaling.py [--trials 40] [--fidelity rendered]
 """
 
 import argparse

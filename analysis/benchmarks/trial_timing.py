@@ -11,8 +11,8 @@ floor: a simulated second of the trial's plant and differential IK with no
 Python events, which bounds how much faster than rendered any projected
 trial on this plant can be (printed last, as a ceiling on the ratio).
 
-    python benchmarks/trial_timing.py [--seeds 10] [--focals 25,45]
-    LP_NUM_THREADS=1 python benchmarks/trial_timing.py   # one render thread,
+    python analysis/benchmarks/trial_timing.py [--seeds 10] [--focals 25,45]
+    LP_NUM_THREADS=1 python analysis/benchmarks/trial_timing.py   # one render thread,
                                                          # as a campaign worker has
 """
 

@@ -8,7 +8,7 @@ frame, which integrates the windows around the corners finely, as in a
 trial. Errors are against the ground-truth projection of the corner frames
 (and, for the apparent size, of the face's vertices).
 
-    python benchmarks/tracking_accuracy.py [--views 100] [--scenario_text YAML]
+    python analysis/benchmarks/tracking_accuracy.py [--views 100] [--scenario_text YAML]
 """
 
 import argparse

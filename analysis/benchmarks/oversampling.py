@@ -6,7 +6,7 @@ centroid with the pinhole projection of its centre (exact for a
 fronto-parallel square), for oversampling 1..4; prints the error and the time
 to render one full frame.
 
-    python benchmarks/oversampling.py [--squares 60]
+    python analysis/benchmarks/oversampling.py [--squares 60]
 """
 
 import argparse

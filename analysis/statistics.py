@@ -27,6 +27,10 @@ class CellStatistics:
     mean_iterations: float
     # Fraction of converged trials inside the one-pixel bound, per axis.
     inside_bound: np.ndarray
+    # Over converged trials: mean looks, and the median of the final
+    # |J_estimated - J_true| / |J_true| (NaN where the records have none).
+    mean_looks: float = float("nan")
+    median_jacobian_error: float = float("nan")
 
     @property
     def convergence_rate(self) -> float:
@@ -49,6 +53,12 @@ def error_statistics(errors_mm: np.ndarray) -> dict:
                 rms_mm=np.sqrt(np.mean(e ** 2, axis=0)))
 
 
+def record_estimator(record: dict) -> str:
+    """The Jacobian estimator a campaign record ran, as its campaign labels it
+    (its config, e.g. ``Rls(forgetting=0.9, min_step_m=0.0015)``)."""
+    return record.get("estimator_config") or record.get("estimator") or ""
+
+
 def record_method(record: dict) -> str:
     """The controller a campaign record ran ("uncalibrated" unless it says)."""
     return record.get("method") or "uncalibrated"
@@ -62,7 +72,13 @@ def cell_statistics(records: list[dict], head: str, focal_mm: float,
     errors = np.array([r["error_mm"] for r in ok], float).reshape(-1, 3)
     inside = (np.mean(np.abs(errors) <= bound_mm, axis=0) if len(errors)
               else np.full(3, np.nan))
+    jacobian_errors = [r["jacobian_error"] for r in ok if r.get("jacobian_error") is not None]
     return CellStatistics(
         head=head, focal_mm=focal_mm, trials=len(cell), converged=len(ok),
         mean_iterations=float(np.mean([r["iterations"] for r in ok])) if ok else float("nan"),
-        inside_bound=inside, **error_statistics(errors))
+        inside_bound=inside,
+        mean_looks=float(np.mean([r["looks"] for r in ok if "looks" in r]))
+        if any("looks" in r for r in ok) else float("nan"),
+        median_jacobian_error=float(np.median(jacobian_errors)) if jacobian_errors
+        else float("nan"),
+        **error_statistics(errors))

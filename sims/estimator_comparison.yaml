@@ -1,0 +1,27 @@
+# The four Jacobian estimators on one protocol: every estimator runs the same
+# seeds (the same target placements and head imperfections) at 25 and 45 mm
+# (zooming from 25 mm), with the static head, the fixating head, and the static
+# head turned behind the method's back mid-servo: the right camera's pan-tilt
+# unit turns 2 degrees of pan as the refine stage starts, just after the
+# servo has learned J near the target, so the estimator must follow it. The rig is
+# sims/default.yaml's. Run at the projected fidelity level for the large run:
+#   activeeye campaign --scenario sims/estimator_comparison.yaml --out runs/estimators \
+#     --scenario_text "{sensor: {fidelity: projected}}"
+# and rendered on a subset (--trials 5).
+trial:
+  head_turn:
+    camera: right_camera
+    turn_deg: [2.0, 0.0]
+    stage: refine
+    after_s: 0.0
+campaign:
+  methods: [uncalibrated]
+  heads: [static, fixating, turned]
+  focal_lengths_mm: [25.0, 45.0]
+  estimators:
+    - !Broyden {}
+    - !Rls {forgetting: 0.9}
+    - !Kalman {}
+    - !ReprobeOnly {}
+  trials_per_cell: 30
+  first_seed: 0
