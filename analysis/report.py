@@ -128,10 +128,10 @@ def _estimator_figure(estimators: dict, path: Path) -> None:
         ax.set_title(label, fontsize=10)
         ax.grid(axis="y", alpha=0.3)
     axes[0, 0].set_ylim(0, 105)
-    axes[0, 0].legend(fontsize=8, loc="lower left")
-    axes[1, 0].legend(fontsize=8)
+    handles, labels = axes[1, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=9)
     fig.suptitle("Jacobian estimators compared on the same seeds (uncalibrated method)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
@@ -267,6 +267,12 @@ def findings(cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
     return out
 
 
+def _rms_and_inside(c: CellStatistics) -> str:
+    """``RMS X | RMS Y | RMS Z | inside X / Y / Z`` table cells."""
+    inside = " / ".join(f"{100 * v:.0f} %" for v in c.inside_bound)
+    return " | ".join(f"{v:.3f}" for v in c.rms_mm) + f" | {inside}"
+
+
 def _markdown(records, cells, comparison=None, estimators=None) -> str:
     lines = ["# Campaign report", ""]
     total = len(records)
@@ -307,10 +313,8 @@ def _markdown(records, cells, comparison=None, estimators=None) -> str:
                   "|---|---|---|---|---|---|---|"]
         for method, method_cells in comparison.items():
             for c in method_cells:
-                inside = " / ".join(f"{100 * v:.0f} %" for v in c.inside_bound)
                 lines.append(f"| {method} | {c.focal_mm:g} mm | {c.converged}/{c.trials} | "
-                             f"{c.rms_mm[0]:.3f} | {c.rms_mm[1]:.3f} | {c.rms_mm[2]:.3f} | "
-                             f"{inside} |")
+                             f"{_rms_and_inside(c)} |")
     if estimators and len(estimators) > 1:
         names = short_names(list(estimators))
         lines += ["", "## Jacobian estimators compared", "",
@@ -325,11 +329,9 @@ def _markdown(records, cells, comparison=None, estimators=None) -> str:
                   "|---|---|---|---|---|---|---|---|---|---|"]
         for estimator, stats in estimators.items():
             for c in stats:
-                inside = " / ".join(f"{100 * v:.0f} %" for v in c.inside_bound)
                 lines.append(f"| {names[estimator]} | {c.head} | {c.focal_mm:g} mm | "
                              f"{c.converged}/{c.trials} | {c.mean_looks:.1f} | "
-                             f"{c.rms_mm[0]:.3f} | {c.rms_mm[1]:.3f} | {c.rms_mm[2]:.3f} | "
-                             f"{inside} | {c.median_jacobian_error:.3f} |")
+                             f"{_rms_and_inside(c)} | {c.median_jacobian_error:.3f} |")
         lines += ["", "Estimators: " + "; ".join(f"{names[e]} = `{e}`" for e in estimators)]
     failures = [r for r in records if not r.get("converged")]
     if failures:

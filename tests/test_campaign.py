@@ -105,19 +105,34 @@ def test_a_crashed_trial_is_recorded_and_the_campaign_goes_on(tmp_path):
     assert keys(tmp_path / RESULTS_FILE) == [("uncalibrated", BROYDEN, "static", 25.0, 0)]
 
 
-def synthetic_campaign(path, rng):
-    """Records shaped like the trial's: errors shrinking as 1/f, fixation alike."""
+def synthetic_campaign(path, rng, estimators=(BROYDEN,)):
+    """Records shaped like the trial's: errors shrinking as 1/f, fixation
+    alike; the second estimator, if any, ends with twice the Jacobian error."""
     with (path / RESULTS_FILE).open("w") as f:
-        for head in ("static", "fixating"):
-            for focal in (25.0, 35.0, 45.0):
-                for seed in range(40):
-                    error = rng.normal(0, [0.3, 0.1, 0.1]) * 25 / focal
-                    f.write(json.dumps(dict(head=head, focal_mm=focal, seed=seed,
-                                            converged=seed != 39, iterations=9,
-                                            reason="" if seed != 39 else "lost_track",
-                                            error_mm=error.tolist(),
-                                            campaign_key=["uncalibrated", BROYDEN, head,
-                                                          focal, seed])) + "\n")
+        for k, estimator in enumerate(estimators):
+            for head in ("static", "fixating"):
+                for focal in (25.0, 35.0, 45.0):
+                    for seed in range(40):
+                        error = rng.normal(0, [0.3, 0.1, 0.1]) * 25 / focal
+                        f.write(json.dumps(dict(
+                            head=head, focal_mm=focal, seed=seed, converged=seed != 39,
+                            iterations=9, looks=20 + k, reason="" if seed != 39 else "lost_track",
+                            error_mm=error.tolist(), estimator_config=estimator,
+                            jacobian_error=0.02 * (k + 1),
+                            campaign_key=["uncalibrated", estimator, head, focal, seed])) + "\n")
+
+
+def test_report_compares_estimators_on_their_own_records(tmp_path):
+    rls = "Rls(forgetting=0.9, min_step_m=0.0015)"
+    synthetic_campaign(tmp_path, np.random.default_rng(1), estimators=(BROYDEN, rls))
+    text = write_report(tmp_path, tmp_path / "report").read_text()
+    assert (tmp_path / "report" / "fig_estimators.png").stat().st_size > 10_000
+    rows = [line for line in text.splitlines() if line.startswith("| Rls | static | 25 mm")]
+    assert len(rows) == 1
+    cells = [c.strip() for c in rows[0].strip("|").split("|")]
+    assert cells[3] == "39/40" and cells[4] == "21.0" and cells[-1] == "0.040"
+    # Figs. 3-6 are the first estimator's alone: 40 trials a cell, not 80.
+    assert "| static | 25 mm | 40 | 39 |" in text
 
 
 def test_report_on_a_small_campaign(tmp_path):
