@@ -20,11 +20,13 @@ def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
                              "'{lens: {initial_focal_length_mm: 35}}'")
 
 
-def _start_meshcat():
-    """Meshcat, looking at the workspace from behind the head's left side."""
+def _start_meshcat(scenario):
+    """Meshcat, its first view framing the arm, the disks and the head."""
     from pydrake.geometry import StartMeshcat
+
+    from activeeye_drake.viewing import frame_the_scene
     meshcat = StartMeshcat()
-    meshcat.SetCameraPose(camera_in_world=[2.3, -1.6, 1.3], target_in_world=[0.7, 0.0, 0.45])
+    frame_the_scene(meshcat, scenario)
     print(f"Meshcat: {meshcat.web_url()}", flush=True)
     return meshcat
 
@@ -39,7 +41,7 @@ def _view(args: argparse.Namespace) -> int:
     duration = scenario.simulation_duration_s if args.duration is None else args.duration
     if duration < 0:
         raise ScenarioError(f"--duration = {duration} must be >= 0")
-    meshcat = _start_meshcat()
+    meshcat = _start_meshcat(scenario)
     rig = build_rig(scenario, meshcat=meshcat)
     context = rig.diagram.CreateDefaultContext()
     rig.hold_commands(context)
@@ -76,6 +78,7 @@ def _trial(args: argparse.Namespace) -> int:
     import json
 
     from activeeye_drake.trial import build_trial, run_trial
+    from activeeye_drake.video import VIDEO_SUFFIXES
 
     overrides = [args.scenario_text]
     if args.focal is not None:
@@ -84,15 +87,17 @@ def _trial(args: argparse.Namespace) -> int:
     if args.fixate:
         overrides.append("{servo: {fixate: true}}")
     scenario = load_scenario(args.scenario, *overrides)
+    if args.video is not None and args.video.suffix.lower() not in VIDEO_SUFFIXES:
+        raise ScenarioError(f"--video {args.video}: a video is .mp4 or .gif")
     meshcat = None
     if args.meshcat or args.record:
-        meshcat = _start_meshcat()
-    trial = build_trial(scenario, meshcat=meshcat)
+        meshcat = _start_meshcat(scenario)
+    trial = build_trial(scenario, meshcat=meshcat, video=args.video is not None)
     visualizer = trial.rig.meshcat_visualizer
     if args.record:
         visualizer.StartRecording()
     seed = scenario.random_seed if args.seed is None else args.seed
-    record = run_trial(trial, seed, images_dir=args.images)
+    record = run_trial(trial, seed, images_dir=args.images, video_path=args.video)
     if args.record:
         visualizer.StopRecording()
         visualizer.PublishRecording()
@@ -101,6 +106,8 @@ def _trial(args: argparse.Namespace) -> int:
     print(trial_summary(record))
     if args.images:
         print(f"wrote the last frames to {args.images}/")
+    if args.video:
+        print(f"wrote {len(trial.look_recorder.frames)} looks to {args.video}")
     if args.record:
         print(f"wrote {args.record}")
     if args.json:
@@ -191,6 +198,9 @@ def main(argv: list[str] | None = None) -> int:
     trial.add_argument("--json", type=Path, default=None, metavar="FILE",
                        help="write the trial's record as JSON")
     trial.add_argument("--meshcat", action="store_true", help="show the trial in Meshcat")
+    trial.add_argument("--video", type=Path, default=None, metavar="FILE.mp4|FILE.gif",
+                       help="both cameras side by side, one frame per look, with the "
+                            "tracking overlay (MP4 or GIF, 3 frames a second)")
     trial.add_argument("--images", type=Path, default=None, metavar="DIR",
                        help="write both cameras' last frames (and tracking overlays) here")
     trial.add_argument("--record", type=Path, default=None, metavar="FILE.html",

@@ -35,6 +35,7 @@ from activeeye_drake.scenario import Scenario, ScenarioError
 from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, TRACKED_CORNERS, RigModels,
                                    add_rig_models, imperfection_transform, tracked_disk_face)
 from activeeye_drake.systems.camera import ZoomCamera
+from activeeye_drake.systems.frustum_visualizer import FrustumVisualizer
 from activeeye_drake.systems.lens import ZoomLens
 from activeeye_drake.systems.pseudo_image import PseudoImageSystem
 from activeeye_drake.systems.tracker import CornerTracker
@@ -104,6 +105,10 @@ class Rig:
         ``root_context`` may be the rig's own or that of a Diagram around it."""
         return self.diagram.GetOutputPort(f"{name}.frame").Eval(
             self.diagram.GetMyContextFromRoot(root_context))
+
+
+# The left and right cameras' frustums in Meshcat (RGBA).
+FRUSTUM_COLOURS = ((0.1, 0.6, 1.0, 1.0), (1.0, 0.5, 0.1, 1.0))
 
 
 def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
@@ -208,6 +213,18 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
         visualizer = MeshcatVisualizer.AddToBuilder(
             builder, scene_graph, meshcat,
             MeshcatVisualizerParams(role=Role.kIllustration, prefix="illustration"))
+        sensor = scenario.sensor
+        frustums = builder.AddNamedSystem("frustums", FrustumVisualizer(
+            meshcat, {name: (plant.GetBodyByName("tilt_link", models.pan_tilt[name]).index(),
+                             plant.GetFrameByName("camera_optical", models.pan_tilt[name])
+                             .GetFixedPoseInBodyFrame(), colour)
+                      for name, colour in zip(CAMERA_NAMES, FRUSTUM_COLOURS)},
+            (sensor.width_px * sensor.pixel_pitch_mm, sensor.height_px * sensor.pixel_pitch_mm),
+            scenario.lens.initial_focal_length_mm))
+        builder.Connect(plant.get_body_poses_output_port(), frustums.GetInputPort("body_poses"))
+        for name in CAMERA_NAMES:
+            builder.Connect(lenses[name].GetOutputPort("focal_length_mm"),
+                            frustums.GetInputPort(f"{name}.focal_length_mm"))
     diagram = builder.Build()
     diagram.set_name("activeeye_rig")
     return Rig(diagram=diagram, plant=plant, scene_graph=scene_graph, models=models,

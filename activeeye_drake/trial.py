@@ -20,11 +20,13 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from activeeye_drake.diagram import Rig, build_rig
 from activeeye_drake.ground_truth import frame_position_in_world, true_jacobian
 from activeeye_drake.overlay import write_camera_images
+from activeeye_drake.video import write_video
 from activeeye_drake.scenario import MountingImperfections, Scenario
 from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
 from activeeye_drake.servo import DONE, FAILED, Controller, Memory, make_controller, new_memory
 from activeeye_drake.systems.capture_log import CaptureLog
 from activeeye_drake.systems.head_turn import HeadTurn
+from activeeye_drake.systems.look_recorder import LookRecorder
 from activeeye_drake.systems.supervisor import ServoSupervisor
 from activeeye_drake.timing import TimeAccount, trial_breakdown
 
@@ -52,6 +54,8 @@ class Trial:
     controller: Controller
     # The turn behind the method's back (None unless trial.head_turn is set).
     head_turn: HeadTurn | None = None
+    # One video frame per look (None unless built with video=True).
+    look_recorder: LookRecorder | None = None
 
 
 @dc.dataclass(frozen=True)
@@ -65,8 +69,10 @@ class TrialSetup:
     seed: int = 0
 
 
-def build_trial(scenario: Scenario, meshcat: Meshcat | None = None) -> Trial:
-    """The rig with the servo closed around it; build once, randomise per trial."""
+def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
+                video: bool = False) -> Trial:
+    """The rig with the servo closed around it; build once, randomise per
+    trial. With ``video`` a LookRecorder keeps a side-by-side frame per look."""
     builder = DiagramBuilder()
     timing = TimeAccount()
     rig = build_rig(scenario, meshcat=meshcat, timing=timing)
@@ -118,11 +124,25 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None) -> Trial:
     builder.Connect(d.GetOutputPort("pseudo_image"), s.GetInputPort("pseudo_image"))
     builder.Connect(d.GetOutputPort("iiwa.state"), s.GetInputPort("iiwa_state"))
     builder.Connect(d.GetOutputPort("left_camera.frame"), capture_log.GetInputPort("frame"))
+    look_recorder = None
+    if video:
+        # One physics step after the trackers' update (see LookRecorder).
+        look_recorder = builder.AddNamedSystem("look_recorder", LookRecorder(
+            rig.cameras, scenario.sensor.frame_period_s,
+            scenario.perception.tracker_delay_s + scenario.plant_config.time_step))
+        for side in ("left", "right"):
+            builder.Connect(d.GetOutputPort(f"{side}_camera.observation"),
+                            look_recorder.GetInputPort(f"{side}_observation"))
+            builder.Connect(d.GetOutputPort(f"{side}_camera.frame"),
+                            look_recorder.GetInputPort(f"{side}_frame"))
+        builder.Connect(d.GetOutputPort("pseudo_image"), look_recorder.GetInputPort("pseudo_image"))
+        builder.Connect(s.GetOutputPort("memory"), look_recorder.GetInputPort("memory"))
     diagram = builder.Build()
     diagram.set_name("activeeye_trial")
     return Trial(diagram=diagram, rig=rig, supervisor=supervisor, diff_ik=diff_ik,
                  control_plant=control_plant, capture_log=capture_log, scenario=scenario,
-                 timing=timing, controller=controller, head_turn=head_turn)
+                 timing=timing, controller=controller, head_turn=head_turn,
+                 look_recorder=look_recorder)
 
 
 def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:
@@ -250,14 +270,15 @@ def supervisor_memory(trial: Trial, context: Context) -> Memory:
 
 
 def run_trial(trial: Trial, seed: int, on_context=None, during=None,
-              images_dir=None) -> dict:
+              images_dir=None, video_path=None) -> dict:
     """Runs one seeded trial to its end and returns its record (JSON-ready).
 
     ``on_context(trial, context)``, if given, may alter the context after the
     set-up, and ``during(trial, context)`` is called every 0.1 s of simulated
     time, between simulator advances, and may alter the context then (tests
     use them to make failures happen). The supervisor stops the simulator when
-    the trial ends."""
+    the trial ends. ``video_path`` (.mp4 or .gif) needs a trial built with
+    ``video=True``."""
     wall_start = time.perf_counter()
     timing = trial.timing
     timing.reset()
@@ -268,6 +289,8 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     if on_context is not None:
         on_context(trial, context)
     simulator = Simulator(trial.diagram, context)
+    if trial.look_recorder is not None:
+        trial.look_recorder.reset(context)
     setup_s = time.perf_counter() - wall_start
     advance_start = time.perf_counter()
     simulator.Initialize()
@@ -278,10 +301,15 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
         while context.get_time() < end and not supervisor_memory(trial, context).finished:
             simulator.AdvanceTo(min(end, context.get_time() + 0.1))
             during(trial, context)
+    if trial.rig.meshcat_visualizer is not None:
+        # The trial's last instant, so that a replay's timeline reaches its end.
+        trial.diagram.ForcedPublish(context)
     advance_s = time.perf_counter() - advance_start
     memory = supervisor_memory(trial, context)
     if images_dir is not None:
         write_camera_images(trial.rig, context, images_dir)
+    if video_path is not None:
+        write_video(trial.look_recorder.frames, video_path)
     capture_log = trial.capture_log.GetOutputPort("log").Eval(
         trial.capture_log.GetMyContextFromRoot(context))
     record = trial_record(trial, context, seed, setup, memory, dict(capture_log.entries))
