@@ -20,7 +20,8 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_dump_typed
 
-from activeeye_drake.scenario import Scenario, ScenarioError, load_scenario, validate_scenario
+from activeeye_drake.scenario import (Scenario, ScenarioError, SweepConfig, load_scenario,
+                                      set_scenario_number, validate_scenario)
 
 RESULTS_FILE = "trials.jsonl"
 
@@ -36,11 +37,15 @@ class TrialTask:
     # Index into campaign.estimators (-1: servo.estimator), and its label.
     estimator_index: int = -1
     estimator: str = ""
+    # The value of campaign.sweep.parameter this trial runs at (None: no sweep).
+    sweep_value: float | None = None
+    sweep_parameter: str = ""
 
     @property
     def key(self) -> tuple:
         """Every campaign key has this one shape."""
-        return (self.method, self.estimator, self.head, float(self.focal_mm), int(self.seed))
+        return (self.method, self.estimator, self.head, float(self.focal_mm), int(self.seed),
+                None if self.sweep_value is None else float(self.sweep_value))
 
 
 def estimator_label(config) -> str:
@@ -64,8 +69,10 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
             # The baseline estimates no J, and runs with a static head:
             # fixation is one of its conditions.
             variants, heads = [(-1, "")], ["static"]
-        tasks += [TrialTask(head, float(focal), c.first_seed + i, method, index, label)
-                  for index, label in variants for head in heads
+        values = [float(v) for v in c.sweep.values] if c.sweep.parameter else [None]
+        tasks += [TrialTask(head, float(focal), c.first_seed + i, method, index, label, value,
+                            c.sweep.parameter if value is not None else "")
+                  for value in values for index, label in variants for head in heads
                   for focal in c.focal_lengths_mm for i in range(n)]
     return tasks
 
@@ -83,9 +90,12 @@ def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:
         servo.baseline_condition = task.method.split(":")[1]
     elif task.estimator_index >= 0:
         servo.estimator = cell.campaign.estimators[task.estimator_index]
+    if task.sweep_value is not None:
+        set_scenario_number(cell, cell.campaign.sweep.parameter, task.sweep_value)
     # The cell's own one-cell grid.
     cell.campaign.methods, cell.campaign.heads = [task.method], [task.head]
     cell.campaign.focal_lengths_mm, cell.campaign.estimators = [task.focal_mm], []
+    cell.campaign.sweep = SweepConfig()
     validate_scenario(cell)
     return cell
 
@@ -137,7 +147,8 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
     Diagram on first use) and returns its record; never raises."""
     try:
         from activeeye_drake.trial import build_trial, run_trial
-        cell = (scenario_yaml, task.head, task.focal_mm, task.method, task.estimator_index)
+        cell = (scenario_yaml, task.head, task.focal_mm, task.method, task.estimator_index,
+                task.sweep_value)
         if cell not in _TRIALS:
             scenario = load_scenario(scenario_text=scenario_yaml)
             _TRIALS[cell] = build_trial(cell_scenario(scenario, task))
@@ -148,6 +159,7 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
                       converged=False, reason=f"crashed: {type(e).__name__}: {e}",
                       status="crashed", traceback=traceback.format_exc(limit=5))
     record.update(head=task.head, method=task.method, estimator_config=task.estimator,
+                  sweep_parameter=task.sweep_parameter or None, sweep_value=task.sweep_value,
                   campaign_key=list(task.key))
     return record
 
@@ -181,11 +193,13 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
 
 
 def _key(key) -> tuple:
-    if len(key) != 5:
-        raise ScenarioError(f"campaign key {key} is not (method, estimator, head, focal, seed): "
-                            "a results file from an older version; run it into a new --out")
-    method, estimator, head, focal, seed = key
-    return (method, estimator, head, float(focal), int(seed))
+    if len(key) != 6:
+        raise ScenarioError(f"campaign key {key} is not (method, estimator, head, focal, seed, "
+                            "sweep value): a results file from an older version; run it into "
+                            "a new --out")
+    method, estimator, head, focal, seed, value = key
+    return (method, estimator, head, float(focal), int(seed),
+            None if value is None else float(value))
 
 
 def _progress_bar(total: int, already: int, enabled: bool):

@@ -12,6 +12,7 @@ import math
 import typing
 from pathlib import Path
 
+import yaml
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
@@ -375,6 +376,16 @@ class TrialConfig:
 
 
 @dc.dataclass
+class SweepConfig:
+    """One scenario number run at several values: every cell of the grid runs
+    at each value. ``parameter`` is a dotted scenario key, with ``[i]`` for an
+    element of a list, e.g. ``servo.gain`` or ``trial.head_turn.turn_deg[1]``."""
+
+    parameter: str = ""
+    values: list[float] = dc.field(default_factory=list)
+
+
+@dc.dataclass
 class CampaignConfig:
     """The grid of trials a campaign runs (the paper's section 4 by default)."""
 
@@ -389,6 +400,8 @@ class CampaignConfig:
     # Jacobian estimators: every uncalibrated cell runs once with each (empty:
     # servo.estimator only). YAML tags, e.g. [!Broyden {}, !Rls {forgetting: 0.9}].
     estimators: list[JacobianEstimatorConfig] = dc.field(default_factory=list)
+    # A sweep of one scenario number (empty parameter: none).
+    sweep: SweepConfig = dc.field(default_factory=SweepConfig)
     # Final focal lengths, mm.
     focal_lengths_mm: list[float] = dc.field(default_factory=lambda: [25.0, 35.0, 45.0])
     # Trials per cell; trial i of every cell uses seed first_seed + i, so each
@@ -457,7 +470,7 @@ def load_scenario(filename: "str | Path | None" = None, scenario_text: str = "{}
 def _load(source: dict, defaults: Scenario, where: str) -> Scenario:
     try:
         return yaml_load_typed(schema=Scenario, defaults=defaults, **source)
-    except RuntimeError as e:
+    except (RuntimeError, yaml.YAMLError) as e:
         first_line = str(e).strip().splitlines()[0] if str(e).strip() else repr(e)
         raise ScenarioError(f"{where}: {first_line}") from None
 
@@ -469,6 +482,57 @@ def _require(condition: bool, message: str) -> None:
 
 def _finite(value: float) -> bool:
     return isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def _parse_key(key: str) -> list:
+    """``a.b[2].c`` -> ``["a", "b", 2, "c"]``."""
+    parts = []
+    for name in key.split("."):
+        index = None
+        if name.endswith("]") and "[" in name:
+            name, _, rest = name.partition("[")
+            index = rest[:-1]
+            if not index.isdigit():
+                raise ScenarioError(f"campaign.sweep.parameter {key!r}: [{index}] is not an index")
+        if not name.isidentifier():
+            raise ScenarioError(f"campaign.sweep.parameter {key!r}: {name!r} is not a key")
+        parts.append(name)
+        if index is not None:
+            parts.append(int(index))
+    return parts
+
+
+def scenario_number(scenario: "Scenario", key: str) -> float:
+    """The number a dotted key (with ``[i]`` for list elements) names."""
+    value = scenario
+    for part in _parse_key(key):
+        try:
+            value = value[part] if isinstance(part, int) else getattr(value, part)
+        except (AttributeError, IndexError, TypeError):
+            raise ScenarioError(f"campaign.sweep.parameter {key!r}: the scenario has no "
+                                f"{part!r} there") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"campaign.sweep.parameter {key!r} is not a number "
+                            f"(it is {value!r})")
+    return float(value)
+
+
+def set_scenario_number(scenario: "Scenario", key: str, value: float) -> None:
+    """Sets the number a dotted key names (an int key keeps int values)."""
+    scenario_number(scenario, key)  # the key must name a number
+    *path, last = _parse_key(key)
+    holder = scenario
+    for part in path:
+        holder = holder[part] if isinstance(part, int) else getattr(holder, part)
+    current = holder[last] if isinstance(last, int) else getattr(holder, last)
+    if isinstance(current, int):
+        if float(value) != int(value):
+            raise ScenarioError(f"campaign.sweep: {key} is an integer, not {value}")
+        value = int(value)
+    if isinstance(last, int):
+        holder[last] = value
+    else:
+        setattr(holder, last, value)
 
 
 def _validate_estimator(e) -> None:
@@ -614,6 +678,15 @@ def validate_scenario(s: Scenario) -> None:
              "campaign.heads has 'turned' but trial.head_turn.turn_deg is zero")
     for estimator in campaign.estimators:
         _validate_estimator(estimator)
+    sweep = campaign.sweep
+    if sweep.parameter:
+        _require(bool(sweep.values), f"campaign.sweep.parameter = {sweep.parameter!r} "
+                 "has no values")
+        scenario_number(s, sweep.parameter)
+        _require(all(_finite(v) for v in sweep.values),
+                 f"campaign.sweep.values = {sweep.values} must be finite numbers")
+    else:
+        _require(not sweep.values, f"campaign.sweep.values = {sweep.values} needs a parameter")
     _require(turn.camera in ("left_camera", "right_camera"),
              f"trial.head_turn.camera = {turn.camera!r} must be 'left_camera' or 'right_camera'")
     _require(len(turn.turn_deg) == 2 and all(_finite(x) and abs(x) <= 10 for x in turn.turn_deg),

@@ -72,6 +72,13 @@ def write_report(results_dir: Path, out_dir: Path) -> Path:
     import matplotlib
     matplotlib.use("Agg")
     records = load_campaign(results_dir)
+    swept = [r for r in records if r.get("sweep_value") is not None]
+    if swept and len(swept) == len(records):
+        # A sweep only: Figs. 3-6 are of its first value.
+        first = swept[0]["sweep_value"]
+        records = [r for r in records if r["sweep_value"] == first]
+    else:
+        records = [r for r in records if r.get("sweep_value") is None]
     cells = campaign_statistics(records)
     if not cells:
         raise ScenarioError(f"{results_dir}: no trials of the uncalibrated method to report")
@@ -86,9 +93,92 @@ def write_report(results_dir: Path, out_dir: Path) -> Path:
     estimators = estimator_comparison(records)
     if len(estimators) > 1:
         _estimator_figure(estimators, out_dir / "fig_estimators.png")
+    sweeps = sweep_statistics(swept)
+    for (parameter, focal), curves in sweeps.items():
+        _sweep_figure(parameter, focal, curves, out_dir / sweep_figure_name(parameter, focal))
     report = out_dir / "report.md"
-    report.write_text(_markdown(records, cells, comparison, estimators))
+    report.write_text(_markdown(records, cells, comparison, estimators) + _sweep_markdown(sweeps))
     return report
+
+
+def sweep_figure_name(parameter: str, focal_mm: float) -> str:
+    safe = "".join(ch if ch.isalnum() else "_" for ch in parameter).strip("_")
+    return f"fig_sweep_{safe}_{focal_mm:g}mm.png"
+
+
+def sweep_statistics(records: list[dict]) -> dict:
+    """(parameter, focal) -> {(method, head): [(value, CellStatistics), ...]}
+    for the records of a swept campaign (methods as labelled by
+    ``record_method``; the uncalibrated one per estimator if several ran)."""
+    out: dict = {}
+    several = len({record_estimator(r) for r in records
+                   if record_method(r) == "uncalibrated"}) > 1
+    groups: dict = {}
+    for r in records:
+        label = record_method(r)
+        if several and label == "uncalibrated":
+            label = f"uncalibrated {record_estimator(r).split('(')[0]}"
+        key = (r["sweep_parameter"], float(r["focal_mm"]), label, r["head"])
+        groups.setdefault(key, []).append(r)
+    for (parameter, focal, label, head), group in sorted(groups.items()):
+        values = sorted({float(r["sweep_value"]) for r in group})
+        curve = []
+        for value in values:
+            at = [dict(x, method="m") for x in group if float(x["sweep_value"]) == value]
+            curve.append((value, cell_statistics(at, head, focal, one_pixel_error_mm(focal),
+                                                 "m")))
+        out.setdefault((parameter, focal), {})[(label, head)] = curve
+    return out
+
+
+def _sweep_figure(parameter: str, focal: float, curves: dict, path: Path) -> None:
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(3, 3, figsize=(14, 10))
+    bound = one_pixel_error_mm(focal)
+    for (label, head), curve in curves.items():
+        values = [v for v, _ in curve]
+        name = f"{label}, {head} head"
+        for i, axis in enumerate(AXES):
+            axes[0, i].plot(values, [c.rms_mm[i] for _, c in curve], "o-", label=name)
+            worst = [max(abs(c.max_positive_mm[i]), abs(c.max_negative_mm[i])) for _, c in curve]
+            axes[1, i].plot(values, worst, "o-", label=name)
+        axes[2, 0].plot(values, [100 * c.convergence_rate for _, c in curve], "o-", label=name)
+    for row, what in ((0, "RMS error"), (1, "worst |error|")):
+        for i, axis in enumerate(AXES):
+            ax = axes[row, i]
+            ax.axhline(bound[i], color="k", linestyle="--", label="one-pixel error")
+            ax.set_title(f"{what}, {AXIS_NAMES[axis]} (mm)", fontsize=10)
+            ax.set_xlabel(parameter)
+            ax.grid(alpha=0.3)
+    axes[2, 0].set_ylim(0, 105)
+    axes[2, 0].set_title("trials converged (%)", fontsize=10)
+    axes[2, 0].set_xlabel(parameter)
+    axes[2, 0].grid(alpha=0.3)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    axes[2, 1].legend(handles, labels, loc="center", fontsize=9)
+    axes[2, 1].axis("off")
+    axes[2, 2].axis("off")
+    fig.suptitle(f"Sweep of {parameter}, final focal length {focal:g} mm")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _sweep_markdown(sweeps: dict) -> str:
+    if not sweeps:
+        return ""
+    lines = ["", "## Sweeps", ""]
+    for (parameter, focal), curves in sweeps.items():
+        lines += [f"### {parameter}, {focal:g} mm", "",
+                  f"![sweep]({sweep_figure_name(parameter, focal)})", "",
+                  "| method | head | value | converged | RMS X | RMS Y | RMS Z | inside bound "
+                  "X / Y / Z |", "|---|---|---|---|---|---|---|---|"]
+        for (label, head), curve in curves.items():
+            for value, c in curve:
+                lines.append(f"| {label} | {head} | {value:g} | {c.converged}/{c.trials} | "
+                             f"{_rms_and_inside(c)} |")
+        lines.append("")
+    return "\n".join(lines) + "\n"
 
 
 def estimator_comparison(records: list[dict]) -> dict[str, list[CellStatistics]]:

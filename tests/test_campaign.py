@@ -29,7 +29,7 @@ def test_grid_is_the_scenarios():
     assert len(tasks) == 2 * 3 * 4
     assert {t.seed for t in tasks} == {10, 11, 12, 13}
     assert {t.key for t in tasks if t.head == "fixating" and t.focal_mm == 45.0} == {
-        ("uncalibrated", BROYDEN, "fixating", 45.0, s) for s in range(10, 14)}
+        ("uncalibrated", BROYDEN, "fixating", 45.0, s, None) for s in range(10, 14)}
 
 
 def test_every_estimator_and_method_gets_its_cells_with_one_key_shape():
@@ -40,7 +40,7 @@ def test_every_estimator_and_method_gets_its_cells_with_one_key_shape():
     tasks = campaign_tasks(scenario)
     # 2 estimators x 2 heads x 2 seeds, and the baseline's static head x 2 seeds.
     assert len(tasks) == 8 + 2
-    assert {len(t.key) for t in tasks} == {5}
+    assert {len(t.key) for t in tasks} == {6}
     assert len({t.key for t in tasks}) == len(tasks)
     rls = next(t for t in tasks if t.estimator.startswith("Rls"))
     cell = cell_scenario(scenario, rls)
@@ -69,7 +69,7 @@ def test_killed_campaign_resumes_losing_nothing_and_repeating_nothing(tmp_path):
     assert finished.returncode == 0, finished.stderr
     after = results.read_text().splitlines()
     assert after[:len(before)] == before                     # nothing lost or rewritten
-    assert sorted(keys(results)) == [("uncalibrated", BROYDEN, "static", 25.0, s)
+    assert sorted(keys(results)) == [("uncalibrated", BROYDEN, "static", 25.0, s, None)
                                      for s in range(3)]  # nothing twice
     # A third run has nothing left to do.
     again = subprocess.run(command, capture_output=True, text=True, timeout=300)
@@ -102,7 +102,40 @@ def test_a_crashed_trial_is_recorded_and_the_campaign_goes_on(tmp_path):
     assert len(records) == 1
     assert records[0]["status"] == "crashed" and not records[0]["converged"]
     assert "no arm pose" in records[0]["reason"]
-    assert keys(tmp_path / RESULTS_FILE) == [("uncalibrated", BROYDEN, "static", 25.0, 0)]
+    assert keys(tmp_path / RESULTS_FILE) == [("uncalibrated", BROYDEN, "static", 25.0, 0, None)]
+
+
+def test_a_sweep_runs_every_cell_at_each_value_and_each_cell_gets_its_value():
+    scenario = load_scenario(scenario_text=(
+        "{campaign: {methods: [uncalibrated, 'calibrated:as_calibrated'], heads: [static],"
+        " focal_lengths_mm: [25.0], trials_per_cell: 2,"
+        " sweep: {parameter: 'trial.head_turn.turn_deg[1]', values: [0.0, 0.5, 1.0]}}}"))
+    tasks = campaign_tasks(scenario)
+    assert len(tasks) == 3 * (2 + 2)
+    assert {t.sweep_value for t in tasks} == {0.0, 0.5, 1.0}
+    task = next(t for t in tasks if t.sweep_value == 0.5 and t.method != "uncalibrated")
+    cell = cell_scenario(scenario, task)
+    assert cell.trial.head_turn.turn_deg == [0.0, 0.5]
+    assert scenario.trial.head_turn.turn_deg == [0.0, 0.0]       # the campaign's is unchanged
+    gain = load_scenario(scenario_text="{campaign: {sweep: {parameter: servo.gain, "
+                                       "values: [0.5]}}}")
+    assert cell_scenario(gain, campaign_tasks(gain)[0]).servo.gain == 0.5
+
+
+@pytest.mark.parametrize("sweep, named", [
+    ("{parameter: servo.gian, values: [1]}", "no 'gian'"),
+    ("{parameter: servo.controller, values: [1]}", "is not a number"),
+    ("{parameter: servo.gain, values: []}", "has no values"),
+    ("{parameter: servo.gain, values: [2.0]}", "servo.gain = 2.0"),
+    ("{parameter: servo.max_looks, values: [10.5]}", "is an integer"),
+])
+def test_a_bad_sweep_is_named_in_one_line(sweep, named):
+    from activeeye_drake.scenario import ScenarioError
+    with pytest.raises(ScenarioError, match=named) as info:
+        scenario = load_scenario(scenario_text=f"{{campaign: {{sweep: {sweep}}}}}")
+        for task in campaign_tasks(scenario):
+            cell_scenario(scenario, task)
+    assert "\n" not in str(info.value)
 
 
 def synthetic_campaign(path, rng, estimators=(BROYDEN,)):
@@ -119,7 +152,8 @@ def synthetic_campaign(path, rng, estimators=(BROYDEN,)):
                             iterations=9, looks=20 + k, reason="" if seed != 39 else "lost_track",
                             error_mm=error.tolist(), estimator_config=estimator,
                             jacobian_error=0.02 * (k + 1),
-                            campaign_key=["uncalibrated", estimator, head, focal, seed])) + "\n")
+                            campaign_key=["uncalibrated", estimator, head, focal, seed,
+                                          None])) + "\n")
 
 
 def test_report_compares_estimators_on_their_own_records(tmp_path):
@@ -175,3 +209,32 @@ def test_missing_results_and_unknown_keys_are_refused(tmp_path):
                                 capture_output=True, text=True, timeout=120)
         assert result.returncode == 2
         assert named in result.stderr and "Traceback" not in result.stderr
+
+
+def test_report_draws_a_sweep_per_method_against_its_values(tmp_path):
+    """Synthetic records: the error grows with the swept value for one method
+    and not for the other; the report's sweep table must say so, per value."""
+    rng = np.random.default_rng(2)
+    with (tmp_path / RESULTS_FILE).open("w") as f:
+        for method, growth in (("uncalibrated", 0.0), ("calibrated:after_zoom", 1.0)):
+            for value in (0.0, 1.0, 2.0):
+                for seed in range(20):
+                    error = rng.normal(0, 0.05, 3) + [0.0, 0.0, growth * value * 0.3]
+                    f.write(json.dumps(dict(
+                        head="static", focal_mm=45.0, seed=seed, converged=True,
+                        iterations=9, looks=20, method=method, estimator_config=BROYDEN,
+                        sweep_parameter="lens.focal_error", sweep_value=value,
+                        error_mm=error.tolist(), reason="",
+                        campaign_key=[method, BROYDEN, "static", 45.0, seed, value])) + "\n")
+    text = write_report(tmp_path, tmp_path / "report").read_text()
+    figure = tmp_path / "report" / "fig_sweep_lens_focal_error_45mm.png"
+    assert figure.stat().st_size > 10_000 and figure.name in text
+    rows = {(c[0], c[2]): c for c in ([x.strip() for x in line.strip("|").split("|")]
+                                      for line in text.splitlines()
+                                      if line.startswith("| calibrated:after_zoom | static |")
+                                      or line.startswith("| uncalibrated | static |"))
+            if len(c) == 8}
+    # The bound at 45 mm is 0.456 mm in Z: 0.6 mm of growth leaves it.
+    assert float(rows[("calibrated:after_zoom", "2")][6]) > 0.456 > float(
+        rows[("uncalibrated", "2")][6])
+    assert rows[("calibrated:after_zoom", "0")][7].endswith("100 %")

@@ -30,6 +30,7 @@ def test_default_file_equals_built_in_defaults():
      "perception.error_model.target"),
     ("{servo: {settle_position_m: 0}}", "servo.settle_position_m = 0"),
     ("{servo: {no_progress_steps: 0}}", "servo.no_progress_steps = 0"),
+    ("{servo: {gain: [0.5}}", "scenario text"),
     ("{servo: {lost_track_looks: 0}}", "servo.lost_track_looks = 0"),
     ("{servo: {max_looks: -1}}", "servo.max_looks = -1"),
     ("{servo: {converged_m: 0}}", "servo.converged_m = 0"),

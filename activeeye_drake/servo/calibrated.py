@@ -133,7 +133,9 @@ class CalibratedController:
         T = triangulate(P_l, P_r, look.target_uv["left_camera"], look.target_uv["right_camera"])
         F = triangulate(P_l, P_r, look.reference_uv["left_camera"],
                         look.reference_uv["right_camera"])
-        error = (T - F) - np.array([0.0, 0.0, self.c.approach_offset_m])
+        # Approach the point the offset above the target (F = T + offset), as
+        # the uncalibrated controller does, so neither disk hides the other.
+        error = (T - F) + np.array([0.0, 0.0, self.c.approach_offset_m])
         size = float(np.abs(error).max())
         s.errors_m.append(size)
         if stalled(s.errors_m, self.c.no_progress_steps):
