@@ -113,3 +113,44 @@ def test_a_replay_draws_a_scene_in_a_real_browser(tmp_path):
     assert image.std() > 15
     # More than a handful of colours: shaded geometry, not a flat background.
     assert len(np.unique(image.reshape(-1, 3) // 16, axis=0)) > 20
+
+
+class RecordingMeshcat:
+    """Stands in for Meshcat: keeps what a visualiser sends it."""
+
+    def __init__(self):
+        self.calls = []
+
+    def SetLineSegments(self, path, starts, ends, width, rgba):
+        self.calls.append(("lines", path, np.array(starts), np.array(ends)))
+
+    def SetTransform(self, path, X, time_in_recording=None):
+        self.calls.append(("transform", path, X.GetAsMatrix4(), time_in_recording))
+
+    def SetProperty(self, path, name, value, time_in_recording=None):
+        self.calls.append(("property", path, name, list(value), time_in_recording))
+
+
+def test_each_frustum_follows_its_cameras_pose_and_zoom():
+    from pydrake.math import RigidTransform, RollPitchYaw
+    from pydrake.systems.framework import DiagramBuilder
+
+    from activeeye_drake.systems.frustum_visualizer import FrustumVisualizer
+    meshcat = RecordingMeshcat()
+    X_TC = RigidTransform(RollPitchYaw(0.1, -0.2, 0.3), [0.01, 0.02, 0.03])
+    builder = DiagramBuilder()
+    frustums = builder.AddSystem(FrustumVisualizer(
+        meshcat, {"left_camera": (1, X_TC, (0, 0, 1, 1))}, (6.4, 4.8), 25.0))
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    own = frustums.GetMyContextFromRoot(context)
+    X_WT = RigidTransform(RollPitchYaw(0.0, 0.0, 0.5), [2.75, 0.47, 0.75])
+    frustums.GetInputPort("body_poses").FixValue(own, [RigidTransform(), X_WT])
+    frustums.GetInputPort("left_camera.focal_length_mm").FixValue(own, [45.0])
+    context.SetTime(1.5)
+    diagram.ForcedPublish(context)
+    transform = next(c for c in meshcat.calls if c[0] == "transform")
+    np.testing.assert_allclose(transform[2], (X_WT @ X_TC).GetAsMatrix4(), atol=1e-12)
+    assert transform[3] == 1.5                               # into the recording, at t
+    scale = next(c for c in meshcat.calls if c[0] == "property")
+    assert scale[2] == "scale" and scale[3] == pytest.approx([25.0 / 45.0, 25.0 / 45.0, 1.0])
