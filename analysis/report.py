@@ -320,7 +320,7 @@ def findings(cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
     out = []
     lo, hi = focals[0], focals[-1]
     improved = []
-    for head in {c.head for c in cells}:
+    for head in [h for h in HEADS if any(c.head == h for c in cells)]:
         a = next(c for c in cells if c.head == head and c.focal_mm == lo)
         b = next(c for c in cells if c.head == head and c.focal_mm == hi)
         improved += [(head, axis, a.rms_mm[i], b.rms_mm[i]) for i, axis in enumerate(AXES)]
