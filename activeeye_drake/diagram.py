@@ -181,7 +181,8 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
             window_start_fraction=tracker_config.edge_start_fraction,
             window_reach_px=tracker_config.edge_max_length_px,
             window_margin_px=tracker_config.profile_half_width_px + 3.0,
-            background_rgb=tuple(int(round(255 * c)) for c in CLEAR_COLOUR), timing=timing))
+            background_rgb=tuple(int(round(255 * c)) for c in CLEAR_COLOUR), timing=timing,
+            stream=CAMERA_NAMES.index(name)))
         builder.Connect(scene_graph.get_query_output_port(),
                         camera.GetInputPort("geometry_query"))
         builder.Connect(lens.GetOutputPort("focal_length_mm"),

@@ -66,6 +66,19 @@ class SensorConfig:
     # Time between frames, s: the camera renders once per period (and, when
     # its capture_request input is connected, only if a new look was asked for).
     frame_period_s: float = 0.02
+    # What a real camera adds, all off by default (neither method knows of
+    # them): radial lens distortion (normalised coordinates, x_d = x (1 + k1
+    # r^2 + k2 r^4)), applied as a remap of the rendered image and, at the
+    # projected level, to the projected points; a Gaussian point-spread
+    # function of this sigma, px; read noise (standard deviation, grey levels)
+    # and shot noise (its standard deviation at full scale, 255, growing as
+    # the square root of the signal), grey levels. Blur and noise need pixels:
+    # the projected level ignores them. Any of them renders whole frames.
+    distortion_k1: float = 0.0
+    distortion_k2: float = 0.0
+    blur_sigma_px: float = 0.0
+    read_noise_grey: float = 0.0
+    shot_noise_grey: float = 0.0
     # "rendered": cameras render images and the trackers measure them; or
     # "projected": nothing is rendered, each tracker's observation is the true
     # projection of the corners plus perception.error_model (much faster,
@@ -583,6 +596,14 @@ def validate_scenario(s: Scenario) -> None:
         value = getattr(sensor, name)
         _require(isinstance(value, int) and value > 0,
                  f"sensor.{name} = {value} must be a positive integer")
+    for name in ("blur_sigma_px", "read_noise_grey", "shot_noise_grey"):
+        value = getattr(sensor, name)
+        _require(_finite(value) and 0 <= value <= 50,
+                 f"sensor.{name} = {value} must lie in [0, 50]")
+    for name in ("distortion_k1", "distortion_k2"):
+        value = getattr(sensor, name)
+        _require(_finite(value) and abs(value) <= 1,
+                 f"sensor.{name} = {value} must lie in [-1, 1]")
     for name in ("pixel_pitch_mm", "frame_period_s", "near_clip_m", "far_clip_m"):
         value = getattr(sensor, name)
         _require(_finite(value) and value > 0,

@@ -258,8 +258,8 @@ def set_up_context(trial: Trial, context: Context, setup: TrialSetup) -> None:
     rig.lenses["right_camera"].SetFocalScale(
         rig.lenses["right_camera"].GetMyMutableContextFromRoot(context),
         1.0 + setup.imperfections.focal_mismatch)
-    for tracker in rig.trackers.values():
-        tracker.SetSeed(tracker.GetMyMutableContextFromRoot(context), setup.seed)
+    for system in (*rig.trackers.values(), *rig.cameras.values()):
+        system.SetSeed(system.GetMyMutableContextFromRoot(context), setup.seed)
     memory = _initial_memory(trial.controller, rig, trial.control_plant, setup.q0)
     trial.supervisor.set_memory(trial.supervisor.GetMyMutableContextFromRoot(context), memory)
 

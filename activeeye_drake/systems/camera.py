@@ -9,10 +9,12 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import (ClippingRange, ColorRenderCamera, FrameId, QueryObject,
                               RenderCameraCore)
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from activeeye_drake.optics import intrinsics_matrix, principal_point_px
 from activeeye_drake.scenario import SensorConfig
+from activeeye_drake.sensor_effects import (add_sensor_noise, apply_psf, distort_face,
+                                            distortion_maps, remap)
 from activeeye_drake.sensor import (PixelWindow, ProjectedFace, TrackedFace, bounding_window,
                                     edge_windows, integrate_pixels, integrate_window,
                                     project_tracked_face, render_camera_info, render_regions,
@@ -90,9 +92,16 @@ class ZoomCamera(LeafSystem):
                  X_PC: RigidTransform, renderer_name: str, *,
                  tracked: tuple[tuple[FrameId, TrackedFace], ...],
                  window_start_fraction: float, window_reach_px: float, window_margin_px: float,
-                 background_rgb: tuple[int, int, int], timing: TimeAccount | None = None):
+                 background_rgb: tuple[int, int, int], timing: TimeAccount | None = None,
+                 stream: int = 0):
+        """``stream`` tells the cameras' noise draws apart (see SetSeed)."""
         super().__init__()
         self._sensor = sensor
+        self._stream = int(stream)
+        self._distortion_maps: dict = {}
+        self._distorted = bool(sensor.distortion_k1 or sensor.distortion_k2)
+        self._effects = self._distorted or bool(
+            sensor.blur_sigma_px or sensor.read_noise_grey or sensor.shot_noise_grey)
         self._parent = parent_frame_id
         self._renderer = renderer_name
         self._tracked = tuple(tracked)
@@ -109,12 +118,17 @@ class ZoomCamera(LeafSystem):
         self._windows = self.DeclareAbstractInputPort("windows", AbstractValue.Make(()))
         self._request = self.DeclareVectorInputPort("capture_request", 1)
         self._mount = self.DeclareAbstractParameter(AbstractValue.Make(RigidTransform(X_PC)))
+        self._seed = self.DeclareNumericParameter(BasicVector([0.0]))
         empty = CameraFrame(rgb=frozen_array(np.zeros((0, 0, 3), np.uint8)),
                             time_s=float("nan"), principal_point_px=self.principal_point())
         self._frame = self.DeclareAbstractState(AbstractValue.Make(empty))
         self.DeclareStateOutputPort("frame", self._frame)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=sensor.frame_period_s, offset_sec=0.0, update=self._capture)
+
+    def SetSeed(self, context, seed: int) -> None:
+        """The trial's seed: frame n's sensor noise is drawn from (seed, camera, n)."""
+        context.get_mutable_numeric_parameter(self._seed).SetAtIndex(0, float(seed))
 
     def principal_point(self) -> np.ndarray:
         return principal_point_px(self._sensor.width_px, self._sensor.height_px)
@@ -157,13 +171,17 @@ class ZoomCamera(LeafSystem):
                                           query_object.GetPoseInWorld(frame_id).GetAsMatrix4(),
                                           face)
                      for frame_id, face in self._tracked)
+        # The truth is where the lens shows the faces; the ideal image is
+        # rendered, its windows placed, where the pinhole puts them.
+        shown = (tuple(distort_face(face, K, s.distortion_k1, s.distortion_k2) for face in seen)
+                 if self._distorted else seen)
         truth = CameraTruth(K=K, X_WC=X_WC, focal_length_mm=float(self._focal.Eval(context)[0]),
-                            tracked=seen)
+                            tracked=shown)
         if s.fidelity == "projected" and not full_frame:
             return CameraFrame(rgb=frozen_array(np.zeros((0, 0, 3), np.uint8)),
                                time_s=context.get_time(),
                                principal_point_px=self.principal_point(), truth=truth)
-        if full_frame or s.render_region == "full":
+        if full_frame or s.render_region == "full" or self._effects:
             regions = [PixelWindow(0, 0, s.width_px, s.height_px)]
         else:
             regions = render_regions([bounding_window(face.outline_px, 2.0) for face in seen],
@@ -191,10 +209,29 @@ class ZoomCamera(LeafSystem):
             rgb[window.y0:window.y0 + window.height, window.x0:window.x0 + window.width] = \
                 self._render_window(query_object, K, X_PC, window)
             windows.append(window)
+        if self._effects:
+            rgb = self._real_camera(context, rgb, K)
         return CameraFrame(
             rgb=frozen_array(rgb), time_s=context.get_time(),
             principal_point_px=self.principal_point(),
             truth=truth, windows=tuple(windows), regions=tuple(regions))
+
+    def _real_camera(self, context, rgb: np.ndarray, K: np.ndarray) -> np.ndarray:
+        """The lens's distortion and blur, then the sensor's noise."""
+        s = self._sensor
+        with self._timing.part("sensor"):
+            if self._distorted:
+                # The maps depend on K alone (the focal length): kept per K.
+                key = tuple(np.round(K[:2, :3].ravel(), 9))
+                if key not in self._distortion_maps:
+                    self._distortion_maps[key] = distortion_maps(
+                        K, s.distortion_k1, s.distortion_k2, s.width_px, s.height_px)
+                rgb = remap(rgb, *self._distortion_maps[key])
+            rgb = apply_psf(rgb, s.blur_sigma_px)
+            seed = int(context.get_numeric_parameter(self._seed).GetAtIndex(0))
+            n = int(round(context.get_time() / s.frame_period_s))
+            rng = np.random.default_rng([seed, self._stream, n, 1])
+            return add_sensor_noise(rgb, s.read_noise_grey, s.shot_noise_grey, rng)
 
     def _rendered(self, query_object, K_render: np.ndarray, width_px: int, height_px: int,
                   oversampling: int, X_PV: RigidTransform) -> np.ndarray:
