@@ -205,6 +205,12 @@ class PerceptionConfig:
     min_abs_v_px: float = 40.0
     # The tracker's error model, for sensor.fidelity: projected.
     error_model: TrackerErrorModel = dc.field(default_factory=TrackerErrorModel)
+    # Tracker faults, off by default: observations delivered this many frame
+    # periods late; and this fraction of observations with one corner (drawn
+    # at random) displaced by outlier_px in a random direction.
+    latency_frames: int = 0
+    outlier_fraction: float = 0.0
+    outlier_px: float = 5.0
 
 
 # The Jacobian estimators (servo.estimator), chosen in YAML by tag, e.g.
@@ -642,6 +648,17 @@ def validate_scenario(s: Scenario) -> None:
                  and min(*model.sigma_px, model.size_sigma_fraction) >= 0,
                  f"perception.error_model.{disk} = {dc.asdict(model)} needs two biases, two "
                  "non-negative sigmas (px) and a non-negative size_sigma_fraction")
+    _require(isinstance(perception.latency_frames, int) and 0 <= perception.latency_frames <= 20,
+             f"perception.latency_frames = {perception.latency_frames} must be an integer "
+             "in [0, 20]")
+    _require(_finite(perception.outlier_fraction) and 0 <= perception.outlier_fraction <= 1,
+             f"perception.outlier_fraction = {perception.outlier_fraction} must lie in [0, 1]")
+    _require(_finite(perception.outlier_px) and perception.outlier_px >= 0,
+             f"perception.outlier_px = {perception.outlier_px} must be >= 0")
+    late_s = perception.latency_frames * s.sensor.frame_period_s + perception.tracker_delay_s
+    _require(late_s < s.servo.look_timeout_s,
+             f"perception.latency_frames = {perception.latency_frames} delivers a look "
+             f"{late_s:g} s late, past servo.look_timeout_s = {s.servo.look_timeout_s}")
     for name in ("window_half_size_px", "min_area_px", "min_abs_v_px"):
         value = getattr(perception, name)
         _require(_finite(value) and value > 0,

@@ -2,14 +2,30 @@
 
 from __future__ import annotations
 
+import dataclasses as dc
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from activeeye_drake.corner_tracking import TrackerConfig, no_observation, observe_image
+from activeeye_drake.corner_tracking import (CameraObservation, TrackerConfig, no_observation,
+                                             observe_image)
 from activeeye_drake.projected_tracking import project_observation
 from activeeye_drake.scenario import TrackerErrorModel
 from activeeye_drake.timing import TimeAccount
+from activeeye_drake.values import frozen_array
+
+
+def displace_corner(observation: CameraObservation, disk: str, distance_px: float,
+                    angle_rad: float) -> CameraObservation:
+    """The observation with one disk's corner (``target`` or ``reference``)
+    moved ``distance_px`` in direction ``angle_rad``; a missing one stays so."""
+    seen = getattr(observation, disk)
+    if not seen.found:
+        return observation
+    moved = frozen_array(seen.corner_px + distance_px * np.array([np.cos(angle_rad),
+                                                                   np.sin(angle_rad)]))
+    return dc.replace(observation, **{disk: dc.replace(seen, corner_px=moved)})
 
 
 class CornerTracker(LeafSystem):
@@ -26,13 +42,23 @@ class CornerTracker(LeafSystem):
     reads the frame's ground truth (the tracked faces' projections) instead of
     its pixels and draws its errors from the model, seeded per context with
     :meth:`SetSeed` (``stream`` tells the cameras' draws apart).
+
+    Two faults a real tracker has, off by default: ``latency_frames``, the
+    observation of a frame delivered that many frame periods late (the frame
+    stays in the camera until the next look asks for one, so in look and move
+    latency costs time); and ``outliers`` (fraction, px), that share of
+    observations with one corner, drawn at random, displaced by that many px
+    in a random direction.
     """
 
     def __init__(self, config: TrackerConfig, frame_period_s: float, delay_s: float,
                  principal_point_px, timing: TimeAccount | None = None,
                  error_model: TrackerErrorModel | None = None, image_size_px=(640, 480),
-                 stream: int = 0):
+                 stream: int = 0, latency_frames: int = 0,
+                 outliers: tuple[float, float] = (0.0, 0.0)):
         super().__init__()
+        self._latency_s = latency_frames * frame_period_s
+        self._outlier_fraction, self._outlier_px = (float(x) for x in outliers)
         self._config = config
         self._timing = timing if timing is not None else TimeAccount()
         self._error_model = error_model
@@ -69,6 +95,15 @@ class CornerTracker(LeafSystem):
         return project_observation(target, reference, frame.time_s, frame.principal_point_px,
                                    width, height, self._config, self._error_model, rng)
 
+    def _with_outlier(self, context, frame, observation):
+        seed = int(context.get_numeric_parameter(self._seed).GetAtIndex(0))
+        n = int(round(frame.time_s / self._frame_period_s))
+        rng = np.random.default_rng([seed, self._stream, n, 2])
+        if rng.random() >= self._outlier_fraction:
+            return observation
+        return displace_corner(observation, "target" if rng.random() < 0.5 else "reference",
+                               self._outlier_px, rng.uniform(0.0, 2.0 * np.pi))
+
     def _track(self, context, state):
         if context.get_numeric_parameter(self._active).GetAtIndex(0) == 0.0:
             return
@@ -76,9 +111,13 @@ class CornerTracker(LeafSystem):
         previous = context.get_abstract_state(int(self._observation)).get_value()
         if frame.time_s == previous.time_s:
             return  # no new frame since the last look
+        if context.get_time() < frame.time_s + self._latency_s - 1e-9:
+            return  # still in the camera's pipeline
         if not frame.captured:
             observation = no_observation(frame.principal_point_px)
         else:
             with self._timing.part("tracking"):
                 observation = self._observe(context, frame, previous)
+                if self._outlier_fraction > 0:
+                    observation = self._with_outlier(context, frame, observation)
         state.get_mutable_abstract_state(int(self._observation)).set_value(observation)
