@@ -66,9 +66,10 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
             variants = [(i, estimator_label(e)) for i, e in estimators]
             heads = c.heads
         else:
-            # The baseline estimates no J, and runs with a static head:
-            # fixation is one of its conditions.
-            variants, heads = [(-1, "")], ["static"]
+            # The baseline estimates no J, and runs with a still head (static,
+            # or turned behind its back): fixation is one of its conditions.
+            variants = [(-1, "")]
+            heads = [h for h in c.heads if h != "fixating"] or ["static"]
         values = [float(v) for v in c.sweep.values] if c.sweep.parameter else [None]
         tasks += [TrialTask(head, float(focal), c.first_seed + i, method, index, label, value,
                             c.sweep.parameter if value is not None else "")

@@ -202,7 +202,8 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
                          else None),
             image_size_px=(scenario.sensor.width_px, scenario.sensor.height_px),
             stream=CAMERA_NAMES.index(name), latency_frames=perception.latency_frames,
-            outliers=(perception.outlier_fraction, perception.outlier_px)))
+            outliers=(perception.outlier_fraction, perception.outlier_px),
+            size_bias_px=perception.size_bias_px))
         builder.Connect(camera.GetOutputPort("frame"), tracker.GetInputPort("frame"))
         builder.ExportOutput(tracker.GetOutputPort("observation"), f"{name}.observation")
         side = name.split("_")[0]

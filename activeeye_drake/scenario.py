@@ -211,6 +211,10 @@ class PerceptionConfig:
     latency_frames: int = 0
     outlier_fraction: float = 0.0
     outlier_px: float = 5.0
+    # A bias on every apparent size the tracker reports, px (an edge that
+    # blurs outwards, a threshold): sizes s1 and s2 give k = (s2 + b)/(s1 + b),
+    # an error in the zoom factor that neither method knows of.
+    size_bias_px: float = 0.0
 
 
 # The Jacobian estimators (servo.estimator), chosen in YAML by tag, e.g.
@@ -374,13 +378,15 @@ class TrialRandomization:
 class HeadTurnConfig:
     """A turn of one camera's pan-tilt unit during the servo, behind the
     method's back (a bumped head, a unit that slips): once the servo has been
-    ``after_s`` in ``stage``, the unit's command is offset by ``turn_deg``
-    (pan, tilt) for the rest of the trial. Off while ``turn_deg`` is zero;
-    campaign head mode ``turned`` is the static head with this turn."""
+    ``after_s`` in one of ``stages``, the unit's command is offset by
+    ``turn_deg`` (pan, tilt) for the rest of the trial. Off while ``turn_deg``
+    is zero; campaign head mode ``turned`` is the static head with this turn.
+    The uncalibrated method's stages include approach and refine; the
+    calibrated baseline's servo3d."""
 
     camera: str = "right_camera"
     turn_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
-    stage: str = "approach"
+    stages: list[str] = dc.field(default_factory=lambda: ["approach"])
     after_s: float = 0.6
 
 
@@ -653,6 +659,8 @@ def validate_scenario(s: Scenario) -> None:
              "in [0, 20]")
     _require(_finite(perception.outlier_fraction) and 0 <= perception.outlier_fraction <= 1,
              f"perception.outlier_fraction = {perception.outlier_fraction} must lie in [0, 1]")
+    _require(_finite(perception.size_bias_px) and abs(perception.size_bias_px) <= 50,
+             f"perception.size_bias_px = {perception.size_bias_px} must lie in [-50, 50]")
     _require(_finite(perception.outlier_px) and perception.outlier_px >= 0,
              f"perception.outlier_px = {perception.outlier_px} must be >= 0")
     late_s = perception.latency_frames * s.sensor.frame_period_s + perception.tracker_delay_s
@@ -712,8 +720,6 @@ def validate_scenario(s: Scenario) -> None:
         _require(head in HEADS,
                  f"campaign.heads has {head!r}; each must be one of {', '.join(HEADS)}")
     turn = s.trial.head_turn
-    _require("turned" not in campaign.heads or any(turn.turn_deg),
-             "campaign.heads has 'turned' but trial.head_turn.turn_deg is zero")
     for estimator in campaign.estimators:
         _validate_estimator(estimator)
     sweep = campaign.sweep

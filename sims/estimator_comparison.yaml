@@ -12,7 +12,7 @@ trial:
   head_turn:
     camera: right_camera
     turn_deg: [2.0, 0.0]
-    stage: refine
+    stages: [refine]
     after_s: 0.0
 campaign:
   methods: [uncalibrated]

@@ -34,12 +34,15 @@ def test_grid_is_the_scenarios():
 
 def test_every_estimator_and_method_gets_its_cells_with_one_key_shape():
     scenario = load_scenario(scenario_text=(
-        "{campaign: {methods: [uncalibrated, 'calibrated:after_zoom'], heads: [static, turned],"
+        "{campaign: {methods: [uncalibrated, 'calibrated:after_zoom'],"
+        " heads: [static, fixating, turned],"
         " focal_lengths_mm: [45.0], trials_per_cell: 2, estimators: [!Broyden {}, !Rls {}]},"
         " trial: {head_turn: {turn_deg: [1.0, 0.0]}}}"))
     tasks = campaign_tasks(scenario)
-    # 2 estimators x 2 heads x 2 seeds, and the baseline's static head x 2 seeds.
-    assert len(tasks) == 8 + 2
+    # 2 estimators x 3 heads x 2 seeds, and the baseline's still heads (static,
+    # turned: its fixation is a condition) x 2 seeds.
+    assert len(tasks) == 12 + 4
+    assert {t.head for t in tasks if t.method != "uncalibrated"} == {"static", "turned"}
     assert {len(t.key) for t in tasks} == {6}
     assert len({t.key for t in tasks}) == len(tasks)
     rls = next(t for t in tasks if t.estimator.startswith("Rls"))

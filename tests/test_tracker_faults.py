@@ -71,3 +71,20 @@ def test_in_look_and_move_latency_costs_time_not_accuracy():
 def test_bad_faults_are_named(text, named):
     with pytest.raises(ScenarioError, match=named):
         load_scenario(scenario_text=text)
+
+
+def test_a_size_bias_errs_the_measured_zoom_factor_as_the_formula_says():
+    """k = (s2 + b) / (s1 + b) pulls the ratio towards 1: with the target
+    100-200 px across at 25 mm and a 35/25 zoom, b = 20 px takes 0.02-0.1
+    off k."""
+    clean = run_trial(build_trial(load_scenario(None, PROJECTED,
+                                                "{servo: {final_focal_length_mm: 35}}")), 1)
+    biased = run_trial(build_trial(load_scenario(
+        None, PROJECTED, "{servo: {final_focal_length_mm: 35}, perception: {size_bias_px: 20}}")),
+        1)
+    assert biased["converged"], biased["reason"]
+    k_true = biased["k_true"][0]
+    # The target's size before this zoom, from the clean run's measurement.
+    k_clean = clean["k_measured"][0]
+    assert k_clean == pytest.approx(k_true, rel=0.005)
+    assert 0.02 < k_true - biased["k_measured"][0] < 0.1

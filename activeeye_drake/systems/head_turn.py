@@ -13,7 +13,7 @@ class HeadTurn(LeafSystem):
     """Inputs ``pan_tilt_command`` (2, the supervisor's) and ``memory`` (the
     supervisor's Memory, to know when); output ``pan_tilt_command`` (2, what
     the unit is driven to): the command, plus ``config.turn_deg`` once the
-    servo has been ``config.after_s`` in ``config.stage``. Discrete state:
+    servo has been ``config.after_s`` in one of ``config.stages``. Discrete state:
     the time the turn happened (NaN before), checked every ``period_s``."""
 
     def __init__(self, config: HeadTurnConfig, period_s: float):
@@ -38,7 +38,7 @@ class HeadTurn(LeafSystem):
             return
         memory = self._memory.Eval(context)
         t = context.get_time()
-        if memory.stage == self._config.stage and t - memory.stage_started_s >= \
+        if memory.stage in self._config.stages and t - memory.stage_started_s >= \
                 self._config.after_s:
             discrete_state.get_mutable_vector(self._turned_at).SetAtIndex(0, t)
 

@@ -28,6 +28,14 @@ def displace_corner(observation: CameraObservation, disk: str, distance_px: floa
     return dc.replace(observation, **{disk: dc.replace(seen, corner_px=moved)})
 
 
+def biased_sizes(observation: CameraObservation, bias_px: float) -> CameraObservation:
+    """The observation with ``bias_px`` added to each disk's apparent size."""
+    return dc.replace(observation, **{
+        name: dc.replace(disk, size_px=disk.size_px + bias_px)
+        for name, disk in (("target", observation.target), ("reference", observation.reference))
+        if disk.found and np.isfinite(disk.size_px)})
+
+
 class CornerTracker(LeafSystem):
     """Input ``frame`` (CameraFrame). Output ``observation`` (CameraObservation,
     state).
@@ -48,15 +56,17 @@ class CornerTracker(LeafSystem):
     stays in the camera until the next look asks for one, so in look and move
     latency costs time); and ``outliers`` (fraction, px), that share of
     observations with one corner, drawn at random, displaced by that many px
-    in a random direction.
+    in a random direction; and ``size_bias_px``, added to every apparent
+    size it reports (an error in the zoom factor k measured from them).
     """
 
     def __init__(self, config: TrackerConfig, frame_period_s: float, delay_s: float,
                  principal_point_px, timing: TimeAccount | None = None,
                  error_model: TrackerErrorModel | None = None, image_size_px=(640, 480),
                  stream: int = 0, latency_frames: int = 0,
-                 outliers: tuple[float, float] = (0.0, 0.0)):
+                 outliers: tuple[float, float] = (0.0, 0.0), size_bias_px: float = 0.0):
         super().__init__()
+        self._size_bias_px = float(size_bias_px)
         self._latency_s = latency_frames * frame_period_s
         self._outlier_fraction, self._outlier_px = (float(x) for x in outliers)
         self._config = config
@@ -120,4 +130,6 @@ class CornerTracker(LeafSystem):
                 observation = self._observe(context, frame, previous)
                 if self._outlier_fraction > 0:
                     observation = self._with_outlier(context, frame, observation)
+                if self._size_bias_px:
+                    observation = biased_sizes(observation, self._size_bias_px)
         state.get_mutable_abstract_state(int(self._observation)).set_value(observation)

@@ -1,0 +1,12 @@
+# One of the robustness sweeps (issue 11): both methods, the paper's
+# uncalibrated one and the calibrated baseline in its three conditions, on
+# the same seeds at each value. The rig is sims/default.yaml's.
+# The effect: a Gaussian point-spread function, sigma in px; needs pixels: rendered.
+sensor: {fidelity: rendered}
+campaign:
+  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation']
+  heads: [static]
+  focal_lengths_mm: [45.0]
+  trials_per_cell: 20
+  first_seed: 0
+  sweep: {parameter: sensor.blur_sigma_px, values: [0.0, 0.5, 1.0, 2.0, 3.0]}

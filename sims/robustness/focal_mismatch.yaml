@@ -1,0 +1,14 @@
+# One of the robustness sweeps (issue 11): both methods, the paper's
+# uncalibrated one and the calibrated baseline in its three conditions, on
+# the same seeds at each value. The rig is sims/default.yaml's.
+# The effect: the right lens's focal length mismatch (none drawn at random).
+sensor: {fidelity: projected}
+trial: {randomization: {focal_mismatch: 0.0}}
+servo: {zoom_travel_margin: 0.25}
+campaign:
+  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation']
+  heads: [static]
+  focal_lengths_mm: [45.0]
+  trials_per_cell: 20
+  first_seed: 0
+  sweep: {parameter: head.imperfections.focal_mismatch, values: [0.0, 0.02, 0.05, 0.1, 0.2]}

@@ -1,0 +1,15 @@
+# One of the robustness sweeps (issue 11): both methods, the paper's
+# uncalibrated one and the calibrated baseline in its three conditions, on
+# the same seeds at each value. The rig is sims/default.yaml's.
+# The effect: the right camera's pan turned behind the methods' backs, deg:
+# as the uncalibrated method's refine stage starts (just after it learned J
+# near the target), and as the baseline's triangulating servo starts.
+sensor: {fidelity: projected}
+trial: {head_turn: {stages: [refine, servo3d], after_s: 0.0}}
+campaign:
+  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation']
+  heads: [turned]
+  focal_lengths_mm: [45.0]
+  trials_per_cell: 20
+  first_seed: 0
+  sweep: {parameter: 'trial.head_turn.turn_deg[0]', values: [0.0, 0.5, 1.0, 2.0, 4.0]}

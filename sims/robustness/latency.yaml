@@ -1,0 +1,12 @@
+# One of the robustness sweeps (issue 11): both methods, the paper's
+# uncalibrated one and the calibrated baseline in its three conditions, on
+# the same seeds at each value. The rig is sims/default.yaml's.
+# The effect: observation latency, frames.
+sensor: {fidelity: projected}
+campaign:
+  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation']
+  heads: [static]
+  focal_lengths_mm: [45.0]
+  trials_per_cell: 20
+  first_seed: 0
+  sweep: {parameter: perception.latency_frames, values: [0, 1, 2, 5, 10]}
