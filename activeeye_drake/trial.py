@@ -186,11 +186,15 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
             [0.0, side * np.cos(elevation), np.sin(elevation)])
 
     p_start = draw_start()
+    # The head's own imperfections (head.imperfections), plus what this seed
+    # draws within trial.randomization's ranges.
+    base = scenario.head.imperfections
     imperfections = MountingImperfections(
-        cyclotorsion_deg=rng.uniform(-1, 1) * r.cyclotorsion_deg,
-        tilt_difference_deg=rng.uniform(-1, 1) * r.tilt_difference_deg,
-        vertical_offset_mm=rng.uniform(-1, 1) * r.vertical_offset_mm,
-        focal_mismatch=rng.uniform(-1, 1) * r.focal_mismatch)
+        cyclotorsion_deg=base.cyclotorsion_deg + rng.uniform(-1, 1) * r.cyclotorsion_deg,
+        tilt_difference_deg=base.tilt_difference_deg
+        + rng.uniform(-1, 1) * r.tilt_difference_deg,
+        vertical_offset_mm=base.vertical_offset_mm + rng.uniform(-1, 1) * r.vertical_offset_mm,
+        focal_mismatch=base.focal_mismatch + rng.uniform(-1, 1) * r.focal_mismatch)
     # A start the arm cannot reach (joints kept clear of their limits) is
     # drawn again from the same generator; none in START_DRAWS is an error.
     for _ in range(START_DRAWS):

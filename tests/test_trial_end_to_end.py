@@ -105,3 +105,14 @@ def test_the_scenarios_random_seed_is_the_trials_default_seed(tmp_path):
         capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     assert json.loads(out.read_text())["seed"] == 5
+
+
+def test_the_heads_own_imperfections_add_to_what_a_seed_draws():
+    from activeeye_drake.trial import draw_setup
+    plain = draw_setup(build_trial(load_scenario()), 3).imperfections
+    skewed = draw_setup(build_trial(load_scenario(scenario_text=(
+        "{head: {imperfections: {focal_mismatch: 0.05, cyclotorsion_deg: 0.5}}}"))),
+        3).imperfections
+    assert skewed.focal_mismatch == pytest.approx(plain.focal_mismatch + 0.05)
+    assert skewed.cyclotorsion_deg == pytest.approx(plain.cyclotorsion_deg + 0.5)
+    assert skewed.vertical_offset_mm == plain.vertical_offset_mm
