@@ -527,29 +527,35 @@ def _parse_key(key: str) -> list:
     return parts
 
 
-def scenario_number(scenario: "Scenario", key: str) -> float:
-    """The number a dotted key (with ``[i]`` for list elements) names."""
-    value = scenario
-    for part in _parse_key(key):
+def _get(holder, part):
+    return holder[part] if isinstance(part, int) else getattr(holder, part)
+
+
+def _number_slot(scenario: "Scenario", key: str) -> tuple:
+    """(holder, last part, current value) of the number a dotted key names."""
+    parts = _parse_key(key)
+    holder, value = None, scenario
+    for part in parts:
         try:
-            value = value[part] if isinstance(part, int) else getattr(value, part)
+            holder, value = value, _get(value, part)
         except (AttributeError, IndexError, TypeError):
             raise ScenarioError(f"campaign.sweep.parameter {key!r}: the scenario has no "
                                 f"{part!r} there") from None
+    last = parts[-1]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"campaign.sweep.parameter {key!r} is not a number "
                             f"(it is {value!r})")
-    return float(value)
+    return holder, last, value
+
+
+def scenario_number(scenario: "Scenario", key: str) -> float:
+    """The number a dotted key (with ``[i]`` for list elements) names."""
+    return float(_number_slot(scenario, key)[2])
 
 
 def set_scenario_number(scenario: "Scenario", key: str, value: float) -> None:
     """Sets the number a dotted key names (an int key keeps int values)."""
-    scenario_number(scenario, key)  # the key must name a number
-    *path, last = _parse_key(key)
-    holder = scenario
-    for part in path:
-        holder = holder[part] if isinstance(part, int) else getattr(holder, part)
-    current = holder[last] if isinstance(last, int) else getattr(holder, last)
+    holder, last, current = _number_slot(scenario, key)
     if isinstance(current, int):
         if float(value) != int(value):
             raise ScenarioError(f"campaign.sweep: {key} is an integer, not {value}")

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from activeeye_drake.analysis.statistics import (AXES, CellStatistics, cell_statistics,
-                                                 record_estimator, record_method)
+                                                 group_statistics, record_estimator,
+                                                 record_method)
 from activeeye_drake.campaign import RESULTS_FILE, read_results
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import HEADS, ScenarioError
@@ -124,9 +125,8 @@ def sweep_statistics(records: list[dict]) -> dict:
         values = sorted({float(r["sweep_value"]) for r in group})
         curve = []
         for value in values:
-            at = [dict(x, method="m") for x in group if float(x["sweep_value"]) == value]
-            curve.append((value, cell_statistics(at, head, focal, one_pixel_error_mm(focal),
-                                                 "m")))
+            at = [x for x in group if float(x["sweep_value"]) == value]
+            curve.append((value, group_statistics(at, head, focal, one_pixel_error_mm(focal))))
         out.setdefault((parameter, focal), {})[(label, head)] = curve
     return out
 

@@ -66,8 +66,15 @@ def record_method(record: dict) -> str:
 
 def cell_statistics(records: list[dict], head: str, focal_mm: float,
                     bound_mm: np.ndarray, method: str = "uncalibrated") -> CellStatistics:
+    """The statistics of one (method, head, focal length) cell of ``records``."""
     cell = [r for r in records if r.get("head") == head and record_method(r) == method
             and abs(float(r.get("focal_mm", -1)) - focal_mm) < 1e-9]
+    return group_statistics(cell, head, focal_mm, bound_mm)
+
+
+def group_statistics(cell: list[dict], head: str, focal_mm: float,
+                     bound_mm: np.ndarray) -> CellStatistics:
+    """The statistics of records already grouped into one cell."""
     ok = [r for r in cell if r.get("converged")]
     errors = np.array([r["error_mm"] for r in ok], float).reshape(-1, 3)
     inside = (np.mean(np.abs(errors) <= bound_mm, axis=0) if len(errors)
