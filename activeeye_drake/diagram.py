@@ -14,6 +14,7 @@ port                               size    meaning
 ``<name>.frame``                   out     CameraFrame (abstract): the image
 ``<name>.observation``             out     CameraObservation: tracked corners
 ``pseudo_image``                   out     PseudoImage: [u_t-u_f, v_t-v_f, rsd]
+``contact``                        out     str: what touches the disks ('' if none)
 =================================  ======  ==================================
 """
 
@@ -32,9 +33,13 @@ from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
 from activeeye_drake.corner_tracking import tracker_config_for
 from activeeye_drake.scenario import Scenario, ScenarioError
-from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, TRACKED_CORNERS, RigModels,
-                                   add_rig_models, imperfection_transform, tracked_disk_face)
+from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, TASK_BODIES, TRACKED_CORNERS,
+                                   RigModels, add_disk_collision_geometry, add_rig_models,
+                                   collision_labels,
+                                   filter_stand_from_floor, imperfection_transform,
+                                   tracked_disk_face)
 from activeeye_drake.systems.camera import ZoomCamera
+from activeeye_drake.systems.contact_monitor import TaskContactMonitor
 from activeeye_drake.systems.frustum_visualizer import FrustumVisualizer
 from activeeye_drake.systems.lens import ZoomLens
 from activeeye_drake.systems.pseudo_image import PseudoImageSystem
@@ -123,9 +128,16 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
     scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams(
         default_clear_color=list(CLEAR_COLOUR), lights=list(LIGHTS))))
     models = add_rig_models(plant, scenario)
+    add_disk_collision_geometry(plant, scene_graph, physical=scenario.collision_geometry)
     plant.Finalize()
     _check_joint_limits(plant, models, scenario)
+    filter_stand_from_floor(plant, scene_graph, models)
     time_step = scenario.plant_config.time_step
+
+    contact = builder.AddNamedSystem("contact_monitor", TaskContactMonitor(
+        collision_labels(plant, scene_graph), TASK_BODIES))
+    builder.Connect(scene_graph.get_query_output_port(), contact.GetInputPort("geometry_query"))
+    builder.ExportOutput(contact.GetOutputPort("contact"), "contact")
 
     # Exact gravity compensation of every body (the IIWA's own controller does
     # this); the plant's PD servos then hold the commanded positions.

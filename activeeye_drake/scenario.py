@@ -323,6 +323,10 @@ class ServoConfig:
     # plus zoom_settle_s, s. Must cover the right lens's focal mismatch.
     zoom_travel_margin: float = 0.1
     zoom_settle_s: float = 0.05
+    # The first look after a zoom measures k from the target's apparent size
+    # in each image; a k this far (as a fraction) from the commanded ratio
+    # fails the trial as lens_short_of_command (a lens that did not get there).
+    zoom_check_tolerance: float = 0.15
     # The arm has settled when every joint turns slower than this, rad/s,
     # and at least this long after a command, s.
     settle_speed_rad_s: float = 0.003
@@ -452,11 +456,14 @@ class Scenario:
     plant_config: MultibodyPlantConfig = dc.field(
         default_factory=lambda: MultibodyPlantConfig(
             time_step=0.005, discrete_contact_approximation="sap"))
-    # Give the arm and the room their collision geometry. No trial touches
-    # anything, and with it every physics step runs contact queries and moves
-    # every geometry in the renderers: 0.083-0.180 s of wall time per
-    # simulated second against 0.034-0.046 s without (three runs of
-    # analysis/benchmarks/trial_timing.py).
+    # Give the plant collision geometry: the arm's, the room's and the
+    # disks' (so contact between them exerts forces). With it every physics
+    # step runs contact queries and moves every geometry in the renderers:
+    # 0.083-0.180 s of wall time per simulated second against 0.034-0.046 s
+    # without (three runs of analysis/benchmarks/trial_timing.py). Without
+    # it the disks' collision geometry belongs to SceneGraph alone: contact
+    # between them is detected once per supervisor tick, and ends the trial
+    # as `contact`, with no force.
     collision_geometry: bool = False
     iiwa: IiwaConfig = dc.field(default_factory=IiwaConfig)
     head: HeadConfig = dc.field(default_factory=HeadConfig)
@@ -687,7 +694,7 @@ def validate_scenario(s: Scenario) -> None:
                  "settle_speed_rad_s", "settle_position_m", "settle_wait_s", "min_settle_s",
                  "reach_tolerance_m", "search_tolerance_px", "fixation_tolerance_px",
                  "tick_s", "look_timeout_s", "stage_timeout_s", "gaze_probe_rad",
-                 "joint_margin_deg", "joint_limit_check_deg"):
+                 "joint_margin_deg", "joint_limit_check_deg", "zoom_check_tolerance"):
         value = getattr(servo, name)
         _require(_finite(value) and value > 0,
                  f"servo.{name} = {value} must be a positive number")

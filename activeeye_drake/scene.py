@@ -7,10 +7,12 @@ import dataclasses as dc
 import re
 
 import numpy as np
+from pydrake.geometry import (CollisionFilterDeclaration, GeometryInstance, GeometrySet,
+                              ProximityProperties, Role, SceneGraph)
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
+from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
+from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, PdControllerGains
 
 from activeeye_drake.optics import pan_tilt_towards
 from activeeye_drake.resources import model_path
@@ -86,8 +88,11 @@ def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
     plant.WeldFrames(plant.GetFrameByName("iiwa_link_ee", iiwa),
                      plant.GetFrameByName("holder_mount", reference))
     target = parser.AddModels(str(model_path("target_disk.sdf")))[0]
-    # The target stands still on its stand: a free body with gravity off and no
-    # collision geometry, so its pose is context state that a trial can re-draw.
+    # The target stands still on its stand: a free body with gravity off, so
+    # its pose is context state that a trial can re-draw. Both disks get
+    # collision geometry (add_disk_collision_geometry), so contact between
+    # them is found; the target's post never touches the floor
+    # (filter_stand_from_floor).
     plant.gravity_field().set_enabled(target, False)
     plant.SetDefaultFloatingBaseBodyPose(
         plant.GetBodyByName("target_disk", target),
@@ -120,6 +125,74 @@ def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
                    scenario.iiwa.kd_Nms_per_rad[i])
     return RigModels(iiwa=iiwa, reference_disk=reference, target_disk=target,
                      head_mount=mount, lab=lab, pan_tilt=pan_tilt)
+
+
+# The bodies whose contact with anything ends a trial (TaskContactMonitor).
+TASK_BODIES = frozenset({"reference_disk", "target_disk"})
+
+
+def add_disk_collision_geometry(plant: MultibodyPlant, scene_graph: SceneGraph,
+                                physical: bool) -> None:
+    """Gives each of the task's bodies a collision twin of every visual it
+    has (the face's boxes, the rounded corners, the post, the holder). Call
+    after every model is parsed and before Finalize(): the twins' geometry
+    ids then come after every visual's, so the renderer draws the scene
+    exactly as it did before they existed (it orders its actors by id).
+
+    With ``physical`` the plant owns them (contact forces act; the plant
+    then computes contact every step). Otherwise they are registered with
+    SceneGraph alone, on the bodies' frames: the plant, which then has no
+    collision geometry at all, skips contact (half the cost of its step, in
+    the default rig), and contact is only detected (TaskContactMonitor, at
+    the supervisor's tick), which ends the trial.
+    """
+    inspector = scene_graph.model_inspector()
+    for name in sorted(TASK_BODIES):
+        body = plant.GetBodyByName(name)
+        frame_id = plant.GetBodyFrameIdOrThrow(body.index())
+        for geometry in inspector.GetGeometries(frame_id, Role.kIllustration):
+            X_BG, shape = inspector.GetPoseInFrame(geometry), inspector.GetShape(geometry)
+            twin_name = inspector.GetName(geometry).split("::")[-1] + "_collision"
+            if physical:
+                plant.RegisterCollisionGeometry(body, X_BG, shape, twin_name,
+                                                CoulombFriction(0.5, 0.5))
+            else:
+                twin = GeometryInstance(X_BG, shape, twin_name)
+                twin.set_proximity_properties(ProximityProperties())
+                scene_graph.RegisterGeometry(plant.get_source_id(), frame_id, twin)
+
+
+def filter_stand_from_floor(plant: MultibodyPlant, scene_graph: SceneGraph,
+                            models: RigModels) -> None:
+    """The target's post stands on the floor, by construction: no contact
+    between the two (call after Finalize())."""
+    inspector = scene_graph.model_inspector()
+    target = GeometrySet(_proximity_geometries(plant, inspector, [plant.GetBodyByName("target_disk")]))
+    room = GeometrySet(_proximity_geometries(
+        plant, inspector, [plant.get_body(b) for b in plant.GetBodyIndices(models.lab)]))
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeBetween(target, room))
+
+
+def collision_labels(plant: MultibodyPlant, scene_graph: SceneGraph) -> dict:
+    """Each collision geometry's name for contact reports: its body's name,
+    with ``: post`` for the target's stand post."""
+    inspector = scene_graph.model_inspector()
+    labels = {}
+    for index in range(plant.num_bodies()):
+        body = plant.get_body(BodyIndex(index))
+        for geometry in _proximity_geometries(plant, inspector, [body]):
+            part = ": post" if "post" in inspector.GetName(geometry) else ""
+            labels[geometry] = body.name() + part
+    return labels
+
+
+def _proximity_geometries(plant: MultibodyPlant, inspector, bodies) -> list:
+    """The bodies' geometries with the proximity role: the plant's collision
+    geometry and any twin registered with SceneGraph alone."""
+    return [g for body in bodies
+            for g in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(body.index()),
+                                             Role.kProximity)]
 
 
 # The disks and the corner of each that the trackers measure.

@@ -123,6 +123,7 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
     builder.Connect(s.GetOutputPort("capture_request"), d.GetInputPort("cameras.capture_request"))
     builder.Connect(d.GetOutputPort("pseudo_image"), s.GetInputPort("pseudo_image"))
     builder.Connect(d.GetOutputPort("iiwa.state"), s.GetInputPort("iiwa_state"))
+    builder.Connect(d.GetOutputPort("contact"), s.GetInputPort("contact"))
     builder.Connect(d.GetOutputPort("left_camera.frame"), capture_log.GetInputPort("frame"))
     look_recorder = None
     if video:

@@ -11,8 +11,9 @@ from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo.calibrated import CalibratedController
 from activeeye_drake.servo.estimators import ESTIMATOR_NAMES, make_estimator
 from activeeye_drake.servo.executor import LookAndMoveExecutor, Memory, new_memory
-from activeeye_drake.servo.protocol import (CAMERAS, DONE, FAILED, ILL_CONDITIONED, JOINT_LIMIT,
-                                            LOST_TRACK, NO_PROGRESS, OUT_OF_REACH, OUT_OF_VIEW,
+from activeeye_drake.servo.protocol import (CAMERAS, CONTACT, DONE, FAILED, ILL_CONDITIONED,
+                                            JOINT_LIMIT, LENS_SHORT, LOST_TRACK, NO_FRAMES,
+                                            NO_PROGRESS, NON_FINITE, OUT_OF_REACH, OUT_OF_VIEW,
                                             TIMEOUT, Controller, Look)
 from activeeye_drake.servo.uncalibrated import UncalibratedController
 
@@ -24,7 +25,8 @@ def make_controller(config: ServoConfig, initial_focal_mm: float) -> Controller:
     return UncalibratedController(config, make_estimator(config.estimator), initial_focal_mm)
 
 
-__all__ = ["CAMERAS", "DONE", "ESTIMATOR_NAMES", "FAILED", "ILL_CONDITIONED", "JOINT_LIMIT",
-           "LOST_TRACK", "NO_PROGRESS", "OUT_OF_REACH", "OUT_OF_VIEW", "TIMEOUT",
+__all__ = ["CAMERAS", "CONTACT", "DONE", "ESTIMATOR_NAMES", "FAILED", "ILL_CONDITIONED",
+           "JOINT_LIMIT", "LENS_SHORT", "LOST_TRACK", "NO_FRAMES", "NO_PROGRESS", "NON_FINITE",
+           "OUT_OF_REACH", "OUT_OF_VIEW", "TIMEOUT",
            "CalibratedController", "Controller", "Look", "LookAndMoveExecutor", "Memory",
            "UncalibratedController", "make_controller", "make_estimator", "new_memory"]

@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from activeeye_drake.scenario import ServoConfig
-from activeeye_drake.servo.protocol import (DONE, FAILED, JOINT_LIMIT, LOST_TRACK, OUT_OF_REACH,
+from activeeye_drake.servo.protocol import (CONTACT, DONE, FAILED, JOINT_LIMIT, LENS_SHORT,
+                                            LOST_TRACK, NO_FRAMES, NON_FINITE, OUT_OF_REACH,
                                             TIMEOUT, Action, Controller, Done, Fail, Look,
                                             LookAgain, MoveArm, Situation, TurnHead, Zoom)
 from activeeye_drake.servo_math import zoom_factor
@@ -76,10 +77,14 @@ class LookAndMoveExecutor:
         self.controller = controller
 
     def tick(self, m: Memory, t: float, look: Look | None, q: np.ndarray, v: np.ndarray,
-             q_limits: tuple[np.ndarray, np.ndarray], p_WE_measured: np.ndarray) -> None:
-        """``q_limits`` are the limits differential IK keeps the joints inside."""
+             q_limits: tuple[np.ndarray, np.ndarray], p_WE_measured: np.ndarray,
+             contact: str = "") -> None:
+        """``q_limits`` are the limits differential IK keeps the joints inside;
+        ``contact`` names bodies of the task found touching ('' when none)."""
         if m.finished:
             return
+        if contact:
+            return self._fail(m, t, f"{CONTACT} ({contact})")
         if t - m.stage_started_s > self.c.stage_timeout_s:
             return self._fail(m, t, f"{TIMEOUT} in stage {m.stage}")
         if m.pending == "move":
@@ -95,27 +100,44 @@ class LookAndMoveExecutor:
         if m.pending == "look":
             if look is None or not look.time_s >= m.pending_since_s:
                 if t - m.pending_since_s > self.c.look_timeout_s:
-                    return self._fail(m, t, f"{LOST_TRACK}: no new observation")
+                    return self._fail(m, t, self._why_no_look(m, look))
                 return
             m.pending = ""
             m.looks += 1
             if m.looks > self.c.max_looks:
                 return self._fail(m, t, f"{TIMEOUT}: more than {self.c.max_looks} looks")
-            self._log_zoom_end(m, look)
+            corrupted = look.non_finite()
+            if corrupted:
+                return self._apply(m, t, look, LookAgain(m.stage, unusable=corrupted),
+                                   lost_track=NON_FINITE)
+            short = self._log_zoom_end(m, look)
+            if short:
+                return self._fail(m, t, f"{LENS_SHORT} ({short})")
             situation = Situation(time_s=t, flange_command_m=m.p_WE_command,
                                   focal_command_mm=m.focal_command_mm,
                                   initial_focal_mm=m.initial_focal_mm)
             self._apply(m, t, look, self.controller.act(m.controller, look, situation))
 
     # ---- actions --------------------------------------------------------
-    def _apply(self, m: Memory, t: float, look: Look, action: Action) -> None:
+    def _why_no_look(self, m: Memory, look: Look | None) -> str:
+        """The look timed out: which camera gave nothing new, and whether it
+        ever delivered a frame."""
+        times = look.camera_time_s if look is not None else {}
+        never = [c for c, time_s in times.items() if np.isnan(time_s)]
+        if never:
+            return f"{NO_FRAMES} ({', '.join(never)})"
+        stale = [c for c, time_s in times.items() if not time_s >= m.pending_since_s]
+        return f"{LOST_TRACK}: no new observation" + (f" ({', '.join(stale)})" if stale else "")
+
+    def _apply(self, m: Memory, t: float, look: Look, action: Action,
+               lost_track: str = LOST_TRACK) -> None:
         if isinstance(action, Fail):
             return self._fail(m, t, action.reason)
         self._set_stage(m, t, action.stage)
         if isinstance(action, LookAgain) and action.unusable:
             m.unusable_looks += 1
             if m.unusable_looks >= self.c.lost_track_looks:
-                return self._fail(m, t, f"{LOST_TRACK} ({action.unusable})")
+                return self._fail(m, t, f"{lost_track} ({action.unusable})")
         else:
             m.unusable_looks = 0
         if isinstance(action, Done):
@@ -131,7 +153,8 @@ class LookAndMoveExecutor:
             m.pending, m.pending_since_s = "move", t
         elif isinstance(action, Zoom):
             m.zooms.append(dict(from_mm=m.focal_command_mm, to_mm=action.to_mm,
-                                size_before_px=look.target_size_px, start_s=look.time_s))
+                                size_before_px=look.target_size_px, start_s=look.time_s,
+                                sizes_before_px=dict(look.target_sizes_px)))
             m.zoom_ready_s = t + self.zoom_time_s(m.focal_command_mm, action.to_mm)
             m.focal_command_mm = action.to_mm
             m.pending, m.pending_since_s = "move", t
@@ -146,14 +169,28 @@ class LookAndMoveExecutor:
         travel = abs(to_mm - from_mm) / self.zoom_rate
         return travel * (1.0 + self.c.zoom_travel_margin) + self.c.zoom_settle_s
 
-    def _log_zoom_end(self, m: Memory, look: Look) -> None:
+    def _log_zoom_end(self, m: Memory, look: Look) -> str:
         """The first look after a zoom that measured the target's size gives
-        its k (the record compares it with the truth)."""
-        if m.zooms and "end_s" not in m.zooms[-1] and np.isfinite(look.target_size_px):
-            zoom = m.zooms[-1]
-            if np.isfinite(zoom["size_before_px"]) and zoom["size_before_px"] > 0:
-                zoom.update(k_measured=zoom_factor(zoom["size_before_px"], look.target_size_px),
-                            size_after_px=look.target_size_px, end_s=look.time_s)
+        its k (the record compares it with the truth). Returns what is wrong
+        when a camera's k is more than ``zoom_check_tolerance`` from the
+        commanded ratio: a lens that did not get to its command ('' else)."""
+        if not m.zooms or "end_s" in m.zooms[-1] or not np.isfinite(look.target_size_px):
+            return ""
+        zoom = m.zooms[-1]
+        if not (np.isfinite(zoom["size_before_px"]) and zoom["size_before_px"] > 0):
+            return ""
+        zoom.update(k_measured=zoom_factor(zoom["size_before_px"], look.target_size_px),
+                    size_after_px=look.target_size_px, end_s=look.time_s)
+        k_commanded = zoom["to_mm"] / zoom["from_mm"]
+        for camera, before in zoom.get("sizes_before_px", {}).items():
+            after = look.target_sizes_px.get(camera, float("nan"))
+            if not (np.isfinite(before) and before > 0 and np.isfinite(after)):
+                continue
+            k = zoom_factor(before, after)
+            if abs(k / k_commanded - 1.0) > self.c.zoom_check_tolerance:
+                return (f"{camera}: k measured {k:.3f}, commanded {k_commanded:.3f} "
+                        f"({zoom['from_mm']:.1f} -> {zoom['to_mm']:.1f} mm)")
+        return ""
 
     def _set_stage(self, m: Memory, t: float, stage: str) -> None:
         if stage != m.stage:

@@ -28,6 +28,10 @@ JOINT_LIMIT = "joint_limit"
 OUT_OF_REACH = "target_out_of_reach"
 OUT_OF_VIEW = "target_out_of_view"
 TIMEOUT = "timeout"
+NO_FRAMES = "no_frames"
+NON_FINITE = "non_finite_observation"
+LENS_SHORT = "lens_short_of_command"
+CONTACT = "contact"
 
 
 @dc.dataclass(frozen=True)
@@ -45,6 +49,23 @@ class Look(SharedOnCopy):
     target_size_px: float
     # Per camera: the reference corner (centred px) or None.
     reference_uv: dict = dc.field(default_factory=dict)
+    # Per camera: the time of its observation (NaN: it never delivered one)
+    # and the target's apparent size, px (NaN if not measured).
+    camera_time_s: dict = dc.field(default_factory=dict)
+    target_sizes_px: dict = dc.field(default_factory=dict)
+
+    def non_finite(self) -> str:
+        """What in the look is NaN or infinite ('' when nothing is): a
+        tracker's corrupted output must never reach a controller."""
+        for name, corners in (("target", self.target_uv), ("reference", self.reference_uv)):
+            for camera, uv in corners.items():
+                if uv is not None and not np.all(np.isfinite(uv)):
+                    return f"{camera} {name} corner {np.asarray(uv).tolist()}"
+        if self.u is not None and not np.all(np.isfinite(self.u)):
+            return f"u {np.asarray(self.u).tolist()}"
+        if np.isinf(self.target_size_px):
+            return f"target size {self.target_size_px}"
+        return ""
 
 
 @dc.dataclass(frozen=True)

@@ -119,6 +119,7 @@ class ZoomCamera(LeafSystem):
         self._request = self.DeclareVectorInputPort("capture_request", 1)
         self._mount = self.DeclareAbstractParameter(AbstractValue.Make(RigidTransform(X_PC)))
         self._seed = self.DeclareNumericParameter(BasicVector([0.0]))
+        self._connected = self.DeclareNumericParameter(BasicVector([1.0]))
         empty = CameraFrame(rgb=frozen_array(np.zeros((0, 0, 3), np.uint8)),
                             time_s=float("nan"), principal_point_px=self.principal_point())
         self._frame = self.DeclareAbstractState(AbstractValue.Make(empty))
@@ -129,6 +130,11 @@ class ZoomCamera(LeafSystem):
     def SetSeed(self, context, seed: int) -> None:
         """The trial's seed: frame n's sensor noise is drawn from (seed, camera, n)."""
         context.get_mutable_numeric_parameter(self._seed).SetAtIndex(0, float(seed))
+
+    def Disconnect(self, context) -> None:
+        """From now on (in this context) the camera delivers no frames, as an
+        unplugged or failed camera would: its last frame, if any, stays."""
+        context.get_mutable_numeric_parameter(self._connected).SetAtIndex(0, 0.0)
 
     def principal_point(self) -> np.ndarray:
         return principal_point_px(self._sensor.width_px, self._sensor.height_px)
@@ -146,6 +152,8 @@ class ZoomCamera(LeafSystem):
                                  s.width_px, s.height_px)
 
     def _capture(self, context, state):
+        if context.get_numeric_parameter(self._connected).GetAtIndex(0) == 0.0:
+            return
         request = float("nan")
         if self._request.HasValue(context):
             request = float(self._request.Eval(context)[0])

@@ -14,6 +14,8 @@ class ZoomLens(LeafSystem):
 
     ``focal_scale`` models a lens that is not the nominal one: at command f it
     settles at ``focal_scale * f`` (the focal mismatch between two lenses).
+    :meth:`Jam` makes a lens whose travel ends early (a worn or jammed zoom
+    motor): it never goes past a focal length, whatever its command.
     """
 
     def __init__(self, config: LensConfig, focal_scale: float = 1.0):
@@ -21,6 +23,7 @@ class ZoomLens(LeafSystem):
         self._config = config
         self._command = self.DeclareVectorInputPort("focal_length_command_mm", 1)
         self._scale = self.DeclareNumericParameter(BasicVector([float(focal_scale)]))
+        self._travel_end = self.DeclareNumericParameter(BasicVector([float("inf")]))
         self._focal = self.DeclareDiscreteState(
             BasicVector([float(focal_scale) * config.initial_focal_length_mm]))
         self.DeclareStateOutputPort("focal_length_mm", self._focal)
@@ -32,12 +35,17 @@ class ZoomLens(LeafSystem):
         context.get_mutable_numeric_parameter(self._scale).SetAtIndex(0, focal_scale)
         context.SetDiscreteState(self._focal, [focal_scale * self._config.initial_focal_length_mm])
 
+    def Jam(self, context, focal_mm: float) -> None:
+        """From now on (in this context) the lens goes no longer than ``focal_mm``."""
+        context.get_mutable_numeric_parameter(self._travel_end).SetAtIndex(0, focal_mm)
+
     def _step(self, context, discrete_state):
         c = self._config
         scale = context.get_numeric_parameter(self._scale).GetAtIndex(0)
         current = context.get_discrete_state(self._focal).GetAtIndex(0)
         command = scale * self._command.Eval(context)[0]
+        travel_end = context.get_numeric_parameter(self._travel_end).GetAtIndex(0)
         discrete_state.get_mutable_vector(self._focal).SetAtIndex(
             0, step_focal_length(current, command, c.zoom_rate_mm_per_s,
                                  c.update_period_s, scale * c.min_focal_length_mm,
-                                 scale * c.max_focal_length_mm))
+                                 min(scale * c.max_focal_length_mm, travel_end)))

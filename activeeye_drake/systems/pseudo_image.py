@@ -34,6 +34,11 @@ class PseudoImageSystem(LeafSystem):
                 output.set_value(PseudoImage(valid=False, reason=f"{name}: {observation.reason}",
                                              time_s=observation.time_s))
                 return
+        corners = (left.target_uv, left.reference_uv, right.target_uv, right.reference_uv)
+        if not all(np.all(np.isfinite(c)) for c in corners):
+            output.set_value(PseudoImage(valid=False, reason="a corner is not finite",
+                                         time_s=left.time_s))
+            return
         if left.time_s != right.time_s:
             output.set_value(PseudoImage(
                 valid=False, reason=f"frames not simultaneous ({left.time_s}, {right.time_s})"))

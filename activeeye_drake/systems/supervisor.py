@@ -39,6 +39,7 @@ class ServoSupervisor(LeafSystem):
                                                       AbstractValue.Make(object()))
                      for c in CAMERAS}
         self._iiwa = self.DeclareVectorInputPort("iiwa_state", 14)
+        self._contact = self.DeclareAbstractInputPort("contact", AbstractValue.Make(""))
         self._memory = self.DeclareAbstractState(AbstractValue.Make(initial))
         self.DeclareAbstractOutputPort(
             "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose,
@@ -82,23 +83,26 @@ class ServoSupervisor(LeafSystem):
             p_WE = self._flange.CalcPoseInWorld(self._plant_context).translation()
             # The logic reads a look only while it waits for one.
             look = self._look(context) if memory.pending == "look" else None
-            self._logic.tick(memory, context.get_time(), look, q, v, self._q_limits, p_WE)
+            self._logic.tick(memory, context.get_time(), look, q, v, self._q_limits, p_WE,
+                             contact=self._contact.Eval(context))
         if memory.finished:
             return EventStatus.ReachedTermination(self, f"trial ended: {memory.stage}")
         return EventStatus.Succeeded()
 
-    def _look(self, context) -> Look | None:
+    def _look(self, context) -> Look:
+        """The cameras' latest observations as one look; its time is the
+        older camera's (NaN while one has delivered none)."""
         observations = {c: self._obs[c].Eval(context) for c in CAMERAS}
-        times = [o.time_s for o in observations.values()]
-        if not all(np.isfinite(times)):
-            return None
+        times = {c: float(o.time_s) for c, o in observations.items()}
         pseudo = self._pseudo.Eval(context)
         return Look(
-            time_s=min(times), u=pseudo.u if pseudo.valid else None, u_reason=pseudo.reason,
+            time_s=min(times.values()) if all(np.isfinite(list(times.values()))) else np.nan,
+            u=pseudo.u if pseudo.valid else None, u_reason=pseudo.reason,
             target_uv={c: o.target_uv if o.target.found else None
                        for c, o in observations.items()},
             target_reason={c: o.target.reason for c, o in observations.items()},
             target_size_px=observations["left_camera"].target.size_px,
             reference_uv={c: o.reference_uv if o.reference.found else None
-                          for c, o in observations.items()})
-
+                          for c, o in observations.items()},
+            camera_time_s=times,
+            target_sizes_px={c: o.target.size_px for c, o in observations.items()})

@@ -2,8 +2,7 @@
 # uncalibrated one and the calibrated baseline in its three conditions, on
 # the same seeds at each value. The rig is sims/default.yaml's.
 # The effect: sensor read noise, grey levels (shot noise 2 grey levels at full scale throughout); needs pixels: rendered.
-sensor: {fidelity: rendered}
-sensor: {shot_noise_grey: 2.0}
+sensor: {fidelity: rendered, shot_noise_grey: 2.0}
 campaign:
   methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation']
   heads: [static]
