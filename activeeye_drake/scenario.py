@@ -385,8 +385,9 @@ class HeadTurnConfig:
     ``after_s`` in one of ``stages``, the unit's command is offset by
     ``turn_deg`` (pan, tilt) for the rest of the trial. Off while ``turn_deg``
     is zero; campaign head mode ``turned`` is the static head with this turn.
-    The uncalibrated method's stages include approach and refine; the
-    calibrated baseline's servo3d."""
+    The uncalibrated method's stages include approach and refine (after it
+    learned J afresh near the target); the calibrated baseline's servo3d
+    and refine3d (after its condition's zoom, re-calibration or fixation)."""
 
     camera: str = "right_camera"
     turn_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])

@@ -36,3 +36,27 @@ def test_unknown_controller_or_condition_is_refused():
         load_scenario(scenario_text="{servo: {baseline_condition: sometimes}}")
     with pytest.raises(ScenarioError, match="campaign.methods"):
         load_scenario(scenario_text="{campaign: {methods: [calibrated]}}")
+
+
+def test_a_head_turn_after_the_last_calibration_reaches_the_baseline():
+    # trial.head_turn at refine3d, the servo after the condition's zoom and
+    # re-calibration: the projection matrices the baseline then trusts are
+    # stale. The turn must come after the last calibration (refine3d is
+    # entered once, followed only by the final move).
+    def run(turn_deg: float) -> dict:
+        return run_trial(build_trial(load_scenario(
+            None, "{sensor: {fidelity: projected}, servo: {controller: calibrated, "
+            "baseline_condition: as_calibrated, final_focal_length_mm: 45.0}}",
+            "{trial: {head_turn: {turn_deg: [%g, 0.0], stages: [refine3d], after_s: 0.0}}}"
+            % turn_deg)), 0)
+
+    still, turned = run(0.0), run(2.0)
+    assert still["converged"] and still["head_turn_s"] is None
+    stages = turned["stage_time_s"]
+    refine_start_s = turned["sim_time_s"] - sum(stages.get(s, 0.0)
+                                                for s in ("refine3d", "final", "done"))
+    assert "calibrate" in stages and "baseline_zoom" in stages
+    assert refine_start_s - 1e-9 <= turned["head_turn_s"] <= refine_start_s + 0.05
+    # It changed what the baseline did (the sweep, docs/robustness/head_turn,
+    # measures by how much).
+    assert np.linalg.norm(np.subtract(turned["error_mm"], still["error_mm"])) > 1e-3

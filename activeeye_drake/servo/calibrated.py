@@ -2,7 +2,7 @@
 matrix is fitted once from the reference corner's images at known robot
 positions, and the servo then trusts triangulation.
 
-Stages: search -> calibrate -> servo3d (approach) -> [changes] -> servo3d -> final -> done,
+Stages: search -> calibrate -> servo3d (approach) -> [changes] -> refine3d -> final -> done,
 where the changes, made once the corners are close, depend on the condition:
 
 - ``as_calibrated``: zoom to the final focal length and calibrate again there;
@@ -60,7 +60,8 @@ class CalibratedController:
         self.gaze = GazeController(config)
         self._zooms = config.final_focal_length_mm > initial_focal_mm
         self._stages = dict(search=self._gaze, fixate=self._gaze, calibrate=self._calibrate,
-                            baseline_zoom=self._zoom, servo3d=self._servo3d, final=self._final)
+                            baseline_zoom=self._zoom, servo3d=self._servo3d,
+                            refine3d=self._servo3d, final=self._final)
 
     def initial_state(self) -> CalibratedState:
         return CalibratedState()
@@ -73,16 +74,18 @@ class CalibratedController:
                                  final_u=s.final_u, J=None, estimator="")
 
     def changes(self) -> list[str]:
-        """The stages the condition makes once the corners are close."""
+        """The stages the condition makes once the corners are close, then
+        the servo that ends the trial (``refine3d``: the head as it will stay,
+        the calibration the last one)."""
         stages = ["baseline_zoom"] if self._zooms else []
         if self.c.baseline_condition in ("as_calibrated", "after_fixation") and self._zooms:
             stages.append("calibrate")
         if self.c.baseline_condition == "after_fixation":
             stages.append("fixate")
-        return stages + ["servo3d"]
+        return stages + ["refine3d"]
 
     def _next(self, s, look, situation) -> Action:
-        s.stage = s.queue.pop(0) if s.queue else "servo3d"
+        s.stage = s.queue.pop(0) if s.queue else ("refine3d" if s.changed else "servo3d")
         s.gaze = GazeState()
         if s.stage == "calibrate":
             s.calibration, s.calibration_start_m = [], None

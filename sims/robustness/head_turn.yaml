@@ -3,9 +3,10 @@
 # the same seeds at each value. The rig is sims/default.yaml's.
 # The effect: the right camera's pan turned behind the methods' backs, deg:
 # as the uncalibrated method's refine stage starts (just after it learned J
-# near the target), and as the baseline's triangulating servo starts.
+# near the target) and as the baseline's refine3d starts (just after its
+# last calibration, zoom or fixation): each method's last model is then stale.
 sensor: {fidelity: projected}
-trial: {head_turn: {stages: [refine, servo3d], after_s: 0.0}}
+trial: {head_turn: {stages: [refine, refine3d], after_s: 0.0}}
 campaign:
   methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation']
   heads: [turned]
