@@ -335,6 +335,12 @@ class ServoConfig:
     # position, m, or has stopped short of it for settle_wait_s, s.
     settle_position_m: float = 1e-5
     settle_wait_s: float = 1.0
+    # Once the servo has ended (done or failed) the trial goes on this long
+    # with the commands held, so that the error is measured with the arm at
+    # rest (the paper measured it so, with a teach pendant): the settle
+    # check above is instantaneous, and the last look can fall on a zero
+    # crossing of the arm's ringing after the final move, s.
+    rest_s: float = 0.5
     # The commanded and measured flange positions may differ by this much
     # once settled, m (else: out of reach).
     reach_tolerance_m: float = 0.002
@@ -699,7 +705,7 @@ def validate_scenario(s: Scenario) -> None:
         value = getattr(servo, name)
         _require(_finite(value) and value > 0,
                  f"servo.{name} = {value} must be a positive number")
-    for name in ("approach_offset_m", "zoom_travel_margin", "zoom_settle_s"):
+    for name in ("approach_offset_m", "zoom_travel_margin", "zoom_settle_s", "rest_s"):
         value = getattr(servo, name)
         _require(_finite(value) and value >= 0,
                  f"servo.{name} = {value} must be a number >= 0")

@@ -14,7 +14,7 @@ from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsI
                                                   InverseKinematics)
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import Simulator, SimulatorStatus
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 
 from activeeye_drake.diagram import Rig, build_rig
@@ -281,8 +281,9 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     ``on_context(trial, context)``, if given, may alter the context after the
     set-up, and ``during(trial, context)`` is called every 0.1 s of simulated
     time, between simulator advances, and may alter the context then (tests
-    use them to make failures happen). The supervisor stops the simulator when
-    the trial ends. ``video_path`` (.mp4 or .gif) needs a trial built with
+    use them to make failures happen). The supervisor stops the simulator
+    ``servo.rest_s`` after the servo ends (the error is measured with the arm
+    at rest). ``video_path`` (.mp4 or .gif) needs a trial built with
     ``video=True``."""
     wall_start = time.perf_counter()
     timing = trial.timing
@@ -303,9 +304,11 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     if during is None:
         simulator.AdvanceTo(end)
     else:
-        while context.get_time() < end and not supervisor_memory(trial, context).finished:
-            simulator.AdvanceTo(min(end, context.get_time() + 0.1))
+        while context.get_time() < end:
+            status = simulator.AdvanceTo(min(end, context.get_time() + 0.1))
             during(trial, context)
+            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                break
     if trial.rig.meshcat_visualizer is not None:
         # The trial's last instant, so that a replay's timeline reaches its end.
         trial.diagram.ForcedPublish(context)

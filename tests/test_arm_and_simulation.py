@@ -117,3 +117,34 @@ def test_cameras_capture_only_when_a_look_is_requested(rig):
     period = rig.scenario.sensor.frame_period_s
     assert second.request == 1.0
     assert 0.45 <= second.time_s <= 0.45 + period + 1e-9
+
+
+def test_a_trial_ends_with_the_arm_at_rest_at_its_command():
+    # Seed 0 at 45 mm: the look after the final move falls while the arm
+    # still rings (about 40 um vertically at that instant, measured); the
+    # trial goes on servo.rest_s with the commands held, so the error it
+    # records is the one of an arm at rest at its command.
+    from activeeye_drake.scenario import load_scenario
+    from activeeye_drake.trial import build_trial, run_trial, supervisor_memory
+
+    trial = build_trial(load_scenario(
+        None, "{sensor: {fidelity: projected}, servo: {final_focal_length_mm: 45.0}}"))
+    plant, control = trial.rig.plant, trial.control_plant
+    seen = {}
+
+    def at_end(trial, context):
+        memory = supervisor_memory(trial, context)
+        plant_context = plant.GetMyContextFromRoot(context)
+        control_context = control.CreateDefaultContext()
+        control.SetPositions(control_context, plant.GetPositions(plant_context,
+                                                                 trial.rig.models.iiwa))
+        p_WE = control.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(control_context)
+        seen.update(short_m=np.linalg.norm(p_WE.translation() - memory.p_WE_command),
+                    speed=np.abs(plant.GetVelocities(plant_context, trial.rig.models.iiwa)).max(),
+                    rested_s=context.get_time() - memory.stage_started_s)
+
+    record = run_trial(trial, 0, during=at_end)
+    assert record["converged"]
+    assert seen["rested_s"] >= trial.scenario.servo.rest_s - 1e-9
+    assert seen["short_m"] < 2e-6
+    assert seen["speed"] < 1e-4

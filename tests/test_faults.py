@@ -91,7 +91,8 @@ def test_a_camera_that_delivers_no_frames_is_named(trial):
     record = run_trial(trial, 0, on_context=unplug)
     assert not record["converged"]
     assert record["reason"] == f"{NO_FRAMES} (right_camera)"
-    assert record["sim_time_s"] < 2 * trial.scenario.servo.look_timeout_s
+    servo = trial.scenario.servo
+    assert record["sim_time_s"] < 2 * servo.look_timeout_s + servo.rest_s
 
 
 def test_a_camera_that_stops_delivering_mid_servo_is_named(trial):

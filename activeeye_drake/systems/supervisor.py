@@ -19,8 +19,9 @@ class ServoSupervisor(LeafSystem):
     ``<camera>.pan_tilt_command`` (2), ``focal_length_command_mm`` (1),
     ``capture_request`` (1) and ``memory`` (the Memory, for reports).
     State: the Memory, advanced every ``config.tick_s`` by a periodic
-    unrestricted update, which asks the Simulator to stop once the trial has
-    ended (done or failed)."""
+    unrestricted update, which asks the Simulator to stop ``config.rest_s``
+    after the trial has ended (done or failed), its commands held meanwhile
+    so that the arm comes to rest."""
 
     def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller,
                  control_plant, q_limits: tuple[np.ndarray, np.ndarray], R_WE: RotationMatrix,
@@ -29,6 +30,7 @@ class ServoSupervisor(LeafSystem):
         super().__init__()
         self._timing = timing if timing is not None else TimeAccount()
         self._logic = LookAndMoveExecutor(config, zoom_rate_mm_per_s, controller)
+        self._rest_s = config.rest_s
         self._plant = control_plant
         self._plant_context = control_plant.CreateDefaultContext()
         self._flange = control_plant.GetFrameByName("iiwa_link_ee")
@@ -75,7 +77,7 @@ class ServoSupervisor(LeafSystem):
         # advanced in place there.
         memory = state.get_mutable_abstract_state(int(self._memory)).get_mutable_value()
         if memory.finished:
-            return EventStatus.ReachedTermination(self, f"trial ended: {memory.stage}")
+            return self._after_the_end(memory, context.get_time())
         with self._timing.part("control"):
             x = self._iiwa.Eval(context)
             q, v = x[:7], x[7:]
@@ -86,6 +88,11 @@ class ServoSupervisor(LeafSystem):
             self._logic.tick(memory, context.get_time(), look, q, v, self._q_limits, p_WE,
                              contact=self._contact.Eval(context))
         if memory.finished:
+            return self._after_the_end(memory, context.get_time())
+        return EventStatus.Succeeded()
+
+    def _after_the_end(self, memory: Memory, t: float) -> EventStatus:
+        if t - memory.stage_started_s >= self._rest_s - 1e-9:
             return EventStatus.ReachedTermination(self, f"trial ended: {memory.stage}")
         return EventStatus.Succeeded()
 
