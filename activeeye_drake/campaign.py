@@ -30,7 +30,7 @@ RESULTS_FILE = "trials.jsonl"
 class TrialTask:
     """One trial of a campaign: a cell of the grid and a seed."""
 
-    head: str            # "static", "fixating" or "turned"
+    head: str            # "static", "fixating", "turned" or "passive"
     focal_mm: float
     seed: int
     method: str = "uncalibrated"
@@ -69,7 +69,7 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
             # The baseline estimates no J, and runs with a still head (static,
             # or turned behind its back): fixation is one of its conditions.
             variants = [(-1, "")]
-            heads = [h for h in c.heads if h != "fixating"] or ["static"]
+            heads = [h for h in c.heads if h not in ("fixating", "passive")] or ["static"]
         values = [float(v) for v in c.sweep.values] if c.sweep.parameter else [None]
         tasks += [TrialTask(head, float(focal), c.first_seed + i, method, index, label, value,
                             c.sweep.parameter if value is not None else "")
@@ -84,6 +84,10 @@ def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:
     servo = cell.servo
     servo.final_focal_length_mm = task.focal_mm
     servo.fixate = task.head == "fixating"
+    if task.head == "passive":
+        # A fixed head: the lenses set at the cell's focal length from the start.
+        servo.active_head = False
+        cell.lens.initial_focal_length_mm = task.focal_mm
     if task.head != "turned":
         cell.trial.head_turn.turn_deg = [0.0, 0.0]
     if task.method != "uncalibrated":

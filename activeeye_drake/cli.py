@@ -149,7 +149,8 @@ def trial_summary(record: dict) -> str:
     e = record["error_mm"]
     lines = [
         f"trial seed {record['seed']}: final focal length {record['focal_mm']:g} mm, "
-        f"{'fixating' if record['fixate'] else 'static'} head",
+        f"{'fixating' if record['fixate'] else 'static' if record['active_head'] else 'fixed'} head"
+        + (", wide search" if record["wide_search"] else ""),
         f"  {'converged' if record['converged'] else 'FAILED: ' + record['reason']} after "
         f"{record['iterations']} servo steps, {record['looks']} looks, "
         f"{record['sim_time_s']:.2f} s simulated, {record['wall_time_s']:.1f} s wall",

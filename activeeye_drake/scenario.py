@@ -23,7 +23,7 @@ METHODS = ("uncalibrated", "calibrated:as_calibrated", "calibrated:after_zoom",
 
 
 # Campaign head modes.
-HEADS = ("static", "fixating", "turned")
+HEADS = ("static", "fixating", "turned", "passive")
 
 
 class ScenarioError(ValueError):
@@ -36,7 +36,12 @@ class LensConfig:
 
     # Focal length at the start of a simulation, mm.
     initial_focal_length_mm: float = 25.0
-    # The lens's zoom range, mm.
+    # The lens's zoom range, mm: a 6x motorised C-mount zoom of the class of
+    # the Computar M6Z1212 (12.5-75 mm, f/1.2, for 1/2-inch sensors, with
+    # motorised zoom, focus and iris), the kind of lens active heads of the
+    # paper's time carried; the figures are that lens's published
+    # specification as remembered, not checked against a datasheet here (no
+    # network). The paper's 25-45 mm lie inside it.
     min_focal_length_mm: float = 12.5
     max_focal_length_mm: float = 75.0
     # How fast the zoom motor moves the focal length, mm/s.
@@ -354,6 +359,20 @@ class ServoConfig:
     fixation_tolerance_px: float = 3.0
     # Size of the gaze controller's probing turns, rad.
     gaze_probe_rad: float = 0.005
+    # The wide search: when the target is missing from an image at the
+    # search, or the reference stays out of one for lost_track_looks looks
+    # once the search has put the target at its goal, zoom out to the lens's
+    # widest focal length and search there, the target centred; fail as
+    # reference_out_of_view if the reference is still not in both images
+    # after lost_track_looks looks. After such a start, before
+    # each zoom stage the head gazes again (the corners are close by then)
+    # and J is learned afresh at the new focal length, so the pair stays in
+    # view while the lenses zoom in by up to 6x.
+    wide_search: bool = True
+    # False: a passive head, the classic fixed stereo rig: the cameras never
+    # turn and the lenses never zoom (final_focal_length_mm must be the
+    # initial one); a corner out of view at the start fails the trial.
+    active_head: bool = True
     # The supervisor's period, s.
     tick_s: float = 0.02
     # Failure limits: looks without a valid pseudo-image in a row; seconds a
@@ -374,9 +393,14 @@ class TrialRandomization:
     target_position_range_m: float = 0.05
     target_tilt_range_deg: float = 10.0
     # Reference corner's start: this far from the target corner, m, at this
-    # elevation above the horizontal, degrees, to a random side.
+    # elevation above the horizontal, degrees, to a random side (the paper's
+    # set-up: to the head's left or right). With reference_azimuth_deg, in a
+    # horizontal direction drawn from that range instead (degrees from the
+    # head's right, +y, towards the head, -x: [-180, 180] is all round);
+    # a start whose disk would touch the target is drawn again.
     reference_distance_m: list[float] = dc.field(default_factory=lambda: [0.08, 0.15])
     reference_elevation_deg: list[float] = dc.field(default_factory=lambda: [30.0, 60.0])
+    reference_azimuth_deg: list[float] = dc.field(default_factory=list)
     # Head mounting imperfections within +- these.
     cyclotorsion_deg: float = 1.0
     tilt_difference_deg: float = 0.5
@@ -612,6 +636,17 @@ def validate_scenario(s: Scenario) -> None:
     Joint-limit checks need the model and happen where the plant is built
     (see ``diagram.build_rig``).
     """
+    r = s.trial.randomization
+    for name, low, high in (("reference_distance_m", 1e-3, 2.0),
+                            ("reference_elevation_deg", -90.0, 90.0),
+                            ("reference_azimuth_deg", -180.0, 180.0)):
+        value = getattr(r, name)
+        if name == "reference_azimuth_deg" and len(value) == 0:
+            continue  # the paper's sides
+        _require(len(value) == 2 and all(_finite(v) for v in value)
+                 and low <= value[0] <= value[1] <= high,
+                 f"trial.randomization.{name} = {value} must be a range [low, high] "
+                 f"within [{low:g}, {high:g}]")
     lens = s.lens
     for name in ("initial_focal_length_mm", "min_focal_length_mm",
                  "max_focal_length_mm", "zoom_rate_mm_per_s", "update_period_s"):
@@ -727,6 +762,12 @@ def validate_scenario(s: Scenario) -> None:
     _require(s.iiwa.joint_centering_gain_per_s >= 0 and _finite(s.iiwa.joint_centering_gain_per_s),
              f"iiwa.joint_centering_gain_per_s = {s.iiwa.joint_centering_gain_per_s} must be "
              "a number >= 0")
+    _require(servo.active_head or (
+        servo.controller == "uncalibrated" and not servo.fixate
+        and servo.final_focal_length_mm == s.lens.initial_focal_length_mm),
+        f"servo.active_head = false (a fixed head) needs the uncalibrated controller, no "
+        f"fixation and servo.final_focal_length_mm = lens.initial_focal_length_mm "
+        f"({servo.final_focal_length_mm} vs {s.lens.initial_focal_length_mm})")
     _require(servo.controller in ("uncalibrated", "calibrated"),
              f"servo.controller = {servo.controller!r} must be 'uncalibrated' or 'calibrated'")
     _require(servo.baseline_condition in ("as_calibrated", "after_zoom", "after_fixation"),

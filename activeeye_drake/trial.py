@@ -92,7 +92,9 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
     q0 = np.radians(scenario.iiwa.q0_deg)
     parameters.set_nominal_joint_position(q0)
     parameters.set_joint_centering_gain(scenario.iiwa.joint_centering_gain_per_s * np.eye(7))
-    controller = make_controller(scenario.servo, scenario.lens.initial_focal_length_mm)
+    controller = make_controller(scenario.servo, scenario.lens.initial_focal_length_mm,
+                                 scenario.lens.min_focal_length_mm,
+                                 (scenario.sensor.width_px, scenario.sensor.height_px))
     memory = _initial_memory(controller, rig, control_plant, q0)
     supervisor = builder.AddNamedSystem("supervisor", ServoSupervisor(
         scenario.servo, scenario.lens.zoom_rate_mm_per_s, controller, control_plant, q_limits,
@@ -182,6 +184,11 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
     def draw_start():
         distance = rng.uniform(*r.reference_distance_m)
         elevation = np.radians(rng.uniform(*r.reference_elevation_deg))
+        if r.reference_azimuth_deg:
+            azimuth = np.radians(rng.uniform(*r.reference_azimuth_deg))
+            return p_target_corner + distance * np.array(
+                [-np.sin(azimuth) * np.cos(elevation), np.cos(azimuth) * np.cos(elevation),
+                 np.sin(elevation)])
         side = rng.choice([-1.0, 1.0])
         return p_target_corner + distance * np.array(
             [0.0, side * np.cos(elevation), np.sin(elevation)])
@@ -196,19 +203,34 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
         + rng.uniform(-1, 1) * r.tilt_difference_deg,
         vertical_offset_mm=base.vertical_offset_mm + rng.uniform(-1, 1) * r.vertical_offset_mm,
         focal_mismatch=base.focal_mismatch + rng.uniform(-1, 1) * r.focal_mismatch)
-    # A start the arm cannot reach (joints kept clear of their limits) is
-    # drawn again from the same generator; none in START_DRAWS is an error.
+    # A start the arm cannot reach (joints kept clear of their limits), or,
+    # drawn all round (reference_azimuth_deg), one whose disk would touch the
+    # target, is drawn again from the same generator; none in START_DRAWS is
+    # an error.
     for _ in range(START_DRAWS):
         try:
             q0 = _solve_reference_start(trial, p_start)
-            break
         except RuntimeError:
-            p_start = draw_start()
+            q0 = None
+        if q0 is not None and (not r.reference_azimuth_deg
+                               or not _disks_touch(trial, X_W_target, q0)):
+            break
+        p_start = draw_start()
     else:
         raise RuntimeError(f"no arm pose reaches any of {START_DRAWS} reference starts "
                            f"drawn for seed {seed}")
     return TrialSetup(X_W_target=X_W_target, q0=q0, imperfections=imperfections,
                       p_W_reference_start=p_start, seed=seed)
+
+
+def _disks_touch(trial: Trial, X_W_target: RigidTransform, q0: np.ndarray) -> bool:
+    """Whether the reference disk held at ``q0`` would touch the target disk."""
+    rig = trial.rig
+    context = rig.diagram.CreateDefaultContext()
+    plant_context = rig.diagram.GetMutableSubsystemContext(rig.plant, context)
+    rig.plant.SetFreeBodyPose(plant_context, rig.plant.GetBodyByName("target_disk"), X_W_target)
+    rig.plant.SetPositions(plant_context, rig.models.iiwa, q0)
+    return bool(rig.diagram.GetOutputPort("contact").Eval(context))
 
 
 def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -367,6 +389,7 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         jacobian_error = float(np.linalg.norm(summary.J - J_true) / np.linalg.norm(J_true))
     return dict(
         seed=seed, focal_mm=servo.final_focal_length_mm, fixate=servo.fixate,
+        active_head=servo.active_head, wide_search=summary.wide_search,
         controller=servo.controller,
         baseline_condition=servo.baseline_condition if servo.controller == "calibrated" else "",
         estimator=summary.estimator,

@@ -14,19 +14,25 @@ from activeeye_drake.servo.executor import LookAndMoveExecutor, Memory, new_memo
 from activeeye_drake.servo.protocol import (CAMERAS, CONTACT, DONE, FAILED, ILL_CONDITIONED,
                                             JOINT_LIMIT, LENS_SHORT, LOST_TRACK, NO_FRAMES,
                                             NO_PROGRESS, NON_FINITE, OUT_OF_REACH, OUT_OF_VIEW,
+                                            REFERENCE_OUT_OF_VIEW,
                                             TIMEOUT, Controller, Look)
 from activeeye_drake.servo.uncalibrated import UncalibratedController
 
 
-def make_controller(config: ServoConfig, initial_focal_mm: float) -> Controller:
-    """The controller ``config.controller`` names, with its estimator."""
+def make_controller(config: ServoConfig, initial_focal_mm: float,
+                    widest_focal_mm: float | None = None,
+                    image_size_px: tuple[int, int] = (640, 480)) -> Controller:
+    """The controller ``config.controller`` names, with its estimator.
+    ``widest_focal_mm``: the lens's shortest focal length (its specification),
+    for the wide search (default: no wider than the start)."""
     if config.controller == "calibrated":
         return CalibratedController(config, initial_focal_mm)
-    return UncalibratedController(config, make_estimator(config.estimator), initial_focal_mm)
+    return UncalibratedController(config, make_estimator(config.estimator), initial_focal_mm,
+                                  widest_focal_mm, image_size_px)
 
 
 __all__ = ["CAMERAS", "CONTACT", "DONE", "ESTIMATOR_NAMES", "FAILED", "ILL_CONDITIONED",
            "JOINT_LIMIT", "LENS_SHORT", "LOST_TRACK", "NO_FRAMES", "NO_PROGRESS", "NON_FINITE",
-           "OUT_OF_REACH", "OUT_OF_VIEW", "TIMEOUT",
+           "OUT_OF_REACH", "OUT_OF_VIEW", "REFERENCE_OUT_OF_VIEW", "TIMEOUT",
            "CalibratedController", "Controller", "Look", "LookAndMoveExecutor", "Memory",
            "UncalibratedController", "make_controller", "make_estimator", "new_memory"]

@@ -24,6 +24,21 @@ class GazeState(CopiesContainers):
     G: dict = dc.field(default_factory=dict)           # camera -> 2 x 2 image Jacobian
 
 
+def target_point(look: Look, camera: str) -> np.ndarray:
+    return np.asarray(look.target_uv[camera], float)
+
+
+def pair_point(look: Look, camera: str) -> np.ndarray:
+    """The two corners' mean u and the lower one's v (image v points down)."""
+    t, f = np.asarray(look.target_uv[camera], float), np.asarray(look.reference_uv[camera], float)
+    return np.array([0.5 * (t[0] + f[0]), max(t[1], f[1])])
+
+
+def pair_centre(look: Look, camera: str) -> np.ndarray:
+    return 0.5 * (np.asarray(look.target_uv[camera], float)
+                  + np.asarray(look.reference_uv[camera], float))
+
+
 class GazeController:
     """Brings the target corner to a goal (centred px) in both images: the
     search's (``search_goal_v_px``) or the fixation's (``fixation_goal_v_px``)."""
@@ -34,10 +49,12 @@ class GazeController:
         self.gain = gain
         self.max_step_rad = max_step_rad
 
-    def act(self, state: GazeState, look: Look, stage: str) -> Action | None:
+    def act(self, state: GazeState, look: Look, stage: str,
+            goal_v_px: float | None = None) -> Action | None:
         """The next turn of the ``search`` or the ``fixate`` stage, or None when
-        the target is where that stage wants it. A target missing from an
-        image fails the search (out of view) and makes a fixation look again."""
+        the target is where that stage wants it (``goal_v_px`` instead of the
+        stage's goal, if given). A target missing from an image fails the
+        search (out of view) and makes a fixation look again."""
         missing = [c for c in CAMERAS if look.target_uv[c] is None]
         if missing:
             reasons = ", ".join(sorted({look.target_reason[c] for c in missing}))
@@ -48,15 +65,41 @@ class GazeController:
             goal, tolerance = self.c.search_goal_v_px, self.c.search_tolerance_px
         else:
             goal, tolerance = self.c.fixation_goal_v_px, self.c.fixation_tolerance_px
+        goal = goal if goal_v_px is None else goal_v_px
         turn = self.step(state, look, np.array([0.0, goal]), tolerance)
         return None if turn is None else TurnHead(stage, turn)
 
+    def to_pair(self, state: GazeState, look: Look, stage: str, margin_px: float,
+                half_height_px: float) -> Action | None:
+        """Like the search's gaze, for both corners. Their pair point (the
+        mean u, the lower corner's v) goes to the search's goal, so that both
+        lie on one side of the principal-point row, where eq. (1)'s ratios
+        are well-conditioned, as the reference approaches; a pair too tall
+        for that (its upper corner would come within ``margin_px`` of the
+        image's top) is centred instead. Needs both corners in both images
+        (else looks again)."""
+        missing = [c for c in CAMERAS
+                   if look.target_uv[c] is None or look.reference_uv.get(c) is None]
+        if missing:
+            return LookAgain(stage, unusable=f"a corner is missing in {', '.join(missing)}")
+        room_px = self.c.search_goal_v_px + half_height_px - margin_px  # above the goal
+        tall = any(abs(look.target_uv[c][1] - look.reference_uv[c][1]) > room_px
+                   for c in CAMERAS)
+        if tall:
+            goal, point = np.zeros(2), pair_centre
+        else:
+            goal, point = np.array([0.0, self.c.search_goal_v_px]), pair_point
+        turn = self.step(state, look, goal, self.c.search_tolerance_px, point)
+        return None if turn is None else TurnHead(stage, turn)
+
     def step(self, state: GazeState, look: Look, goal: np.ndarray,
-             tolerance_px: float) -> dict | None:
+             tolerance_px: float, point=None) -> dict | None:
         """The turn (camera -> (pan, tilt) rad) to make next, or None when the
-        target is within ``tolerance_px`` of ``goal`` in both images. The look
-        must see the target in both images."""
-        uv = {c: np.asarray(look.target_uv[c], float) for c in CAMERAS}
+        gazed point (``point(look, camera)``, by default the target corner) is
+        within ``tolerance_px`` of ``goal`` in both images. The look must see
+        that point in both images."""
+        point = point or target_point
+        uv = {c: point(look, c) for c in CAMERAS}
         d = self.probe_rad
         if state.substep == 0:
             state.uv, state.substep = uv, 1

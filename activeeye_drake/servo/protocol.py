@@ -27,6 +27,7 @@ NO_PROGRESS = "no_progress"
 JOINT_LIMIT = "joint_limit"
 OUT_OF_REACH = "target_out_of_reach"
 OUT_OF_VIEW = "target_out_of_view"
+REFERENCE_OUT_OF_VIEW = "reference_out_of_view"
 TIMEOUT = "timeout"
 NO_FRAMES = "no_frames"
 NON_FINITE = "non_finite_observation"
@@ -47,8 +48,9 @@ class Look(SharedOnCopy):
     target_reason: dict
     # The target's apparent size in the left image, px (NaN if not measured).
     target_size_px: float
-    # Per camera: the reference corner (centred px) or None.
+    # Per camera: the reference corner (centred px) or None, and its reason.
     reference_uv: dict = dc.field(default_factory=dict)
+    reference_reason: dict = dc.field(default_factory=dict)
     # Per camera: the time of its observation (NaN: it never delivered one)
     # and the target's apparent size, px (NaN if not measured).
     camera_time_s: dict = dc.field(default_factory=dict)
@@ -146,6 +148,8 @@ class ControllerSummary:
     # The controller's final estimate of J (None if it has none).
     J: np.ndarray | None
     estimator: str
+    # Whether the search had to go wide (zoom out to the widest focal length).
+    wide_search: bool = False
 
 
 class Controller(Protocol):

@@ -4,6 +4,12 @@ Stages:
 
     search -> probe -> approach <-> zoom -> [fixate] -> probe -> refine -> final -> done
 
+and after a wide search (a corner missing once the search has put the target
+at its goal: the lenses zoom out to their widest and the search runs again,
+gazing at the pair):
+
+    search -> probe -> approach -> [regaze -> zoom -> probe -> approach]... -> refine ...
+
 The head gazes at the target (search), three probing moves give J, the
 reference corner approaches a point just above the target while J is refined
 by the estimator, the lenses zoom in stages (J rescaled by the measured k),
@@ -21,10 +27,10 @@ import numpy as np
 
 from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo.gaze import GazeController, GazeState
-from activeeye_drake.servo.protocol import (ILL_CONDITIONED, NO_PROGRESS, Action,
-                                            ControllerSummary, Done, Fail, JacobianEstimate,
-                                            JacobianEstimator, Look, LookAgain, MoveArm,
-                                            Situation, Zoom)
+from activeeye_drake.servo.protocol import (CAMERAS, ILL_CONDITIONED, NO_PROGRESS,
+                                            OUT_OF_VIEW, REFERENCE_OUT_OF_VIEW, Action, ControllerSummary,
+                                            Done, Fail, JacobianEstimate, JacobianEstimator,
+                                            Look, LookAgain, MoveArm, Situation, Zoom)
 from activeeye_drake.servo_math import (condition_number, offset_goal, servo_displacement,
                                         zoom_factor)
 from activeeye_drake.values import CopiesContainers
@@ -62,6 +68,11 @@ class UncalibratedState(CopiesContainers):
     # far from the target the linear model is only qualitative (section 2.2).
     local_probe: bool = False
     size_before_px: float = float("nan")
+    # The trial went wide: the lenses zoomed out to their widest in the search.
+    wide: bool = False
+    gaze_on_pair: bool = False           # the search gazes at the pair, not the target
+    widen_from: tuple | None = None      # (gaze Jacobians, target size px) before going wide
+    reference_missed: int = 0            # looks in a row without the reference, searching
     iterations: int = 0
     jacobian_condition: float = float("nan")
     final_u: np.ndarray | None = None
@@ -70,16 +81,27 @@ class UncalibratedState(CopiesContainers):
 class UncalibratedController:
     """The paper's method, with any Jacobian estimator."""
 
+    # How far inside the image border the wide search keeps both corners, px.
+    PAIR_MARGIN_PX = 20.0
+
     def __init__(self, config: ServoConfig, estimator: JacobianEstimator,
-                 initial_focal_mm: float):
+                 initial_focal_mm: float, widest_focal_mm: float | None = None,
+                 image_size_px: tuple[int, int] = (640, 480)):
+        """``widest_focal_mm``: the lens's shortest focal length (from its
+        specification), where the wide search looks; ``image_size_px``: the
+        images' width and height."""
         self.c = config
         self.estimator = estimator
         self.gaze = GazeController(config)
         self._zoom_plan = zoom_plan(initial_focal_mm, config.final_focal_length_mm,
                                     config.zoom_step_mm)
-        self._stages = dict(search=self._gaze, fixate=self._gaze, probe=self._probe,
+        self._widest_mm = min(initial_focal_mm, widest_focal_mm or initial_focal_mm)
+        self._can_widen = (config.wide_search and config.active_head
+                           and self._widest_mm < initial_focal_mm)
+        self._half_height_px = 0.5 * image_size_px[1]
+        self._stages = dict(search=self._search, fixate=self._gaze, probe=self._probe,
                             approach=self._servo, refine=self._servo, zoom=self._zoomed,
-                            final=self._final)
+                            regaze=self._regaze, final=self._final)
 
     def initial_state(self) -> UncalibratedState:
         return UncalibratedState(zoom_plan_mm=list(self._zoom_plan))
@@ -91,15 +113,111 @@ class UncalibratedController:
         return ControllerSummary(
             iterations=s.iterations, jacobian_condition=s.jacobian_condition,
             final_u=s.final_u, J=None if s.estimate is None else s.estimate.J,
-            estimator=self.estimator.name)
+            estimator=self.estimator.name, wide_search=s.wide)
 
     # ---- stages ---------------------------------------------------------
     def _enter(self, s: UncalibratedState, stage: str) -> None:
         s.stage = stage
-        if stage in ("search", "fixate"):
+        if stage in ("search", "fixate", "regaze"):
             s.gaze = GazeState()
         if stage == "probe":
             s.probe_u, s.probe_moves, s.last_u, s.last_move_m = [], [], None, None
+
+    def _search(self, s, look) -> Action:
+        """The search: the target to its goal; after a wide search, the pair
+        once both corners are seen. A corner still missing once there sends
+        the search wide, once; at the widest, a missing target fails as
+        target_out_of_view and a missing reference as reference_out_of_view."""
+        wide_now = self._can_widen and not s.wide
+        target_missing = any(look.target_uv[c] is None for c in CAMERAS)
+        if not self.c.active_head:
+            return self._passive_search(s, look, target_missing)
+        if wide_now and target_missing:
+            return self._widen(s, look)
+        if s.widen_from is not None:
+            self._carry_gaze_over(s, look)
+        if s.wide and not s.gaze_on_pair and not target_missing \
+                and not self._reference_missing(look) and s.gaze.substep >= 3:
+            # Both corners seen once the gaze has learned the head's image
+            # Jacobians here (on the target): the pair is gazed at from now
+            # on with them (a probing turn could push a reference just inside
+            # the border out again).
+            s.gaze = GazeState(substep=3, G=dict(s.gaze.G))
+            s.gaze_on_pair = True
+        if s.gaze_on_pair:
+            action = self.gaze.to_pair(s.gaze, look, "search", self.PAIR_MARGIN_PX,
+                                       self._half_height_px)
+        else:
+            # At the widest, with the reference not yet seen: the target to
+            # the image centre, where the view around it is widest.
+            action = self.gaze.act(s.gaze, look, "search", 0.0 if s.wide else None)
+        if action is not None:
+            return action
+        if not self._reference_missing(look):
+            s.reference_missed = 0
+        elif s.wide:
+            # At the widest with the target centred: the reference is given
+            # servo.lost_track_looks looks to appear.
+            s.reference_missed += 1
+            if s.reference_missed >= self.c.lost_track_looks:
+                return self._reference_out_of_view(look)
+            return LookAgain("search")
+        self._enter(s, "probe")
+        return LookAgain("probe")
+
+    def _passive_search(self, s, look, target_missing: bool) -> Action:
+        """A fixed head's search: both corners must already be in view."""
+        if target_missing:
+            reasons = ", ".join(sorted({look.target_reason[c] for c in CAMERAS
+                                        if look.target_uv[c] is None}))
+            return Fail(f"{OUT_OF_VIEW} ({reasons})")
+        if self._reference_missing(look):
+            return self._reference_out_of_view(look)
+        self._enter(s, "probe")
+        return self._probe(s, look)
+
+    @staticmethod
+    def _reference_missing(look: Look) -> bool:
+        return any(look.reference_uv.get(c) is None for c in CAMERAS)
+
+    @staticmethod
+    def _reference_out_of_view(look: Look) -> Fail:
+        reasons = ", ".join(f"{c}: {look.reference_reason.get(c) or 'not found'}"
+                            for c in CAMERAS if look.reference_uv.get(c) is None)
+        return Fail(f"{REFERENCE_OUT_OF_VIEW} ({reasons})")
+
+    def _widen(self, s, look) -> Action:
+        """Zoom out to the widest focal length and search again from there.
+        The head's image Jacobians the search learned, if it did, carry over,
+        scaled by the zoom factor the first look there measures (eq. 5's k,
+        from the target's size), so that no probing turn pushes a corner
+        found just inside the border out again."""
+        s.wide, s.stage, s.reference_missed = True, "search", 0
+        s.widen_from = (dict(s.gaze.G) if s.gaze.substep >= 3 else {}, look.target_size_px)
+        s.gaze = GazeState()
+        s.zoom_plan_mm = zoom_plan(self._widest_mm, self.c.final_focal_length_mm,
+                                   self.c.zoom_step_mm)
+        return Zoom("search", self._widest_mm)
+
+    def _carry_gaze_over(self, s, look) -> None:
+        """The first look at the widest: the search's image Jacobians, scaled by k."""
+        G, size_before = s.widen_from
+        s.widen_from = None
+        if G and np.isfinite(size_before) and np.isfinite(look.target_size_px):
+            k = zoom_factor(size_before, look.target_size_px)
+            s.gaze = GazeState(substep=3, G={c: k * np.asarray(g) for c, g in G.items()})
+
+    def _regaze(self, s, look) -> Action:
+        """After a wide search, before each zoom stage: the pair (close by
+        now) back to the search's goal, so that it stays in view as the
+        lenses zoom in by the next stage's k."""
+        action = self.gaze.to_pair(s.gaze, look, "regaze", self.PAIR_MARGIN_PX,
+                                   self._half_height_px)
+        if action is not None:
+            return action
+        s.size_before_px = look.target_size_px
+        s.stage = "zoom"
+        return Zoom("zoom", s.zoom_plan_mm.pop(0))
 
     def _gaze(self, s, look) -> Action:
         action = self.gaze.act(s.gaze, look, s.stage)
@@ -111,7 +229,17 @@ class UncalibratedController:
         return LookAgain("probe")
 
     def _probe(self, s, look) -> Action:
+        if not self._reference_missing(look):
+            s.reference_missed = 0
         if look.u is None:
+            if self._can_widen and not s.wide and not s.probe_u \
+                    and self._reference_missing(look):
+                # The search put the target at its goal, and the reference is
+                # not in both images, look after look: the search goes wide
+                # (in place of the lost_track those looks would end in).
+                s.reference_missed += 1
+                if s.reference_missed >= self.c.lost_track_looks:
+                    return self._widen(s, look)
             return LookAgain(s.stage, unusable=look.u_reason)
         s.probe_u.append(np.asarray(look.u))
         if len(s.probe_u) <= 3:
@@ -128,6 +256,16 @@ class UncalibratedController:
         return self._servo(s, look)
 
     def _zoomed(self, s, look) -> Action:
+        if s.wide:
+            # The head turned before the zoom: J is learned afresh at the new
+            # focal length (near the target after the last stage).
+            if not s.zoom_plan_mm:
+                s.local_probe = True
+                if self.c.fixate and not s.fixated:
+                    self._enter(s, "fixate")
+                    return self._gaze(s, look)
+            self._enter(s, "probe")
+            return self._probe(s, look)
         if look.u is None or not np.isfinite(look.target_size_px):
             return LookAgain(s.stage, unusable=look.u_reason or "target size not measured")
         k = zoom_factor(s.size_before_px, look.target_size_px)
@@ -135,6 +273,23 @@ class UncalibratedController:
         s.last_u, s.last_move_m, s.errors_px = None, None, []
         self._enter(s, "approach")
         return self._servo(s, look)
+
+    def _image_plane_step(self, s, look) -> MoveArm | None:
+        """A wide approach's step while eq. (1) is ill-conditioned (a corner
+        near the principal-point row, which a far reference may have to
+        cross): the left image's errors are corrected with J and the depth
+        left as it is, and the step teaches the estimator nothing. None when
+        a corner is missing."""
+        left = "left_camera"
+        if look.target_uv.get(left) is None or look.reference_uv.get(left) is None:
+            return None
+        J = s.estimate.J
+        offset = np.array([0.0, 0.0, self.c.approach_offset_m])
+        goal = offset_goal(J, offset)
+        uv = np.asarray(look.target_uv[left], float) - np.asarray(look.reference_uv[left], float)
+        u = np.array([uv[0], uv[1], goal[2]])
+        s.last_u, s.last_move_m = None, None
+        return MoveArm(s.stage, servo_displacement(J, u, goal, self.c.gain, self.c.max_step_m))
 
     def _final(self, s, look) -> Action:
         # Visual feedback is off: this look only records where the move ended.
@@ -149,6 +304,9 @@ class UncalibratedController:
         return None
 
     def _servo(self, s, look) -> Action:
+        if look.u is None and s.wide and s.stage == "approach":
+            if (step := self._image_plane_step(s, look)) is not None:
+                return step
         if look.u is None:
             return LookAgain(s.stage, unusable=look.u_reason)
         u = np.asarray(look.u)
@@ -168,6 +326,9 @@ class UncalibratedController:
             self._enter(s, "probe")
             return self._probe(s, look)
         if s.stage == "approach" and size < self.c.zoom_trigger_px:
+            if s.zoom_plan_mm and s.wide:
+                self._enter(s, "regaze")
+                return self._regaze(s, look)
             if s.zoom_plan_mm:
                 s.size_before_px = look.target_size_px
                 s.stage = "zoom"

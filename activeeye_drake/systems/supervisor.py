@@ -111,5 +111,6 @@ class ServoSupervisor(LeafSystem):
             target_size_px=observations["left_camera"].target.size_px,
             reference_uv={c: o.reference_uv if o.reference.found else None
                           for c, o in observations.items()},
+            reference_reason={c: o.reference.reason for c, o in observations.items()},
             camera_time_s=times,
             target_sizes_px={c: o.target.size_px for c, o in observations.items()})

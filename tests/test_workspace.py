@@ -1,0 +1,105 @@
+"""The paper's workspace claim (issue 10): a far start is searched for wide,
+approached at the wide angle and zoomed in on without losing sight; a
+reference no view can see fails by name; a fixed (passive) head cannot."""
+
+import numpy as np
+import pytest
+
+from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.scenario import ScenarioError, load_scenario
+from activeeye_drake.servo import LOST_TRACK, REFERENCE_OUT_OF_VIEW
+from activeeye_drake.servo.gaze import pair_centre, pair_point
+from activeeye_drake.servo.protocol import Look
+from activeeye_drake.trial import build_trial, draw_setup, run_trial
+
+PROJECTED = "{sensor: {fidelity: projected}}"
+# A start 0.3 m from the target (the paper's directions: up and to a side);
+# at 25 mm the reference is outside both images once the target is at its
+# search goal (measured: lost_track without the wide search, below).
+FAR = "{trial: {randomization: {reference_distance_m: [0.3, 0.3]}}}"
+
+
+def far_trial(*more: str):
+    return build_trial(load_scenario(None, PROJECTED, FAR,
+                                     "{servo: {final_focal_length_mm: 45.0}}", *more))
+
+
+def test_a_far_start_is_found_wide_and_ends_inside_the_bound():
+    trial = far_trial()
+    record = run_trial(trial, 1)
+    assert record["converged"], record["reason"]
+    assert record["wide_search"]
+    # Out to the widest (k = 12.5 / 25) first, then in to 45 mm in stages.
+    lens = trial.scenario.lens
+    assert record["k_true"][0] == pytest.approx(lens.min_focal_length_mm
+                                                / lens.initial_focal_length_mm, rel=0.01)
+    assert np.prod(record["k_true"]) == pytest.approx(45.0 / lens.initial_focal_length_mm,
+                                                      rel=0.01)
+    assert np.all(np.abs(record["error_mm"]) <= one_pixel_error_mm(45.0))
+
+
+def test_without_the_wide_search_the_same_start_is_lost():
+    record = run_trial(far_trial("{servo: {wide_search: false}}"), 1)
+    assert not record["converged"]
+    assert record["reason"].startswith(LOST_TRACK)
+
+
+def test_a_reference_no_view_can_see_fails_by_name_after_a_bounded_search():
+    # A lens whose widest is 20 mm: 0.35 m up at 60 degrees is more than
+    # half the image's height away from the centred target (2 m x 240 px x
+    # 10 um / 20 mm = 0.24 m).
+    trial = build_trial(load_scenario(
+        None, PROJECTED, "{lens: {min_focal_length_mm: 20.0}, servo: {final_focal_length_mm: 45.0}, "
+        "trial: {randomization: {reference_distance_m: [0.35, 0.35], "
+        "reference_elevation_deg: [60.0, 60.0]}}}"))
+    record = run_trial(trial, 1)
+    assert not record["converged"]
+    assert record["reason"].startswith(REFERENCE_OUT_OF_VIEW)
+    assert record["looks"] <= 15 and record["wide_search"]
+
+
+def test_a_fixed_head_fails_a_far_start_at_its_first_look():
+    record = run_trial(far_trial("{servo: {active_head: false, final_focal_length_mm: 25.0}}"), 1)
+    assert not record["converged"]
+    assert record["reason"].startswith(REFERENCE_OUT_OF_VIEW)
+    assert record["looks"] == 1 and not record["active_head"] and not record["wide_search"]
+    assert record["k_true"] == []
+
+
+def test_starts_drawn_all_round_keep_their_distance_and_clear_the_target():
+    trial = build_trial(load_scenario("sims/workspace.yaml"))
+    r = trial.scenario.trial.randomization
+    directions = []
+    for seed in range(8):
+        setup = draw_setup(trial, seed)
+        plant = trial.rig.plant
+        context = plant.CreateDefaultContext()
+        plant.SetFreeBodyPose(context, plant.GetBodyByName("target_disk"), setup.X_W_target)
+        corner = plant.GetFrameByName("target_corner").CalcPoseInWorld(context).translation()
+        d = setup.p_W_reference_start - corner
+        assert r.reference_distance_m[0] - 1e-9 <= np.linalg.norm(d) <= r.reference_distance_m[1]
+        assert np.degrees(np.arcsin(d[2] / np.linalg.norm(d))) >= r.reference_elevation_deg[0] - 1e-6
+        directions.append(np.arctan2(-d[0], d[1]))
+    # All round: towards the head, away from it, and to both sides.
+    assert np.ptp(np.cos(directions)) > 1.0 and np.ptp(np.sin(directions)) > 1.0
+
+
+def test_the_pair_point_keeps_both_corners_off_the_principal_row():
+    look = Look(time_s=0.0, u=None, u_reason="", target_reason={}, target_size_px=np.nan,
+                target_uv={"left_camera": np.array([10.0, -60.0])},
+                reference_uv={"left_camera": np.array([-50.0, 20.0])})
+    # The mean u, the lower corner's v (image v points down): gazed to the
+    # search's goal above the row, both corners end above it.
+    np.testing.assert_allclose(pair_point(look, "left_camera"), [-20.0, 20.0])
+    np.testing.assert_allclose(pair_centre(look, "left_camera"), [-20.0, -20.0])
+
+
+@pytest.mark.parametrize("text, name", [
+    ("{trial: {randomization: {reference_azimuth_deg: [-200, 0]}}}", "reference_azimuth_deg"),
+    ("{trial: {randomization: {reference_distance_m: [0.3, 0.1]}}}", "reference_distance_m"),
+    ("{servo: {active_head: false, final_focal_length_mm: 45.0}}", "active_head"),
+    ("{campaign: {heads: [still]}}", "campaign.heads"),
+])
+def test_bad_workspace_settings_are_named(text, name):
+    with pytest.raises(ScenarioError, match=name):
+        load_scenario(scenario_text=text)
