@@ -260,10 +260,7 @@ class UncalibratedController:
             # The head turned before the zoom: J is learned afresh at the new
             # focal length (near the target after the last stage).
             if not s.zoom_plan_mm:
-                s.local_probe = True
-                if self.c.fixate and not s.fixated:
-                    self._enter(s, "fixate")
-                    return self._gaze(s, look)
+                return self._learn_near_target(s, look)
             self._enter(s, "probe")
             return self._probe(s, look)
         if look.u is None or not np.isfinite(look.target_size_px):
@@ -273,6 +270,16 @@ class UncalibratedController:
         s.last_u, s.last_move_m, s.errors_px = None, None, []
         self._enter(s, "approach")
         return self._servo(s, look)
+
+    def _learn_near_target(self, s, look) -> Action:
+        """The lenses at their final focal length, the corners close: learn J
+        afresh there (after fixating, for the fixating head) and refine."""
+        s.local_probe = True
+        if self.c.fixate and not s.fixated:
+            self._enter(s, "fixate")
+            return self._gaze(s, look)
+        self._enter(s, "probe")
+        return self._probe(s, look)
 
     def _image_plane_step(self, s, look) -> MoveArm | None:
         """A wide approach's step while eq. (1) is ill-conditioned (a corner
@@ -333,14 +340,7 @@ class UncalibratedController:
                 s.size_before_px = look.target_size_px
                 s.stage = "zoom"
                 return Zoom("zoom", s.zoom_plan_mm.pop(0))
-            s.local_probe = True
-            if self.c.fixate and not s.fixated:
-                # Fixate, then learn J afresh for the turned head, near the target.
-                self._enter(s, "fixate")
-                return self._gaze(s, look)
-            # Learn J afresh near the target before refining.
-            self._enter(s, "probe")
-            return self._probe(s, look)
+            return self._learn_near_target(s, look)
         s.iterations += 1
         if s.stage == "refine" and size < self.c.converged_px:
             # Visual feedback off: one last move, offset removed.
