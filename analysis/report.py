@@ -10,6 +10,8 @@ import numpy as np
 from activeeye_drake.analysis.statistics import (AXES, CellStatistics, cell_statistics,
                                                  group_statistics, record_estimator,
                                                  record_method)
+from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace_bins,
+                                              workspace_markdown, write_workspace_figures)
 from activeeye_drake.campaign import RESULTS_FILE, read_results
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import HEADS, ScenarioError
@@ -97,8 +99,13 @@ def write_report(results_dir: Path, out_dir: Path) -> Path:
     sweeps = sweep_statistics(swept)
     for (parameter, focal), curves in sweeps.items():
         _sweep_figure(parameter, focal, curves, out_dir / sweep_figure_name(parameter, focal))
+    text = _markdown(records, cells, comparison, estimators) + _sweep_markdown(sweeps)
+    if is_workspace_campaign(records):
+        bins = workspace_bins(records)
+        write_workspace_figures(bins, out_dir)
+        text += workspace_markdown(records, bins)
     report = out_dir / "report.md"
-    report.write_text(_markdown(records, cells, comparison, estimators) + _sweep_markdown(sweeps))
+    report.write_text(text)
     return report
 
 

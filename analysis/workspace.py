@@ -1,0 +1,173 @@
+"""The workspace campaign's statistics (issue 10): success and final error
+against the reference's start distance (in bins) and direction, per head and
+final focal length, with the one-pixel bound."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from pathlib import Path
+
+import numpy as np
+
+from activeeye_drake.paper import one_pixel_error_mm
+
+DISTANCE_BINS_M = (0.1, 0.2, 0.3, 0.4, 0.5)
+# Horizontal directions of the start from the target, by the azimuth of
+# TrialRandomization.reference_azimuth_deg (from +y, the head's right,
+# towards -x, the head).
+DIRECTIONS = ("right", "towards the head", "left", "away from the head")
+
+
+def start_offset_m(record: dict) -> np.ndarray:
+    """The reference corner's start minus the target corner, world frame, m."""
+    return np.subtract(record["p_W_reference_start"], record["p_W_target_corner"])
+
+
+def start_distance_m(record: dict) -> float:
+    return float(np.linalg.norm(start_offset_m(record)))
+
+
+def start_direction(record: dict) -> str:
+    """The nearest of DIRECTIONS to the start's horizontal direction."""
+    d = start_offset_m(record)
+    azimuth = np.degrees(np.arctan2(-d[0], d[1]))
+    return DIRECTIONS[int(np.round(azimuth / 90.0)) % 4]
+
+
+def is_workspace_campaign(records: list[dict]) -> bool:
+    """Records of a campaign that started far: some trial went wide or ran
+    with a fixed head."""
+    return any(r.get("wide_search") or r.get("head") == "passive" for r in records)
+
+
+@dc.dataclass(frozen=True)
+class WorkspaceBin:
+    head: str
+    focal_mm: float
+    low_m: float
+    high_m: float
+    trials: int
+    converged: int
+    # Over converged trials, per axis, mm: RMS and worst |error|; and how
+    # many are inside the one-pixel bound on every axis.
+    rms_mm: np.ndarray
+    worst_mm: np.ndarray
+    inside_bound: int
+
+    @property
+    def success_rate(self) -> float:
+        return self.converged / self.trials if self.trials else float("nan")
+
+
+def _cells(records: list[dict]) -> list[tuple[str, float]]:
+    order = {"static": 0, "fixating": 1, "passive": 2}
+    return sorted({(r["head"], float(r["focal_mm"])) for r in records},
+                  key=lambda c: (order.get(c[0], 9), c[1]))
+
+
+def workspace_bins(records: list[dict], edges=DISTANCE_BINS_M) -> list[WorkspaceBin]:
+    """One WorkspaceBin per (head, focal, distance bin) of the records."""
+    out = []
+    for head, focal in _cells(records):
+        cell = [r for r in records if r["head"] == head and float(r["focal_mm"]) == focal
+                and "p_W_reference_start" in r]
+        bound = one_pixel_error_mm(focal)
+        for low, high in zip(edges[:-1], edges[1:]):
+            group = [r for r in cell if low <= start_distance_m(r) < high
+                     or (high == edges[-1] and start_distance_m(r) == high)]
+            errors = np.array([r["error_mm"] for r in group if r["converged"]]).reshape(-1, 3)
+            rms = np.sqrt(np.mean(errors ** 2, axis=0)) if len(errors) else np.full(3, np.nan)
+            worst = np.abs(errors).max(axis=0) if len(errors) else np.full(3, np.nan)
+            inside = int(np.sum(np.all(np.abs(errors) <= bound, axis=1))) if len(errors) else 0
+            out.append(WorkspaceBin(head, focal, low, high, len(group), len(errors), rms, worst,
+                                    inside))
+    return out
+
+
+def success_by_direction(records: list[dict], head: str, focal_mm: float,
+                         max_distance_m: float = 0.4) -> dict[str, tuple[int, int]]:
+    """Direction -> (converged, trials) for starts out to ``max_distance_m``."""
+    out = {d: [0, 0] for d in DIRECTIONS}
+    for r in records:
+        if r["head"] != head or float(r["focal_mm"]) != focal_mm or "p_W_reference_start" not in r:
+            continue
+        if start_distance_m(r) > max_distance_m:
+            continue
+        counts = out[start_direction(r)]
+        counts[0] += int(r["converged"])
+        counts[1] += 1
+    return {d: tuple(c) for d, c in out.items()}
+
+
+def failure_reasons(records: list[dict], head: str, focal_mm: float) -> dict[str, int]:
+    """The failure reasons of a cell, by their name (the text before any '(' or ':')."""
+    counts: dict[str, int] = {}
+    for r in records:
+        if r["head"] == head and float(r["focal_mm"]) == focal_mm and not r["converged"]:
+            name = r["reason"].split("(")[0].split(":")[0].strip()
+            counts[name] = counts.get(name, 0) + 1
+    return dict(sorted(counts.items(), key=lambda kv: -kv[1]))
+
+
+def write_workspace_figures(bins: list[WorkspaceBin], out_dir: Path) -> list[str]:
+    """fig_workspace_success.png and fig_workspace_error.png; their names."""
+    import matplotlib.pyplot as plt
+    cells = sorted({(b.head, b.focal_mm) for b in bins},
+                   key=lambda c: ({"static": 0, "fixating": 1, "passive": 2}.get(c[0], 9), c[1]))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for head, focal in cells:
+        cell = [b for b in bins if (b.head, b.focal_mm) == (head, focal)]
+        x = [0.5 * (b.low_m + b.high_m) for b in cell]
+        ax.plot(x, [100 * b.success_rate for b in cell], "o-", label=f"{head} {focal:g} mm")
+    ax.axhline(98, color="grey", ls=":", lw=1)
+    ax.set(xlabel="reference start distance from the target corner, m (bin centres)",
+           ylabel="converged, %", ylim=(-5, 105), title="Workspace: success against distance")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_dir / "fig_workspace_success.png", dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4), sharex=True)
+    for i, (axis_ax, name) in enumerate(zip(axes, ("X (depth)", "Y (lateral)", "Z (vertical)"))):
+        for head, focal in cells:
+            cell = [b for b in bins if (b.head, b.focal_mm) == (head, focal)]
+            x = [0.5 * (b.low_m + b.high_m) for b in cell]
+            line, = axis_ax.plot(x, [b.worst_mm[i] for b in cell], "o-",
+                                 label=f"{head} {focal:g} mm worst")
+            axis_ax.plot(x, [b.rms_mm[i] for b in cell], "s--", color=line.get_color(),
+                         alpha=0.6, label=f"{head} {focal:g} mm RMS")
+        for focal in sorted({c[1] for c in cells}):
+            axis_ax.axhline(one_pixel_error_mm(focal)[i], color="grey", ls=":", lw=1)
+        axis_ax.set(title=name, xlabel="start distance, m", ylabel="|error|, mm")
+    axes[0].legend(fontsize=6)
+    fig.suptitle("Workspace: final error against distance (dotted: one-pixel bound per focal length)")
+    fig.tight_layout()
+    fig.savefig(out_dir / "fig_workspace_error.png", dpi=110)
+    plt.close(fig)
+    return ["fig_workspace_success.png", "fig_workspace_error.png"]
+
+
+def workspace_markdown(records: list[dict], bins: list[WorkspaceBin]) -> str:
+    lines = ["", "## Workspace", "",
+             "Success and final error against the reference's start distance from the target "
+             "corner (bins), per head and final focal length; `passive` is a fixed head at "
+             "that focal length (no search, no zoom).", "",
+             "![success](fig_workspace_success.png)", "", "![error](fig_workspace_error.png)", "",
+             "| head | focal | start distance | converged | inside bound | RMS X / Y / Z | "
+             "worst X / Y / Z |", "|---|---|---|---|---|---|---|"]
+    for b in bins:
+        lines.append(
+            f"| {b.head} | {b.focal_mm:g} mm | {b.low_m:.1f}-{b.high_m:.1f} m | "
+            f"{b.converged}/{b.trials} | {b.inside_bound}/{b.converged} | "
+            + " / ".join(f"{x:.3f}" for x in b.rms_mm) + " | "
+            + " / ".join(f"{x:.3f}" for x in b.worst_mm) + " |")
+    lines += ["", "Out to 0.4 m, by the start's horizontal direction (converged / trials), "
+              "and the failures by name:", "",
+              "| head | focal | " + " | ".join(DIRECTIONS) + " | failures |",
+              "|---|---|" + "---|" * len(DIRECTIONS) + "---|"]
+    for head, focal in _cells(records):
+        by = success_by_direction(records, head, focal)
+        reasons = ", ".join(f"{n} {k}" for k, n in failure_reasons(records, head, focal).items())
+        lines.append(f"| {head} | {focal:g} mm | "
+                     + " | ".join(f"{c}/{n}" for c, n in by.values()) + f" | {reasons or '-'} |")
+    return "\n".join(lines) + "\n"
