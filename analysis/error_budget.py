@@ -31,7 +31,8 @@ trials at the projected level, read at their end; the prediction uses no
 measured final error. The measurement is the campaign's records.
 
     python -m activeeye_drake.analysis.error_budget [--seeds 10] \\
-        [--records docs/campaign/trials.jsonl] [--markdown docs/error_budget.md]
+        [--records docs/campaign/trials.jsonl] [--markdown docs/error_budget.md] \\
+        [--sigma-px 45:0.102,0.046,0.082,0.033 ...]
 """
 
 from __future__ import annotations
@@ -239,6 +240,10 @@ def main(argv=None) -> None:
     parser.add_argument("--records", action="append", default=[],
                         help="campaign trials.jsonl to compare with (repeatable; "
                              "default docs/campaign and docs/campaign_projected)")
+    parser.add_argument("--sigma-px", action="append", default=[], metavar="FOCAL:TU,TV,RU,RV",
+                        help="at this final focal length, the tracker's sigma per corner "
+                             "coordinate (target u, v, reference u, v, px) instead of the "
+                             "error model's (e.g. measured at the trials' final looks)")
     parser.add_argument("--markdown", help="also write the table here")
     args = parser.parse_args(argv)
     record_files = [Path(p) for p in args.records] or [
@@ -248,6 +253,14 @@ def main(argv=None) -> None:
         if not path.is_file():
             parser.exit(2, f"error_budget: no records at {path}\n")
         measured_sets[path.parent.name] = [json.loads(line) for line in path.open() if line.strip()]
+    sigma_at = {}
+    for text in args.sigma_px:
+        try:
+            focal_text, values = text.split(":")
+            tu, tv, ru, rv = (float(v) for v in values.split(","))
+        except ValueError:
+            parser.exit(2, f"error_budget: --sigma-px {text!r} is not FOCAL:TU,TV,RU,RV\n")
+        sigma_at[float(focal_text)] = np.array([tu, tv, ru, rv] * 2)
     rows = []
     scenario = None
     for head, fixate in (("static", False), ("fixating", True)):
@@ -255,6 +268,7 @@ def main(argv=None) -> None:
             geometries, scenario = budget_geometries(focal, fixate, args.seeds)
             servo = scenario.servo
             mean_px, sigma_px = corner_statistics(scenario.perception.error_model)
+            sigma_px = sigma_at.get(focal, sigma_px)
             budget = cell_budget(head, focal, geometries, mean_px, sigma_px,
                                  [0.0, 0.0, servo.approach_offset_m], servo.settle_position_m)
             measured = {name: measured_rms_mm(records, head, focal)
