@@ -207,13 +207,15 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
     # drawn all round (reference_azimuth_deg), one whose disk would touch the
     # target, is drawn again from the same generator; none in START_DRAWS is
     # an error.
+    # Drawn all round, a start is checked for contact in one rig context.
+    rig_context = trial.rig.diagram.CreateDefaultContext() if r.reference_azimuth_deg else None
     for _ in range(START_DRAWS):
         try:
             q0 = _solve_reference_start(trial, p_start)
         except RuntimeError:
             q0 = None
         if q0 is not None and (not r.reference_azimuth_deg
-                               or not _disks_touch(trial, X_W_target, q0)):
+                               or not _disks_touch(trial, rig_context, X_W_target, q0)):
             break
         p_start = draw_start()
     else:
@@ -223,10 +225,11 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
                       p_W_reference_start=p_start, seed=seed)
 
 
-def _disks_touch(trial: Trial, X_W_target: RigidTransform, q0: np.ndarray) -> bool:
-    """Whether the reference disk held at ``q0`` would touch the target disk."""
+def _disks_touch(trial: Trial, context: Context, X_W_target: RigidTransform,
+                 q0: np.ndarray) -> bool:
+    """Whether the reference disk held at ``q0`` would touch the target disk
+    (``context``: one of the rig's Diagram, overwritten)."""
     rig = trial.rig
-    context = rig.diagram.CreateDefaultContext()
     plant_context = rig.diagram.GetMutableSubsystemContext(rig.plant, context)
     rig.plant.SetFreeBodyPose(plant_context, rig.plant.GetBodyByName("target_disk"), X_W_target)
     rig.plant.SetPositions(plant_context, rig.models.iiwa, q0)

@@ -24,6 +24,13 @@ class GazeState(CopiesContainers):
     G: dict = dc.field(default_factory=dict)           # camera -> 2 x 2 image Jacobian
 
 
+def target_out_of_view(look: Look) -> Fail:
+    """The search's failure when the target is missing from an image, with why."""
+    reasons = ", ".join(sorted({look.target_reason[c] for c in CAMERAS
+                                if look.target_uv[c] is None}))
+    return Fail(f"{OUT_OF_VIEW} ({reasons})")
+
+
 def target_point(look: Look, camera: str) -> np.ndarray:
     return np.asarray(look.target_uv[camera], float)
 
@@ -57,9 +64,9 @@ class GazeController:
         search (out of view) and makes a fixation look again."""
         missing = [c for c in CAMERAS if look.target_uv[c] is None]
         if missing:
-            reasons = ", ".join(sorted({look.target_reason[c] for c in missing}))
             if stage == "search":
-                return Fail(f"{OUT_OF_VIEW} ({reasons})")
+                return target_out_of_view(look)
+            reasons = ", ".join(sorted({look.target_reason[c] for c in missing}))
             return LookAgain(stage, unusable=f"target {reasons}")
         if stage == "search":
             goal, tolerance = self.c.search_goal_v_px, self.c.search_tolerance_px

@@ -26,9 +26,9 @@ import dataclasses as dc
 import numpy as np
 
 from activeeye_drake.scenario import ServoConfig
-from activeeye_drake.servo.gaze import GazeController, GazeState
+from activeeye_drake.servo.gaze import GazeController, GazeState, target_out_of_view
 from activeeye_drake.servo.protocol import (CAMERAS, ILL_CONDITIONED, NO_PROGRESS,
-                                            OUT_OF_VIEW, REFERENCE_OUT_OF_VIEW, Action, ControllerSummary,
+                                            REFERENCE_OUT_OF_VIEW, Action, ControllerSummary,
                                             Done, Fail, JacobianEstimate, JacobianEstimator,
                                             Look, LookAgain, MoveArm, Situation, Zoom)
 from activeeye_drake.servo_math import (condition_number, offset_goal, servo_displacement,
@@ -99,6 +99,8 @@ class UncalibratedController:
         self._can_widen = (config.wide_search and config.active_head
                            and self._widest_mm < initial_focal_mm)
         self._half_height_px = 0.5 * image_size_px[1]
+        # The point the reference corner approaches, above the target's, m.
+        self._offset_m = np.array([0.0, 0.0, config.approach_offset_m])
         self._stages = dict(search=self._search, fixate=self._gaze, probe=self._probe,
                             approach=self._servo, refine=self._servo, zoom=self._zoomed,
                             regaze=self._regaze, final=self._final)
@@ -168,9 +170,7 @@ class UncalibratedController:
     def _passive_search(self, s, look, target_missing: bool) -> Action:
         """A fixed head's search: both corners must already be in view."""
         if target_missing:
-            reasons = ", ".join(sorted({look.target_reason[c] for c in CAMERAS
-                                        if look.target_uv[c] is None}))
-            return Fail(f"{OUT_OF_VIEW} ({reasons})")
+            return target_out_of_view(look)
         if self._reference_missing(look):
             return self._reference_out_of_view(look)
         self._enter(s, "probe")
@@ -291,7 +291,7 @@ class UncalibratedController:
         if look.target_uv.get(left) is None or look.reference_uv.get(left) is None:
             return None
         J = s.estimate.J
-        offset = np.array([0.0, 0.0, self.c.approach_offset_m])
+        offset = self._offset_m
         goal = offset_goal(J, offset)
         uv = np.asarray(look.target_uv[left], float) - np.asarray(look.reference_uv[left], float)
         u = np.array([uv[0], uv[1], goal[2]])
@@ -322,7 +322,7 @@ class UncalibratedController:
             if failure := self._check_condition(s):
                 return failure
         J = s.estimate.J
-        offset = np.array([0.0, 0.0, self.c.approach_offset_m])
+        offset = self._offset_m
         error = u - offset_goal(J, offset)
         size = float(np.abs(error).max())
         s.errors_px.append(size)
