@@ -40,6 +40,7 @@ from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, TASK_BODIES, TRACK
                                    tracked_disk_face)
 from activeeye_drake.systems.camera import ZoomCamera
 from activeeye_drake.systems.contact_monitor import TaskContactMonitor
+from activeeye_drake.systems.contact_world import TaskBodyTwins
 from activeeye_drake.systems.frustum_visualizer import FrustumVisualizer
 from activeeye_drake.systems.lens import ZoomLens
 from activeeye_drake.systems.pseudo_image import PseudoImageSystem
@@ -112,6 +113,27 @@ class Rig:
             self.diagram.GetMyContextFromRoot(root_context))
 
 
+def _add_contact_monitor(builder: DiagramBuilder, plant: MultibodyPlant,
+                         scene_graph: SceneGraph, physical: bool) -> None:
+    """The ``contact`` output: on the rig's own SceneGraph when the plant owns
+    collision geometry (``physical``), else on a proximity-only world that
+    holds the task bodies' twins (a query on the rig's SceneGraph also poses
+    every visual in its renderer)."""
+    if physical:
+        labels, query = collision_labels(plant, scene_graph), scene_graph.get_query_output_port()
+    else:
+        contact_world = builder.AddNamedSystem("contact_world", SceneGraph())
+        twins = builder.AddNamedSystem("task_body_twins", TaskBodyTwins(
+            plant, scene_graph, contact_world, TASK_BODIES))
+        builder.Connect(plant.get_body_poses_output_port(), twins.GetInputPort("body_poses"))
+        builder.Connect(twins.GetOutputPort("geometry_pose"),
+                        contact_world.get_source_pose_port(twins.source_id))
+        labels, query = twins.labels, contact_world.get_query_output_port()
+    contact = builder.AddNamedSystem("contact_monitor", TaskContactMonitor(labels, TASK_BODIES))
+    builder.Connect(query, contact.GetInputPort("geometry_query"))
+    builder.ExportOutput(contact.GetOutputPort("contact"), "contact")
+
+
 # The left and right cameras' frustums in Meshcat (RGBA).
 FRUSTUM_COLOURS = ((0.1, 0.6, 1.0, 1.0), (1.0, 0.5, 0.1, 1.0))
 
@@ -128,16 +150,13 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
     scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams(
         default_clear_color=list(CLEAR_COLOUR), lights=list(LIGHTS))))
     models = add_rig_models(plant, scenario)
-    add_disk_collision_geometry(plant, scene_graph, physical=scenario.collision_geometry)
+    if scenario.collision_geometry:
+        add_disk_collision_geometry(plant, scene_graph)
     plant.Finalize()
     _check_joint_limits(plant, models, scenario)
     filter_stand_from_floor(plant, scene_graph, models)
     time_step = scenario.plant_config.time_step
-
-    contact = builder.AddNamedSystem("contact_monitor", TaskContactMonitor(
-        collision_labels(plant, scene_graph), TASK_BODIES))
-    builder.Connect(scene_graph.get_query_output_port(), contact.GetInputPort("geometry_query"))
-    builder.ExportOutput(contact.GetOutputPort("contact"), "contact")
+    _add_contact_monitor(builder, plant, scene_graph, physical=scenario.collision_geometry)
 
     # Exact gravity compensation of every body (the IIWA's own controller does
     # this); the plant's PD servos then hold the commanded positions.

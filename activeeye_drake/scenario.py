@@ -322,6 +322,12 @@ class ServoConfig:
     # target_out_of_reach).
     joint_margin_deg: float = 8.0
     joint_limit_check_deg: float = 0.5
+    # The elbow (joint 4) stays bent by at least this much, deg, on the side
+    # of iiwa.q0_deg: differential IK keeps it there, and a trial's start and
+    # goal are drawn again where the arm reaches them only nearer the
+    # stretched arm's singularity (joint 4 at 0), where the arm cannot move
+    # outwards and differential IK chatters without moving it.
+    elbow_bend_deg: float = 20.0
     # After a zoom command the servo waits for the nominal lens's travel,
     # lengthened by this fraction (a lens whose focal lengths are up to this
     # much longer than nominal travels that much further at the same rate),
@@ -758,6 +764,10 @@ def validate_scenario(s: Scenario) -> None:
              "zooms in, never out")
     _require(servo.joint_margin_deg < 45,
              f"servo.joint_margin_deg = {servo.joint_margin_deg} must be below 45")
+    _require(_finite(servo.elbow_bend_deg) and 0 <= servo.elbow_bend_deg
+             and s.iiwa.q0_deg[3] <= -servo.elbow_bend_deg,
+             f"servo.elbow_bend_deg = {servo.elbow_bend_deg} must be a number >= 0 that "
+             f"iiwa.q0_deg's elbow ({s.iiwa.q0_deg[3]} deg) bends beyond, to the negative side")
     _validate_estimator(servo.estimator)
     _require(s.iiwa.joint_centering_gain_per_s >= 0 and _finite(s.iiwa.joint_centering_gain_per_s),
              f"iiwa.joint_centering_gain_per_s = {s.iiwa.joint_centering_gain_per_s} must be "

@@ -7,8 +7,7 @@ import dataclasses as dc
 import re
 
 import numpy as np
-from pydrake.geometry import (CollisionFilterDeclaration, GeometryInstance, GeometrySet,
-                              ProximityProperties, Role, SceneGraph)
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Role, SceneGraph
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
@@ -82,6 +81,9 @@ def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
     """Parses and places every model of the rig; call before Finalize()."""
     parser = Parser(plant)
     lab = _add_model(parser, "lab.sdf", scenario.collision_geometry)
+    # The room is fixed in the world (unwelded it would be a free 1 kg body,
+    # held up only by the gravity compensation).
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("room", lab))
     iiwa = _add_model(parser, "iiwa14.sdf", scenario.collision_geometry)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", iiwa))
     reference = parser.AddModels(str(model_path("reference_disk.sdf")))[0]
@@ -90,9 +92,9 @@ def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
     target = parser.AddModels(str(model_path("target_disk.sdf")))[0]
     # The target stands still on its stand: a free body with gravity off, so
     # its pose is context state that a trial can re-draw. Both disks get
-    # collision geometry (add_disk_collision_geometry), so contact between
-    # them is found; the target's post never touches the floor
-    # (filter_stand_from_floor).
+    # collision twins (add_disk_collision_geometry, or the contact world of
+    # systems.contact_world), so contact between them is found; the target's
+    # post never touches the floor (filter_stand_from_floor).
     plant.gravity_field().set_enabled(target, False)
     plant.SetDefaultFloatingBaseBodyPose(
         plant.GetBodyByName("target_disk", target),
@@ -131,35 +133,25 @@ def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
 TASK_BODIES = frozenset({"reference_disk", "target_disk"})
 
 
-def add_disk_collision_geometry(plant: MultibodyPlant, scene_graph: SceneGraph,
-                                physical: bool) -> None:
-    """Gives each of the task's bodies a collision twin of every visual it
-    has (the face's boxes, the rounded corners, the post, the holder). Call
-    after every model is parsed and before Finalize(): the twins' geometry
-    ids then come after every visual's, so the renderer draws the scene
-    exactly as it did before they existed (it orders its actors by id).
-
-    With ``physical`` the plant owns them (contact forces act; the plant
-    then computes contact every step). Otherwise they are registered with
-    SceneGraph alone, on the bodies' frames: the plant, which then has no
-    collision geometry at all, skips contact (half the cost of its step, in
-    the default rig), and contact is only detected (TaskContactMonitor, at
-    the supervisor's tick), which ends the trial.
-    """
+def add_disk_collision_geometry(plant: MultibodyPlant, scene_graph: SceneGraph) -> None:
+    """Gives each of the task's bodies a plant-owned collision twin of every
+    visual it has (the face's boxes, the rounded corners, the post, the
+    holder), so that contact forces act. Call after every model is parsed and
+    before Finalize(): the twins' geometry ids then come after every
+    visual's, so the renderer draws the scene exactly as it did before they
+    existed (it orders its actors by id). The plant then computes contact
+    every step (twice the cost of a step without); a rig that only detects
+    contact keeps its twins in a world of their own
+    (``systems.contact_world``)."""
     inspector = scene_graph.model_inspector()
     for name in sorted(TASK_BODIES):
         body = plant.GetBodyByName(name)
         frame_id = plant.GetBodyFrameIdOrThrow(body.index())
         for geometry in inspector.GetGeometries(frame_id, Role.kIllustration):
-            X_BG, shape = inspector.GetPoseInFrame(geometry), inspector.GetShape(geometry)
             twin_name = inspector.GetName(geometry).split("::")[-1] + "_collision"
-            if physical:
-                plant.RegisterCollisionGeometry(body, X_BG, shape, twin_name,
-                                                CoulombFriction(0.5, 0.5))
-            else:
-                twin = GeometryInstance(X_BG, shape, twin_name)
-                twin.set_proximity_properties(ProximityProperties())
-                scene_graph.RegisterGeometry(plant.get_source_id(), frame_id, twin)
+            plant.RegisterCollisionGeometry(body, inspector.GetPoseInFrame(geometry),
+                                            inspector.GetShape(geometry), twin_name,
+                                            CoulombFriction(0.5, 0.5))
 
 
 def filter_stand_from_floor(plant: MultibodyPlant, scene_graph: SceneGraph,

@@ -21,7 +21,7 @@ from activeeye_drake.diagram import Rig, build_rig
 from activeeye_drake.ground_truth import frame_position_in_world, true_jacobian
 from activeeye_drake.overlay import write_camera_images
 from activeeye_drake.video import write_video
-from activeeye_drake.scenario import MountingImperfections, Scenario
+from activeeye_drake.scenario import MountingImperfections, Scenario, ServoConfig
 from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
 from activeeye_drake.servo import DONE, FAILED, Controller, Memory, make_controller, new_memory
 from activeeye_drake.systems.capture_log import CaptureLog
@@ -31,10 +31,21 @@ from activeeye_drake.systems.supervisor import ServoSupervisor
 from activeeye_drake.timing import TimeAccount, trial_breakdown
 
 DIFF_IK_TIME_STEP_S = 0.01
-# The differential IK keeps the joints this far inside their limits, and a
-# trial's start is solved this far inside them, degrees.
-# How many reference starts a seed may draw before giving up.
+# How many target poses, and reference starts, a seed may draw before giving up.
 START_DRAWS = 20
+# The IIWA's elbow: joint 4.
+ELBOW = 3
+
+
+def servo_joint_limits(control_plant, servo: ServoConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The joint bounds differential IK keeps the arm inside, and a trial's
+    start and goal are solved inside: ``servo.joint_margin_deg`` inside each
+    joint's limits, the elbow bent by ``servo.elbow_bend_deg`` at least."""
+    margin = np.radians(servo.joint_margin_deg)
+    lower = control_plant.GetPositionLowerLimits() + margin
+    upper = control_plant.GetPositionUpperLimits() - margin
+    upper[ELBOW] = min(upper[ELBOW], -np.radians(servo.elbow_bend_deg))
+    return lower, upper
 
 
 @dc.dataclass
@@ -81,9 +92,7 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
     flange = control_plant.GetFrameByName("iiwa_link_ee")
     parameters = DifferentialInverseKinematicsParameters(control_plant.num_positions(),
                                                          control_plant.num_velocities())
-    margin = np.radians(scenario.servo.joint_margin_deg)
-    q_limits = (control_plant.GetPositionLowerLimits() + margin,
-                control_plant.GetPositionUpperLimits() - margin)
+    q_limits = servo_joint_limits(control_plant, scenario.servo)
     parameters.set_joint_position_limits(q_limits)
     parameters.set_joint_velocity_limits((0.5 * control_plant.GetVelocityLowerLimits(),
                                           0.5 * control_plant.GetVelocityUpperLimits()))
@@ -169,18 +178,31 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
     r = scenario.trial.randomization
     rng = np.random.default_rng(seed)
     nominal = scenario.target_disk_pose
-    axis = rng.normal(size=3)
-    axis /= np.linalg.norm(axis)
-    tilt = np.radians(rng.uniform(0.0, r.target_tilt_range_deg))
-    R_turn = RotationMatrix(RollPitchYaw(np.radians(nominal.rpy_deg))) @ \
-        RotationMatrix(_axis_angle(axis, tilt))
-    X_W_target = RigidTransform(R_turn, np.array(nominal.xyz_m)
-                                + rng.uniform(-1, 1, 3) * r.target_position_range_m)
     rig_plant = trial.rig.plant
     context = rig_plant.CreateDefaultContext()
-    rig_plant.SetFreeBodyPose(context, rig_plant.GetBodyByName("target_disk"), X_W_target)
-    p_target_corner = rig_plant.GetFrameByName("target_corner").CalcPoseInWorld(
-        context).translation()
+
+    def draw_target() -> tuple[RigidTransform, np.ndarray]:
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        tilt = np.radians(rng.uniform(0.0, r.target_tilt_range_deg))
+        R_turn = RotationMatrix(RollPitchYaw(np.radians(nominal.rpy_deg))) @ \
+            RotationMatrix(_axis_angle(axis, tilt))
+        X_W_target = RigidTransform(R_turn, np.array(nominal.xyz_m)
+                                    + rng.uniform(-1, 1, 3) * r.target_position_range_m)
+        rig_plant.SetFreeBodyPose(context, rig_plant.GetBodyByName("target_disk"), X_W_target)
+        return X_W_target, rig_plant.GetFrameByName("target_corner").CalcPoseInWorld(
+            context).translation()
+
+    # A target whose corner the arm cannot bring the reference corner to
+    # (inside the bounds it servoes in) is drawn again.
+    for _ in range(START_DRAWS):
+        X_W_target, p_target_corner = draw_target()
+        if _reaches(trial, p_target_corner):
+            break
+    else:
+        raise RuntimeError(f"no arm pose reaches any of {START_DRAWS} target corners drawn "
+                           f"for seed {seed}")
+
     def draw_start():
         distance = rng.uniform(*r.reference_distance_m)
         elevation = np.radians(rng.uniform(*r.reference_elevation_deg))
@@ -203,11 +225,11 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
         + rng.uniform(-1, 1) * r.tilt_difference_deg,
         vertical_offset_mm=base.vertical_offset_mm + rng.uniform(-1, 1) * r.vertical_offset_mm,
         focal_mismatch=base.focal_mismatch + rng.uniform(-1, 1) * r.focal_mismatch)
-    # A start the arm cannot reach (joints kept clear of their limits), or,
-    # drawn all round (reference_azimuth_deg), one whose disk would touch the
-    # target, is drawn again from the same generator; none in START_DRAWS is
-    # an error.
-    # Drawn all round, a start is checked for contact in one rig context.
+    # A start the arm cannot reach inside the bounds it servoes in
+    # (servo_joint_limits), or, drawn all round (reference_azimuth_deg), one
+    # whose disk would touch the target, is drawn again from the same
+    # generator; none in START_DRAWS is an error. Drawn all round, a start
+    # is checked for contact in one rig context.
     rig_context = trial.rig.diagram.CreateDefaultContext() if r.reference_azimuth_deg else None
     for _ in range(START_DRAWS):
         try:
@@ -223,6 +245,14 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
                            f"drawn for seed {seed}")
     return TrialSetup(X_W_target=X_W_target, q0=q0, imperfections=imperfections,
                       p_W_reference_start=p_start, seed=seed)
+
+
+def _reaches(trial: Trial, p_W_corner: np.ndarray) -> bool:
+    try:
+        _solve_reference_start(trial, p_W_corner)
+    except RuntimeError:
+        return False
+    return True
 
 
 def _disks_touch(trial: Trial, context: Context, X_W_target: RigidTransform,
@@ -259,10 +289,8 @@ def _solve_reference_start(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray:
     ik.AddOrientationConstraint(plant.world_frame(), RotationMatrix(), flange,
                                 X_E_disk.rotation(), 1e-6)
     q_nominal = np.radians(trial.scenario.iiwa.q0_deg)
-    # Start well inside the joint limits, with room to servo.
-    margin = np.radians(trial.scenario.servo.joint_margin_deg)
-    ik.prog().AddBoundingBoxConstraint(plant.GetPositionLowerLimits() + margin,
-                                       plant.GetPositionUpperLimits() - margin, ik.q())
+    # Inside the bounds the servo keeps the arm in, with room to servo.
+    ik.prog().AddBoundingBoxConstraint(*servo_joint_limits(plant, trial.scenario.servo), ik.q())
     ik.prog().AddQuadraticErrorCost(np.eye(7), q_nominal, ik.q())
     ik.prog().SetInitialGuess(ik.q(), q_nominal)
     result = Solve(ik.prog())

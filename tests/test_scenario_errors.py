@@ -53,8 +53,8 @@ def test_bad_scenario_values_are_named(text, named):
 
 
 def test_pose_outside_joint_limits_is_named():
-    scenario = load_scenario(scenario_text="{iiwa: {q0_deg: [0, 0, 0, 125, 0, 0, 0]}}")
-    with pytest.raises(ScenarioError, match=r"iiwa.q0_deg\[3\] = 125.0 is outside iiwa_joint_4"):
+    scenario = load_scenario(scenario_text="{iiwa: {q0_deg: [0, 125, 0, -90, 0, 0, 0]}}")
+    with pytest.raises(ScenarioError, match=r"iiwa.q0_deg\[1\] = 125.0 is outside iiwa_joint_2"):
         build_rig(scenario)
 
 
@@ -67,7 +67,8 @@ def test_missing_file_is_named(tmp_path):
     (["--scenario", "no/such/file.yaml"], "no/such/file.yaml"),
     (["--scenario_text", "{lens: {initial_focal_length_mm: -1}}"], "initial_focal_length_mm"),
     (["--scenario_text", "{unknown_thing: 2}"], "unknown_thing"),
-    (["--scenario_text", "{iiwa: {q0_deg: [0, 0, 0, 0, 0, 0, 200]}}"], "iiwa_joint_7"),
+    (["--scenario_text", "{iiwa: {q0_deg: [0, 0, 0, -90, 0, 0, 200]}}"], "iiwa_joint_7"),
+    (["--scenario_text", "{iiwa: {q0_deg: [0, 0, 0, -10, 0, 0, 0]}}"], "servo.elbow_bend_deg"),
 ])
 def test_command_line_exits_2_with_one_line(args, named):
     result = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "view", *args],

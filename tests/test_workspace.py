@@ -103,3 +103,33 @@ def test_the_pair_point_keeps_both_corners_off_the_principal_row():
 def test_bad_workspace_settings_are_named(text, name):
     with pytest.raises(ScenarioError, match=name):
         load_scenario(scenario_text=text)
+
+
+def test_starts_are_drawn_with_the_elbow_bent_where_the_arm_puts_the_corner():
+    # Starts far out would need the stretched arm (joint 4 near 0), where it
+    # cannot move outwards: they are drawn again (servo.elbow_bend_deg).
+    trial = build_trial(load_scenario("sims/workspace.yaml"))
+    bend = np.radians(trial.scenario.servo.elbow_bend_deg)
+    plant = trial.rig.plant
+    context = plant.CreateDefaultContext()
+    for seed in range(8):
+        setup = draw_setup(trial, seed)
+        assert setup.q0[3] <= -bend + 1e-6
+        plant.SetPositions(context, trial.rig.models.iiwa, setup.q0)
+        corner = plant.GetFrameByName("reference_corner").CalcPoseInWorld(context).translation()
+        np.testing.assert_allclose(corner, setup.p_W_reference_start, atol=1e-5)
+
+
+def test_differential_ik_keeps_the_elbow_bent():
+    trial = build_trial(load_scenario(None, PROJECTED))
+    lower, upper = trial.diff_ik.get_parameters().get_joint_position_limits()
+    assert upper[3] == pytest.approx(-np.radians(trial.scenario.servo.elbow_bend_deg))
+    assert lower[3] == pytest.approx(-np.radians(120.0 - trial.scenario.servo.joint_margin_deg))
+
+
+def test_a_target_the_arm_cannot_reach_is_named():
+    # 2 m out from the robot's base: beyond the IIWA's 0.82 m and the disk's.
+    trial = build_trial(load_scenario(None, PROJECTED,
+                                      "{target_disk_pose: {xyz_m: [2.0, 0.0, 0.5]}}"))
+    with pytest.raises(RuntimeError, match="target corners"):
+        draw_setup(trial, 0)
