@@ -35,6 +35,9 @@ DIFF_IK_TIME_STEP_S = 0.01
 START_DRAWS = 20
 # The IIWA's elbow: joint 4.
 ELBOW = 3
+# A trial's start and goal keep the elbow this much more bent than
+# servo.elbow_bend_deg, degrees.
+START_ELBOW_MARGIN_DEG = 10.0
 
 
 def servo_joint_limits(control_plant, servo: ServoConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -289,8 +292,12 @@ def _solve_reference_start(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray:
     ik.AddOrientationConstraint(plant.world_frame(), RotationMatrix(), flange,
                                 X_E_disk.rotation(), 1e-6)
     q_nominal = np.radians(trial.scenario.iiwa.q0_deg)
-    # Inside the bounds the servo keeps the arm in, with room to servo.
-    ik.prog().AddBoundingBoxConstraint(*servo_joint_limits(plant, trial.scenario.servo), ik.q())
+    # Inside the bounds the servo keeps the arm in, with room to servo: the
+    # elbow START_ELBOW_MARGIN_DEG more bent than differential IK allows, so
+    # that probing steps from here do not stop at its bound.
+    lower, upper = servo_joint_limits(plant, trial.scenario.servo)
+    upper[ELBOW] -= np.radians(START_ELBOW_MARGIN_DEG)
+    ik.prog().AddBoundingBoxConstraint(lower, upper, ik.q())
     ik.prog().AddQuadraticErrorCost(np.eye(7), q_nominal, ik.q())
     ik.prog().SetInitialGuess(ik.q(), q_nominal)
     result = Solve(ik.prog())

@@ -10,7 +10,7 @@ from activeeye_drake.scenario import ScenarioError, load_scenario
 from activeeye_drake.servo import LOST_TRACK, REFERENCE_OUT_OF_VIEW
 from activeeye_drake.servo.gaze import pair_centre, pair_point
 from activeeye_drake.servo.protocol import Look
-from activeeye_drake.trial import build_trial, draw_setup, run_trial
+from activeeye_drake.trial import START_ELBOW_MARGIN_DEG, build_trial, draw_setup, run_trial
 
 PROJECTED = "{sensor: {fidelity: projected}}"
 # A start 0.3 m from the target (the paper's directions: up and to a side);
@@ -109,7 +109,7 @@ def test_starts_are_drawn_with_the_elbow_bent_where_the_arm_puts_the_corner():
     # Starts far out would need the stretched arm (joint 4 near 0), where it
     # cannot move outwards: they are drawn again (servo.elbow_bend_deg).
     trial = build_trial(load_scenario("sims/workspace.yaml"))
-    bend = np.radians(trial.scenario.servo.elbow_bend_deg)
+    bend = np.radians(trial.scenario.servo.elbow_bend_deg + START_ELBOW_MARGIN_DEG)
     plant = trial.rig.plant
     context = plant.CreateDefaultContext()
     for seed in range(8):

@@ -36,6 +36,13 @@ from activeeye_drake.servo_math import (condition_number, offset_goal, servo_dis
 from activeeye_drake.values import CopiesContainers
 
 
+# The probing steps' axes, in order: up first, so that a probe near the
+# target (the reference corner just above the target's) takes the corners
+# apart before it steps towards the head, where the nearer disk would slide
+# across the other's corner in one view.
+PROBE_AXES = (2, 0, 1)
+
+
 def zoom_plan(initial_mm: float, final_mm: float, step_mm: float) -> list:
     """Focal lengths to zoom through from ``initial_mm`` to ``final_mm``, in
     steps of at most ``step_mm`` (empty when they are equal)."""
@@ -70,6 +77,7 @@ class UncalibratedState(CopiesContainers):
     size_before_px: float = float("nan")
     # The trial went wide: the lenses zoomed out to their widest in the search.
     wide: bool = False
+    focal_mm: float = float("nan")      # the lenses' command, once the search went wide
     gaze_on_pair: bool = False           # the search gazes at the pair, not the target
     widen_from: tuple | None = None      # (gaze Jacobians, target size px) before going wide
     reference_missed: int = 0            # looks in a row without the reference, searching
@@ -197,6 +205,7 @@ class UncalibratedController:
         s.gaze = GazeState()
         s.zoom_plan_mm = zoom_plan(self._widest_mm, self.c.final_focal_length_mm,
                                    self.c.zoom_step_mm)
+        s.focal_mm = self._widest_mm
         return Zoom("search", self._widest_mm)
 
     def _carry_gaze_over(self, s, look) -> None:
@@ -217,7 +226,8 @@ class UncalibratedController:
             return action
         s.size_before_px = look.target_size_px
         s.stage = "zoom"
-        return Zoom("zoom", s.zoom_plan_mm.pop(0))
+        s.focal_mm = s.zoom_plan_mm.pop(0)
+        return Zoom("zoom", s.focal_mm)
 
     def _gaze(self, s, look) -> Action:
         action = self.gaze.act(s.gaze, look, s.stage)
@@ -232,11 +242,11 @@ class UncalibratedController:
         if not self._reference_missing(look):
             s.reference_missed = 0
         if look.u is None:
-            if self._can_widen and not s.wide and not s.probe_u \
-                    and self._reference_missing(look):
+            if self._can_widen and not s.wide and self._reference_missing(look):
                 # The search put the target at its goal, and the reference is
-                # not in both images, look after look: the search goes wide
-                # (in place of the lost_track those looks would end in).
+                # not in both images (or a probing step took it out), look
+                # after look: the search goes wide (in place of the
+                # lost_track those looks would end in).
                 s.reference_missed += 1
                 if s.reference_missed >= self.c.lost_track_looks:
                     return self._widen(s, look)
@@ -244,7 +254,7 @@ class UncalibratedController:
         s.probe_u.append(np.asarray(look.u))
         if len(s.probe_u) <= 3:
             move = np.zeros(3)
-            move[len(s.probe_u) - 1] = self.c.probe_step_m
+            move[PROBE_AXES[len(s.probe_u) - 1]] = self.c.probe_step_m
             s.probe_moves.append(move)
             return MoveArm("probe", move)
         du = np.column_stack([b - a for a, b in zip(s.probe_u[:-1], s.probe_u[1:])])
@@ -291,8 +301,7 @@ class UncalibratedController:
         if look.target_uv.get(left) is None or look.reference_uv.get(left) is None:
             return None
         J = s.estimate.J
-        offset = self._offset_m
-        goal = offset_goal(J, offset)
+        goal = offset_goal(J, self._approach_offset(s))
         uv = np.asarray(look.target_uv[left], float) - np.asarray(look.reference_uv[left], float)
         u = np.array([uv[0], uv[1], goal[2]])
         s.last_u, s.last_move_m = None, None
@@ -304,6 +313,26 @@ class UncalibratedController:
         return Done()
 
     # ---- the servo step -------------------------------------------------
+    def _zoom_trigger_px(self, s) -> float:
+        """The error below which an approach stage ends: servo.zoom_trigger_px;
+        on a wide search's way in, as many metres as that is at the final
+        focal length (fewer pixels at the wider stages), so that the disks
+        arrive as close in depth as on the paper's way in."""
+        if not s.wide:
+            return self.c.zoom_trigger_px
+        return self.c.zoom_trigger_px * min(1.0, s.focal_mm / self.c.final_focal_length_mm)
+
+    def _approach_offset(self, s) -> np.ndarray:
+        """Where the reference corner approaches, relative to the target's, m:
+        servo.approach_offset_m above it; on a wide search's way in, as many
+        pixels above it as that is at the final focal length (more metres
+        at the wider stages), since a stage there ends with larger errors in
+        metres, and a depth error shifts the nearer disk sideways across the
+        other in one view by half its disparity error."""
+        if not s.wide:
+            return self._offset_m
+        return self._offset_m * max(1.0, self.c.final_focal_length_mm / s.focal_mm)
+
     def _check_condition(self, s) -> Fail | None:
         s.jacobian_condition = condition_number(s.estimate.J)
         if not s.jacobian_condition <= self.c.max_condition:
@@ -322,7 +351,7 @@ class UncalibratedController:
             if failure := self._check_condition(s):
                 return failure
         J = s.estimate.J
-        offset = self._offset_m
+        offset = self._approach_offset(s)
         error = u - offset_goal(J, offset)
         size = float(np.abs(error).max())
         s.errors_px.append(size)
@@ -332,7 +361,7 @@ class UncalibratedController:
             s.reprobes += 1  # J has gone stale: learn it afresh
             self._enter(s, "probe")
             return self._probe(s, look)
-        if s.stage == "approach" and size < self.c.zoom_trigger_px:
+        if s.stage == "approach" and size < self._zoom_trigger_px(s):
             if s.zoom_plan_mm and s.wide:
                 self._enter(s, "regaze")
                 return self._regaze(s, look)
