@@ -361,11 +361,14 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     advance_start = time.perf_counter()
     simulator.Initialize()
     end = scenario.trial.max_sim_time_s
+    rest_resets = 0
     if during is None:
-        simulator.AdvanceTo(end)
+        _, rest_resets = advance_to(simulator, trial.rig.plant, end)
     else:
         while context.get_time() < end:
-            status = simulator.AdvanceTo(min(end, context.get_time() + 0.1))
+            status, resets = advance_to(simulator, trial.rig.plant,
+                                        min(end, context.get_time() + 0.1))
+            rest_resets += resets
             during(trial, context)
             if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
                 break
@@ -381,12 +384,48 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     capture_log = trial.capture_log.GetOutputPort("log").Eval(
         trial.capture_log.GetMyContextFromRoot(context))
     record = trial_record(trial, context, seed, setup, memory, dict(capture_log.entries))
+    record["solver_rest_resets"] = rest_resets
     wall_s = time.perf_counter() - wall_start
     record.update(
         wall_time_s=wall_s, timing_s=trial_breakdown(timing, setup_s, advance_s, wall_s),
         render_calls=int(timing.counters.get("render_calls", 0)),
         pixels_rendered=int(timing.counters.get("pixels_rendered", 0)))
     return record
+
+
+# Drake's SAP solver (1.51) can fail to converge on a step that starts
+# within round-off of rest: every joint at its PD set point, speeds of
+# 1e-12..1e-8 (found in workspace trials with the arm and head held still
+# through a long zoom; the plant alone, its inputs fixed, fails from that
+# state, and succeeds with the speeds set to zero or the arm's set slightly
+# off). A plant whose every speed is below this is at rest for that purpose.
+AT_REST_SPEED = 1e-6
+# How many such resets one advance may make before the failure is raised.
+MAX_REST_RESETS = 20
+
+
+def advance_to(simulator: Simulator, plant: MultibodyPlant,
+               t: float) -> tuple[object, int]:
+    """``simulator.AdvanceTo(t)``. When the discrete solver fails to
+    converge with the whole plant at rest (every speed below
+    ``AT_REST_SPEED``), the plant's speeds are set to zero, the simulator is
+    initialised again at the failed step's time (the state held there: a
+    5 ms pause of a plant at rest) and the advance goes on. Returns the
+    status and the number of such resets; any other failure is raised."""
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    resets = 0
+    while True:
+        try:
+            return simulator.AdvanceTo(t), resets
+        except RuntimeError as error:
+            v = plant.GetVelocities(plant_context)
+            if ("SAP solver failed to converge" not in str(error) or resets >= MAX_REST_RESETS
+                    or not np.abs(v).max() < AT_REST_SPEED):
+                raise
+            plant.SetVelocities(plant_context, np.zeros_like(v))
+            simulator.Initialize()
+            resets += 1
 
 
 def _finite_or_none(x: float) -> float | None:

@@ -10,7 +10,9 @@ from activeeye_drake.scenario import ScenarioError, load_scenario
 from activeeye_drake.servo import LOST_TRACK, REFERENCE_OUT_OF_VIEW
 from activeeye_drake.servo.gaze import pair_centre, pair_point
 from activeeye_drake.servo.protocol import Look
-from activeeye_drake.trial import START_ELBOW_MARGIN_DEG, build_trial, draw_setup, run_trial
+from activeeye_drake.scene import make_arm_control_plant
+from activeeye_drake.trial import (MAX_REST_RESETS, START_ELBOW_MARGIN_DEG, advance_to, build_trial,
+                                   draw_setup, run_trial)
 
 PROJECTED = "{sensor: {fidelity: projected}}"
 # A start 0.3 m from the target (the paper's directions: up and to a side);
@@ -133,3 +135,46 @@ def test_a_target_the_arm_cannot_reach_is_named():
                                       "{target_disk_pose: {xyz_m: [2.0, 0.0, 0.5]}}"))
     with pytest.raises(RuntimeError, match="target corners"):
         draw_setup(trial, 0)
+
+
+def test_a_step_the_solver_cannot_take_at_rest_is_taken_from_rest():
+    # Seed 32 of the workspace: the arm held still through the wide search's
+    # zoom, at a pose where Drake's SAP fails to converge from within
+    # round-off of rest (the plant alone reproduces it). The trial zeroes
+    # the residual speeds, goes on, says so, and ends inside the bound.
+    trial = build_trial(load_scenario("sims/workspace.yaml",
+                                      "{servo: {final_focal_length_mm: 25.0}}"))
+    record = run_trial(trial, 32)
+    assert record["solver_rest_resets"] >= 1
+    assert record["converged"], record["reason"]
+    assert np.all(np.abs(record["error_mm"]) <= one_pixel_error_mm(25.0))
+
+
+class _FailingSimulator:
+    """Stands in for a Simulator whose every step fails in SAP."""
+
+    def __init__(self, context):
+        self.context, self.initialised = context, 0
+
+    def get_mutable_context(self):
+        return self.context
+
+    def AdvanceTo(self, t):
+        raise RuntimeError("The SAP solver failed to converge at simulation time = 1.0.")
+
+    def Initialize(self):
+        self.initialised += 1
+
+
+def test_a_solver_failure_away_from_rest_is_raised():
+    plant = make_arm_control_plant()
+    context = plant.CreateDefaultContext()
+    plant.SetVelocities(context, np.full(7, 1e-3))        # moving: a real failure
+    with pytest.raises(RuntimeError, match="SAP"):
+        advance_to(_FailingSimulator(context), plant, 2.0)
+    plant.SetVelocities(context, np.full(7, 1e-9))        # at rest: reset, bounded
+    simulator = _FailingSimulator(context)
+    with pytest.raises(RuntimeError, match="SAP"):
+        advance_to(simulator, plant, 2.0)
+    assert simulator.initialised == MAX_REST_RESETS
+    assert not np.any(plant.GetVelocities(context))
