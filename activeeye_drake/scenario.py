@@ -403,7 +403,8 @@ class TrialRandomization:
     # elevation above the horizontal, degrees, to a random side (the paper's
     # set-up: to the head's left or right). With reference_azimuth_deg, in a
     # horizontal direction drawn from that range instead (degrees from the
-    # head's right, +y, towards the head, -x: [-180, 180] is all round);
+    # head's right, +y, towards -x, away from the head and towards the
+    # robot's base: [-180, 180] is all round);
     # a start whose disk would touch the target is drawn again.
     reference_distance_m: list[float] = dc.field(default_factory=lambda: [0.08, 0.15])
     reference_elevation_deg: list[float] = dc.field(default_factory=lambda: [30.0, 60.0])

@@ -81,6 +81,13 @@ class TrialSetup:
     imperfections: MountingImperfections
     p_W_reference_start: np.ndarray
     seed: int = 0
+    # How many target poses and reference starts were drawn before these
+    # (1 each when the first ones served).
+    target_draws: int = 1
+    start_draws: int = 1
+    # The starts drawn again: (p_W of the reference corner, why), why being
+    # "unreachable" or "touching".
+    rejected_starts: tuple = ()
 
 
 def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
@@ -198,7 +205,7 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
 
     # A target whose corner the arm cannot bring the reference corner to
     # (inside the bounds it servoes in) is drawn again.
-    for _ in range(START_DRAWS):
+    for target_draws in range(1, START_DRAWS + 1):
         X_W_target, p_target_corner = draw_target()
         if _reaches(trial, p_target_corner):
             break
@@ -234,20 +241,25 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
     # generator; none in START_DRAWS is an error. Drawn all round, a start
     # is checked for contact in one rig context.
     rig_context = trial.rig.diagram.CreateDefaultContext() if r.reference_azimuth_deg else None
-    for _ in range(START_DRAWS):
+    rejected = []
+    for start_draws in range(1, START_DRAWS + 1):
         try:
             q0 = _solve_reference_start(trial, p_start)
         except RuntimeError:
             q0 = None
-        if q0 is not None and (not r.reference_azimuth_deg
-                               or not _disks_touch(trial, rig_context, X_W_target, q0)):
+        if q0 is None:
+            rejected.append((p_start, "unreachable"))
+        elif r.reference_azimuth_deg and _disks_touch(trial, rig_context, X_W_target, q0):
+            rejected.append((p_start, "touching"))
+        else:
             break
         p_start = draw_start()
     else:
         raise RuntimeError(f"no arm pose reaches any of {START_DRAWS} reference starts "
                            f"drawn for seed {seed}")
     return TrialSetup(X_W_target=X_W_target, q0=q0, imperfections=imperfections,
-                      p_W_reference_start=p_start, seed=seed)
+                      p_W_reference_start=p_start, seed=seed, target_draws=target_draws,
+                      start_draws=start_draws, rejected_starts=tuple(rejected))
 
 
 def _reaches(trial: Trial, p_W_corner: np.ndarray) -> bool:
@@ -478,6 +490,9 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
                         rpy=RollPitchYaw(X_T.rotation()).vector().tolist()),
         p_W_reference_corner=p_ref.tolist(), p_W_target_corner=p_tgt.tolist(),
         p_W_reference_start=np.asarray(setup.p_W_reference_start).tolist(),
+        draws=dict(target=setup.target_draws, start=setup.start_draws,
+                   rejected_starts=[dict(p_W=np.asarray(p).tolist(), why=why)
+                                    for p, why in setup.rejected_starts]),
         k_measured=[z["k_measured"] for z in zooms], k_true=[z["k_true"] for z in zooms],
         jacobian_condition=summary.jacobian_condition,
         # |J_estimated - J_true| / |J_true| at the end (a diagnostic only: J_true

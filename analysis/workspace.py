@@ -14,8 +14,8 @@ from activeeye_drake.paper import one_pixel_error_mm
 DISTANCE_BINS_M = (0.1, 0.2, 0.3, 0.4, 0.5)
 # Horizontal directions of the start from the target, by the azimuth of
 # TrialRandomization.reference_azimuth_deg (from +y, the head's right,
-# towards -x, the head).
-DIRECTIONS = ("right", "towards the head", "left", "away from the head")
+# towards -x: away from the head, towards the robot's base).
+DIRECTIONS = ("right", "away from the head", "left", "towards the head")
 
 
 def start_offset_m(record: dict) -> np.ndarray:
@@ -29,8 +29,11 @@ def start_distance_m(record: dict) -> float:
 
 def start_direction(record: dict) -> str:
     """The nearest of DIRECTIONS to the start's horizontal direction."""
-    d = start_offset_m(record)
-    azimuth = np.degrees(np.arctan2(-d[0], d[1]))
+    return _direction(start_offset_m(record))
+
+
+def _direction(offset_m: np.ndarray) -> str:
+    azimuth = np.degrees(np.arctan2(-offset_m[0], offset_m[1]))
     return DIRECTIONS[int(np.round(azimuth / 90.0)) % 4]
 
 
@@ -99,6 +102,24 @@ def success_by_direction(records: list[dict], head: str, focal_mm: float,
     return {d: tuple(c) for d, c in out.items()}
 
 
+def start_draws_by_direction(records: list[dict]) -> dict[str, dict[str, int]]:
+    """Direction -> {"kept", "unreachable", "touching"}: each seed's kept
+    start and the starts drawn again before it, counted once per seed (every
+    cell of a campaign draws the same starts for a seed). Empty for records
+    without ``draws``."""
+    out = {d: {"kept": 0, "unreachable": 0, "touching": 0} for d in DIRECTIONS}
+    seen = set()
+    for r in records:
+        if "draws" not in r or "p_W_reference_start" not in r or r["seed"] in seen:
+            continue
+        seen.add(r["seed"])
+        out[start_direction(r)]["kept"] += 1
+        for rejected in r["draws"]["rejected_starts"]:
+            d = np.subtract(rejected["p_W"], r["p_W_target_corner"])
+            out[_direction(d)][rejected["why"]] += 1
+    return out if seen else {}
+
+
 def failure_reasons(records: list[dict], head: str, focal_mm: float) -> dict[str, int]:
     """The failure reasons of a cell, by their name (the text before any '(' or ':')."""
     counts: dict[str, int] = {}
@@ -115,11 +136,14 @@ def write_workspace_figures(bins: list[WorkspaceBin], out_dir: Path) -> list[str
     cells = sorted({(b.head, b.focal_mm) for b in bins},
                    key=lambda c: ({"static": 0, "fixating": 1, "passive": 2}.get(c[0], 9), c[1]))
     fig, ax = plt.subplots(figsize=(7, 4))
-    for head, focal in cells:
+    markers = "osD^vP"
+    for i, (head, focal) in enumerate(cells):
         cell = [b for b in bins if (b.head, b.focal_mm) == (head, focal)]
-        x = [0.5 * (b.low_m + b.high_m) for b in cell]
-        ax.plot(x, [100 * b.success_rate for b in cell], "o-", label=f"{head} {focal:g} mm")
-    ax.axhline(98, color="grey", ls=":", lw=1)
+        # Cells that coincide stay visible: each is shifted a little along x.
+        x = [0.5 * (b.low_m + b.high_m) + 0.004 * (i - 0.5 * (len(cells) - 1)) for b in cell]
+        ax.plot(x, [100 * b.success_rate for b in cell], "-", marker=markers[i % len(markers)],
+                label=f"{head} {focal:g} mm")
+    ax.axhline(98, color="grey", ls=":", lw=1, label="98 % goal")
     ax.set(xlabel="reference start distance from the target corner, m (bin centres)",
            ylabel="converged, %", ylim=(-5, 105), title="Workspace: success against distance")
     ax.legend(fontsize=8)
@@ -170,4 +194,13 @@ def workspace_markdown(records: list[dict], bins: list[WorkspaceBin]) -> str:
         reasons = ", ".join(f"{n} {k}" for k, n in failure_reasons(records, head, focal).items())
         lines.append(f"| {head} | {focal:g} mm | "
                      + " | ".join(f"{c}/{n}" for c, n in by.values()) + f" | {reasons or '-'} |")
+    draws = start_draws_by_direction(records)
+    if draws:
+        lines += ["", "Starts drawn, once per seed, by direction: kept, and drawn again because "
+                  "the arm cannot reach them inside the bounds it servoes in, or because the "
+                  "disks would touch (so the kept starts are the directions the arm reaches):",
+                  "", "| | " + " | ".join(DIRECTIONS) + " |", "|---|" + "---|" * len(DIRECTIONS)]
+        for what in ("kept", "unreachable", "touching"):
+            lines.append(f"| {what} | " + " | ".join(str(draws[d][what]) for d in DIRECTIONS)
+                         + " |")
     return "\n".join(lines) + "\n"

@@ -5,6 +5,7 @@ reference no view can see fails by name; a fixed (passive) head cannot."""
 import numpy as np
 import pytest
 
+from activeeye_drake.analysis.workspace import start_direction, start_draws_by_direction
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import ScenarioError, load_scenario
 from activeeye_drake.servo import LOST_TRACK, REFERENCE_OUT_OF_VIEW
@@ -178,3 +179,32 @@ def test_a_solver_failure_away_from_rest_is_raised():
         advance_to(simulator, plant, 2.0)
     assert simulator.initialised == MAX_REST_RESETS
     assert not np.any(plant.GetVelocities(context))
+
+
+@pytest.mark.parametrize("offset, direction", [
+    ([0.2, 0.0, 0.1], "towards the head"),     # the head stands at +x (2.75 m)
+    ([-0.2, 0.0, 0.1], "away from the head"),
+    ([0.0, 0.2, 0.1], "right"),                # +y: the right camera's side
+    ([0.0, -0.2, 0.1], "left"),
+])
+def test_a_start_is_binned_by_its_direction_from_the_target(offset, direction):
+    scenario = load_scenario(None)
+    head = np.asarray(scenario.head.position_W_m)
+    assert np.sign(head[0]) > 0                # the head is at +x of the target
+    record = {"p_W_reference_start": np.add([0.75, 0.0, 0.45], offset).tolist(),
+              "p_W_target_corner": [0.75, 0.0, 0.45]}
+    assert start_direction(record) == direction
+
+
+def test_start_draws_are_counted_once_a_seed_by_direction():
+    corner = [0.75, 0.0, 0.45]
+    record = {"seed": 3, "p_W_target_corner": corner,
+              "p_W_reference_start": [0.95, 0.0, 0.5],                 # towards the head
+              "draws": {"target": 1, "start": 3, "rejected_starts": [
+                  {"p_W": [0.55, 0.0, 0.5], "why": "unreachable"},       # away from it
+                  {"p_W": [0.75, 0.2, 0.5], "why": "touching"}]}}        # right
+    counts = start_draws_by_direction([record, dict(record, head="fixating")])
+    assert counts["towards the head"] == {"kept": 1, "unreachable": 0, "touching": 0}
+    assert counts["away from the head"]["unreachable"] == 1
+    assert counts["right"]["touching"] == 1
+    assert start_draws_by_direction([{"seed": 0}]) == {}
