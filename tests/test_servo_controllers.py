@@ -17,6 +17,7 @@ from activeeye_drake.servo import (DONE, JOINT_LIMIT, LOST_TRACK, OUT_OF_REACH, 
                                    LookAndMoveExecutor, UncalibratedController, make_estimator,
                                    new_memory)
 from activeeye_drake.servo.protocol import Look, LookAgain, MoveArm
+from activeeye_drake.servo.uncalibrated import UncalibratedState
 
 # A J of the rig's kind at 25 mm: image rows ~1250 px/m, the rsd row weaker.
 J_TRUE = np.array([[30.0, -1250.0, 10.0], [15.0, 20.0, -1250.0], [-420.0, -60.0, 5.0]])
@@ -239,3 +240,43 @@ def test_the_zoom_wait_covers_a_lens_that_travels_further():
     executor = LookAndMoveExecutor(config, 20.0, _OneMove())
     travel_long_lens = 1.2 * (45.0 - 25.0) / 20.0
     assert executor.zoom_time_s(25.0, 45.0) >= travel_long_lens
+
+
+def test_the_probes_step_up_first_then_towards_the_head_then_sideways():
+    # Near the target the reference corner sits just above the target's: a
+    # first step up takes the corners apart before the step towards the
+    # head, where the nearer disk would slide across the other in one view.
+    config = servo_config()
+    head = PinholeHead(TARGET, noise_px=0.05, seed=4)
+    controller = UncalibratedController(config, make_estimator(config.estimator), 25.0)
+    moves, last = [], {"F": START.copy()}
+
+    def watch(memory, head):
+        step = memory.p_WE_command - last["F"]
+        if np.any(step) and memory.stage == "probe":
+            moves.append(step)
+        last["F"] = memory.p_WE_command.copy()
+
+    memory = run_servo(controller, head, config, START, during=watch)
+    assert memory.stage == DONE, memory.reason
+    probe = config.probe_step_m
+    expected = [[0, 0, probe], [probe, 0, 0], [0, probe, 0]]
+    assert len(moves) >= 6                      # the far probe and the local one
+    np.testing.assert_allclose(moves[:3], expected, atol=1e-12)
+    np.testing.assert_allclose(moves[-3:], expected, atol=1e-12)
+
+
+def test_a_wide_way_in_keeps_the_final_stages_offset_in_pixels_and_trigger_in_metres():
+    config = servo_config(final_focal_length_mm=45.0)
+    controller = UncalibratedController(config, make_estimator(config.estimator), 25.0, 12.5)
+    paper = UncalibratedState(zoom_plan_mm=[])
+    wide = UncalibratedState(zoom_plan_mm=[], wide=True, focal_mm=12.5)
+    final = UncalibratedState(zoom_plan_mm=[], wide=True, focal_mm=45.0)
+    offset = config.approach_offset_m
+    # Pixels scale with the focal length: 12.5 mm needs 45 / 12.5 times the
+    # metres for the same pixels, and 12.5 / 45 of the pixels for the same metres.
+    np.testing.assert_allclose(controller._approach_offset(wide), [0, 0, offset * 45 / 12.5])
+    assert controller._zoom_trigger_px(wide) == pytest.approx(config.zoom_trigger_px * 12.5 / 45)
+    for s in (paper, final):
+        np.testing.assert_allclose(controller._approach_offset(s), [0, 0, offset])
+        assert controller._zoom_trigger_px(s) == config.zoom_trigger_px
