@@ -207,7 +207,7 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
     # (inside the bounds it servoes in) is drawn again.
     for target_draws in range(1, START_DRAWS + 1):
         X_W_target, p_target_corner = draw_target()
-        if _reaches(trial, p_target_corner):
+        if _reference_pose_or_none(trial, p_target_corner) is not None:
             break
     else:
         raise RuntimeError(f"no arm pose reaches any of {START_DRAWS} target corners drawn "
@@ -243,10 +243,7 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
     rig_context = trial.rig.diagram.CreateDefaultContext() if r.reference_azimuth_deg else None
     rejected = []
     for start_draws in range(1, START_DRAWS + 1):
-        try:
-            q0 = _solve_reference_start(trial, p_start)
-        except RuntimeError:
-            q0 = None
+        q0 = _reference_pose_or_none(trial, p_start)
         if q0 is None:
             rejected.append((p_start, "unreachable"))
         elif r.reference_azimuth_deg and _disks_touch(trial, rig_context, X_W_target, q0):
@@ -262,12 +259,13 @@ def draw_setup(trial: Trial, seed: int) -> TrialSetup:
                       start_draws=start_draws, rejected_starts=tuple(rejected))
 
 
-def _reaches(trial: Trial, p_W_corner: np.ndarray) -> bool:
+def _reference_pose_or_none(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray | None:
+    """:func:`_solve_reference_start`'s joint angles, or None where the arm
+    cannot put the reference corner there."""
     try:
-        _solve_reference_start(trial, p_W_corner)
+        return _solve_reference_start(trial, p_W_corner)
     except RuntimeError:
-        return False
-    return True
+        return None
 
 
 def _disks_touch(trial: Trial, context: Context, X_W_target: RigidTransform,

@@ -313,14 +313,18 @@ class UncalibratedController:
         return Done()
 
     # ---- the servo step -------------------------------------------------
+    def _wide_scale(self, s) -> float:
+        """How many times more metres a pixel is at the lenses' focal length
+        than at the final one, on a wide search's way in (1 otherwise, and at
+        the final focal length)."""
+        return max(1.0, self.c.final_focal_length_mm / s.focal_mm) if s.wide else 1.0
+
     def _zoom_trigger_px(self, s) -> float:
         """The error below which an approach stage ends: servo.zoom_trigger_px;
         on a wide search's way in, as many metres as that is at the final
         focal length (fewer pixels at the wider stages), so that the disks
         arrive as close in depth as on the paper's way in."""
-        if not s.wide:
-            return self.c.zoom_trigger_px
-        return self.c.zoom_trigger_px * min(1.0, s.focal_mm / self.c.final_focal_length_mm)
+        return self.c.zoom_trigger_px / self._wide_scale(s)
 
     def _approach_offset(self, s) -> np.ndarray:
         """Where the reference corner approaches, relative to the target's, m:
@@ -329,9 +333,7 @@ class UncalibratedController:
         at the wider stages), since a stage there ends with larger errors in
         metres, and a depth error shifts the nearer disk sideways across the
         other in one view by half its disparity error."""
-        if not s.wide:
-            return self._offset_m
-        return self._offset_m * max(1.0, self.c.final_focal_length_mm / s.focal_mm)
+        return self._offset_m * self._wide_scale(s)
 
     def _check_condition(self, s) -> Fail | None:
         s.jacobian_condition = condition_number(s.estimate.J)
