@@ -261,6 +261,14 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
                             frustums.GetInputPort(f"{name}.focal_length_mm"))
     diagram = builder.Build()
     diagram.set_name("activeeye_rig")
+    # With drake 1.51's VTK engine, the first SceneGraph context made from a
+    # model renders a few edge pixels per frame differently (up to 85 grey
+    # levels) from every context made after it, for the same poses and
+    # cameras: a trial's record would depend on whether it was the first one
+    # run on this rig. One context made and dropped here is the whole cause
+    # (tests/test_reproducible_rendering.py): every context a user makes is
+    # of the later kind.
+    scene_graph.CreateDefaultContext()
     return Rig(diagram=diagram, plant=plant, scene_graph=scene_graph, models=models,
                cameras=cameras, lenses=lenses, trackers=trackers, scenario=scenario,
                timing=timing, meshcat_visualizer=visualizer)
