@@ -15,15 +15,29 @@ import dataclasses as dc
 import json
 import multiprocessing
 import os
+import signal
 import traceback
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_dump_typed
-
+from activeeye_drake.provenance import (campaign_scenario_yaml, check_same_scenario,
+                                        new_manifest, read_manifest, scenario_hash,
+                                        scenarios_in, write_manifest)
 from activeeye_drake.scenario import (Scenario, ScenarioError, SweepConfig, load_scenario,
                                       set_scenario_number, validate_scenario)
 
 RESULTS_FILE = "trials.jsonl"
+# How long a campaign waits for a Dask scheduler to answer, s.
+SCHEDULER_TIMEOUT_S = 5
+
+
+class CampaignInterrupted(Exception):
+    """The user stopped a campaign (Ctrl-C): ``done`` of ``total`` trials are
+    in its results file, and the same command resumes it."""
+
+    def __init__(self, done: int, total: int):
+        super().__init__(f"interrupted after {done} of {total} trials; "
+                         "the same command resumes")
+        self.done, self.total = done, total
 
 
 @dc.dataclass(frozen=True)
@@ -105,6 +119,9 @@ def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:
     return cell
 
 
+_MENDING = "delete that line, and rerun the campaign's command to run its trial again"
+
+
 def read_results(path: Path) -> list[dict]:
     """The records in a results file. A last line cut short by a crash is
     ignored (it is rerun); any other unreadable line is an error."""
@@ -120,9 +137,11 @@ def read_results(path: Path) -> list[dict]:
         except json.JSONDecodeError:
             if number == len(lines):
                 break
-            raise ScenarioError(f"{path}: line {number} is not a JSON record") from None
+            raise ScenarioError(f"{path}: line {number} is not a JSON record; {_MENDING}") \
+                from None
         if not isinstance(record, dict) or "campaign_key" not in record:
-            raise ScenarioError(f"{path}: line {number} is not a campaign trial record")
+            raise ScenarioError(f"{path}: line {number} is not a campaign trial record; "
+                                f"{_MENDING}")
         records.append(record)
     return records
 
@@ -171,29 +190,66 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
 
 # ---- the driver side -----------------------------------------------------
 def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
-                 workers: int = 2, scheduler: str | None = None,
-                 progress: bool = True) -> list[dict]:
+                 workers: int = 2, scheduler=None, progress: bool = True,
+                 command_line: list[str] | None = None) -> list[dict]:
     """Runs the scenario's campaign grid into ``out_dir/trials.jsonl``,
-    skipping trials already there; returns every record of the campaign."""
+    skipping trials already there; returns every record of the campaign.
+
+    ``out_dir/campaign.json`` (:mod:`activeeye_drake.provenance`) is written
+    before the first trial; a directory started with another scenario is
+    refused (ScenarioError) before any work, and so is a scheduler that does
+    not answer within SCHEDULER_TIMEOUT_S. Ctrl-C stops the workers and
+    raises CampaignInterrupted; every finished trial is kept."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / RESULTS_FILE
+    scenario_yaml = campaign_scenario_yaml(scenario)
+    this_hash = scenario_hash(scenario_yaml)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ScenarioError(f"--out {out_dir} is a file, not a directory")
+    manifest = read_manifest(out_dir)
+    if manifest is not None:
+        check_same_scenario(out_dir, manifest, scenario_yaml)
     _repair_tail(path)
-    done = {_key(r["campaign_key"]): r for r in read_results(path)}
-    tasks = [t for t in campaign_tasks(scenario, trials) if _key(t.key) not in done]
-    scenario_yaml = yaml_dump_typed(scenario)
-    records = list(done.values())
-    bar = _progress_bar(len(tasks), len(done), progress)
-    failures = sum(1 for r in records if not r.get("converged"))
-    for record in _execute(scenario_yaml, tasks, workers, scheduler):
-        _append(path, record)
-        records.append(record)
-        failures += 0 if record.get("converged") else 1
+    previous = read_results(path)
+    if previous and manifest is None:
+        raise ScenarioError(f"{path} holds trials but {out_dir} has no campaign.json (made "
+                            "by an older version): give a new --out")
+    foreign = {h: n for h, n in scenarios_in(previous).items() if h != this_hash}
+    if foreign:
+        raise ScenarioError(f"{path} holds {sum(foreign.values())} records of other scenarios "
+                            f"({', '.join(map(str, foreign))}): give a new --out")
+    done = {_key(r["campaign_key"]): r for r in previous}
+    grid = campaign_tasks(scenario, trials)
+    tasks = [t for t in grid if _key(t.key) not in done]
+    client = _connect(scheduler) if scheduler is not None and tasks else None
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        if manifest is None:
+            write_manifest(out_dir, new_manifest(scenario_yaml, command_line))
+        records = list(done.values())
+        total = len(records) + len(tasks)
+        bar = _progress_bar(len(tasks), len(done), progress)
+        failures = sum(1 for r in records if not r.get("converged"))
+        finished = _execute(scenario_yaml, tasks, workers, client)
+        try:
+            for record in finished:
+                record["scenario_hash"] = this_hash
+                _append(path, record)
+                records.append(record)
+                failures += 0 if record.get("converged") else 1
+                if bar is not None:
+                    bar.set_postfix(failures=failures)
+                    bar.update(1)
+        except KeyboardInterrupt:
+            finished.close()
+            if bar is not None:
+                bar.close()
+            raise CampaignInterrupted(len(records), total) from None
         if bar is not None:
-            bar.set_postfix(failures=failures)
-            bar.update(1)
-    if bar is not None:
-        bar.close()
+            bar.close()
+    finally:
+        if client is not None:
+            client.close()
     return records
 
 
@@ -214,11 +270,14 @@ def _progress_bar(total: int, already: int, enabled: bool):
     return tqdm(total=total, desc=f"trials ({already} already done)", unit="trial")
 
 
-def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, scheduler: str | None):
+def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client):
+    """The tasks' records as they finish: on ``client`` (a Dask Client), in
+    ``workers`` local processes, or in this one. Closing the generator
+    (as run_campaign does on Ctrl-C) stops the workers."""
     if not tasks:
         return
-    if scheduler is not None:
-        yield from _execute_dask(scenario_yaml, tasks, scheduler)
+    if client is not None:
+        yield from _execute_dask(scenario_yaml, tasks, client)
         return
     if workers <= 1:
         for task in tasks:
@@ -228,12 +287,22 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, scheduler
     # its own Diagrams, and renders on its share of the cores.
     context = multiprocessing.get_context("spawn")
     threads = render_threads_per_worker(workers)
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                initializer=_set_render_threads,
-                                initargs=(threads,)) as pool:
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                  initializer=_start_worker, initargs=(threads,))
+    try:
         futures = [pool.submit(run_task, scenario_yaml, task) for task in tasks]
         for future in cf.as_completed(futures):
             yield future.result()
+    finally:
+        # Python before 3.14 has no public way to stop a pool's running
+        # workers: on an early exit (Ctrl-C) they are terminated here.
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(timeout=10)
 
 
 def render_threads_per_worker(workers: int) -> int:
@@ -243,23 +312,36 @@ def render_threads_per_worker(workers: int) -> int:
     return max(1, (os.cpu_count() or 1) // max(workers, 1))
 
 
-def _set_render_threads(threads: int) -> None:
+def _start_worker(threads: int) -> None:
+    # Ctrl-C reaches every process of the terminal's group: the driver
+    # handles it (and stops the workers), so a worker ignores it.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     # Read by Mesa when a process first renders; a user's own setting wins.
     os.environ.setdefault("LP_NUM_THREADS", str(threads))
 
 
-def _execute_dask(scenario_yaml: str, tasks: list[TrialTask], scheduler):
-    """The same trials on a Dask distributed cluster; ``scheduler`` is its
-    address or a ``distributed.Client``-compatible cluster object."""
+def _connect(scheduler):
+    """A Dask Client of ``scheduler`` (an address, or a cluster object), or
+    ScenarioError naming it when it does not answer in SCHEDULER_TIMEOUT_S."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError:
         raise ScenarioError("--scheduler needs Dask: pip install 'activeeye_drake[cluster]'") \
             from None
-    client = Client(scheduler)
     try:
-        futures = [client.submit(run_task, scenario_yaml, task, pure=False) for task in tasks]
+        return Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+    except (OSError, TimeoutError, ValueError) as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ScenarioError(f"--scheduler {scheduler}: no Dask scheduler answered in "
+                            f"{SCHEDULER_TIMEOUT_S} s ({first})") from None
+
+
+def _execute_dask(scenario_yaml: str, tasks: list[TrialTask], client):
+    """The same trials on a Dask distributed cluster."""
+    from distributed import as_completed
+    futures = [client.submit(run_task, scenario_yaml, task, pure=False) for task in tasks]
+    try:
         for future in as_completed(futures):
             yield future.result()
     finally:
-        client.close()
+        client.cancel(futures)

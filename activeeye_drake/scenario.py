@@ -523,27 +523,130 @@ def load_scenario(filename: "str | Path | None" = None, scenario_text: str = "{}
     ``scenario_text`` and any ``more_texts`` (YAML) on top of it in turn, and
     validates the result.
 
-    Raises ScenarioError with a one-line message on a missing file, an unknown
-    key, a wrong type or a value out of range.
+    Raises ScenarioError with a one-line message on a missing file, a YAML
+    syntax error (with its line and column), an unknown key, a value of the
+    wrong type (naming its key and the type expected) or a value out of range.
     """
     scenario = Scenario()
     if filename is not None:
         path = Path(filename)
         if not path.is_file():
             raise ScenarioError(f"scenario file not found: {path}")
-        scenario = _load(dict(filename=str(path)), scenario, str(path))
+        try:
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as e:
+            raise ScenarioError(f"scenario file {path} cannot be read: {e}") from None
+        scenario = _load(text, scenario, str(path))
     for text in (scenario_text, *more_texts):
-        scenario = _load(dict(data=text), scenario, "scenario text")
+        scenario = _load(text, scenario, "scenario text")
     validate_scenario(scenario)
     return scenario
 
 
-def _load(source: dict, defaults: Scenario, where: str) -> Scenario:
+class TagsAsKeys(yaml.SafeLoader):
+    """Reads Drake's tagged variants (``!Rls {forgetting: 0.9}``) as mappings
+    with a ``_tag`` entry (``"!Rls"``): a scenario as plain data, to check and
+    compare key by key."""
+
+
+def _tagged(loader, tag, node):
+    value = (loader.construct_mapping(node, deep=True)
+             if isinstance(node, yaml.MappingNode) else {})
+    return {"_tag": f"!{tag}", **value}
+
+
+TagsAsKeys.add_multi_constructor("!", _tagged)
+
+
+def _load(text: str, defaults: Scenario, where: str) -> Scenario:
     try:
-        return yaml_load_typed(schema=Scenario, defaults=defaults, **source)
-    except (RuntimeError, yaml.YAMLError) as e:
+        data = yaml.load(text, Loader=TagsAsKeys)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e).strip().splitlines()[0]
+        raise ScenarioError(f"{where}: YAML syntax error{at}: {problem}") from None
+    if data is not None and not isinstance(data, dict):
+        raise ScenarioError(f"{where}: a scenario is a mapping of keys, not {data!r}")
+    problem = _type_problem(data or {}, Scenario, "")
+    if problem is not None:
+        raise ScenarioError(f"{where}: {problem}")
+    try:
+        return yaml_load_typed(schema=Scenario, defaults=defaults, data=text)
+    except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as e:
         first_line = str(e).strip().splitlines()[0] if str(e).strip() else repr(e)
         raise ScenarioError(f"{where}: {first_line}") from None
+
+
+def _type_problem(value, schema, key: str) -> str | None:
+    """What is wrong with the type of a YAML value for ``schema`` (the
+    dataclass field's type), naming its dotted ``key``; None if nothing is.
+    Unknown keys and tags are left to Drake's loader, which names them."""
+    shown = f"{key} = {value!r}"
+    # Drake's bound C++ configs (MultibodyPlantConfig) list their fields too.
+    fields = getattr(schema, "__fields__", None)
+    if dc.is_dataclass(schema) or fields is not None:
+        if not isinstance(value, dict):
+            return f"{shown} must be a mapping (the fields of {schema.__name__})"
+        hints = (typing.get_type_hints(schema) if dc.is_dataclass(schema)
+                 else {f.name: f.type for f in fields})
+        for name, item in value.items():
+            if name in hints:
+                problem = _type_problem(item, hints[name], f"{key}.{name}" if key else name)
+                if problem is not None:
+                    return problem
+        return None
+    origin, args = typing.get_origin(schema), typing.get_args(schema)
+    if origin is typing.Union:
+        variants = {f"!{a.__name__}": a for a in args}
+        if not isinstance(value, dict):
+            return f"{shown} must be one of {', '.join(f'{t} {{...}}' for t in variants)}"
+        # Untagged, it is the first variant (as Drake reads and writes it).
+        variant = variants.get(value["_tag"]) if "_tag" in value else args[0]
+        return None if variant is None else _type_problem(value, variant, key)
+    if origin is list:
+        if not isinstance(value, list):
+            return f"{shown} must be a list of {_type_name(args[0])}"
+        for i, item in enumerate(value):
+            problem = _type_problem(item, args[0], f"{key}[{i}]")
+            if problem is not None:
+                return problem
+        return None
+    if schema is float and not (_is_number(value) or _parses(value, float)):
+        return f"{shown} must be a number (float)"
+    if schema is int and not (_is_integer(value) or _parses(value, int)):
+        return f"{shown} must be an integer"
+    if schema is bool and not isinstance(value, bool):
+        return f"{shown} must be true or false"
+    if schema is str and not isinstance(value, str):
+        return f"{shown} must be a string"
+    return None
+
+
+def _type_name(schema) -> str:
+    if typing.get_origin(schema) is typing.Union:
+        return "tagged values"
+    return {float: "numbers", int: "integers", bool: "booleans", str: "strings"}.get(
+        schema, getattr(schema, "__name__", str(schema)))
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_integer(value) -> bool:
+    return _is_number(value) and float(value).is_integer()
+
+
+def _parses(value, kind) -> bool:
+    """Drake's loader reads a quoted number for a number field."""
+    if not isinstance(value, str):
+        return False
+    try:
+        kind(value)
+    except ValueError:
+        return False
+    return True
 
 
 def _require(condition: bool, message: str) -> None:
@@ -644,6 +747,10 @@ def validate_scenario(s: Scenario) -> None:
     Joint-limit checks need the model and happen where the plant is built
     (see ``diagram.build_rig``).
     """
+    _require(isinstance(s.random_seed, int) and s.random_seed >= 0,
+             f"random_seed = {s.random_seed} must be an integer >= 0")
+    _require(isinstance(s.campaign.first_seed, int) and s.campaign.first_seed >= 0,
+             f"campaign.first_seed = {s.campaign.first_seed} must be an integer >= 0")
     r = s.trial.randomization
     for name, low, high in (("reference_distance_m", 1e-3, 2.0),
                             ("reference_elevation_deg", -90.0, 90.0),

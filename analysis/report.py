@@ -13,6 +13,7 @@ from activeeye_drake.analysis.statistics import (AXES, CellStatistics, cell_stat
 from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace_bins,
                                               workspace_markdown, write_workspace_figures)
 from activeeye_drake.campaign import RESULTS_FILE, read_results
+from activeeye_drake.provenance import scenarios_in
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import HEADS, ScenarioError
 
@@ -32,6 +33,12 @@ def load_campaign(results_dir: Path) -> list[dict]:
     records = read_results(path)
     if not records:
         raise ScenarioError(f"{path} holds no trial records")
+    scenarios = scenarios_in(records)
+    if len(scenarios) > 1:
+        named = ", ".join(f"{'no hash (older records)' if h is None else h}: {n} records"
+                          for h, n in scenarios.items())
+        raise ScenarioError(f"{path} holds records of {len(scenarios)} scenarios ({named}); "
+                            "a report is of one campaign")
     for number, r in enumerate(records, start=1):
         missing = [k for k in ("head", "focal_mm", "converged") if k not in r]
         if missing or (r.get("converged") and "error_mm" not in r):

@@ -1,0 +1,163 @@
+"""Where a campaign's records came from: the scenario that made them (and its
+hash), the code's version and revision, the command line.
+
+A campaign directory holds ``campaign.json`` (its manifest, written before
+the first trial) beside ``trials.jsonl``; every record carries the hash of
+the scenario that made it, so records of two scenarios are never taken for
+one campaign.
+"""
+
+from __future__ import annotations
+
+import datetime
+import hashlib
+import importlib.metadata
+import json
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+from pydrake.common.yaml import yaml_dump_typed
+
+from activeeye_drake.scenario import Scenario, ScenarioError, TagsAsKeys
+
+MANIFEST_FILE = "campaign.json"
+# How many hex digits of the scenario's SHA-256 name it.
+HASH_DIGITS = 16
+
+
+def campaign_scenario_yaml(scenario: Scenario) -> str:
+    """The scenario as every worker receives it (Drake's typed YAML)."""
+    return yaml_dump_typed(scenario)
+
+
+def scenario_hash(scenario_yaml: str) -> str:
+    """What names a campaign's scenario: the SHA-256 of its YAML with
+    ``campaign.trials_per_cell`` left out (the number of seeds a campaign
+    runs does not change any one trial, so adding seeds stays the same
+    campaign)."""
+    tree = _tree(scenario_yaml)
+    tree.get("campaign", {}).pop("trials_per_cell", None)
+    text = json.dumps(tree, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:HASH_DIGITS]
+
+
+def first_difference(old_yaml: str, new_yaml: str) -> str | None:
+    """The first key (dotted, in the scenario's order) whose value differs
+    between two scenario YAMLs, as ``key: old -> new``; None if none does
+    (``campaign.trials_per_cell`` aside)."""
+    old, new = _tree(old_yaml), _tree(new_yaml)
+    for tree in (old, new):
+        tree.get("campaign", {}).pop("trials_per_cell", None)
+    return _difference(old, new, "")
+
+
+def _difference(old, new, where: str) -> str | None:
+    if isinstance(old, dict) and isinstance(new, dict) and old.get("_tag") == new.get("_tag"):
+        for key in [*old, *(k for k in new if k not in old)]:
+            if key == "_tag":
+                continue
+            found = _difference(old.get(key), new.get(key), f"{where}.{key}" if where else key)
+            if found is not None:
+                return found
+        return None
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        for i, (a, b) in enumerate(zip(old, new)):
+            found = _difference(a, b, f"{where}[{i}]")
+            if found is not None:
+                return found
+        return None
+    if old == new:
+        return None
+    return f"{where or 'the scenario'}: {_show(old)} -> {_show(new)}"
+
+
+def _show(value) -> str:
+    if isinstance(value, dict) and "_tag" in value:
+        fields = ", ".join(f"{k}: {v}" for k, v in value.items() if k != "_tag")
+        return f"{value['_tag']} {{{fields}}}"
+    return "(absent)" if value is None else json.dumps(value)
+
+
+def _tree(scenario_yaml: str) -> dict:
+    return yaml.load(scenario_yaml, Loader=TagsAsKeys) or {}
+
+
+def package_version(name: str) -> str | None:
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def source_revision() -> str | None:
+    """The git commit the package was imported from (with ``+dirty`` when its
+    tree has changes), or None outside a git checkout."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        def git(*args):
+            return subprocess.run(["git", "-C", str(root), *args], capture_output=True,
+                                  text=True, timeout=10, check=True).stdout.strip()
+        if Path(git("rev-parse", "--show-toplevel")).resolve() != root:
+            return None
+        revision = git("rev-parse", "HEAD")
+        return revision + ("+dirty" if git("status", "--porcelain", "--untracked-files=no")
+                           else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def new_manifest(scenario_yaml: str, command_line: list[str] | None = None) -> dict:
+    """A campaign's manifest: the resolved scenario, its hash, the versions of
+    this package and of drake, the source revision, the command line."""
+    argv = sys.argv if command_line is None else command_line
+    return dict(
+        scenario_hash=scenario_hash(scenario_yaml),
+        package_version=package_version("activeeye_drake"),
+        source_revision=source_revision(),
+        drake_version=package_version("drake"),
+        python_version=sys.version.split()[0],
+        command_line=shlex.join(argv),
+        created=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        scenario=scenario_yaml)
+
+
+def read_manifest(out_dir: Path) -> dict | None:
+    path = Path(out_dir) / MANIFEST_FILE
+    if not path.exists():
+        return None
+    try:
+        manifest = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ScenarioError(f"{path} is not a campaign manifest ({e}); move it away to start "
+                            "the campaign afresh") from None
+    if not isinstance(manifest, dict) or "scenario" not in manifest:
+        raise ScenarioError(f"{path} is not a campaign manifest (no scenario in it)")
+    return manifest
+
+
+def check_same_scenario(out_dir: Path, manifest: dict, scenario_yaml: str) -> None:
+    """Refuses (ScenarioError) a scenario other than the one the campaign in
+    ``out_dir`` was started with, naming the first key that differs."""
+    if scenario_hash(manifest["scenario"]) == scenario_hash(scenario_yaml):
+        return
+    difference = first_difference(manifest["scenario"], scenario_yaml) or "its YAML"
+    raise ScenarioError(
+        f"{out_dir} holds a campaign of another scenario (first difference {difference}); "
+        "rerun it with that scenario to resume, or give a new --out")
+
+
+def write_manifest(out_dir: Path, manifest: dict) -> None:
+    path = Path(out_dir) / MANIFEST_FILE
+    path.write_text(json.dumps(manifest, indent=1) + "\n")
+
+
+def scenarios_in(records: list[dict]) -> dict[str | None, int]:
+    """How many records each scenario hash made (None: records made before
+    records carried one)."""
+    counts: dict[str | None, int] = {}
+    for r in records:
+        counts[r.get("scenario_hash")] = counts.get(r.get("scenario_hash"), 0) + 1
+    return counts
