@@ -3,11 +3,53 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 from activeeye_drake.scenario import ScenarioError, load_scenario
+
+
+def check_output_file(path: Path | None, flag: str) -> None:
+    """Refuses (ScenarioError) an output file that could not be written:
+    one that is a directory, or whose nearest existing ancestor is not a
+    writable directory (missing directories below it are made when
+    written). Checked by creating a file there and removing it."""
+    if path is None:
+        return
+    if path.is_dir():
+        raise ScenarioError(f"{flag} {path} is a directory; it needs a file name")
+    _check_creatable(path.parent, flag, path)
+
+
+def check_output_dir(path: Path | None, flag: str) -> None:
+    """Refuses an output directory that is a file, or could not be made."""
+    if path is None:
+        return
+    if path.exists() and not path.is_dir():
+        raise ScenarioError(f"{flag} {path} is a file; it needs a directory")
+    _check_creatable(path, flag, path)
+
+
+def _check_creatable(directory: Path, flag: str, path: Path) -> None:
+    existing = Path(os.path.abspath(directory))
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ScenarioError(f"{flag} {path}: {existing} is a file, not a directory")
+    try:
+        with tempfile.NamedTemporaryFile(dir=existing, prefix=".activeeye-check-"):
+            pass
+    except OSError as e:
+        raise ScenarioError(f"{flag} {path}: cannot write in {existing} ({e.strerror})") \
+            from None
+
+
+def check_seed(seed: int | None, flag: str = "--seed") -> None:
+    if seed is not None and seed < 0:
+        raise ScenarioError(f"{flag} {seed} must be an integer >= 0")
 
 
 def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
@@ -39,8 +81,10 @@ def _view(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, args.scenario_text)
     duration = scenario.simulation_duration_s if args.duration is None else args.duration
-    if duration < 0:
+    if not duration >= 0:
         raise ScenarioError(f"--duration = {duration} must be >= 0")
+    check_output_file(args.record, "--record")
+    check_output_dir(args.images, "--images")
     meshcat = _start_meshcat(scenario)
     rig = build_rig(scenario, meshcat=meshcat)
     context = rig.diagram.CreateDefaultContext()
@@ -87,8 +131,13 @@ def _trial(args: argparse.Namespace) -> int:
     if args.fixate:
         overrides.append("{servo: {fixate: true}}")
     scenario = load_scenario(args.scenario, *overrides)
+    check_seed(args.seed)
     if args.video is not None and args.video.suffix.lower() not in VIDEO_SUFFIXES:
         raise ScenarioError(f"--video {args.video}: a video is .mp4 or .gif")
+    for flag, path in (("--json", args.json), ("--video", args.video),
+                       ("--record", args.record)):
+        check_output_file(path, flag)
+    check_output_dir(args.images, "--images")
     meshcat = None
     if args.meshcat or args.record:
         meshcat = _start_meshcat(scenario)
@@ -127,8 +176,9 @@ def _campaign(args: argparse.Namespace) -> int:
         raise ScenarioError(f"--trials {args.trials} must be a positive number")
     if args.workers <= 0:
         raise ScenarioError(f"--workers {args.workers} must be a positive number")
+    check_output_dir(args.out, "--out")
     records = run_campaign(scenario, args.out, trials=args.trials, workers=args.workers,
-                           scheduler=args.scheduler)
+                           scheduler=args.scheduler, command_line=args.command_line)
     converged = sum(1 for r in records if r.get("converged"))
     print(f"{len(records)} trials in {args.out / RESULTS_FILE}: {converged} converged, "
           f"{len(records) - converged} failed")
@@ -137,6 +187,7 @@ def _campaign(args: argparse.Namespace) -> int:
 
 def _report(args: argparse.Namespace) -> int:
     from activeeye_drake.analysis.report import write_report
+    check_output_dir(args.out, "--out")
     report = write_report(args.results, args.out)
     print(f"wrote {report} and its figures")
     return 0
@@ -225,11 +276,19 @@ def main(argv: list[str] | None = None) -> int:
     report.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR")
     report.set_defaults(run=_report)
     args = parser.parse_args(argv)
+    args.command_line = ["activeeye", *(sys.argv[1:] if argv is None else argv)]
+    from activeeye_drake.campaign import CampaignInterrupted
     try:
         return args.run(args)
     except ScenarioError as e:
         print(f"activeeye: error: {e}", file=sys.stderr)
         return 2
+    except CampaignInterrupted as e:
+        print(f"activeeye: {e}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("activeeye: interrupted", file=sys.stderr)
+        return 130
     except RuntimeError as e:
         # Drake's own failures (a contact solver that does not converge at
         # too large a plant_config.time_step, say): one line, not a traceback.

@@ -30,7 +30,7 @@ def test_default_file_equals_built_in_defaults():
      "perception.error_model.target"),
     ("{servo: {settle_position_m: 0}}", "servo.settle_position_m = 0"),
     ("{servo: {no_progress_steps: 0}}", "servo.no_progress_steps = 0"),
-    ("{servo: {gain: [0.5}}", "scenario text"),
+    ("{servo: {gain: [0.5}}", "scenario text: YAML syntax error at line 1, column 20"),
     ("{servo: {lost_track_looks: 0}}", "servo.lost_track_looks = 0"),
     ("{servo: {max_looks: -1}}", "servo.max_looks = -1"),
     ("{servo: {converged_m: 0}}", "servo.converged_m = 0"),
@@ -45,11 +45,42 @@ def test_default_file_equals_built_in_defaults():
     ("{servo: {estimator: !ReprobeOnly {max_reprobes: -1}}}", "!ReprobeOnly max_reprobes = -1"),
     ("{servo: {estimator: !Newton {}}}", "'Newton'"),
     ("{head: {imperfections: {focal_mismatch: 0.2}}}", "servo.zoom_travel_margin = 0.1"),
+    # A value of the wrong type names its key and the type expected.
+    ("{servo: {gain: abc}}", "servo.gain = 'abc' must be a number"),
+    ("{sensor: {width_px: abc}}", "sensor.width_px = 'abc' must be an integer"),
+    ("{sensor: {width_px: 2.5}}", "sensor.width_px = 2.5 must be an integer"),
+    ("{head: {position_W_m: 5}}", "head.position_W_m = 5 must be a list of numbers"),
+    ("{campaign: {sweep: {values: [abc]}}}", "campaign.sweep.values[0] = 'abc' must be a number"),
+    ("{servo: {fixate: 1}}", "servo.fixate = 1 must be true or false"),
+    ("{servo: {controller: 3}}", "servo.controller = 3 must be a string"),
+    ("{servo: 3}", "servo = 3 must be a mapping"),
+    ("{servo: {estimator: 3}}", "servo.estimator = 3 must be one of !Broyden"),
+    ("{servo: {estimator: !Rls {forgetting: x}}}", "servo.estimator.forgetting = 'x' must be"),
+    ("{plant_config: {time_step: abc}}", "plant_config.time_step = 'abc' must be a number"),
+    ("[1, 2]", "a scenario is a mapping"),
+    # Seeds are non-negative integers (numpy's generators refuse the rest).
+    ("{random_seed: -3}", "random_seed = -3 must be an integer >= 0"),
+    ("{campaign: {first_seed: -1}}", "campaign.first_seed = -1 must be an integer >= 0"),
+    # A YAML syntax error keeps PyYAML's line and column.
+    ("{servo:\n  {gain: 0.5\n  bad: 1}", "YAML syntax error at line 3, column 6"),
 ])
 def test_bad_scenario_values_are_named(text, named):
     with pytest.raises(ScenarioError, match=named.replace("[", r"\[")) as info:
         load_scenario(scenario_text=text)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("text", ["{servo: {gain: '0.5'}}", "{servo: {gain: 1e-1}}",
+                                  "{sensor: {width_px: 640.0}}"])
+def test_what_drakes_loader_reads_as_a_number_is_accepted(text):
+    load_scenario(scenario_text=text)
+
+
+def test_a_syntax_error_in_a_file_names_the_file_line_and_column(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("servo:\n  gain: 0.5\n   final_focal_length_mm: 35\n")
+    with pytest.raises(ScenarioError, match=r"bad.yaml: YAML syntax error at line 3, column 25"):
+        load_scenario(path)
 
 
 def test_pose_outside_joint_limits_is_named():

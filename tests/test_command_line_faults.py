@@ -1,0 +1,116 @@
+"""Every mistake on the command line is one line and exit 2, before any work;
+Ctrl-C in a campaign is one line and exit 130, its finished trials kept."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from activeeye_drake.campaign import RESULTS_FILE
+
+CLI = [sys.executable, "-m", "activeeye_drake.cli"]
+PROJECTED_CELL = ("{sensor: {fidelity: projected}, "
+                  "campaign: {heads: [static], focal_lengths_mm: [25.0], trials_per_cell: %d}}")
+
+
+def run_cli(*args, timeout=120):
+    started = time.perf_counter()
+    result = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout)
+    return result, time.perf_counter() - started
+
+
+def assert_one_line(result, named, code=2):
+    assert result.returncode == code, result.stderr
+    assert "Traceback" not in result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.startswith("activeeye:")]
+    assert len(lines) == 1 and named in lines[0], result.stderr
+
+
+@pytest.fixture
+def a_file(tmp_path):
+    path = tmp_path / "a_file"
+    path.write_text("")
+    return path
+
+
+@pytest.mark.parametrize("args, named", [
+    (["trial", "--json", "/proc/no_such_dir/trial.json"], "--json /proc/no_such_dir"),
+    (["trial", "--video", "/proc/no_such_dir/trial.gif"], "--video /proc/no_such_dir"),
+    (["trial", "--record", "/proc/no_such_dir/replay.html"], "--record /proc/no_such_dir"),
+    (["trial", "--images", "/proc/no_such_dir"], "--images /proc/no_such_dir"),
+    (["trial", "--json", "{tmp}"], "is a directory"),
+    (["trial", "--images", "{file}"], "is a file"),
+    (["trial", "--json", "{file}/x.json"], "is a file, not a directory"),
+    (["trial", "--seed", "-1"], "--seed -1 must be an integer >= 0"),
+    (["trial", "--scenario_text", "{servo: {gain: abc}}"], "servo.gain = 'abc'"),
+    (["view", "--record", "/proc/no_such_dir/replay.html"], "--record /proc/no_such_dir"),
+    (["view", "--scenario_text", "{head: {position_W_m: 5}}"], "head.position_W_m = 5"),
+    (["campaign", "--out", "{file}"], "--out {file} is a file"),
+    (["campaign", "--out", "/proc/no_such_dir/c"], "--out /proc/no_such_dir/c"),
+    (["report", "{tmp}", "--out", "{file}"], "--out {file} is a file"),
+])
+def test_a_bad_argument_is_one_line_before_any_work(args, named, tmp_path, a_file):
+    def place(text):
+        return text.replace("{tmp}", str(tmp_path)).replace("{file}", str(a_file))
+    result, seconds = run_cli(*map(place, args))
+    assert_one_line(result, place(named))
+    # Refused before a Diagram is built (a trial takes several seconds).
+    assert seconds < 20
+
+
+def test_an_unreachable_scheduler_is_refused_within_10_s_leaving_nothing(tmp_path):
+    out = tmp_path / "campaign"
+    result, seconds = run_cli("campaign", "--out", str(out), "--scheduler",
+                              "tcp://127.0.0.1:1", "--scenario_text", PROJECTED_CELL % 1)
+    assert_one_line(result, "--scheduler tcp://127.0.0.1:1")
+    # The interpreter's start and imports, then the scheduler's 5 s.
+    assert seconds < 10 + 5
+    assert not out.exists()
+
+
+def test_a_corrupt_results_line_says_which_and_what_to_do(tmp_path):
+    first, _ = run_cli("campaign", "--out", str(tmp_path), "--workers", "1",
+                       "--scenario_text", PROJECTED_CELL % 1, timeout=300)
+    assert first.returncode == 0, first.stderr
+    results = tmp_path / RESULTS_FILE
+    results.write_text("garbage\n" + results.read_text())
+    result, _ = run_cli("campaign", "--out", str(tmp_path), "--workers", "1",
+                        "--scenario_text", PROJECTED_CELL % 2)
+    assert_one_line(result, "line 1 is not a JSON record; delete that line")
+
+
+def test_ctrl_c_stops_a_campaign_in_one_line_keeping_its_trials(tmp_path):
+    command = [*CLI, "campaign", "--out", str(tmp_path), "--workers", "2",
+               "--scenario_text", PROJECTED_CELL % 8]
+    # A session of its own: Ctrl-C reaches the whole process group, workers too.
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, start_new_session=True)
+    results = tmp_path / RESULTS_FILE
+    deadline = time.time() + 300
+    while time.time() < deadline and not (results.exists() and results.read_text().count("\n")):
+        time.sleep(0.1)
+    os.killpg(process.pid, signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr
+    lines = [line for line in stderr.splitlines() if line.startswith("activeeye:")]
+    done = len(results.read_text().splitlines())
+    assert lines == [f"activeeye: interrupted after {done} of 8 trials; the same command resumes"]
+    # No worker left running: the process group empties.
+    for _ in range(100):
+        try:
+            os.killpg(process.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("a worker of the interrupted campaign is still running")
+    # The same command resumes: every trial once.
+    finished = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert finished.returncode == 0, finished.stderr
+    seeds = sorted(json.loads(line)["seed"] for line in results.read_text().splitlines())
+    assert seeds == list(range(8))
