@@ -1,0 +1,57 @@
+"""The published numbers are the code's: a few records of the paper campaign in
+``docs/`` (rendered and projected) rerun as a campaign worker runs them, with
+the same outcome and the same error to 1e-9 mm.
+
+A change that moves these moves every page that quotes the campaigns:
+regenerate ``docs/campaign`` and ``docs/campaign_projected`` (and what is
+made from them) in the same change.
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from activeeye_drake.campaign import campaign_tasks, run_task
+from activeeye_drake.provenance import MANIFEST_FILE, campaign_scenario_yaml, scenario_hash
+from activeeye_drake.resources import scenario_path
+from activeeye_drake.scenario import load_scenario
+
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+# (head, final focal length mm, seed): every cell once, rendered trials kept few.
+RENDERED = [("static", 25.0, 0), ("fixating", 35.0, 1), ("static", 45.0, 7)]
+PROJECTED = [(head, focal, seed) for head in ("static", "fixating")
+             for focal, seeds in ((25.0, (0, 11)), (35.0, (3, 22)), (45.0, (7,)))
+             for seed in seeds]
+
+
+def _campaign(name: str):
+    directory = DOCS / name
+    manifest = json.loads((directory / MANIFEST_FILE).read_text())
+    records = {(r["head"], r["focal_mm"], r["seed"]): r
+               for r in map(json.loads, (directory / "trials.jsonl").read_text().splitlines())}
+    return manifest, records
+
+
+@pytest.mark.parametrize("name, override", [
+    ("campaign", "{}"), ("campaign_projected", "{sensor: {fidelity: projected}}")])
+def test_the_published_campaigns_are_of_the_shipped_scenario(name, override):
+    manifest, records = _campaign(name)
+    shipped = load_scenario(scenario_path("paper_experiment.yaml"), override)
+    assert manifest["scenario_hash"] == scenario_hash(campaign_scenario_yaml(shipped))
+    assert {r["scenario_hash"] for r in records.values()} == {manifest["scenario_hash"]}
+    assert len(records) == 300
+
+
+@pytest.mark.parametrize("name, pinned", [("campaign", RENDERED),
+                                          ("campaign_projected", PROJECTED)])
+def test_pinned_records_are_what_the_code_gives(name, pinned):
+    manifest, records = _campaign(name)
+    scenario_yaml = manifest["scenario"]
+    tasks = {(t.head, t.focal_mm, t.seed): t
+             for t in campaign_tasks(load_scenario(scenario_text=scenario_yaml))}
+    for key in pinned:
+        stored, rerun = records[key], run_task(scenario_yaml, tasks[key])
+        assert (rerun["converged"], rerun["reason"]) == (stored["converged"], stored["reason"])
+        assert rerun["looks"] == stored["looks"], key
+        assert rerun["error_mm"] == pytest.approx(stored["error_mm"], abs=1e-9, rel=0), key
