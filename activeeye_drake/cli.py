@@ -185,6 +185,20 @@ def _campaign(args: argparse.Namespace) -> int:
     return 0
 
 
+def _diagram(args: argparse.Namespace) -> int:
+    from activeeye_drake.diagram_figure import check_figure_path, write_diagram_figure
+    from activeeye_drake.trial import build_trial
+
+    scenario = load_scenario(args.scenario, args.scenario_text)
+    check_figure_path(args.out)
+    check_output_file(args.out, "--out")
+    if args.depth < 0:
+        raise ScenarioError(f"--depth {args.depth} must be >= 0")
+    write_diagram_figure(build_trial(scenario).diagram, args.out, args.depth)
+    print(f"wrote {args.out}")
+    return 0
+
+
 def _report(args: argparse.Namespace) -> int:
     from activeeye_drake.analysis.report import write_report
     check_output_dir(args.out, "--out")
@@ -271,6 +285,15 @@ def main(argv: list[str] | None = None) -> int:
     campaign.add_argument("--scheduler", default=None, metavar="ADDRESS",
                           help="run on this Dask distributed scheduler instead")
     campaign.set_defaults(run=_campaign)
+    diagram = commands.add_parser(
+        "diagram", help="draw the trial Diagram (its systems and their ports)")
+    _add_scenario_arguments(diagram)
+    diagram.add_argument("--out", type=Path, required=True, metavar="FILE.svg|.png|.dot",
+                         help="GraphViz source (.dot), or drawn by Graphviz's dot")
+    diagram.add_argument("--depth", type=int, default=2,
+                         help="levels of nested Diagrams drawn (default 2: the trial and the rig's "
+                              "systems)")
+    diagram.set_defaults(run=_diagram)
     report = commands.add_parser("report", help="figures and tables from a campaign")
     report.add_argument("results", type=Path, metavar="DIR", help="a campaign's --out")
     report.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR")

@@ -1,0 +1,52 @@
+"""`activeeye diagram`: the trial Diagram drawn by Drake's GraphViz, with the
+blocks of the design card in it."""
+
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from activeeye_drake.diagram_figure import write_diagram_figure
+from activeeye_drake.scenario import load_scenario
+from activeeye_drake.trial import build_trial
+
+# The design card's blocks, by the names the trial Diagram gives them.
+BLOCKS = {
+    "plant": "plant",
+    "cameras": ["left_camera", "right_camera"],
+    "lenses": ["left_camera.lens", "right_camera.lens"],
+    "pan-tilt units": ["left_camera.pan_tilt_command_to_desired_state",
+                       "right_camera.pan_tilt_command_to_desired_state"],
+    "trackers": ["left_camera.tracker", "right_camera.tracker"],
+    "pseudo image": "pseudo_image",
+    "servo controller": "supervisor",
+    "differential IK": "diff_ik",
+}
+
+
+def test_the_drawn_diagram_holds_the_design_cards_blocks(tmp_path):
+    path = tmp_path / "trial.dot"
+    write_diagram_figure(build_trial(load_scenario()).diagram, path)
+    names = set(re.findall(r"name=([\w.]+)", path.read_text()))
+    for block, expected in BLOCKS.items():
+        for name in [expected] if isinstance(expected, str) else expected:
+            assert name in names, f"{block}: no system {name} in the drawing"
+
+
+@pytest.mark.skipif(shutil.which("dot") is None, reason="needs Graphviz's dot")
+def test_the_command_draws_an_svg(tmp_path):
+    path = tmp_path / "trial.svg"
+    subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "diagram", "--out", str(path)],
+                   check=True, capture_output=True, timeout=300)
+    svg = path.read_text()
+    assert svg.lstrip().startswith("<?xml") and "supervisor" in svg
+
+
+def test_an_unknown_picture_kind_is_one_line(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "diagram", "--out",
+                             str(tmp_path / "trial.jpg")], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "a Diagram is written as .dot, .svg, .png" in result.stderr
