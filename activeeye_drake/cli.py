@@ -208,26 +208,41 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def trial_summary(record: dict) -> str:
-    """One screen about a trial."""
+    """One screen about a trial: whether it converged (or why not), whether
+    its error is inside the one-pixel bound on each axis, the error, how long
+    it took; the rest is in ``--json``."""
     from activeeye_drake.paper import one_pixel_error_mm
-    bound = one_pixel_error_mm(record["focal_mm"])
+    focal = record["focal_mm"]
+    bound = one_pixel_error_mm(focal)
     e = record["error_mm"]
+    head = ("fixating" if record["fixate"] else "static" if record["active_head"]
+            else "fixed (passive)")
+    stages = list(record["stage_time_s"])
+    if record["converged"]:
+        outcome = "converged"
+    else:
+        last = [s for s in stages if s not in ("failed", "done")]
+        outcome = f"FAILED: {record['reason']}" + (f" (in stage {last[-1]})" if last else "")
+    outside = [f"{axis} ({value:+.3f} beyond ±{limit:.3f})"
+               for axis, value, limit in zip("XYZ", e, bound) if abs(value) > limit]
     lines = [
-        f"trial seed {record['seed']}: final focal length {record['focal_mm']:g} mm, "
-        f"{'fixating' if record['fixate'] else 'static' if record['active_head'] else 'fixed'} head"
+        f"trial seed {record['seed']}: {head} head, final focal length {focal:g} mm"
         + (", wide search" if record["wide_search"] else ""),
-        f"  {'converged' if record['converged'] else 'FAILED: ' + record['reason']} after "
-        f"{record['iterations']} servo steps, {record['looks']} looks, "
-        f"{record['sim_time_s']:.2f} s simulated, {record['wall_time_s']:.1f} s wall",
-        f"  error (reference - target corner), mm:  X {e[0]:+.3f}  Y {e[1]:+.3f}  Z {e[2]:+.3f}",
-        f"  one-pixel error at this focal length:   X {bound[0]:.3f}  Y {bound[1]:.3f}  "
-        f"Z {bound[2]:.3f}  (depth, lateral, vertical)",
-        "  zoom factors k measured / true: "
-        + (", ".join(f"{m:.4f} / {t:.4f}" for m, t in zip(record["k_measured"], record["k_true"]))
-           or "no zoom"),
-        f"  Jacobian condition number {record['jacobian_condition']:.2f}",
-        "  stage times, s: " + ", ".join(f"{k} {v:.2f}" for k, v in record["stage_time_s"].items()),
+        f"  {outcome} after {record['iterations']} servo steps and {record['looks']} looks: "
+        f"{record['sim_time_s']:.2f} s simulated, {record['wall_time_s']:.1f} s of wall time",
+        "  error, reference corner minus target corner, mm (X depth, Y lateral, Z up):",
+        f"      X {e[0]:+.3f}   Y {e[1]:+.3f}   Z {e[2]:+.3f}",
+        f"  one-pixel bound at {focal:g} mm (the error one pixel of image error causes), mm:",
+        f"      X ±{bound[0]:.3f}  Y ±{bound[1]:.3f}  Z ±{bound[2]:.3f}   "
+        + ("inside on every axis" if not outside else "OUTSIDE on " + ", ".join(outside)),
     ]
+    if record["k_measured"]:
+        lines.append("  zoom factors k = f'/f, measured from the target's apparent size (true): "
+                     + ", ".join(f"{m:.4f} ({t:.4f})" if m is not None and t is not None
+                                 else "not measured"
+                                 for m, t in zip(record["k_measured"], record["k_true"])))
+    lines.append("  time in each stage, s: " + ", ".join(
+        f"{k} {v:.2f}" for k, v in record["stage_time_s"].items()))
     if "timing_s" in record:
         lines.append("  wall time, s: " + ", ".join(
             f"{k} {v:.2f}" for k, v in record["timing_s"].items())

@@ -60,7 +60,7 @@ def test_a_trial_is_a_pure_function_of_scenario_and_seed(tmp_path):
             [sys.executable, "-m", "activeeye_drake.cli", "trial", "--seed", "7", "--json",
              str(out)], capture_output=True, text=True, timeout=600)
         assert result.returncode == 0, result.stderr
-        assert "error (reference - target corner)" in result.stdout
+        assert "error, reference corner minus target corner" in result.stdout
         runs.append(json.loads(out.read_text()))
     for key in ("error_mm", "q_iiwa", "X_W_target", "iterations", "reason", "converged",
                 "p_W_reference_corner", "sim_time_s"):
