@@ -11,28 +11,59 @@ from activeeye_drake.corner_tracking import CameraObservation, DiskObservation
 from activeeye_drake.sensor import PixelWindow
 
 
+# The colours the overlay draws each disk's fitted outline and corner in.
+TARGET_COLOUR = (0, 255, 255)      # cyan, on the blue target disk
+REFERENCE_COLOUR = (0, 255, 0)     # green, on the red reference disk the arm holds
+WINDOW_COLOUR = (255, 220, 0)      # the finely integrated windows
+LEGEND_ROW_PX = 18
+
+
 def draw_tracking(rgb: np.ndarray, observation: CameraObservation,
                   windows: tuple[PixelWindow, ...] = ()) -> np.ndarray:
-    """RGB copy of ``rgb`` with the finely integrated windows (yellow), each
-    disk's fitted face outline and its tracked corner (a cross), and why a
-    disk was not tracked."""
+    """RGB copy of ``rgb`` with the finely integrated windows (yellow) and
+    each disk's fitted face outline and tracked corner (a cross); no text
+    (see :func:`tracking_legend`), so nothing in the view is covered."""
     image = np.ascontiguousarray(rgb).copy()
     for w in windows:
         cv2.rectangle(image, (w.x0, w.y0), (w.x0 + w.width - 1, w.y0 + w.height - 1),
-                      (255, 220, 0), 1)
-    lines = []
-    for name, disk, colour in (("target", observation.target, (0, 255, 255)),
-                               ("reference", observation.reference, (0, 255, 0))):
-        if not disk.found:
-            lines.append(f"{name}: {disk.reason}")
-            continue
-        _draw_disk(image, disk, colour)
-        u, v = disk.corner_px - observation.principal_point_px
-        lines.append(f"{name} corner ({u:+.2f}, {v:+.2f}) px")
-    for i, text in enumerate(lines):
-        cv2.putText(image, text, (8, 18 + 16 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
-                    (255, 255, 255), 1, cv2.LINE_AA)
+                      WINDOW_COLOUR, 1)
+    for disk, colour in ((observation.target, TARGET_COLOUR),
+                         (observation.reference, REFERENCE_COLOUR)):
+        if disk.found:
+            _draw_disk(image, disk, colour)
     return image
+
+
+def tracking_legend(observation: CameraObservation, width_px: int, title: str = "") -> np.ndarray:
+    """A dark strip to go under a view: which disk is which, in the colours
+    the overlay draws them in, and each tracked corner in pixels from the
+    image centre (u right, v down), or why it was not tracked; ``title``
+    (the camera) at its right end."""
+    strip = np.full((2 * LEGEND_ROW_PX + 6, width_px, 3), 24, np.uint8)
+    rows = []
+    for label, disk, colour in (("target (blue disk)", observation.target, TARGET_COLOUR),
+                                ("reference (red disk, held by the arm)", observation.reference,
+                                 REFERENCE_COLOUR)):
+        if disk.found:
+            u, v = disk.corner_px - observation.principal_point_px
+            rows.append((f"{label}: corner ({u:+.2f}, {v:+.2f}) px", colour))
+        else:
+            rows.append((f"{label}: {disk.reason}", colour))
+    for i, (text, colour) in enumerate(rows):
+        cv2.putText(strip, text, (8, LEGEND_ROW_PX * (i + 1)), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+                    colour, 1, cv2.LINE_AA)
+    if title:
+        (w, _), _ = cv2.getTextSize(title, cv2.FONT_HERSHEY_SIMPLEX, 0.55, 1)
+        cv2.putText(strip, title, (width_px - w - 8, LEGEND_ROW_PX), cv2.FONT_HERSHEY_SIMPLEX,
+                    0.55, (255, 255, 255), 1, cv2.LINE_AA)
+    return strip
+
+
+def annotated_view(rgb: np.ndarray, observation: CameraObservation,
+                   windows: tuple[PixelWindow, ...] = (), title: str = "") -> np.ndarray:
+    """The view with its overlay, its legend strip underneath."""
+    image = draw_tracking(rgb, observation, windows)
+    return np.vstack([image, tracking_legend(observation, image.shape[1], title)])
 
 
 def _draw_disk(image: np.ndarray, disk: DiskObservation, colour) -> None:
@@ -65,7 +96,8 @@ def write_camera_images(rig, root_context, directory) -> list[Path]:
         camera = rig.cameras[name]
         rgb = camera.render(camera.GetMyContextFromRoot(root_context), full_frame=True).rgb
         for suffix, image in (("", rgb),
-                              ("_tracked", draw_tracking(rgb, observation, frame.windows))):
+                              ("_tracked", annotated_view(rgb, observation, frame.windows,
+                                                          name.replace("_", " ")))):
             path = directory / f"{name}{suffix}.png"
             cv2.imwrite(str(path), np.ascontiguousarray(image[:, :, ::-1]))
             written.append(path)

@@ -10,10 +10,15 @@ import cv2
 import numpy as np
 
 from activeeye_drake.corner_tracking import CameraObservation
-from activeeye_drake.overlay import draw_tracking
+from activeeye_drake.overlay import annotated_view
 from activeeye_drake.sensor import PixelWindow
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
+
+
+# The caption bar's second line: what the first line's numbers are.
+CAPTION_KEY = ("u = (u_t - u_f, v_t - v_f, rsd), px: target corner minus reference corner in "
+               "the left image, and their relative stereo disparity (eq. 1); f: focal length")
 
 
 def look_frame(left_rgb: np.ndarray, right_rgb: np.ndarray,
@@ -21,15 +26,15 @@ def look_frame(left_rgb: np.ndarray, right_rgb: np.ndarray,
                windows: tuple[tuple[PixelWindow, ...], tuple[PixelWindow, ...]],
                caption: str) -> np.ndarray:
     """One video frame (RGB): the left and right views, each with what its
-    tracker saw drawn on it, side by side over a caption bar."""
-    views = [draw_tracking(rgb, observation, w) for rgb, observation, w in
-             zip((left_rgb, right_rgb), observations, windows)]
-    for view, name in zip(views, ("left", "right")):
-        cv2.putText(view, name, (8, view.shape[0] - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.6,
-                    (255, 255, 255), 1, cv2.LINE_AA)
+    tracker saw drawn on it and its legend underneath, side by side over a
+    caption bar (the look, and a key to its numbers)."""
+    views = [annotated_view(rgb, observation, w, f"{name} camera") for rgb, observation, w, name
+             in zip((left_rgb, right_rgb), observations, windows, ("left", "right"))]
     row = np.hstack([views[0], np.full((views[0].shape[0], 4, 3), 40, np.uint8), views[1]])
-    bar = np.full((30, row.shape[1], 3), 24, np.uint8)
-    cv2.putText(bar, caption, (8, 21), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 1,
+    bar = np.full((46, row.shape[1], 3), 24, np.uint8)
+    cv2.putText(bar, caption, (8, 19), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 1,
+                cv2.LINE_AA)
+    cv2.putText(bar, CAPTION_KEY, (8, 38), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (190, 190, 190), 1,
                 cv2.LINE_AA)
     return np.vstack([row, bar])
 

@@ -25,6 +25,36 @@ FIGURES = (
 )
 AXIS_NAMES = {"X": "X (depth)", "Y": "Y (lateral)", "Z": "Z (vertical)"}
 
+# What a swept scenario number is, with its unit, for a figure's axis (a key
+# not listed gets its name and the unit its suffix says).
+PARAMETER_LABELS = {
+    "trial.head_turn.turn_deg[0]": "pan turn of one camera behind the method's back, deg",
+    "trial.head_turn.turn_deg[1]": "tilt turn of one camera behind the method's back, deg",
+    "head.imperfections.focal_mismatch": "right lens focal length error (f_right / f - 1)",
+    "perception.latency_frames": "tracker latency, frames (20 ms each)",
+    "perception.outlier_fraction": "looks with one corner displaced 5 px, fraction",
+    "perception.size_bias_px": "bias on every apparent size, px",
+    "sensor.blur_sigma_px": "blur (Gaussian PSF sigma), px",
+    "sensor.distortion_k1": "radial distortion k1 (normalised coordinates)",
+    "sensor.read_noise_grey": "read noise, grey levels (of 255)",
+    "servo.fixation_goal_v_px": "fixation goal: target row above the image centre, px",
+    "servo.gain": "servo gain (fraction of the remaining move per step)",
+}
+UNIT_SUFFIXES = {"_deg": "deg", "_px": "px", "_mm": "mm", "_m": "m", "_s": "s",
+                 "_grey": "grey levels", "_rad": "rad"}
+
+
+def parameter_label(key: str) -> str:
+    """A swept scenario key as a figure's axis reads it: what it is and its unit."""
+    if key in PARAMETER_LABELS:
+        return PARAMETER_LABELS[key]
+    name = key.split(".")[-1]
+    bare = name.split("[")[0]
+    for suffix, unit in UNIT_SUFFIXES.items():
+        if bare.endswith(suffix):
+            return f"{name.replace(suffix, '').replace('_', ' ')}, {unit} ({key})"
+    return key
+
 
 def load_campaign(results_dir: Path) -> list[dict]:
     path = Path(results_dir) / RESULTS_FILE
@@ -160,19 +190,21 @@ def _sweep_figure(parameter: str, focal: float, curves: dict, path: Path) -> Non
     for row, what in ((0, "RMS error"), (1, "worst |error|")):
         for i, axis in enumerate(AXES):
             ax = axes[row, i]
-            ax.axhline(bound[i], color="k", linestyle="--", label="one-pixel error")
+            ax.axhline(bound[i], color="k", linestyle="--",
+                       label=f"one-pixel error at {focal:g} mm")
             ax.set_title(f"{what}, {AXIS_NAMES[axis]} (mm)", fontsize=10)
-            ax.set_xlabel(parameter)
+            ax.set_xlabel(parameter_label(parameter))
             ax.grid(alpha=0.3)
     axes[2, 0].set_ylim(0, 105)
     axes[2, 0].set_title("trials converged (%)", fontsize=10)
-    axes[2, 0].set_xlabel(parameter)
+    axes[2, 0].set_xlabel(parameter_label(parameter))
     axes[2, 0].grid(alpha=0.3)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     axes[2, 1].legend(handles, labels, loc="center", fontsize=9)
     axes[2, 1].axis("off")
     axes[2, 2].axis("off")
-    fig.suptitle(f"Sweep of {parameter}, final focal length {focal:g} mm")
+    fig.suptitle(f"Sweep of the {parameter_label(parameter).split(',')[0]}, final focal length "
+                 f"{focal:g} mm")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -293,9 +325,10 @@ def _error_figure(cells, field, title, bound_sign, path):
         ax.set_title(AXIS_NAMES[axis])
         ax.set_ylabel("error (mm)")
         ax.grid(axis="y", alpha=0.3)
-    axes[0].legend(fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8)
     fig.suptitle(f"{title} for various final focal lengths")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -317,9 +350,10 @@ def _convergence_figure(cells, path):
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
     a.set_ylim(0, 105)
-    a.legend(fontsize=8)
+    handles, labels = a.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8)
     fig.suptitle("Convergence and servo iterations")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

@@ -135,7 +135,7 @@ def write_workspace_figures(bins: list[WorkspaceBin], out_dir: Path) -> list[str
     import matplotlib.pyplot as plt
     cells = sorted({(b.head, b.focal_mm) for b in bins},
                    key=lambda c: ({"static": 0, "fixating": 1, "passive": 2}.get(c[0], 9), c[1]))
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(9, 4))
     markers = "osD^vP"
     for i, (head, focal) in enumerate(cells):
         cell = [b for b in bins if (b.head, b.focal_mm) == (head, focal)]
@@ -143,10 +143,11 @@ def write_workspace_figures(bins: list[WorkspaceBin], out_dir: Path) -> list[str
         x = [0.5 * (b.low_m + b.high_m) + 0.004 * (i - 0.5 * (len(cells) - 1)) for b in cell]
         ax.plot(x, [100 * b.success_rate for b in cell], "-", marker=markers[i % len(markers)],
                 label=f"{head} {focal:g} mm")
-    ax.axhline(98, color="grey", ls=":", lw=1, label="98 % goal")
+    ax.axhline(98, color="grey", ls=":", lw=1,
+               label="goal: 98 % converged\n(active head, out to 0.4 m)")
     ax.set(xlabel="reference start distance from the target corner, m (bin centres)",
            ylabel="converged, %", ylim=(-5, 105), title="Workspace: success against distance")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(out_dir / "fig_workspace_success.png", dpi=110)
     plt.close(fig)
@@ -161,11 +162,17 @@ def write_workspace_figures(bins: list[WorkspaceBin], out_dir: Path) -> list[str
             axis_ax.plot(x, [b.rms_mm[i] for b in cell], "s--", color=line.get_color(),
                          alpha=0.6, label=f"{head} {focal:g} mm RMS")
         for focal in sorted({c[1] for c in cells}):
-            axis_ax.axhline(one_pixel_error_mm(focal)[i], color="grey", ls=":", lw=1)
+            bound = one_pixel_error_mm(focal)[i]
+            axis_ax.axhline(bound, color="grey", ls=":", lw=1)
+            axis_ax.annotate(f"1 px at {focal:g} mm", (1.0, bound), xycoords=("axes fraction", "data"),
+                             xytext=(-2, 2), textcoords="offset points", ha="right", va="bottom",
+                             fontsize=7, color="dimgrey")
         axis_ax.set(title=name, xlabel="start distance, m", ylabel="|error|, mm")
-    axes[0].legend(fontsize=6)
-    fig.suptitle("Workspace: final error against distance (dotted: one-pixel bound per focal length)")
-    fig.tight_layout()
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=7)
+    fig.suptitle("Workspace: final error against distance (solid: worst, dashed: RMS; "
+                 "dotted: the one-pixel bound)")
+    fig.tight_layout(rect=(0, 0.14, 1, 1))
     fig.savefig(out_dir / "fig_workspace_error.png", dpi=110)
     plt.close(fig)
     return ["fig_workspace_success.png", "fig_workspace_error.png"]

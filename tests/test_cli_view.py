@@ -24,4 +24,7 @@ def test_view_records_a_replay_and_writes_both_images(tmp_path):
         assert image.shape == (480, 640, 3)
         assert image.std() > 10  # a real scene, not a blank frame
         tracked = cv2.imread(str(tmp_path / f"{name}_tracked.png"))
-        assert tracked.shape == image.shape and (tracked != image).any()
+        # The view with its overlay, over a legend strip.
+        view = tracked[:image.shape[0]]
+        assert view.shape == image.shape and (view != image).any()
+        assert tracked.shape[0] > image.shape[0]

@@ -43,7 +43,8 @@ def test_the_video_has_one_frame_per_look_and_both_views(video_trial):
         frames.append(frame)
     assert len(frames) == record["looks"]
     height, width = frames[0].shape[:2]
-    assert width == 2 * 640 + 4 and height == 480 + 30
+    # Each view over its legend strip (42 px), over the caption bar (46 px).
+    assert width == 2 * 640 + 4 and height == 480 + 42 + 46
     # Both views are images of the scene, not blank: each half has structure,
     # and the two halves differ (two cameras 0.94 m apart).
     left, right = frames[-1][:480, :640].astype(float), frames[-1][:480, 644:].astype(float)
