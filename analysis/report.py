@@ -372,13 +372,19 @@ def findings(cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
         a = next(c for c in cells if c.head == head and c.focal_mm == lo)
         b = next(c for c in cells if c.head == head and c.focal_mm == hi)
         improved += [(head, axis, a.rms_mm[i], b.rms_mm[i]) for i, axis in enumerate(AXES)]
+    # A head with no converged trial at one of the two focal lengths has no
+    # RMS there: it cannot count for or against the finding.
+    unmeasured = sorted({h for h, _, p, q in improved if not (np.isfinite(p) and np.isfinite(q))})
+    improved = [x for x in improved if x[0] not in unmeasured]
     better = [x for x in improved if x[3] < x[2]]
     verdict = ("reproduced" if len(better) == len(improved)
                else "partly reproduced" if better else "not reproduced")
     out.append(("Accuracy improves as the focal length grows", verdict,
                 f"RMS error lower at {hi:g} mm than at {lo:g} mm for {len(better)} of "
                 f"{len(improved)} (head, axis) pairs: " + "; ".join(
-                    f"{h} {ax} {p:.3f} -> {q:.3f} mm" for h, ax, p, q in improved)))
+                    f"{h} {ax} {p:.3f} -> {q:.3f} mm" for h, ax, p, q in improved)
+                + "".join(f"; {h} head: no converged trial at {lo:g} or {hi:g} mm"
+                          for h in unmeasured)))
     if {"static", "fixating"} <= {c.head for c in cells}:
         gaps = []
         for f in focals:

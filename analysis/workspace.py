@@ -120,13 +120,19 @@ def start_draws_by_direction(records: list[dict]) -> dict[str, dict[str, int]]:
     return out if seen else {}
 
 
-def failure_reasons(records: list[dict], head: str, focal_mm: float) -> dict[str, int]:
-    """The failure reasons of a cell, by their name (the text before any '(' or ':')."""
+def failure_reasons(records: list[dict], head: str, focal_mm: float,
+                    distance_m: tuple[float, float] = (0.0, float("inf"))) -> dict[str, int]:
+    """The failure reasons of a cell's trials whose start distance lies in
+    ``distance_m`` (low exclusive, high inclusive; all by default), by their
+    name (the text before any '(' or ':')."""
     counts: dict[str, int] = {}
     for r in records:
-        if r["head"] == head and float(r["focal_mm"]) == focal_mm and not r["converged"]:
-            name = r["reason"].split("(")[0].split(":")[0].strip()
-            counts[name] = counts.get(name, 0) + 1
+        if r["head"] != head or float(r["focal_mm"]) != focal_mm or r["converged"]:
+            continue
+        if "p_W_reference_start" in r and not distance_m[0] < start_distance_m(r) <= distance_m[1]:
+            continue
+        name = r["reason"].split("(")[0].split(":")[0].strip()
+        counts[name] = counts.get(name, 0) + 1
     return dict(sorted(counts.items(), key=lambda kv: -kv[1]))
 
 
@@ -193,14 +199,16 @@ def workspace_markdown(records: list[dict], bins: list[WorkspaceBin]) -> str:
             + " / ".join(f"{x:.3f}" for x in b.rms_mm) + " | "
             + " / ".join(f"{x:.3f}" for x in b.worst_mm) + " |")
     lines += ["", "Out to 0.4 m, by the start's horizontal direction (converged / trials), "
-              "and the failures by name:", "",
-              "| head | focal | " + " | ".join(DIRECTIONS) + " | failures |",
-              "|---|---|" + "---|" * len(DIRECTIONS) + "---|"]
+              "and the failures by name, out to 0.4 m and beyond:", "",
+              "| head | focal | " + " | ".join(DIRECTIONS) + " | failures out to 0.4 m | "
+              "failures beyond |", "|---|---|" + "---|" * len(DIRECTIONS) + "---|---|"]
     for head, focal in _cells(records):
         by = success_by_direction(records, head, focal)
-        reasons = ", ".join(f"{n} {k}" for k, n in failure_reasons(records, head, focal).items())
+        near, far = (", ".join(f"{n} {k}" for k, n in failure_reasons(
+            records, head, focal, span).items()) or "-"
+            for span in ((0.0, 0.4), (0.4, float("inf"))))
         lines.append(f"| {head} | {focal:g} mm | "
-                     + " | ".join(f"{c}/{n}" for c, n in by.values()) + f" | {reasons or '-'} |")
+                     + " | ".join(f"{c}/{n}" for c, n in by.values()) + f" | {near} | {far} |")
     draws = start_draws_by_direction(records)
     if draws:
         lines += ["", "Starts drawn, once per seed, by direction: kept, and drawn again because "

@@ -208,3 +208,41 @@ def test_start_draws_are_counted_once_a_seed_by_direction():
     assert counts["away from the head"]["unreachable"] == 1
     assert counts["right"]["touching"] == 1
     assert start_draws_by_direction([{"seed": 0}]) == {}
+
+
+def _synthetic(distance_m: float, converged: bool, reason: str = "", head="passive",
+               focal=25.0, rms_error=0.1) -> dict:
+    target = np.array([0.75, 0.0, 0.45])
+    return dict(head=head, focal_mm=focal, converged=converged, reason=reason,
+                p_W_target_corner=target.tolist(),
+                p_W_reference_start=(target + [0.0, distance_m, 0.0]).tolist(),
+                error_mm=[rms_error, 0.0, 0.0])
+
+
+def test_failures_are_counted_out_to_the_distance_and_beyond_apart():
+    from activeeye_drake.analysis.workspace import failure_reasons
+    records = [_synthetic(0.2, False, "reference_out_of_view (left)"),
+               _synthetic(0.39, False, "lost_track: right"),
+               _synthetic(0.45, False, "reference_out_of_view (right)"),
+               _synthetic(0.3, True)]
+    assert failure_reasons(records, "passive", 25.0, (0.0, 0.4)) == {
+        "reference_out_of_view": 1, "lost_track": 1}
+    assert failure_reasons(records, "passive", 25.0, (0.4, float("inf"))) == {
+        "reference_out_of_view": 1}
+    assert sum(failure_reasons(records, "passive", 25.0).values()) == 3
+
+
+def test_a_head_that_never_converged_does_not_count_against_the_focal_finding():
+    from activeeye_drake.analysis.report import campaign_statistics, findings
+    records = [dict(r, seed=s, iterations=9, looks=20, method="uncalibrated",
+                    estimator_config="", campaign_key=[])
+               for s in range(4) for r in (
+                   _synthetic(0.2, True, head="static", focal=25.0, rms_error=0.2 + 0.01 * s),
+                   _synthetic(0.2, True, head="static", focal=45.0, rms_error=0.1 + 0.01 * s),
+                   _synthetic(0.2, s == 0, head="passive", focal=25.0),
+                   _synthetic(0.2, False, "target_out_of_view", head="passive", focal=45.0))]
+    verdict = {claim: (v, why) for claim, v, why in findings(campaign_statistics(records))}
+    v, why = verdict["Accuracy improves as the focal length grows"]
+    # Static improves on X (Y and Z are zero at both: not lower), passive has no 45 mm RMS.
+    assert "passive head: no converged trial" in why and "nan" not in why
+    assert v == "partly reproduced" and "1 of 3" in why
