@@ -105,8 +105,7 @@ def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:
     if task.head != "turned":
         cell.trial.head_turn.turn_deg = [0.0, 0.0]
     if task.method != "uncalibrated":
-        servo.controller = "calibrated"
-        servo.baseline_condition = task.method.split(":")[1]
+        servo.controller, servo.baseline_condition = task.method.split(":")
     elif task.estimator_index >= 0:
         servo.estimator = cell.campaign.estimators[task.estimator_index]
     if task.sweep_value is not None:

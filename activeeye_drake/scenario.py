@@ -17,9 +17,14 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 
-# Campaign methods: the paper's controller and the calibrated baseline's conditions.
-METHODS = ("uncalibrated", "calibrated:as_calibrated", "calibrated:after_zoom",
-           "calibrated:after_fixation")
+# Controllers: the paper's method and the two calibrated ones it is compared
+# with (triangulation, and image-based visual servoing).
+CONTROLLERS = ("uncalibrated", "calibrated", "ibvs")
+BASELINE_CONDITIONS = ("as_calibrated", "after_zoom", "after_fixation")
+# Campaign methods: the paper's controller, and each calibrated controller in
+# each of its conditions.
+METHODS = ("uncalibrated", *(f"{controller}:{condition}" for controller in CONTROLLERS[1:]
+                             for condition in BASELINE_CONDITIONS))
 
 
 # Campaign head modes.
@@ -279,10 +284,12 @@ JacobianEstimatorConfig = typing.Union[Broyden, Rls, Kalman, ReprobeOnly]
 class ServoConfig:
     """The uncalibrated look-and-move servo (the paper's sections 2.2 and 3)."""
 
-    # "uncalibrated" (the paper's method) or "calibrated" (the baseline the
-    # paper argues against: projection matrices fitted once, triangulation).
+    # "uncalibrated" (the paper's method), "calibrated" (the baseline the
+    # paper argues against: projection matrices fitted once, triangulation)
+    # or "ibvs" (image-based visual servoing on the same calibration: both
+    # cameras' image errors, the interaction matrix from the projections).
     controller: str = "uncalibrated"
-    # For the calibrated baseline: "as_calibrated" (calibrated at the final
+    # For the calibrated controllers: "as_calibrated" (calibrated at the final
     # focal length, head still), "after_zoom" (calibrated at the initial focal
     # length, then zoomed) or "after_fixation" (calibrated, then fixating).
     baseline_condition: str = "as_calibrated"
@@ -887,11 +894,11 @@ def validate_scenario(s: Scenario) -> None:
         f"servo.active_head = false (a fixed head) needs the uncalibrated controller, no "
         f"fixation and servo.final_focal_length_mm = lens.initial_focal_length_mm "
         f"({servo.final_focal_length_mm} vs {s.lens.initial_focal_length_mm})")
-    _require(servo.controller in ("uncalibrated", "calibrated"),
-             f"servo.controller = {servo.controller!r} must be 'uncalibrated' or 'calibrated'")
-    _require(servo.baseline_condition in ("as_calibrated", "after_zoom", "after_fixation"),
-             f"servo.baseline_condition = {servo.baseline_condition!r} must be "
-             "'as_calibrated', 'after_zoom' or 'after_fixation'")
+    _require(servo.controller in CONTROLLERS,
+             f"servo.controller = {servo.controller!r} must be one of {', '.join(CONTROLLERS)}")
+    _require(servo.baseline_condition in BASELINE_CONDITIONS,
+             f"servo.baseline_condition = {servo.baseline_condition!r} must be one of "
+             f"{', '.join(BASELINE_CONDITIONS)}")
     campaign = s.campaign
     for method in campaign.methods:
         _require(method in METHODS,

@@ -1,10 +1,12 @@
-# The calibrated baseline beside the paper's uncalibrated method, on the same
+# The two calibrated methods beside the paper's uncalibrated one, on the same
 # seeds (the same target placements and head imperfections), static head:
+# the triangulating baseline and image-based visual servoing (IBVS), each
 # calibrated and unchanged; calibrated at 25 mm then zoomed; calibrated then
 # turned to fixate. The rig is sims/default.yaml's.
 campaign:
   methods: [uncalibrated, "calibrated:as_calibrated", "calibrated:after_zoom",
-            "calibrated:after_fixation"]
+            "calibrated:after_fixation", "ibvs:as_calibrated", "ibvs:after_zoom",
+            "ibvs:after_fixation"]
   heads: [static]
   focal_lengths_mm: [25.0, 35.0, 45.0]
   trials_per_cell: 5

@@ -48,6 +48,7 @@ class CalibratedState(CopiesContainers):
     queue: list = dc.field(default_factory=list)         # the changes still to make
     zoom_requested: bool = False
     errors_m: list = dc.field(default_factory=list)
+    errors_px: list = dc.field(default_factory=list)      # IBVS: the image error, px
     iterations: int = 0
     final_u: np.ndarray | None = None
 

@@ -1,0 +1,86 @@
+"""Image-based visual servoing (IBVS), the field's standard calibrated law,
+beside the paper's method: the servo closes its loop in both images.
+
+The protocol is the calibrated baseline's (``servo.calibrated``): each
+camera's projection matrix is fitted once from the reference corner's
+images at known robot positions (again after a zoom only in the
+``as_calibrated`` and ``after_fixation`` conditions). The servo then drives
+the reference corner's images in both cameras onto the target corner's,
+shifted by the approach offset:
+
+    s = (u_l, v_l, u_r, v_r) of the reference corner,
+    s* = target corner's images + L_T @ offset,
+    dF = -gain * pinv(L) @ (s - s*),
+
+with ``L`` (4 x 3, px per m) the interaction matrix of a point that moves
+with the arm before the two static cameras, taken from the calibration at
+the reference corner's triangulated position (its depth from the
+calibrated triangulation). With the error measured in the images, a wrong
+focal length or depth changes the rate, not the end point, unlike
+triangulation. Converged below ``servo.converged_px``, visual feedback off,
+one last move ``-pinv(L) (s - s_T)`` removes the offset, as the other
+methods do.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from activeeye_drake.servo.calibrated import CHANGE_AT_M, CalibratedController
+from activeeye_drake.servo.protocol import CAMERAS, NO_PROGRESS, Action, Fail, LookAgain, MoveArm
+from activeeye_drake.servo.uncalibrated import stalled
+from activeeye_drake.servo_math import triangulate
+
+
+def point_image_jacobian(P: np.ndarray, p_W: np.ndarray) -> np.ndarray:
+    """d(u, v)/d(p_W) (2 x 3, px per m) of the image ``(u, v) = (x0/x2, x1/x2)``,
+    ``x = P [p_W; 1]``, of a world point moving before a camera with
+    projection matrix ``P`` (3 x 4): the translational interaction matrix of
+    a point, in pixels and world coordinates."""
+    x = P @ np.append(np.asarray(p_W, float), 1.0)
+    uv = x[:2] / x[2]
+    return (P[:2, :3] - np.outer(uv, P[2, :3])) / x[2]
+
+
+def stereo_interaction_matrix(projections: dict, p_W: np.ndarray) -> np.ndarray:
+    """Both cameras' point Jacobians stacked, left over right (4 x 3)."""
+    return np.vstack([point_image_jacobian(projections[c], p_W) for c in CAMERAS])
+
+
+def ibvs_step(L: np.ndarray, error_px: np.ndarray, gain: float,
+              max_step_m: float) -> np.ndarray:
+    """The move ``-gain pinv(L) error`` (m), capped at ``max_step_m``."""
+    step = -gain * np.linalg.pinv(L) @ np.asarray(error_px, float)
+    length = float(np.linalg.norm(step))
+    return step * (max_step_m / length) if length > max_step_m else step
+
+
+class IbvsController(CalibratedController):
+    """IBVS in one of the baseline's conditions (``servo.baseline_condition``)."""
+
+    def _servo3d(self, s, look, situation) -> Action:
+        if any(look.reference_uv.get(c) is None or look.target_uv.get(c) is None
+               for c in CAMERAS):
+            return LookAgain(s.stage, unusable="a corner is not seen")
+        P = s.projection
+        target = np.concatenate([np.asarray(look.target_uv[c], float) for c in CAMERAS])
+        reference = np.concatenate([np.asarray(look.reference_uv[c], float) for c in CAMERAS])
+        T = triangulate(P["left_camera"], P["right_camera"], target[:2], target[2:])
+        F = triangulate(P["left_camera"], P["right_camera"], reference[:2], reference[2:])
+        offset = np.array([0.0, 0.0, self.c.approach_offset_m])
+        if not s.changed and float(np.abs(T + offset - F).max()) < CHANGE_AT_M:
+            # Close: what the head does now (zoom, fixate) per the condition.
+            s.changed, s.queue, s.errors_px = True, self.changes(), []
+            return self._next(s, look, situation)
+        goal = target + stereo_interaction_matrix(P, T) @ offset
+        L = stereo_interaction_matrix(P, F)
+        error = reference - goal
+        size = float(np.abs(error).max())
+        s.errors_px.append(size)
+        if stalled(s.errors_px, self.c.no_progress_steps):
+            return Fail(NO_PROGRESS)
+        s.iterations += 1
+        if s.changed and size < self.c.converged_px:
+            s.stage = "final"
+            return MoveArm("final", -np.linalg.pinv(L) @ (reference - target))
+        return MoveArm(s.stage, ibvs_step(L, error, self.c.gain, self.c.max_step_m))
