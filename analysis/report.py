@@ -291,9 +291,11 @@ def _method_figure(comparison: dict, path: Path) -> None:
         ax.set_title(AXIS_NAMES[axis])
         ax.set_ylabel("RMS error (mm)")
         ax.grid(axis="y", alpha=0.3)
-    axes[0].legend(fontsize=7)
-    fig.suptitle("Uncalibrated (rsd) versus calibrated (triangulation) control, static head")
-    fig.tight_layout()
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8)
+    fig.suptitle("Uncalibrated (rsd) versus calibrated control (triangulation, IBVS), "
+                 "static head")
+    fig.tight_layout(rect=(0, 0.06 * (1 + (len(labels) - 1) // 4), 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -446,12 +448,14 @@ def _markdown(records, cells, comparison=None, estimators=None) -> str:
                 f"{_fmt(c.rms_mm[i])} | ±{bound[i]:.3f} | {100 * c.inside_bound[i]:.0f} % |")
     if comparison and len(comparison) > 1:
         lines += ["", "## Uncalibrated versus calibrated control (static head)", "",
-                  "The calibrated baseline fits a projection matrix per camera to the reference "
-                  "corner's images at known arm positions, triangulates both corners "
-                  "(`cv2.triangulatePoints`) and servos on their 3D difference. Conditions: "
+                  "The calibrated methods fit a projection matrix per camera to the reference "
+                  "corner's images at known arm positions. `calibrated` triangulates both "
+                  "corners (`cv2.triangulatePoints`) and servos on their 3D difference; `ibvs` "
+                  "servos both cameras' image errors with the interaction matrix the "
+                  "projections give (image-based visual servoing). Conditions: "
                   "`as_calibrated` (calibrated again after zooming: the head as calibrated), "
-                  "`after_zoom` (calibrated at 25 mm, then zoomed), `after_fixation` "
-                  "(calibrated, then the cameras turn to fixate).", "",
+                  "`after_zoom` (calibrated at the initial focal length, then zoomed), "
+                  "`after_fixation` (calibrated, then the cameras turn to fixate).", "",
                   "![methods](fig_methods_rms.png)", "",
                   "| method | focal | converged | RMS X | RMS Y | RMS Z | inside bound X / Y / Z |",
                   "|---|---|---|---|---|---|---|"]

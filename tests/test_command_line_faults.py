@@ -87,8 +87,11 @@ def test_ctrl_c_stops_a_campaign_in_one_line_keeping_its_trials(tmp_path):
     command = [*CLI, "campaign", "--out", str(tmp_path), "--workers", "2",
                "--scenario_text", PROJECTED_CELL % 8]
     # A session of its own: Ctrl-C reaches the whole process group, workers too.
+    # SIGINT as a terminal leaves it: a shell that runs this in the background
+    # without job control has it ignored, and the interpreter keeps it so.
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, start_new_session=True)
+                               text=True, start_new_session=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     results = tmp_path / RESULTS_FILE
     deadline = time.time() + 300
     while time.time() < deadline and not (results.exists() and results.read_text().count("\n")):
