@@ -20,7 +20,7 @@ from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo.gaze import GazeController, GazeState
 from activeeye_drake.servo.protocol import (CAMERAS, NO_PROGRESS, Action, ControllerSummary,
                                             Done, Fail, Look, LookAgain, MoveArm, Situation,
-                                            Zoom)
+                                            Zoom, final_look_u)
 from activeeye_drake.servo.uncalibrated import stalled
 from activeeye_drake.servo_math import fit_projection_matrix, triangulate
 from activeeye_drake.values import CopiesContainers
@@ -159,6 +159,5 @@ class CalibratedController:
         return MoveArm(s.stage, step)
 
     def _final(self, s, look, situation) -> Action:
-        # Visual feedback is off: this look only records where the move ended.
-        s.final_u = None if look.u is None else np.asarray(look.u)
+        s.final_u = final_look_u(look)
         return Done()

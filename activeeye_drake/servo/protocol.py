@@ -137,6 +137,12 @@ class Fail:
 Action = MoveArm | TurnHead | Zoom | LookAgain | Done | Fail
 
 
+def final_look_u(look: Look) -> np.ndarray | None:
+    """The pseudo-image of the look after a controller's final move: visual
+    feedback is off by then, so it only records where the move ended."""
+    return None if look.u is None else np.asarray(look.u)
+
+
 @dc.dataclass(frozen=True)
 class ControllerSummary:
     """What a trial's record takes from a controller's state."""

@@ -30,7 +30,8 @@ from activeeye_drake.servo.gaze import GazeController, GazeState, target_out_of_
 from activeeye_drake.servo.protocol import (CAMERAS, ILL_CONDITIONED, NO_PROGRESS,
                                             REFERENCE_OUT_OF_VIEW, Action, ControllerSummary,
                                             Done, Fail, JacobianEstimate, JacobianEstimator,
-                                            Look, LookAgain, MoveArm, Situation, Zoom)
+                                            Look, LookAgain, MoveArm, Situation, Zoom,
+                                            final_look_u)
 from activeeye_drake.servo_math import (condition_number, offset_goal, servo_displacement,
                                         zoom_factor)
 from activeeye_drake.values import CopiesContainers
@@ -308,8 +309,7 @@ class UncalibratedController:
         return MoveArm(s.stage, servo_displacement(J, u, goal, self.c.gain, self.c.max_step_m))
 
     def _final(self, s, look) -> Action:
-        # Visual feedback is off: this look only records where the move ended.
-        s.final_u = None if look.u is None else np.asarray(look.u)
+        s.final_u = final_look_u(look)
         return Done()
 
     # ---- the servo step -------------------------------------------------
