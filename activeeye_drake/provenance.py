@@ -38,9 +38,7 @@ def scenario_hash(scenario_yaml: str) -> str:
     ``campaign.trials_per_cell`` left out (the number of seeds a campaign
     runs does not change any one trial, so adding seeds stays the same
     campaign)."""
-    tree = _tree(scenario_yaml)
-    tree.get("campaign", {}).pop("trials_per_cell", None)
-    text = json.dumps(tree, sort_keys=True, separators=(",", ":"))
+    text = json.dumps(_campaign_tree(scenario_yaml), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:HASH_DIGITS]
 
 
@@ -48,10 +46,7 @@ def first_difference(old_yaml: str, new_yaml: str) -> str | None:
     """The first key (dotted, in the scenario's order) whose value differs
     between two scenario YAMLs, as ``key: old -> new``; None if none does
     (``campaign.trials_per_cell`` aside)."""
-    old, new = _tree(old_yaml), _tree(new_yaml)
-    for tree in (old, new):
-        tree.get("campaign", {}).pop("trials_per_cell", None)
-    return _difference(old, new, "")
+    return _difference(_campaign_tree(old_yaml), _campaign_tree(new_yaml), "")
 
 
 def _difference(old, new, where: str) -> str | None:
@@ -81,8 +76,12 @@ def _show(value) -> str:
     return "(absent)" if value is None else json.dumps(value)
 
 
-def _tree(scenario_yaml: str) -> dict:
-    return yaml.load(scenario_yaml, Loader=TagsAsKeys) or {}
+def _campaign_tree(scenario_yaml: str) -> dict:
+    """The scenario as plain data, less what does not change a trial (the
+    number of seeds a campaign runs)."""
+    tree = yaml.load(scenario_yaml, Loader=TagsAsKeys) or {}
+    tree.get("campaign", {}).pop("trials_per_cell", None)
+    return tree
 
 
 def package_version(name: str) -> str | None:
