@@ -1,5 +1,5 @@
 """The final error's budget, predicted from first principles, beside the
-paper campaign's measurement (issue 11).
+paper campaign's measurement.
 
 The last move is ``dF = J^-1 u`` with visual feedback off, from the look in
 which the servo converged. With ``u = J_true (T - F) + n`` the error left is

@@ -1,4 +1,4 @@
-"""The workspace campaign's statistics (issue 10): success and final error
+"""The workspace campaign's statistics: success and final error
 against the reference's start distance (in bins) and direction, per head and
 final focal length, with the one-pixel bound."""
 

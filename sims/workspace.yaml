@@ -1,4 +1,4 @@
-# The paper's workspace claim (issue 10): an active head searches wide, then
+# The paper's workspace claim: an active head searches wide, then
 # zooms in without losing sight of the disks. The reference corner starts
 # 0.1-0.5 m from the target corner in any direction above the target's top
 # edge (below it, a straight approach passes through the target disk or its

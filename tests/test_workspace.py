@@ -1,4 +1,4 @@
-"""The paper's workspace claim (issue 10): a far start is searched for wide,
+"""The paper's workspace claim: a far start is searched for wide,
 approached at the wide angle and zoomed in on without losing sight; a
 reference no view can see fails by name; a fixed (passive) head cannot."""
 

@@ -1,6 +1,6 @@
-# One of the robustness sweeps (issue 11): both methods, the paper's
-# uncalibrated one and the calibrated baseline in its three conditions, on
-# the same seeds at each value. The rig is sims/default.yaml's.
+# One of the robustness sweeps: the paper's uncalibrated method beside the
+# triangulating baseline in its three conditions, on the same
+# seeds at each value. The rig is sims/default.yaml's.
 # The effect: a Gaussian point-spread function, sigma in px; needs pixels: rendered.
 sensor: {fidelity: rendered}
 campaign:

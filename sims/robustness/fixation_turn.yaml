@@ -1,12 +1,12 @@
-# One of the robustness sweeps (issue 11): both methods, the paper's
-# uncalibrated one and the calibrated baseline in its three conditions, on
-# the same seeds at each value. The rig is sims/default.yaml's.
+# One of the robustness sweeps: the paper's uncalibrated method beside the
+# calibrated ones (triangulation and IBVS) in their conditions, on the same
+# seeds at each value. The rig is sims/default.yaml's.
 # The effect: a larger fixation turn: where fixation holds the target, v px (the search leaves it at -60 px at 25 mm).
 # Fixation is the uncalibrated method's fixating head and the baseline's
 # after_fixation condition; the others do not fixate.
 sensor: {fidelity: projected}
 campaign:
-  methods: [uncalibrated, 'calibrated:after_fixation']
+  methods: [uncalibrated, 'calibrated:after_fixation', 'ibvs:after_fixation']
   heads: [fixating]
   focal_lengths_mm: [45.0]
   trials_per_cell: 20

@@ -1,6 +1,6 @@
-# One of the robustness sweeps (issue 11): both methods, the paper's
-# uncalibrated one and the calibrated baseline in its three conditions, on
-# the same seeds at each value. The rig is sims/default.yaml's.
+# One of the robustness sweeps: the paper's uncalibrated method beside the
+# calibrated ones (triangulation and IBVS) in their conditions, on the same
+# seeds at each value. The rig is sims/default.yaml's.
 # The effect: the right camera's pan turned behind the methods' backs, deg:
 # as the uncalibrated method's refine stage starts (just after it learned J
 # near the target) and as the baseline's refine3d starts (just after its
@@ -8,7 +8,8 @@
 sensor: {fidelity: projected}
 trial: {head_turn: {stages: [refine, refine3d], after_s: 0.0}}
 campaign:
-  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation']
+  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation',
+            'ibvs:as_calibrated', 'ibvs:after_zoom', 'ibvs:after_fixation']
   heads: [turned]
   focal_lengths_mm: [45.0]
   trials_per_cell: 20
