@@ -201,8 +201,13 @@ def _diagram(args: argparse.Namespace) -> int:
 
 def _report(args: argparse.Namespace) -> int:
     from activeeye_drake.analysis.report import write_report
+    from activeeye_drake.analysis.pages import command_line
     check_output_dir(args.out, "--out")
-    report = write_report(args.results, args.out)
+    if args.compare is not None and not (args.compare / "trials.jsonl").is_file():
+        raise ScenarioError(f"--compare {args.compare}: no campaign results there "
+                            "(no trials.jsonl)")
+    report = write_report(args.results, args.out, args.compare,
+                          command=command_line("activeeye"))
     print(f"wrote {report} and its figures")
     return 0
 
@@ -312,6 +317,9 @@ def main(argv: list[str] | None = None) -> int:
     report = commands.add_parser("report", help="figures and tables from a campaign")
     report.add_argument("results", type=Path, metavar="DIR", help="a campaign's --out")
     report.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR")
+    report.add_argument("--compare", type=Path, metavar="DIR",
+                        help="the same campaign at another fidelity level (or a subset of "
+                             "its seeds): compared cell by cell on the seeds both ran")
     report.set_defaults(run=_report)
     args = parser.parse_args(argv)
     args.command_line = ["activeeye", *(sys.argv[1:] if argv is None else argv)]

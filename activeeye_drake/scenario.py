@@ -8,6 +8,7 @@ one-line message that names it.
 
 
 import dataclasses as dc
+import difflib
 import math
 import typing
 from pathlib import Path
@@ -587,8 +588,8 @@ def _load(text: str, defaults: Scenario, where: str) -> Scenario:
 
 def _type_problem(value, schema, key: str) -> str | None:
     """What is wrong with the type of a YAML value for ``schema`` (the
-    dataclass field's type), naming its dotted ``key``; None if nothing is.
-    Unknown keys and tags are left to Drake's loader, which names them."""
+    dataclass field's type), naming its dotted ``key``, or an unknown key or
+    tag; None if nothing is."""
     shown = f"{key} = {value!r}"
     # Drake's bound C++ configs (MultibodyPlantConfig) list their fields too.
     fields = getattr(schema, "__fields__", None)
@@ -598,10 +599,18 @@ def _type_problem(value, schema, key: str) -> str | None:
         hints = (typing.get_type_hints(schema) if dc.is_dataclass(schema)
                  else {f.name: f.type for f in fields})
         for name, item in value.items():
-            if name in hints:
-                problem = _type_problem(item, hints[name], f"{key}.{name}" if key else name)
-                if problem is not None:
-                    return problem
+            where = f"{key}.{name}" if key else str(name)
+            if name == "_tag":
+                continue
+            if name not in hints:
+                close = difflib.get_close_matches(str(name), list(hints), n=1)
+                known = (f"did you mean {close[0]}?" if close
+                         else f"its keys: {', '.join(hints)}" if len(hints) <= 12
+                         else "sims/default.yaml lists every key")
+                return f"{where} is not a key of {key or 'the scenario'} ({known})"
+            problem = _type_problem(item, hints[name], where)
+            if problem is not None:
+                return problem
         return None
     origin, args = typing.get_origin(schema), typing.get_args(schema)
     if origin is typing.Union:
@@ -610,7 +619,10 @@ def _type_problem(value, schema, key: str) -> str | None:
             return f"{shown} must be one of {', '.join(f'{t} {{...}}' for t in variants)}"
         # Untagged, it is the first variant (as Drake reads and writes it).
         variant = variants.get(value["_tag"]) if "_tag" in value else args[0]
-        return None if variant is None else _type_problem(value, variant, key)
+        if variant is None:
+            return (f"{key} = {value['_tag']} is not a known tag "
+                    f"(one of {', '.join(variants)})")
+        return _type_problem(value, variant, key)
     if origin is list:
         if not isinstance(value, list):
             return f"{shown} must be a list of {_type_name(args[0])}"

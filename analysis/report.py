@@ -13,9 +13,11 @@ from activeeye_drake.analysis.statistics import (AXES, CellStatistics, cell_stat
 from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace_bins,
                                               workspace_markdown, write_workspace_figures)
 from activeeye_drake.campaign import RESULTS_FILE, read_results
-from activeeye_drake.provenance import scenarios_in
+from activeeye_drake.analysis.pages import records_provenance, written_by
+from activeeye_drake.analysis.statistics import paired_rms_difference
+from activeeye_drake.provenance import read_manifest, scenarios_in
 from activeeye_drake.paper import one_pixel_error_mm
-from activeeye_drake.scenario import HEADS, ScenarioError
+from activeeye_drake.scenario import BASELINE_CONDITIONS, HEADS, ScenarioError, TagsAsKeys
 
 FIGURES = (
     ("fig3_max_positive_error", "max_positive_mm", "Largest positive error (overshoot)", +1),
@@ -101,25 +103,99 @@ def campaign_statistics(records: list[dict], method: str = "uncalibrated",
 
 def method_comparison(records: list[dict]) -> dict[str, list[CellStatistics]]:
     """Static-head statistics per method, when the campaign ran more than one."""
-    methods = sorted({record_method(r) for r in records},
-                     key=lambda m: (m != "uncalibrated", m))
+    methods = sorted({record_method(r) for r in records}, key=_method_order)
     return {m: [c for c in campaign_statistics(records, m) if c.head == "static"]
             for m in methods}
 
 
-def write_report(results_dir: Path, out_dir: Path) -> Path:
-    """Writes the figures (PNG) and report.md; returns the report's path."""
+def study_kind(records: list[dict]) -> str:
+    """What a campaign studies, from its records: ``sweep``, ``workspace``,
+    ``estimators`` (several Jacobian estimators), ``methods`` (several
+    control laws), ``paper`` (the paper's grid: static and fixating heads at
+    several focal lengths) or ``campaign``."""
+    if any(r.get("sweep_value") is not None for r in records):
+        return "sweep"
+    if is_workspace_campaign(records):
+        return "workspace"
+    if len(estimators_in(records)) > 1:
+        return "estimators"
+    if len({record_method(r) for r in records}) > 1:
+        return "methods"
+    heads = {r["head"] for r in records}
+    if {"static", "fixating"} <= heads and len({float(r["focal_mm"]) for r in records}) > 1:
+        return "paper"
+    return "campaign"
+
+
+STUDY_TITLES = {
+    "paper": "The paper's experiment",
+    "methods": "The calibrated methods beside the paper's",
+    "estimators": "Jacobian estimators compared",
+    "workspace": "Workspace: far starts, searched for wide",
+    "campaign": "Campaign report",
+}
+
+STUDY_INTROS = {
+    "paper": (
+        "The paper's campaign: the static and the fixating head, each final focal length, "
+        "every seed a target placement, reference start and head imperfections drawn "
+        "within the scenario's ranges, run in every cell. The findings below are the "
+        "paper's claims, each with the verdict these records give."),
+    "methods": (
+        "The paper argues against calibrated methods. Two stand beside its uncalibrated "
+        "method (`uncalibrated`, the relative stereo disparity and a learned Jacobian), on "
+        "the same seeds, each calibrating both cameras once with a projection matrix "
+        "fitted to the reference corner's images at known arm positions: `calibrated` "
+        "triangulates both corners (`cv2.triangulatePoints`) and servos on their 3D "
+        "difference; `ibvs`, image-based visual servoing, drives both cameras' images of "
+        "the reference corner onto the target corner's (shifted by the approach offset) "
+        "with `dF = -lambda L+ (s - s*)`, `L` the corner's 4 x 3 interaction matrix from "
+        "the projection matrices at its triangulated position. Both end with the same "
+        "one-shot final move as the paper's method. Conditions: `as_calibrated` "
+        "(calibrated again after zooming), `after_zoom` (calibrated at the initial focal "
+        "length, then zoomed), `after_fixation` (calibrated, then the cameras turn to "
+        "fixate)."),
+    "estimators": (
+        "The uncalibrated method with each Jacobian estimator, on the same seeds (the "
+        "same target placements, starts and head imperfections). `turned` is the static "
+        "head with the right camera's pan-tilt unit turned behind the method's back as "
+        "the refine stage starts (`trial.head_turn`), so that the estimator must follow "
+        "a Jacobian that changed. The Jacobian error is the final estimate's "
+        "|J - J_true| / |J_true|, J_true by finite differences of the ground-truth "
+        "projection: a diagnostic the method never sees."),
+    "workspace": (
+        "The paper's headline claim is a larger workspace at the same accuracy: search "
+        "wide, then zoom in without losing sight. The reference starts far from the "
+        "target in many directions; the active head (static or fixating) goes to its "
+        "widest focal length when a corner is missing, gazes at the pair and learns J "
+        "afresh before each zoom stage; the `passive` head is fixed, as a calibrated rig "
+        "would be."),
+    "campaign": "A campaign of the uncalibrated method.",
+}
+
+
+def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = None,
+                 command: str = "activeeye report") -> Path:
+    """Writes the study's page (``report.md``) and its figures (PNG) into
+    ``out_dir``; returns the page's path. ``compare_dir``: the same campaign
+    at another fidelity level (or a subset of its seeds), compared cell by
+    cell on the seeds both ran. A directory of campaigns (each a
+    subdirectory with ``trials.jsonl``) gets a page each and an index."""
     import matplotlib
     matplotlib.use("Agg")
+    results_dir = Path(results_dir)
+    if not (results_dir / RESULTS_FILE).is_file() and _campaigns_under(results_dir):
+        return _write_collection(results_dir, Path(out_dir), command)
     records = load_campaign(results_dir)
+    kind = study_kind(records)
     swept = [r for r in records if r.get("sweep_value") is not None]
-    if swept and len(swept) == len(records):
-        # A sweep only: Figs. 3-6 are of its first value.
+    if kind == "sweep":
+        # Figs. 3-6 are of the sweep's first value.
         first = swept[0]["sweep_value"]
-        records = [r for r in records if r["sweep_value"] == first]
+        shown = [r for r in records if r["sweep_value"] == first]
     else:
-        records = [r for r in records if r.get("sweep_value") is None]
-    cells = campaign_statistics(records)
+        shown = records
+    cells = campaign_statistics(shown)
     if not cells:
         raise ScenarioError(f"{results_dir}: no trials of the uncalibrated method to report")
     out_dir = Path(out_dir)
@@ -127,23 +203,328 @@ def write_report(results_dir: Path, out_dir: Path) -> Path:
     for name, field, title, bound_sign in FIGURES:
         _error_figure(cells, field, title, bound_sign, out_dir / f"{name}.png")
     _convergence_figure(cells, out_dir / "fig_convergence_iterations.png")
-    comparison = method_comparison(records)
-    if len(comparison) > 1:
+    comparison = method_comparison(shown)
+    if len(comparison) > 1 and kind != "sweep":
         _method_figure(comparison, out_dir / "fig_methods_rms.png")
-    estimators = estimator_comparison(records)
+    estimators = estimator_comparison(shown)
     if len(estimators) > 1:
         _estimator_figure(estimators, out_dir / "fig_estimators.png")
     sweeps = sweep_statistics(swept)
     for (parameter, focal), curves in sweeps.items():
         _sweep_figure(parameter, focal, curves, out_dir / sweep_figure_name(parameter, focal))
-    text = _markdown(records, cells, comparison, estimators) + _sweep_markdown(sweeps)
-    if is_workspace_campaign(records):
+    if kind == "sweep":
+        parameter = swept[0]["sweep_parameter"]
+        title = f"Robustness sweep: {parameter_label(parameter).split(',')[0]}"
+    else:
+        title = STUDY_TITLES[kind]
+    lines = [f"# {title}", "", written_by(command), "",
+             records_provenance(results_dir, records), ""]
+    compared = load_campaign(compare_dir) if compare_dir is not None else None
+    if compared is not None:
+        lines += [records_provenance(compare_dir, compared, "Compared with"), ""]
+    lines += [STUDY_INTROS.get(kind, _sweep_intro(swept)), ""]
+    if kind == "sweep":
+        lines += _sweep_findings(sweeps)
+    if kind == "methods":
+        lines += _methods_findings(shown, comparison, read_manifest(results_dir))
+    if kind == "estimators":
+        lines += _estimator_pairs(shown)
+    text = "\n".join(lines) + "\n" + _markdown(shown, cells, comparison if kind != "sweep"
+                                               else None, estimators, kind)
+    if compared is not None:
+        text += _level_comparison(results_dir, records, compare_dir, compared)
+    text += _sweep_markdown(sweeps)
+    if kind == "workspace":
         bins = workspace_bins(records)
         write_workspace_figures(bins, out_dir)
         text += workspace_markdown(records, bins)
+    text += _failures_markdown(records)
     report = out_dir / "report.md"
     report.write_text(text)
     return report
+
+
+def _campaigns_under(directory: Path) -> list[Path]:
+    return sorted(d for d in Path(directory).iterdir() if (d / RESULTS_FILE).is_file()) \
+        if Path(directory).is_dir() else []
+
+
+def _write_collection(directory: Path, out_dir: Path, command: str) -> Path:
+    """A page per campaign under ``directory`` (``out_dir/<name>/report.md``)
+    and an index (``out_dir/report.md``) with each sweep's convergence and
+    bound at every value, method by method."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    methods: list[str] = []
+    for sub in _campaigns_under(directory):
+        write_report(sub, out_dir / sub.name, command=command)
+        records = load_campaign(sub)
+        swept = [r for r in records if r.get("sweep_value") is not None]
+        sweeps = sweep_statistics(swept)
+        outcome = {}
+        for (_, _focal), curves in sweeps.items():
+            for (label, head), curve in curves.items():
+                outcome[label] = _curve_outcome(curve)
+                if label not in methods:
+                    methods.append(label)
+        parameter = swept[0]["sweep_parameter"] if swept else ""
+        values = sorted({float(r["sweep_value"]) for r in swept})
+        fidelity = _fidelity(sub, records)
+        rows.append((sub.name, parameter, values, fidelity, outcome,
+                     sorted({float(r["focal_mm"]) for r in records}), records))
+    methods.sort(key=_method_order)
+    lines = ["# Robustness sweeps", "", written_by(command), "",
+             f"Each sweep varies one number of the scenario and runs every method on the "
+             "same seeds at each value. A cell gives the trials converged at each value, in "
+             "the order of the values; where converged trials ended outside the one-pixel "
+             "bound (on any axis) their count follows in parentheses (value: count), or "
+             "`none inside` where none ended inside. Each "
+             "sweep's page has its figures, tables, failures and provenance.", "",
+             "| sweep (page) | values | level | " + " | ".join(f"`{m}`" for m in methods)
+             + " |", "|---|---|---|" + "---|" * len(methods)]
+    for name, parameter, values, fidelity, outcome, focals, records in rows:
+        label = parameter_label(parameter) if parameter else name
+        seeds = len({r["seed"] for r in records})
+        cells = [outcome.get(m, "—") for m in methods]
+        lines.append(f"| [{label}]({name}/report.md) | {', '.join(f'{v:g}' for v in values)} "
+                     f"({seeds} seeds, {', '.join(f'{f:g}' for f in focals)} mm) | {fidelity} | "
+                     + " | ".join(cells) + " |")
+    index = out_dir / "report.md"
+    index.write_text("\n".join(lines) + "\n")
+    return index
+
+
+def _method_order(label: str) -> tuple:
+    """Campaign methods in reading order: the paper's, then each calibrated
+    law in its conditions' order."""
+    family, _, condition = label.partition(":")
+    family = family.split(" ")[0]
+    return ({"uncalibrated": 0, "calibrated": 1, "ibvs": 2}.get(family, 3),
+            BASELINE_CONDITIONS.index(condition) if condition in BASELINE_CONDITIONS else -1,
+            label)
+
+
+def _curve_outcome(curve) -> str:
+    """``20, 20, 19 (0.4: 2)``: converged at each value, then how many
+    converged trials ended outside the bound, by value."""
+    counts = ", ".join(str(c.converged) for _, c in curve)
+    if len({c.converged for _, c in curve}) == 1:
+        counts = f"{curve[0][1].converged} at every value"
+    outside = [(v, c.outside_bound) for v, c in curve if c.outside_bound]
+    if all(c.converged and c.outside_bound == c.converged for _, c in curve):
+        counts += " (none inside)"
+    elif outside:
+        counts += " (outside: " + ", ".join(f"{v:g}: {n}" for v, n in outside) + ")"
+    return counts
+
+
+def _fidelity(results_dir: Path, records: list[dict] = ()) -> str:
+    """The campaign's fidelity level, from its manifest; without one, what
+    its records show (a projected trial renders nothing)."""
+    manifest = read_manifest(results_dir)
+    if manifest is None:
+        calls = [r.get("render_calls") for r in records if r.get("render_calls") is not None]
+        if not calls:
+            return "unknown (no manifest)"
+        return "projected" if max(calls) == 0 else "rendered"
+    return str(_scenario_tree(manifest).get("sensor", {}).get("fidelity", "rendered"))
+
+
+def _scenario_tree(manifest: dict) -> dict:
+    """A manifest's resolved scenario as plain data (tags as keys)."""
+    import yaml
+    return yaml.load(manifest["scenario"], Loader=TagsAsKeys) or {}
+
+
+def _scenario_number(manifest: dict | None, section: str, key: str):
+    if manifest is None:
+        return None
+    return _scenario_tree(manifest).get(section, {}).get(key)
+
+
+def _sweep_intro(swept: list[dict]) -> str:
+    if not swept:
+        return ""
+    parameter = swept[0]["sweep_parameter"]
+    values = sorted({float(r["sweep_value"]) for r in swept})
+    focals = sorted({float(r["focal_mm"]) for r in swept})
+    return (f"One number of the scenario, `{parameter}` ({parameter_label(parameter)}), takes "
+            f"the values {', '.join(f'{v:g}' for v in values)}; every method runs the same "
+            f"seeds at each value, final focal length {', '.join(f'{f:g}' for f in focals)} "
+            "mm. No method is told of the perturbation.")
+
+
+def _sweep_findings(sweeps: dict) -> list[str]:
+    lines = ["## Where each method leaves the bound", "",
+             "Trials converged of each value's seeds, in the order of the values; in "
+             "parentheses, the converged trials that ended outside the one-pixel bound on "
+             "some axis (value: count), or `none inside` where none ended inside.", "", "| method | head | converged |", "|---|---|---|"]
+    for (_, _focal), curves in sweeps.items():
+        for (label, head), curve in sorted(curves.items(),
+                                           key=lambda kv: _method_order(kv[0][0])):
+            lines.append(f"| {label} | {head} | {_curve_outcome(curve)} |")
+    return lines + [""]
+
+
+def _methods_findings(records: list[dict], comparison: dict, manifest: dict | None) -> list[str]:
+    lines = ["## What the records show", ""]
+    for method, cells in comparison.items():
+        converged = sum(c.converged for c in cells)
+        trials = sum(c.trials for c in cells)
+        outside = [(c.focal_mm, c.outside_bound) for c in cells if c.outside_bound]
+        where = ("every converged trial inside the one-pixel bound on every axis" if not outside
+                 else "converged trials outside the bound: " + ", ".join(
+                     f"{n} of {next(c.converged for c in cells if c.focal_mm == f)} at {f:g} mm"
+                     for f, n in outside))
+        reasons = sorted({r.get("reason", "").split(" (")[0] for r in records
+                          if record_method(r) == method and not r.get("converged")})
+        lines.append(f"- `{method}`: {converged} of {trials} converged"
+                     + (f" (failures: {', '.join(reasons)})" if reasons else "") + f"; {where}.")
+    offset = _scenario_number(manifest, "servo", "approach_offset_m")
+    f0 = _scenario_number(manifest, "lens", "initial_focal_length_mm")
+    zoomed = [m for m in comparison if m.endswith(":after_zoom")]
+    if zoomed and offset and f0:
+        lines += ["", f"After a zoom without re-calibration a calibrated method measures the "
+                  f"image at the calibration's scale, k = f / {f0:g} mm too small: it stops "
+                  f"where the measured approach offset ({1000 * offset:g} mm above the target "
+                  "corner) is reached, the true one 1/k of it, and its one-shot final move "
+                  "removes the whole offset, so it should end offset x (1 - 1/k) low. "
+                  "Predicted against measured vertical (Z) error:", "",
+                  "| method | focal | predicted Z (mm) | measured mean Z (mm) | range (mm) |",
+                  "|---|---|---|---|---|"]
+        for method in zoomed:
+            for c in comparison[method]:
+                if c.focal_mm <= f0 or not c.converged:
+                    continue
+                z = [r["error_mm"][2] for r in records if record_method(r) == method
+                     and r.get("converged") and float(r["focal_mm"]) == c.focal_mm]
+                predicted = -1000 * offset * (1 - f0 / c.focal_mm)
+                lines.append(f"| {method} | {c.focal_mm:g} mm | {predicted:+.3f} | "
+                             f"{np.mean(z):+.3f} | {min(z):+.3f} to {max(z):+.3f} |")
+        for c in comparison.get("uncalibrated", []):
+            if c.focal_mm > f0 and c.converged:
+                z = [r["error_mm"][2] for r in records if record_method(r) == "uncalibrated"
+                     and r.get("converged") and float(r["focal_mm"]) == c.focal_mm]
+                lines.append(f"| uncalibrated (k measured in the images) | {c.focal_mm:g} mm | "
+                             f"0 | {np.mean(z):+.3f} | {min(z):+.3f} to {max(z):+.3f} |")
+    return lines + [""]
+
+
+def _estimator_pairs(records: list[dict], resamples: int = 2000) -> list[str]:
+    """Every estimator against the first, paired by seed: the depth RMS
+    difference with its 95 % bootstrap interval, how often its final J error
+    is the lower, and the mean looks."""
+    records = [r for r in records if record_method(r) == "uncalibrated"]
+    estimators = estimators_in(records)
+    names = short_names(estimators)
+    by: dict = {}
+    for r in records:
+        by.setdefault((record_estimator(r), r["head"], float(r["focal_mm"])), {})[r["seed"]] = r
+    first = estimators[0]
+    lines = ["## Paired by seed", "",
+             f"Every estimator against {names[first]}, on the seeds both converged: the "
+             "difference of the RMS error per axis (this minus first; negative: this one "
+             "ends closer) with its 95 % bootstrap interval over seeds, how often this "
+             "estimator's final Jacobian error is the lower, and the mean looks. A "
+             "difference whose interval excludes zero is in bold. No correction for the "
+             "number of comparisons is made: with 5 % intervals, about one in twenty "
+             "excludes zero by chance.", "",
+             "| head | focal | estimator | seeds | X: this - first (mm) | Y | Z | "
+             "J error lower (% of seeds) | looks, first / this |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    excluding = 0
+    compared = 0
+    cells = sorted({(h, f) for _, h, f in by}, key=lambda c: (HEADS.index(c[0])
+                                                            if c[0] in HEADS else 9, c[1]))
+    for head, focal in cells:
+        a = by.get((first, head, focal), {})
+        for other in estimators[1:]:
+            b = by.get((other, head, focal), {})
+            seeds = sorted(s for s in set(a) & set(b) if a[s]["converged"] and b[s]["converged"])
+            if not seeds:
+                continue
+            parts = []
+            for i in range(3):
+                d, lo, hi = paired_rms_difference([a[s]["error_mm"][i] for s in seeds],
+                                                  [b[s]["error_mm"][i] for s in seeds],
+                                                  resamples)
+                real = lo > 0 or hi < 0
+                excluding += real
+                compared += 1
+                text = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}]"
+                parts.append(f"**{text}**" if real else text)
+            with_j = [s for s in seeds if a[s].get("jacobian_error") is not None
+                      and b[s].get("jacobian_error") is not None]
+            lower = (f"{100 * np.mean([b[s]['jacobian_error'] < a[s]['jacobian_error'] for s in with_j]):.0f}"
+                     if with_j else "n/a")
+            looks = (np.mean([a[s]["looks"] for s in seeds]), np.mean([b[s]["looks"] for s in seeds]))
+            lines.append(f"| {head} | {focal:g} mm | {names[other]} | {len(seeds)} | "
+                         + " | ".join(parts) + f" | {lower} | {looks[0]:.1f} / {looks[1]:.1f} |")
+    lines += ["", f"{excluding} of {compared} differences have an interval that excludes zero.", ""]
+    return lines
+
+
+def _cell_key(r: dict, several_methods: bool, several_estimators: bool) -> tuple:
+    return ((record_method(r) if several_methods else ""),
+            (short_names([record_estimator(r)])[record_estimator(r)].split("(")[0]
+             if several_estimators else ""), r["head"], float(r["focal_mm"]))
+
+
+def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) -> str:
+    """The same campaign's cells from two directories (two fidelity levels,
+    or a subset of seeds), on the seeds both ran: convergence, RMS per axis
+    with the paired difference and its 95 % bootstrap interval, inside the
+    bound."""
+    level_a, level_b = _fidelity(dir_a, a), _fidelity(dir_b, b)
+    name_a = level_a if level_a != level_b else Path(dir_a).as_posix()
+    name_b = level_b if level_a != level_b else Path(dir_b).as_posix()
+    a = [r for r in a if r.get("sweep_value") is None]
+    b = [r for r in b if r.get("sweep_value") is None]
+    several_m = len({record_method(r) for r in a + b}) > 1
+    several_e = len({record_estimator(r) for r in a + b if record_method(r) == "uncalibrated"}) > 1
+    group_a: dict = {}
+    group_b: dict = {}
+    for records, groups in ((a, group_a), (b, group_b)):
+        for r in records:
+            groups.setdefault(_cell_key(r, several_m, several_e), {})[r["seed"]] = r
+    lines = ["", f"## {name_a.capitalize()} against {name_b}, cell by cell", "",
+             f"On the seeds both ran. RMS X / Y / Z in mm over the trials converged in both; "
+             f"the difference is {name_b} minus {name_a}, paired by seed, with its 95 % "
+             "bootstrap interval; bold where the interval excludes zero.", "",
+             f"| cell | seeds | converged {name_a} / {name_b} | RMS {name_a} | RMS {name_b} | "
+             f"{name_b} - {name_a}: X | Y | Z | inside bound {name_a} / {name_b} |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    excluding, compared = 0, 0
+    for key in sorted(set(group_a) & set(group_b), key=lambda k: (k[0], k[1], HEADS.index(k[2])
+                                                                 if k[2] in HEADS else 9, k[3])):
+        ra, rb = group_a[key], group_b[key]
+        seeds = sorted(set(ra) & set(rb))
+        both = [s for s in seeds if ra[s].get("converged") and rb[s].get("converged")]
+        ea = np.array([ra[s]["error_mm"] for s in both]).reshape(-1, 3)
+        eb = np.array([rb[s]["error_mm"] for s in both]).reshape(-1, 3)
+        bound = one_pixel_error_mm(key[3])
+        diffs = []
+        for i in range(3):
+            d, lo, hi = paired_rms_difference(ea[:, i], eb[:, i])
+            real = bool(lo > 0 or hi < 0)
+            excluding += real
+            compared += bool(len(both))
+            text = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}]"
+            diffs.append(f"**{text}**" if real else text)
+        inside = [int(np.all(np.abs(np.array(g[s]["error_mm"])) <= bound))
+                  for g in (ra, rb) for s in seeds if g[s].get("converged")]
+        n_a = sum(1 for s in seeds if ra[s].get("converged"))
+        n_b = sum(1 for s in seeds if rb[s].get("converged"))
+        in_a = sum(inside[:n_a])
+        in_b = sum(inside[n_a:])
+        label = ", ".join(str(k) for k in (key[0], key[1], key[2]) if k) + f", {key[3]:g} mm"
+        rms_a = " / ".join(f"{np.sqrt(np.mean(ea[:, i] ** 2)):.3f}" for i in range(3))
+        rms_b = " / ".join(f"{np.sqrt(np.mean(eb[:, i] ** 2)):.3f}" for i in range(3))
+        lines.append(f"| {label} | {len(seeds)} | {n_a} / {n_b} | {rms_a} | {rms_b} | "
+                     + " | ".join(diffs) + f" | {in_a} / {in_b} |")
+    lines += ["", f"{excluding} of {compared} per-axis differences have an interval that "
+              "excludes zero.", ""]
+    return "\n".join(lines) + "\n"
 
 
 def sweep_figure_name(parameter: str, focal_mm: float) -> str:
@@ -165,7 +546,9 @@ def sweep_statistics(records: list[dict]) -> dict:
             label = f"uncalibrated {record_estimator(r).split('(')[0]}"
         key = (r["sweep_parameter"], float(r["focal_mm"]), label, r["head"])
         groups.setdefault(key, []).append(r)
-    for (parameter, focal, label, head), group in sorted(groups.items()):
+    for (parameter, focal, label, head), group in sorted(
+            groups.items(), key=lambda kv: (kv[0][0], kv[0][1], _method_order(kv[0][2]),
+                                            kv[0][3])):
         values = sorted({float(r["sweep_value"]) for r in group})
         curve = []
         for value in values:
@@ -415,22 +798,38 @@ def findings(cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
 
 def _rms_and_inside(c: CellStatistics) -> str:
     """``RMS X | RMS Y | RMS Z | inside X / Y / Z`` table cells."""
-    inside = " / ".join(f"{100 * v:.0f} %" for v in c.inside_bound)
+    inside = " / ".join(_percent(v) for v in c.inside_bound)
     return " | ".join(f"{v:.3f}" for v in c.rms_mm) + f" | {inside}"
 
 
-def _markdown(records, cells, comparison=None, estimators=None) -> str:
-    lines = ["# Campaign report", ""]
+def _markdown(records, cells, comparison=None, estimators=None, kind="paper") -> str:
+    lines = []
     total = len(records)
     converged = sum(1 for r in records if r.get("converged"))
     crashed = sum(1 for r in records if r.get("status") == "crashed")
-    lines += [f"{total} trials, {converged} converged, {crashed} crashed. Errors are the "
-              "reference corner minus the target corner in the robot frame (X depth towards "
-              "the head, Y lateral, Z up), over converged trials, in mm. The one-pixel bound "
-              "is the paper's geometry (baseline 940 mm, depth 2050 mm, 10 um pixels).", ""]
-    lines += ["## Findings of the paper", "", "| finding | this run | evidence |", "|---|---|---|"]
-    lines += [f"| {a} | **{b}** | {c} |" for a, b, c in findings(cells)]
-    lines += ["", "## Figures", ""]
+    shown = " (Figs. 3-6 and the numbers behind them: the sweep's first value)" \
+        if kind == "sweep" else ""
+    lines += [f"{total} trials{shown}, {converged} converged, {crashed} crashed. Errors are "
+              "the reference corner minus the target corner in the robot frame (X depth "
+              "towards the head, Y lateral, Z up), over converged trials, in mm. The "
+              "one-pixel bound is the error one pixel of image error causes in the paper's "
+              "geometry (baseline 940 mm, depth 2050 mm, 10 um pixels) at the final focal "
+              "length.", ""]
+    if len(_focals(cells)) > 1:
+        lines += ["## Findings of the paper" + (" (the uncalibrated method)" if kind == "methods"
+                                                else ""), "",
+                  "| finding | these records | evidence |",
+                  "|---|---|---|"]
+        lines += [f"| {a} | **{b}** | {c} |" for a, b, c in findings(cells)]
+        means = [c.mean_mm for c in cells if c.converged]
+        if means:
+            m = np.array(means)
+            lines += ["", f"Mean errors per cell: X {m[:, 0].min():+.3f} to "
+                      f"{m[:, 0].max():+.3f} mm, Y {m[:, 1].min():+.3f} to "
+                      f"{m[:, 1].max():+.3f} mm, Z {m[:, 2].min():+.3f} to "
+                      f"{m[:, 2].max():+.3f} mm."]
+        lines += [""]
+    lines += ["## Figures", ""]
     for name, _, title, _ in FIGURES:
         lines += [f"![{title}]({name}.png)", ""]
     lines += ["![Convergence and iterations](fig_convergence_iterations.png)", ""]
@@ -445,17 +844,9 @@ def _markdown(records, cells, comparison=None, estimators=None) -> str:
                 f"| {c.head} | {c.focal_mm:g} mm | {c.trials} | {c.converged} | "
                 f"{c.mean_iterations:.1f} | {axis} | {_fmt(c.max_positive_mm[i])} | "
                 f"{_fmt(c.max_negative_mm[i])} | {_fmt(c.mean_mm[i])} | {_fmt(c.std_mm[i])} | "
-                f"{_fmt(c.rms_mm[i])} | ±{bound[i]:.3f} | {100 * c.inside_bound[i]:.0f} % |")
+                f"{_fmt(c.rms_mm[i])} | ±{bound[i]:.3f} | {_percent(c.inside_bound[i])} |")
     if comparison and len(comparison) > 1:
-        lines += ["", "## Uncalibrated versus calibrated control (static head)", "",
-                  "The calibrated methods fit a projection matrix per camera to the reference "
-                  "corner's images at known arm positions. `calibrated` triangulates both "
-                  "corners (`cv2.triangulatePoints`) and servos on their 3D difference; `ibvs` "
-                  "servos both cameras' image errors with the interaction matrix the "
-                  "projections give (image-based visual servoing). Conditions: "
-                  "`as_calibrated` (calibrated again after zooming: the head as calibrated), "
-                  "`after_zoom` (calibrated at the initial focal length, then zoomed), "
-                  "`after_fixation` (calibrated, then the cameras turn to fixate).", "",
+        lines += ["", "## The methods cell by cell (static head)", "",
                   "![methods](fig_methods_rms.png)", "",
                   "| method | focal | converged | RMS X | RMS Y | RMS Z | inside bound X / Y / Z |",
                   "|---|---|---|---|---|---|---|"]
@@ -465,13 +856,9 @@ def _markdown(records, cells, comparison=None, estimators=None) -> str:
                              f"{_rms_and_inside(c)} |")
     if estimators and len(estimators) > 1:
         names = short_names(list(estimators))
-        lines += ["", "## Jacobian estimators compared", "",
-                  "Every estimator ran the same seeds. Figures 3-6 above are of the first: "
-                  f"{next(iter(estimators))}. The Jacobian error is the final estimate's "
-                  "|J - J_true| / |J_true|, J_true from the ground-truth projection by finite "
-                  "differences (a diagnostic the method never sees). `turned` is the static "
-                  "head with `trial.head_turn` applied mid-servo.", "",
-                  "![estimators](fig_estimators.png)", "",
+        lines += ["", "## The estimators cell by cell", "",
+                  f"Figures 3-6 above are of the first estimator, {names[next(iter(estimators))]}.",
+                  "", "![estimators](fig_estimators.png)", "",
                   "| estimator | head | focal | converged | looks | RMS X | RMS Y | RMS Z | "
                   "inside bound X / Y / Z | Jacobian error (median) |",
                   "|---|---|---|---|---|---|---|---|---|---|"]
@@ -481,12 +868,23 @@ def _markdown(records, cells, comparison=None, estimators=None) -> str:
                              f"{c.converged}/{c.trials} | {c.mean_looks:.1f} | "
                              f"{_rms_and_inside(c)} | {c.median_jacobian_error:.3f} |")
         lines += ["", "Estimators: " + "; ".join(f"{names[e]} = `{e}`" for e in estimators)]
+    return "\n".join(lines) + "\n"
+
+
+def _percent(fraction: float) -> str:
+    return "n/a" if not np.isfinite(fraction) else f"{100 * fraction:.0f} %"
+
+
+def _failures_markdown(records: list[dict]) -> str:
     failures = [r for r in records if not r.get("converged")]
-    if failures:
-        lines += ["", "## Failed trials", "",
-                  "| method | estimator | head | focal | seed | reason |",
-                  "|---|---|---|---|---|---|"]
-        lines += [f"| {record_method(r)} | {record_estimator(r).split('(')[0]} | {r['head']} | "
-                  f"{float(r['focal_mm']):g} mm | {r.get('seed')} | {r.get('reason', '')} |"
-                  for r in failures]
+    if not failures:
+        return ""
+    swept = any(r.get("sweep_value") is not None for r in records)
+    lines = ["", "## Failed trials", "",
+             "| method | estimator | head | focal |" + (" value |" if swept else "")
+             + " seed | reason |",
+             "|---|---|---|---|" + ("---|" if swept else "") + "---|---|"]
+    lines += [f"| {record_method(r)} | {record_estimator(r).split('(')[0]} | {r['head']} | "
+              f"{float(r['focal_mm']):g} mm |" + (f" {r['sweep_value']:g} |" if swept else "")
+              + f" {r.get('seed')} | {r.get('reason', '')} |" for r in failures]
     return "\n".join(lines) + "\n"

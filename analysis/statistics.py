@@ -31,6 +31,8 @@ class CellStatistics:
     # |J_estimated - J_true| / |J_true| (NaN where the records have none).
     mean_looks: float = float("nan")
     median_jacobian_error: float = float("nan")
+    # Converged trials outside the bound on at least one axis.
+    outside_bound: int = 0
 
     @property
     def convergence_rate(self) -> float:
@@ -84,8 +86,30 @@ def group_statistics(cell: list[dict], head: str, focal_mm: float,
         head=head, focal_mm=focal_mm, trials=len(cell), converged=len(ok),
         mean_iterations=float(np.mean([r["iterations"] for r in ok])) if ok else float("nan"),
         inside_bound=inside,
+        outside_bound=int(np.sum(np.any(np.abs(errors) > bound_mm, axis=1))) if len(errors)
+        else 0,
         mean_looks=float(np.mean([r["looks"] for r in ok if "looks" in r]))
         if any("looks" in r for r in ok) else float("nan"),
         median_jacobian_error=float(np.median(jacobian_errors)) if jacobian_errors
         else float("nan"),
         **error_statistics(errors))
+
+
+def rms(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
+
+
+def paired_rms_difference(a: np.ndarray, b: np.ndarray, resamples: int = 2000,
+                          seed: int = 0) -> tuple[float, float, float]:
+    """``RMS(b) - RMS(a)`` of errors paired by trial (the same seed in both),
+    with its 95 % percentile bootstrap interval: the pairs resampled with
+    replacement ``resamples`` times."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if len(a) != len(b):
+        raise ValueError(f"paired samples differ in length: {len(a)} and {len(b)}")
+    if len(a) == 0:
+        return float("nan"), float("nan"), float("nan")
+    picks = np.random.default_rng(seed).integers(0, len(a), (resamples, len(a)))
+    diffs = np.sqrt(np.mean(b[picks] ** 2, axis=1)) - np.sqrt(np.mean(a[picks] ** 2, axis=1))
+    lo, hi = np.percentile(diffs, [2.5, 97.5])
+    return rms(b) - rms(a), float(lo), float(hi)

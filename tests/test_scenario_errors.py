@@ -43,7 +43,8 @@ def test_default_file_equals_built_in_defaults():
     ("{servo: {estimator: !Kalman {measurement_noise_px: -1}}}",
      "!Kalman measurement_noise_px = -1"),
     ("{servo: {estimator: !ReprobeOnly {max_reprobes: -1}}}", "!ReprobeOnly max_reprobes = -1"),
-    ("{servo: {estimator: !Newton {}}}", "'Newton'"),
+    ("{servo: {estimator: !Newton {}}}", "servo.estimator = !Newton is not a known tag"),
+    ("{servo: {gian: 0.7}}", "servo.gian is not a key of servo .did you mean gain.."),
     ("{head: {imperfections: {focal_mismatch: 0.2}}}", "servo.zoom_travel_margin = 0.1"),
     # A value of the wrong type names its key and the type expected.
     ("{servo: {gain: abc}}", "servo.gain = 'abc' must be a number"),

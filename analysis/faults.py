@@ -1,0 +1,233 @@
+"""The faults page: every mistake and failure the project names, and how.
+
+    python -m activeeye_drake.analysis.faults --out docs/faults.md
+
+Two tables. The first runs each bad command line here, as a user would, and
+writes down its exit status, the one line it printed and how long it took to
+refuse (no Diagram is built for any of them). The second lists the failures
+a trial or a campaign names, each with the test in ``tests/`` that makes it
+happen; a test that no longer exists stops the page from being written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from activeeye_drake.analysis.pages import command_line, written_by
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class CommandFault:
+    what: str
+    args: tuple[str, ...]          # after `activeeye`; {tmp} is a scratch directory
+
+
+@dataclass(frozen=True)
+class TrialFault:
+    what: str
+    outcome: str
+    tests: tuple[str, ...]         # file.py::test_name
+
+
+COMMAND_FAULTS = (
+    CommandFault("a value of the wrong type", ("trial", "--scenario_text", "{servo: {gain: abc}}")),
+    CommandFault("a list expected", ("trial", "--scenario_text", "{head: {position_W_m: 5}}")),
+    CommandFault("a value out of range", ("trial", "--scenario_text", "{servo: {gain: -1}}")),
+    CommandFault("an unknown key", ("trial", "--scenario_text", "{servo: {gian: 0.7}}")),
+    CommandFault("an unknown estimator tag",
+                 ("trial", "--scenario_text", "{servo: {estimator: !Newton {}}}")),
+    CommandFault("a YAML syntax error", ("trial", "--scenario_text", "{servo: {gain: 0.7}")),
+    CommandFault("a scenario file that is not there", ("trial", "--scenario", "sims/nothing.yaml")),
+    CommandFault("a negative seed", ("trial", "--seed", "-1")),
+    CommandFault("a final focal length the lens does not reach", ("trial", "--focal", "100")),
+    CommandFault("an output that cannot be written", ("trial", "--json", "/proc/nowhere/trial.json")),
+    CommandFault("a video of an unknown format", ("trial", "--video", "{tmp}/trial.avi")),
+    CommandFault("a sweep of a key that names no number",
+                 ("campaign", "--out", "{tmp}/sweep", "--scenario_text",
+                  "{campaign: {sweep: {parameter: servo.estimator, values: [1]}}}")),
+    CommandFault("a scheduler that does not answer",
+                 ("campaign", "--out", "{tmp}/cluster", "--scheduler", "tcp://127.0.0.1:1")),
+    CommandFault("a report of a directory without records", ("report", "{tmp}", "--out", "{tmp}/r")),
+    CommandFault("a diagram of an unknown format", ("diagram", "--out", "{tmp}/trial.jpg")),
+)
+
+TRIAL_FAULTS = (
+    TrialFault("the target out of every view", "`target_out_of_view`",
+               ("test_trial_failures.py::test_hidden_target_is_out_of_view",)),
+    TrialFault("a tracker that hangs (holds its last frame)", "`lost_track: no new observation`",
+               ("test_trial_failures.py::test_frozen_tracker_is_lost_track",)),
+    TrialFault("a tracker that outputs NaN or inf for a corner it says it found",
+               "`non_finite_observation (…)` after `servo.lost_track_looks` such looks; no "
+               "controller is handed it",
+               ("test_faults.py::test_a_tracker_that_outputs_non_finite_corners_fails_by_name",)),
+    TrialFault("a camera that never delivers a frame", "`no_frames (right_camera)` after "
+               "`servo.look_timeout_s`",
+               ("test_faults.py::test_a_camera_that_delivers_no_frames_is_named",)),
+    TrialFault("a camera that stops delivering mid-servo",
+               "`lost_track: no new observation (left_camera)`",
+               ("test_faults.py::test_a_camera_that_stops_delivering_mid_servo_is_named",)),
+    TrialFault("a lens whose travel ends short of its command",
+               "`lens_short_of_command (…)`: each camera's measured k against the commanded "
+               "ratio, within `servo.zoom_check_tolerance`",
+               ("test_faults.py::test_a_lens_that_stops_short_of_its_command_is_named",)),
+    TrialFault("the disks touching (the reference disk and the target's face or its post)",
+               "`contact (reference_disk with target_disk)`: the disks' collision twins, "
+               "checked every supervisor tick",
+               ("test_faults.py::test_the_disks_touching_is_detected_and_named",
+                "test_faults.py::test_contact_begins_where_the_disks_faces_meet")),
+    TrialFault("the same with `collision_geometry: true`",
+               "`contact (…)`, and the plant pushes the target (real contact forces)",
+               ("test_faults.py::test_with_collision_geometry_the_contact_is_physical",)),
+    TrialFault("the calibrated baseline zoomed without re-calibrating",
+               "it aims low and ends outside the bound, or drives its disk into the target",
+               ("test_calibrated_baseline.py::"
+                "test_as_calibrated_is_inside_the_bound_and_zooming_without_recalibration_is_worse",)),
+    TrialFault("the head turned after the baseline's last calibration",
+               "the turn reaches its `refine3d` servo",
+               ("test_calibrated_baseline.py::"
+                "test_a_head_turn_after_the_last_calibration_reaches_the_baseline",)),
+    TrialFault("unusable looks in a row", "`lost_track (why)` after `servo.lost_track_looks`",
+               ("test_servo_controllers.py::test_unusable_looks_in_a_row_are_lost_track",)),
+    TrialFault("cameras too close together to see depth", "`ill_conditioned_jacobian (…)`",
+               ("test_trial_failures.py::"
+                "test_cameras_too_close_to_see_depth_give_an_ill_conditioned_jacobian",)),
+    TrialFault("a target that pins the elbow", "`joint_limit`",
+               ("test_trial_failures.py::test_target_that_pins_the_elbow_is_a_joint_limit",)),
+    TrialFault("the arm started at a joint's limit", "`joint_limit`",
+               ("test_trial_failures.py::test_arm_at_a_joint_limit_is_reported",)),
+    TrialFault("a target whose corner the arm cannot reach",
+               "drawn again; none of 20 draws reachable: `no arm pose reaches any of 20 target "
+               "corners drawn for seed N`",
+               ("test_workspace.py::test_a_target_the_arm_cannot_reach_is_named",)),
+    TrialFault("Drake's SAP failing on a step from within round-off of rest",
+               "the step taken from rest, counted in `solver_rest_resets`; with the plant "
+               "moving, the trial ends `crashed: …`",
+               ("test_workspace.py::test_a_step_the_solver_cannot_take_at_rest_is_taken_from_rest",
+                "test_workspace.py::test_a_solver_failure_away_from_rest_is_raised")),
+    TrialFault("a reference no view can see, even at the widest",
+               "`reference_out_of_view (…)` after `servo.lost_track_looks` looks",
+               ("test_workspace.py::"
+                "test_a_reference_no_view_can_see_fails_by_name_after_a_bounded_search",)),
+    TrialFault("a move that stops short, no joint at its bound", "`target_out_of_reach`",
+               ("test_servo_controllers.py::test_a_move_that_stops_short_names_why",)),
+    TrialFault("a servo that barely moves", "`no_progress`",
+               ("test_trial_failures.py::test_a_servo_that_barely_moves_reports_no_progress",)),
+    TrialFault("a stage that takes too long", "`timeout in stage …`",
+               ("test_trial_failures.py::test_every_stage_has_a_time_out",)),
+    TrialFault("the head turned mid-servo behind the method's back", "recovered, inside the bound",
+               ("test_trial_failures.py::test_head_turned_behind_the_estimators_back_is_recovered",)),
+    TrialFault("the nearer disk hides the other's corner", "`occluded`, then `lost_track`",
+               ("test_projected_fidelity.py::"
+                "test_a_nearer_disk_hides_the_corner_or_enough_of_the_face",)),
+    TrialFault("tracker outliers", "one corner moved by `perception.outlier_px` in the looks "
+               "drawn; in trials, see the outlier sweep",
+               ("test_tracker_faults.py::"
+                "test_with_every_look_an_outlier_one_corner_per_camera_moves_by_outlier_px",)),
+    TrialFault("a late tracker", "the look waits; accuracy kept",
+               ("test_tracker_faults.py::test_in_look_and_move_latency_costs_time_not_accuracy",)),
+    TrialFault("a right lens that travels further when zooming",
+               "the look waits for it (`servo.zoom_travel_margin`)",
+               ("test_servo_controllers.py::test_the_zoom_wait_covers_a_lens_that_travels_further",)),
+    TrialFault("the simulation itself fails", "one line, exit 1",
+               ("test_trial_end_to_end.py::test_a_simulation_that_fails_exits_1_with_one_line",)),
+    TrialFault("a trial that crashes in a campaign", "recorded `crashed: …`, the campaign goes on",
+               ("test_campaign.py::test_a_crashed_trial_is_recorded_and_the_campaign_goes_on",)),
+    TrialFault("kill -9 in the middle of a campaign",
+               "the rerun resumes, nothing lost or repeated",
+               ("test_campaign.py::test_killed_campaign_resumes_losing_nothing_and_repeating_nothing",)),
+    TrialFault("Ctrl-C in a campaign",
+               "`interrupted after N of M trials; the same command resumes`, exit 130, no "
+               "worker left running",
+               ("test_command_line_faults.py::"
+                "test_ctrl_c_stops_a_campaign_in_one_line_keeping_its_trials",)),
+    TrialFault("a damaged results file", "one line naming the line and what to do, exit 2",
+               ("test_campaign.py::test_bad_results_files_give_one_line_errors",
+                "test_command_line_faults.py::test_a_corrupt_results_line_says_which_and_what_to_do")),
+    TrialFault("a rerun of a campaign with another scenario",
+               "refused with the first differing key, exit 2; more seeds of the same scenario "
+               "are added",
+               ("test_campaign_manifest.py::test_a_rerun_with_another_scenario_is_refused_naming_the_key",
+                "test_campaign_manifest.py::test_more_seeds_of_the_same_scenario_are_added")),
+    TrialFault("a report of records of several scenarios",
+               "refused, naming each scenario hash and its count",
+               ("test_campaign_manifest.py::test_report_refuses_records_of_two_scenarios",)),
+)
+
+
+def missing_tests(faults=TRIAL_FAULTS, tests_dir: Path = ROOT / "tests") -> list[str]:
+    """The named tests that ``tests/`` does not define."""
+    missing = []
+    for fault in faults:
+        for name in fault.tests:
+            file, _, test = name.partition("::")
+            path = tests_dir / file
+            if not path.is_file() or not re.search(rf"^def {re.escape(test)}\(",
+                                                   path.read_text(), re.MULTILINE):
+                missing.append(name)
+    return missing
+
+
+def run_command_fault(fault: CommandFault, scratch: Path) -> tuple[int, str, float]:
+    """Runs ``activeeye ARGS`` from the repository root: (exit status, the
+    last line it printed on stderr, seconds to refuse)."""
+    args = [a.replace("{tmp}", str(scratch)) for a in fault.args]
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    seconds = time.perf_counter() - start
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    return done.returncode, (lines[-1] if lines else ""), seconds
+
+
+def _shown(args: tuple[str, ...]) -> str:
+    import shlex
+    return "activeeye " + shlex.join(args).replace("{tmp}", "DIR")
+
+
+def faults_page(command: str) -> str:
+    missing = missing_tests()
+    if missing:
+        raise SystemExit(f"tests named on the faults page do not exist: {', '.join(missing)}")
+    lines = ["# Faults", "", written_by(command), "",
+             "Every mistake is one line on stderr and a non-zero exit, before any work; "
+             "every failure of a trial ends it with a named reason in its record.", "",
+             "## What the command line refuses", "",
+             "Each command was run as shown (`DIR` a scratch directory); the exit status and "
+             "the line are what it printed, the time is how long it took to refuse, the "
+             "interpreter's start and pydrake's import included.", "",
+             "| mistake | command | exit | what it says | s |", "|---|---|---|---|---|"]
+    with tempfile.TemporaryDirectory() as scratch:
+        for fault in COMMAND_FAULTS:
+            status, line, seconds = run_command_fault(fault, Path(scratch))
+            line = line.replace(scratch, "DIR").replace("|", "\\|")
+            lines.append(f"| {fault.what} | `{_shown(fault.args)}` | {status} | {line} | "
+                         f"{seconds:.1f} |")
+    lines += ["", "## What a trial or a campaign names", "",
+              "Each outcome, and the test in `tests/` that makes it happen.", "",
+              "| fault | outcome | test |", "|---|---|---|"]
+    for fault in TRIAL_FAULTS:
+        tests = ", ".join(f"`{t}`" for t in fault.tests)
+        lines.append(f"| {fault.what} | {fault.outcome} | {tests} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "faults.md")
+    args = parser.parse_args(argv)
+    text = faults_page(command_line("python -m activeeye_drake.analysis.faults", argv))
+    args.out.write_text(text)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,49 @@
+"""What every generated page of ``docs/`` says first: which command wrote it,
+with which version of the code, and where its records come from (the
+campaign's manifest: the command that ran it, the scenario hash, the code's
+version and revision).
+
+A page is written whole by the command that makes its figures, so a number
+on it is never typed by hand; rerunning that command regenerates it.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+from activeeye_drake.provenance import package_version, read_manifest
+
+
+def command_line(program: str, argv: list[str] | None = None) -> str:
+    """The command as a person retypes it: ``program`` (``activeeye``,
+    ``python -m module``, ``python path/script.py``) and its arguments
+    (default: this process's)."""
+    return " ".join([program, shlex.join(sys.argv[1:] if argv is None else argv)]).strip()
+
+
+def written_by(command: str) -> str:
+    """The page's first paragraph: the command that wrote it and the versions."""
+    return (f"*Written by `{command}` (activeeye_drake "
+            f"{package_version('activeeye_drake')}, drake {package_version('drake')}); "
+            "rerun it to regenerate this page and its figures.*")
+
+
+def records_provenance(results_dir: Path, records: list[dict], what: str = "Records") -> str:
+    """Where the records of one campaign directory come from, from its
+    manifest; says so plainly when the directory has none."""
+    results_dir = Path(results_dir)
+    manifest = read_manifest(results_dir)
+    counted = f"{what}: `{results_dir.as_posix()}/trials.jsonl`, {len(records)} trials"
+    if manifest is None:
+        return (f"{counted}. The directory has no manifest (`campaign.json`): the records "
+                "were made before campaigns wrote one, so the scenario hash and the source "
+                "revision that made them are not recorded.")
+    revision = manifest.get("source_revision") or "not a git checkout"
+    return (f"{counted}, made by `{manifest.get('command_line', '?')}` on "
+            f"{str(manifest.get('created', '?'))[:10]} (activeeye_drake "
+            f"{manifest.get('package_version')}, drake {manifest.get('drake_version')}, "
+            f"revision `{revision[:12]}{'+dirty' if revision.endswith('+dirty') else ''}`); "
+            f"scenario hash `{manifest.get('scenario_hash')}` (the resolved scenario is in "
+            "its `campaign.json`).")
