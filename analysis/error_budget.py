@@ -31,7 +31,7 @@ trials at the projected level, read at their end; the prediction uses no
 measured final error. The measurement is the campaign's records.
 
     python -m activeeye_drake.analysis.error_budget [--seeds 10] \\
-        [--records docs/campaign/trials.jsonl] [--markdown docs/error_budget.md] \\
+        [--records docs/campaign/trials.jsonl] [--page docs/error_budget.md] \\
         [--sigma-px 45:0.102,0.046,0.082,0.033 ...]
 """
 
@@ -244,7 +244,7 @@ def main(argv=None) -> None:
                         help="at this final focal length, the tracker's sigma per corner "
                              "coordinate (target u, v, reference u, v, px) instead of the "
                              "error model's (e.g. measured at the trials' final looks)")
-    parser.add_argument("--markdown", help="also write the table here")
+    parser.add_argument("--page", type=Path, help="also write the error budget's page here")
     args = parser.parse_args(argv)
     record_files = [Path(p) for p in args.records] or [
         Path("docs/campaign/trials.jsonl"), Path("docs/campaign_projected/trials.jsonl")]
@@ -280,8 +280,56 @@ def main(argv=None) -> None:
     _, sigma_px = corner_statistics(scenario.perception.error_model)
     table = budget_markdown(rows, sigma_px, scenario.sensor.window_oversampling)
     print(table)
-    if args.markdown:
-        Path(args.markdown).write_text(table + "\n")
+    if args.page:
+        from activeeye_drake.analysis.pages import command_line
+        args.page.write_text(budget_page(
+            command_line("python -m activeeye_drake.analysis.error_budget", argv), rows, table,
+            args.seeds))
+        print(f"wrote {args.page}")
+
+
+def budget_page(command: str, rows: list[tuple[CellBudget, dict]], table: str,
+                seeds: int) -> str:
+    """The error budget's page: what each term is, the table, and what it
+    says (the largest term per axis; where the prediction and the
+    measurement agree within 30 %)."""
+    from activeeye_drake.analysis.pages import written_by
+    terms = ("tracker noise", "tracker bias", "offset removal", "quantisation")
+    largest = []
+    for i, axis in enumerate(AXES):
+        totals = [sum(getattr(b, f)[i] ** 2 for b, _ in rows)
+                  for f in ("noise_mm", "bias_mm", "offset_mm", "quantisation_mm")]
+        largest.append(f"{axis}: {terms[int(np.argmax(totals))]}")
+    agreement = []
+    for name in rows[0][1]:
+        pairs = [(b.predicted_rms_mm, m[name][0]) for b, m in rows]
+        within = sum(int(abs(p[i] - q[i]) <= 0.3 * q[i]) for p, q in pairs for i in range(3)
+                     if np.isfinite(q[i]))
+        agreement.append(f"{name}: {within} of {3 * len(pairs)}")
+    lines = ["# Error budget", "", written_by(command), "",
+             "The final error per axis predicted from first principles, beside the paper "
+             "campaign's measured RMS. The last move is `dF = J^-1 u` with visual feedback "
+             "off, from the look in which the servo converged; with `u = J_true (T - F) + n` "
+             "the error left is `e = (J^-1 J_true - I)(T - F) + J^-1 n`. The terms:", "",
+             "- **tracker noise**: `n` from the tracker's sigma per corner coordinate "
+             "(`perception.error_model`, measured over random rendered views by "
+             "`analysis/benchmarks/tracking_accuracy.py`), carried into u by eq. (1)'s "
+             "derivatives with respect to the four corners at the trial's geometry, then "
+             "through `J^-1`;",
+             "- **tracker bias**: the same with the model's mean corner errors (the target's "
+             "and the reference's differ, so they do not cancel);",
+             "- **offset removal**: `T - F` is the approach offset when the servo converges, "
+             "removed with the trial's own J (its error against the ground truth in the last "
+             "column);",
+             "- **quantisation**: the arm counts as settled within `servo.settle_position_m` of "
+             "its command, at the converged look and at the end. The image's own quantisation "
+             "is inside the tracker's measured sigma (below the table), not added.", "",
+             f"The geometry (J_true, the corners' pixels, the trial's J) comes from {seeds} "
+             "seeded projected trials a cell, read at their end; no measured final error "
+             "enters the prediction.", "", table, "",
+             f"The largest term, over the cells: {'; '.join(largest)}. Axes where the "
+             f"prediction is within 30 % of the measurement: {'; '.join(agreement)}."]
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ def written_by(command: str) -> str:
     """The page's first paragraph: the command that wrote it and the versions."""
     return (f"*Written by `{command}` (activeeye_drake "
             f"{package_version('activeeye_drake')}, drake {package_version('drake')}); "
-            "rerun it to regenerate this page and its figures.*")
+            "rerun it to regenerate this page.*")
 
 
 def records_provenance(results_dir: Path, records: list[dict], what: str = "Records") -> str:

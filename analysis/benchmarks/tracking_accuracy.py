@@ -8,7 +8,8 @@ frame, which integrates the windows around the corners finely, as in a
 trial. Errors are against the ground-truth projection of the corner frames
 (and, for the apparent size, of the face's vertices).
 
-    python analysis/benchmarks/tracking_accuracy.py [--views 100] [--scenario_text YAML]
+    python analysis/benchmarks/tracking_accuracy.py [--views 100] [--scenario_text YAML] \
+        [--page docs/tracking.md]
 """
 
 import argparse
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests"))
 
 from activeeye_drake.corner_tracking import observe_image, tracker_config_for  # noqa: E402
 from activeeye_drake.diagram import build_rig  # noqa: E402
@@ -32,6 +33,7 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--views", type=int, default=100)
     parser.add_argument("--scenario_text", default="{sensor: {oversampling: 1}}")
+    parser.add_argument("--page", type=Path, help="also write the tracking page here")
     parser.add_argument("--correlation", action="store_true",
                         help="instead: how alike the reference corner's errors are in two "
                              "views with the arm moved about a millimetre between them")
@@ -79,6 +81,7 @@ def main():
         track_s.append(pair_track)
         detect_s.append(pair_detect)
     print(f"{args.views} views x 2 cameras, focal length 25-45 mm, scenario {args.scenario_text}")
+    rows = []
     for name, e in errors.items():
         e = np.array(e)
         rms, worst, mean = np.sqrt(np.mean(e ** 2, axis=0)), np.abs(e).max(axis=0), e.mean(axis=0)
@@ -89,7 +92,38 @@ def main():
               f"v {mean[1]:+.3f} px, sigma u {sigma[0]:.3f} v {sigma[1]:.3f} px; "
               f"apparent size ({len(sizes)} whole faces): mean {sizes.mean():+.4f}, "
               f"sigma {sizes.std():.4f} (relative)")
+        model = getattr(perception.error_model, name)
+        rows.append(f"| {name} | {len(e)} | {rms[0]:.3f} / {rms[1]:.3f} | {worst[0]:.3f} / "
+                    f"{worst[1]:.3f} | {mean[0]:+.3f} / {mean[1]:+.3f} | {sigma[0]:.3f} / "
+                    f"{sigma[1]:.3f} | {sizes.std():.4f} | {model.bias_px[0]:+.3f} / "
+                    f"{model.bias_px[1]:+.3f}, {model.sigma_px[0]:.3f} / {model.sigma_px[1]:.3f}, "
+                    f"{model.size_sigma_fraction:.4f} |")
     print(f"  not tracked: {len(failures)} {failures[:5]}")
+    if args.page is not None:
+        from activeeye_drake.analysis.pages import command_line, written_by
+        lines = ["# Corner tracking", "",
+                 written_by(command_line("python analysis/benchmarks/tracking_accuracy.py")), "",
+                 f"{args.views} random views (arm pose, target pose, head aim, focal length "
+                 "25-45 mm) x 2 cameras. Each camera detects the corners in a frame without fine "
+                 "windows, then tracks them in the next frame, which integrates the windows "
+                 "along the tracked edges finely, as in a trial. Errors are the tracked corner "
+                 "minus the ground-truth projection of the corner frame, in px; the apparent "
+                 "size (what the zoom factor k comes from) against the true face's. The last "
+                 "column is the error model the projected level draws from "
+                 "(`perception.error_model`: bias, sigma, relative size sigma), to be compared "
+                 "with the measured mean, sigma and size sigma.", "",
+                 "| corner | images | RMS u / v | worst u / v | mean u / v | sigma u / v | "
+                 "size sigma (relative) | error model: bias, sigma, size sigma |",
+                 "|---|---|---|---|---|---|---|---|", *rows, "",
+                 f"Not tracked: {len(failures)} of {2 * args.views} images"
+                 + (f" ({', '.join(sorted({r for _, _, r in failures}))})" if failures else "")
+                 + ".", "",
+                 f"Per stereo pair (medians): rendering the tracked regions and the edge "
+                 f"windows {1e3 * np.median(render_s):.1f} ms, tracking in the windows "
+                 f"{1e3 * np.median(track_s):.1f} ms, a full-image detection "
+                 f"{1e3 * np.median(detect_s):.1f} ms."]
+        args.page.write_text("\n".join(lines) + "\n")
+        print(f"wrote {args.page}")
     print(f"  per stereo pair: render (tracked regions + edge windows) "
           f"{1e3 * np.median(render_s):.1f} ms, track in windows "
           f"{1e3 * np.median(track_s):.1f} ms, full-image detection "

@@ -11,14 +11,16 @@ floor: a simulated second of the trial's plant and differential IK with no
 Python events, which bounds how much faster than rendered any projected
 trial on this plant can be (printed last, as a ceiling on the ratio).
 
-    python analysis/benchmarks/trial_timing.py [--seeds 10] [--focals 25,45]
+    python analysis/benchmarks/trial_timing.py [--seeds 10] [--focals 25,45] [--page docs/speed.md]
     LP_NUM_THREADS=1 python analysis/benchmarks/trial_timing.py   # one render thread,
                                                          # as a campaign worker has
 """
 
 import argparse
 import os
+import platform
 import time
+from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import ClippingRange, ColorRenderCamera, RenderCameraCore
@@ -113,21 +115,113 @@ def run_level(fidelity: str, seeds: int, focals: list[float]) -> list[dict]:
     return records
 
 
-def print_table(fidelity: str, records: list[dict]) -> None:
+def level_summary(records: list[dict]) -> dict:
+    """Medians of one level's trials: the parts of the wall time and the rest."""
     def median(key: str) -> float:
         return float(np.median([r[key] for r in records]))
 
-    parts = {p: float(np.median([r["timing_s"][p] for r in records])) for p in PARTS}
     sums = [sum(r["timing_s"].values()) / r["wall_time_s"] for r in records]
-    converged = sum(r["converged"] for r in records)
-    print(f"{fidelity}: {len(records)} trials, {converged} converged; median wall "
-          f"{median('wall_time_s'):.2f} s (min {min(r['wall_time_s'] for r in records):.2f}, "
-          f"max {max(r['wall_time_s'] for r in records):.2f}); median {median('looks'):.0f} "
-          f"looks, {median('sim_time_s'):.2f} s simulated")
-    print("  median per trial, s: " + ", ".join(f"{p} {v:.3f}" for p, v in parts.items()))
-    print(f"  render calls {median('render_calls'):.0f}, pixels rendered "
-          f"{median('pixels_rendered') / 1e6:.2f} M per trial (medians); parts sum to "
-          f"{min(sums):.3f}-{max(sums):.3f} of the wall time")
+    return dict(trials=len(records), converged=sum(r["converged"] for r in records),
+                wall=median("wall_time_s"), wall_min=min(r["wall_time_s"] for r in records),
+                wall_max=max(r["wall_time_s"] for r in records),
+                parts={p: float(np.median([r["timing_s"][p] for r in records])) for p in PARTS},
+                render_calls=median("render_calls"), pixels_m=median("pixels_rendered") / 1e6,
+                looks=median("looks"), sim_time=median("sim_time_s"),
+                parts_sum=(min(sums), max(sums)))
+
+
+def print_level(fidelity: str, s: dict) -> None:
+    print(f"{fidelity}: {s['trials']} trials, {s['converged']} converged; median wall "
+          f"{s['wall']:.2f} s (min {s['wall_min']:.2f}, max {s['wall_max']:.2f}); median "
+          f"{s['looks']:.0f} looks, {s['sim_time']:.2f} s simulated")
+    print("  median per trial, s: " + ", ".join(f"{p} {v:.3f}" for p, v in s["parts"].items()))
+    print(f"  render calls {s['render_calls']:.0f}, pixels rendered {s['pixels_m']:.2f} M per "
+          f"trial (medians); parts sum to {s['parts_sum'][0]:.3f}-{s['parts_sum'][1]:.3f} of "
+          "the wall time")
+
+
+PART_NAMES = {
+    "setup": "setup (the seed's draw, the start's IK, a fresh Context)",
+    "physics": "physics (plant, differential IK, the framework)",
+    "render": "render (`QueryObject.RenderColorImage`)",
+    "sensor": "sensor (integrating, warping, compositing)",
+    "tracking": "tracking (the corner trackers)",
+    "control": "control (the supervisor's ticks)",
+    "other": "other (scoring, the record)",
+}
+
+
+def machine() -> str:
+    model = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{os.cpu_count()} cores ({model or platform.processor() or 'CPU unknown'})"
+
+
+def speed_page(command: str, args, limits: dict, levels: dict, ratios, ceilings,
+               load: tuple[float, float]) -> str:
+    from activeeye_drake.analysis.pages import written_by
+    rendered, projected = levels["rendered"], levels["projected"]
+    rows = [("wall time", f"**{rendered['wall']:.2f} s** ({rendered['wall_min']:.2f}-"
+             f"{rendered['wall_max']:.2f})", f"{projected['wall']:.2f} s "
+             f"({projected['wall_min']:.2f}-{projected['wall_max']:.2f})")]
+    rows += [(PART_NAMES[p], f"{rendered['parts'][p]:.3f} s", f"{projected['parts'][p]:.3f} s")
+             for p in PARTS]
+    rows += [("render calls / pixels rendered",
+              f"{rendered['render_calls']:.0f} / {rendered['pixels_m']:.2f} M",
+              f"{projected['render_calls']:.0f} / {projected['pixels_m']:.2f} M"),
+             ("looks / simulated time", f"{rendered['looks']:.0f} / {rendered['sim_time']:.2f} s",
+              f"{projected['looks']:.0f} / {projected['sim_time']:.2f} s"),
+             ("converged", f"{rendered['converged']} of {rendered['trials']}",
+              f"{projected['converged']} of {projected['trials']}")]
+    lines = ["# Speed", "", written_by(command), "",
+             f"Measured on {machine()}, `LP_NUM_THREADS` {os.environ.get('LP_NUM_THREADS', 'unset')}"
+             f" (the renderer's threads); the 1-minute load average was {load[0]:.2f} before "
+             f"the run and {load[1]:.2f} at its end. "
+             f"Trials: seeds {'0' if args.seeds == 1 else f'0-{args.seeds - 1}'} of "
+             "`sims/default.yaml` at "
+             f"{', '.join(args.focals.split(','))} mm, static and fixating, once at each "
+             "fidelity level. Each record's `timing_s` splits its wall time into parts "
+             "that add up to it; the table gives each part's median.", "",
+             "| median per trial | rendered | projected |", "|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    lines += ["", f"Rendered against projected on the same trials: **{np.median(ratios):.1f}x** "
+              f"(median of the per-trial ratios; {min(ratios):.1f}-{max(ratios):.1f}x).", "",
+              "## The limits, measured in the same run", "",
+              f"- one raw 640 x 480 render of this scene through the QueryObject: "
+              f"{limits['render_ms']:.1f} ms; of background only (the camera turned to the "
+              f"empty space above the rig): {limits['background_ms']:.1f} ms;",
+              f"- one simulated second of the rig holding still, cameras idle: "
+              f"{limits['idle_s']:.3f} s of wall time ({limits['idle_collision_s']:.3f} s with "
+              "the arm's and the room's collision geometry in the plant);",
+              f"- the physics floor: one simulated second of the trial's plant, servos and "
+              f"differential IK with every Python event pushed out of reach: "
+              f"{limits['floor_s']:.4f} s. Both fidelity levels run it; a rendered trial's "
+              f"wall time is {np.median(ceilings):.1f}x the floor over its simulated time "
+              "(median), which bounds how much faster than rendered any level on this plant "
+              "can be.", "",
+              "## Where the time goes, and why", "",
+              "- A frame renders only the rectangles that hold the two disks, and the fine "
+              "windows are thin strips along the edges the tracker fits "
+              "(`sensor.render_region: tracked`); `render_region: full` renders every pixel.",
+              "- The plant steps at 5 ms without collision geometry: no contact queries and "
+              "no renderer pose updates at each step.",
+              "- Frames, observations and pseudo-images are frozen values shared on copy "
+              "(`values.SharedOnCopy`): pydrake deep-copies a Python value whenever Drake "
+              "copies a state or an output.",
+              "- No Python runs at the physics rate: the lens motor updates at 50 Hz, the "
+              "trackers once a capture on the physics step's grid, and the supervisor stops "
+              "the simulator itself when the trial ends.",
+              "- The contact check queries a SceneGraph of the disks' twins alone: a query on "
+              "the rig's SceneGraph also poses every visual in the renderer.", "",
+              "`python analysis/benchmarks/campaign_scaling.py` measures campaigns on 1 and 2 "
+              "workers and on a Dask cluster, and `--limits` prints this page's limits alone."]
+    return "\n".join(lines) + "\n"
 
 
 def main():
@@ -135,34 +229,45 @@ def main():
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--focals", default="25,45")
     parser.add_argument("--limits", action="store_true", help="print the limits only")
+    parser.add_argument("--page", type=Path, help="also write the speed page here")
     args = parser.parse_args()
     focals = [float(f) for f in args.focals.split(",")]
-    print(f"LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')}")
-    print(f"raw 640x480 render of this scene: {raw_render_ms():.1f} ms; of background only "
-          f"(the camera turned to the empty space above): {raw_render_ms(look_up=True):.1f} ms")
-    print(f"one simulated second, cameras idle: {idle_physics_s(False):.3f} s wall, "
-          f"{idle_physics_s(True):.3f} s with collision geometry")
-    floor = physics_floor_s()
+    load_start = os.getloadavg()[0]
+    print(f"LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')}; {machine()}")
+    limits = dict(render_ms=raw_render_ms(), background_ms=raw_render_ms(look_up=True),
+                  idle_s=idle_physics_s(False), idle_collision_s=idle_physics_s(True),
+                  floor_s=physics_floor_s())
+    print(f"raw 640x480 render of this scene: {limits['render_ms']:.1f} ms; of background only "
+          f"(the camera turned to the empty space above): {limits['background_ms']:.1f} ms")
+    print(f"one simulated second, cameras idle: {limits['idle_s']:.3f} s wall, "
+          f"{limits['idle_collision_s']:.3f} s with collision geometry")
     print(f"one simulated second of the trial's plant, servos and differential IK alone "
-          f"(no Python events): {floor:.4f} s wall")
+          f"(no Python events): {limits['floor_s']:.4f} s wall")
     if args.limits:
         return
-    levels = {}
-    for fidelity in ("rendered", "projected"):
-        levels[fidelity] = run_level(fidelity, args.seeds, focals)
-        print_table(fidelity, levels[fidelity])
+    records = {f: run_level(f, args.seeds, focals) for f in ("rendered", "projected")}
+    levels = {f: level_summary(r) for f, r in records.items()}
+    for fidelity, summary in levels.items():
+        print_level(fidelity, summary)
     rendered = {(r["seed"], r["focal_mm"], r["fixate"]): r["wall_time_s"]
-                for r in levels["rendered"]}
+                for r in records["rendered"]}
     ratios = [rendered[(r["seed"], r["focal_mm"], r["fixate"])] / r["wall_time_s"]
-              for r in levels["projected"]]
+              for r in records["projected"]]
     print(f"rendered / projected wall time on the same trials: median {np.median(ratios):.1f}x "
           f"(min {min(ratios):.1f}x, max {max(ratios):.1f}x)")
     # No projected trial can cost less than its share of the floor: the
     # largest ratio any projected level on this plant could reach.
-    ceilings = [rendered[(r["seed"], r["focal_mm"], r["fixate"])] / (floor * r["sim_time_s"])
-                for r in levels["projected"]]
+    ceilings = [rendered[(r["seed"], r["focal_mm"], r["fixate"])] / (limits["floor_s"]
+                                                                     * r["sim_time_s"])
+                for r in records["projected"]]
     print(f"rendered wall time / the physics floor over the same simulated time: median "
           f"{np.median(ceilings):.1f}x (the ceiling of that ratio)")
+    if args.page is not None:
+        from activeeye_drake.analysis.pages import command_line
+        args.page.write_text(speed_page(
+            command_line("python analysis/benchmarks/trial_timing.py"), args, limits, levels,
+            ratios, ceilings, (load_start, os.getloadavg()[0])))
+        print(f"wrote {args.page}")
 
 
 if __name__ == "__main__":
