@@ -842,7 +842,7 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
         for i, axis in enumerate(AXES):
             lines.append(
                 f"| {c.head} | {c.focal_mm:g} mm | {c.trials} | {c.converged} | "
-                f"{c.mean_iterations:.1f} | {axis} | {_fmt(c.max_positive_mm[i])} | "
+                f"{_number(c.mean_iterations)} | {axis} | {_fmt(c.max_positive_mm[i])} | "
                 f"{_fmt(c.max_negative_mm[i])} | {_fmt(c.mean_mm[i])} | {_fmt(c.std_mm[i])} | "
                 f"{_fmt(c.rms_mm[i])} | ±{bound[i]:.3f} | {_percent(c.inside_bound[i])} |")
     if comparison and len(comparison) > 1:
@@ -869,6 +869,10 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
                              f"{_rms_and_inside(c)} | {c.median_jacobian_error:.3f} |")
         lines += ["", "Estimators: " + "; ".join(f"{names[e]} = `{e}`" for e in estimators)]
     return "\n".join(lines) + "\n"
+
+
+def _number(value: float) -> str:
+    return "n/a" if not np.isfinite(value) else f"{value:.1f}"
 
 
 def _percent(fraction: float) -> str:

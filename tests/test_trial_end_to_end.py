@@ -73,7 +73,7 @@ def test_a_trial_is_a_pure_function_of_scenario_and_seed(tmp_path):
 @pytest.mark.parametrize("args, named", [
     (["--focal", "100"], "servo.final_focal_length_mm = 100.0 is outside the zoom range"),
     (["--focal", "20"], "servo.final_focal_length_mm = 20.0 is below"),
-    (["--scenario_text", "{servo: {estimator: !Newton {}}}"], "'Newton'"),
+    (["--scenario_text", "{servo: {estimator: !Newton {}}}"], "!Newton is not a known tag"),
     (["--scenario", "missing.yaml"], "missing.yaml"),
     (["--scenario_text", "{servo: {zoom_speed: 1}}"], "zoom_speed"),
 ])
@@ -116,3 +116,25 @@ def test_the_heads_own_imperfections_add_to_what_a_seed_draws():
     assert skewed.focal_mismatch == pytest.approx(plain.focal_mismatch + 0.05)
     assert skewed.cyclotorsion_deg == pytest.approx(plain.cyclotorsion_deg + 0.5)
     assert skewed.vertical_offset_mm == plain.vertical_offset_mm
+
+
+def test_readme_shows_what_its_first_command_prints(tmp_path):
+    """README's sample output is the main job's (seed 0 of the default
+    scenario), line for line, wall times aside."""
+    import re
+    from pathlib import Path
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    shown = readme.split("## What a trial prints", 1)[1].split("```")[1].strip("\n")
+    out = tmp_path / "out" / "trial.json"
+    result = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "trial", "--scenario",
+                             "sims/default.yaml", "--seed", "0", "--json", str(out)],
+                            capture_output=True, text=True, timeout=600,
+                            cwd=Path(__file__).resolve().parent.parent)
+    assert result.returncode == 0, result.stderr
+    printed = result.stdout.replace(str(out), "out/trial.json")
+
+    def without_wall_times(text: str) -> list[str]:
+        text = re.sub(r"[\d.]+ s of wall time", "T s of wall time", text)
+        return [line for line in text.splitlines() if not line.startswith("  wall time, s:")]
+
+    assert without_wall_times(printed.strip("\n")) == without_wall_times(shown)

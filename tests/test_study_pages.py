@@ -1,0 +1,151 @@
+"""A study's page is written whole from its records: it names the command
+that wrote it and where its records come from, and its findings are counts
+and predictions checked here against records built by hand."""
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from activeeye_drake.analysis.faults import COMMAND_FAULTS, TRIAL_FAULTS, missing_tests
+from activeeye_drake.analysis.report import write_report
+from activeeye_drake.analysis.statistics import paired_rms_difference
+from activeeye_drake.campaign import RESULTS_FILE
+from activeeye_drake.provenance import campaign_scenario_yaml, new_manifest, write_manifest
+from activeeye_drake.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+BROYDEN = "Broyden(min_step_m=0.0015, max_relative_change=0.3)"
+
+
+def write_records(directory: Path, records: list[dict], scenario_text: str | None = None):
+    directory.mkdir(parents=True, exist_ok=True)
+    with (directory / RESULTS_FILE).open("w") as f:
+        for r in records:
+            f.write(json.dumps(r) + "\n")
+    if scenario_text is not None:
+        yaml_text = campaign_scenario_yaml(load_scenario(scenario_text=scenario_text))
+        write_manifest(directory, new_manifest(yaml_text, ["activeeye", "campaign", "--out",
+                                                           str(directory)]))
+
+
+def record(method="uncalibrated", head="static", focal=45.0, seed=0, error=(0.0, 0.0, 0.0),
+           converged=True, value=None, reason="", **more):
+    r = dict(head=head, focal_mm=focal, seed=seed, converged=converged, iterations=9,
+             looks=20, method=method, estimator_config=BROYDEN if method == "uncalibrated"
+             else "", error_mm=list(error), reason=reason,
+             campaign_key=[method, BROYDEN, head, focal, seed, value], **more)
+    if value is not None:
+        r.update(sweep_parameter="perception.outlier_fraction", sweep_value=value)
+    return r
+
+
+def test_a_paired_rms_difference_is_exact_when_every_pair_differs_alike():
+    a = np.array([0.1, -0.2, 0.3, -0.1, 0.2])
+    difference, lo, hi = paired_rms_difference(a, 2 * a)
+    rms = np.sqrt(np.mean(a ** 2))
+    assert difference == pytest.approx(rms)
+    # RMS(2a*) - RMS(a*) = RMS(a*) >= min |a| over every resample.
+    assert 0.1 - 1e-12 <= lo <= difference <= hi <= 0.3 + 1e-12
+    with pytest.raises(ValueError, match="differ in length"):
+        paired_rms_difference(a, a[:3])
+
+
+def test_a_page_names_its_command_and_says_when_its_records_have_no_manifest(tmp_path):
+    write_records(tmp_path / "c", [record(head=h, focal=f, seed=s, error=(0.1, 0.02, -0.02))
+                                   for h in ("static", "fixating") for f in (25.0, 45.0)
+                                   for s in range(3)])
+    text = write_report(tmp_path / "c", tmp_path / "r", command="activeeye report c --out r"
+                        ).read_text()
+    lines = text.splitlines()
+    assert lines[0] == "# The paper's experiment"
+    assert "Written by `activeeye report c --out r` (activeeye_drake" in text
+    assert "no manifest" in text and "12 trials" in text
+
+
+def test_a_sweep_page_counts_convergence_and_the_bound_per_value(tmp_path):
+    # At 45 mm the one-pixel bound in Y is 2050 * 0.01 / 45 = 0.456 mm.
+    records = []
+    for seed in range(4):
+        records.append(record(value=0.0, seed=seed, error=(0.1, 0.1, 0.1)))
+        records.append(record(value=0.4, seed=seed, converged=seed != 0,
+                              reason="lost_track (right: occluded)" if seed == 0 else "",
+                              error=(0.1, 0.6 if seed == 1 else 0.1, 0.1)))
+        records.append(record("calibrated:after_zoom", value=0.0, seed=seed, error=(0, 0, -0.7)))
+        records.append(record("calibrated:after_zoom", value=0.4, seed=seed, error=(0, 0, -0.7)))
+    write_records(tmp_path / "s", records, "{}")
+    text = write_report(tmp_path / "s", tmp_path / "r").read_text()
+    assert text.startswith("# Robustness sweep: looks with one corner displaced 5 px")
+    assert "| uncalibrated | static | 4, 3 (outside: 0.4: 1) |" in text
+    assert "| calibrated:after_zoom | static | 4 at every value (none inside) |" in text
+    assert "made by `activeeye campaign --out" in text and "scenario hash `" in text
+    assert "| uncalibrated | Broyden | static | 45 mm | 0.4 | 0 | lost_track" in text
+
+
+def test_the_after_zoom_prediction_is_the_offset_times_one_minus_f0_over_f(tmp_path):
+    records = [record(m, seed=s, focal=f, error=(0.0, 0.0, z))
+               for s in range(3) for f in (25.0, 45.0)
+               for m, z in (("uncalibrated", 0.01), ("calibrated:as_calibrated", 0.0),
+                            ("ibvs:after_zoom", -0.6))]
+    write_records(tmp_path / "m", records, "{}")
+    text = write_report(tmp_path / "m", tmp_path / "r").read_text()
+    assert text.startswith("# The calibrated methods beside the paper's")
+    # The default approach offset 1.5 mm and initial focal length 25 mm:
+    # 1.5 * (1 - 25/45) = 0.667 mm low.
+    assert "| ibvs:after_zoom | 45 mm | -0.667 | -0.600 | -0.600 to -0.600 |" in text
+    assert "`ibvs:after_zoom`: 6 of 6 converged; converged trials outside the bound: " \
+           "3 of 3 at 45 mm." in text
+
+
+def test_two_levels_are_compared_cell_by_cell_on_the_seeds_both_ran(tmp_path):
+    a = [record(seed=s, error=(0.1, 0.0, 0.0), render_calls=100) for s in range(5)]
+    b = [record(seed=s, error=(0.2, 0.0, 0.0), render_calls=0) for s in range(8)]
+    write_records(tmp_path / "a", a)
+    write_records(tmp_path / "b", b)
+    text = write_report(tmp_path / "a", tmp_path / "r", tmp_path / "b").read_text()
+    assert "## Rendered against projected, cell by cell" in text
+    row = next(line for line in text.splitlines() if line.startswith("| static, 45 mm | 5 |"))
+    assert "| 5 / 5 | 0.100 / 0.000 / 0.000 | 0.200 / 0.000 / 0.000 | " \
+           "**+0.100 [+0.100, +0.100]** |" in row
+
+
+def test_a_directory_of_sweeps_gets_a_page_each_and_an_index(tmp_path):
+    for name in ("outliers", "latency"):
+        write_records(tmp_path / "sweeps" / name,
+                      [record(value=v, seed=s, error=(0.1, 0.1, 0.1))
+                       for v in (0.0, 0.2) for s in range(3)])
+    index = write_report(tmp_path / "sweeps", tmp_path / "pages").read_text()
+    assert index.startswith("# Robustness sweeps")
+    for name in ("outliers", "latency"):
+        assert f"]({name}/report.md)" in index
+        assert (tmp_path / "pages" / name / "report.md").is_file()
+    assert index.count("3 at every value") == 2
+
+
+def test_every_test_the_faults_page_names_exists():
+    assert missing_tests() == []
+    assert missing_tests([TRIAL_FAULTS[0].__class__("x", "y", ("test_faults.py::test_nothing",))]
+                         ) == ["test_faults.py::test_nothing"]
+    assert len(COMMAND_FAULTS) >= 10
+
+
+GENERATED = ["report/report.md", "baseline_report/report.md", "workspace/report/report.md",
+             "robustness_report/report.md", "estimators/report/report.md", "error_budget.md",
+             "tracking.md", "speed.md", "faults.md"]
+
+
+@pytest.mark.parametrize("page", GENERATED)
+def test_every_study_page_says_which_command_wrote_it(page):
+    text = (ROOT / "docs" / page).read_text()
+    assert re.search(r"^\*Written by `(activeeye|python) [^`]+` \(activeeye_drake [\d.]+, "
+                     r"drake [\d.]+\)", text, re.MULTILINE), page
+
+
+def test_readme_is_a_guide_of_at_most_300_lines_linking_every_study_page():
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 300
+    for page in GENERATED:
+        assert f"docs/{page}" in text, page
+    assert not re.search(r"\b(session|issue #?\d+|I (did|measured|found))\b", text)
