@@ -393,6 +393,20 @@ class ServoConfig:
     # Failure limits: looks without a valid pseudo-image in a row; seconds a
     # look may take; steps without 10 % progress; looks in all; seconds in a stage.
     lost_track_looks: int = 3
+    # Look validation (servo/look_validation.py): each look is checked before
+    # it is used against the scene (the target fixed unless the head or lens
+    # was commanded), the model's prediction of the last move and the stereo
+    # pair's vertical disparity, with thresholds of validation_sigmas times the
+    # tracker's sigma (perception.error_model); the model's own error as a
+    # fraction of the change it predicts; px of relative vertical disparity a
+    # millimetre of arm motion may change, at the initial focal length
+    # (growing as the focal length squared). A rejected look is taken again;
+    # rejected_looks_limit in a row end the trial (lost_track).
+    look_validation: bool = True
+    validation_sigmas: float = 10.0
+    validation_model_error: float = 0.3
+    validation_disparity_px_per_mm: float = 0.1
+    rejected_looks_limit: int = 20
     look_timeout_s: float = 0.5
     no_progress_steps: int = 6
     max_looks: int = 150
@@ -906,6 +920,16 @@ def validate_scenario(s: Scenario) -> None:
         f"servo.active_head = false (a fixed head) needs the uncalibrated controller, no "
         f"fixation and servo.final_focal_length_mm = lens.initial_focal_length_mm "
         f"({servo.final_focal_length_mm} vs {s.lens.initial_focal_length_mm})")
+    _require(_finite(servo.validation_sigmas) and servo.validation_sigmas > 0,
+             f"servo.validation_sigmas = {servo.validation_sigmas} must be a positive number")
+    _require(_finite(servo.validation_model_error) and servo.validation_model_error >= 0,
+             f"servo.validation_model_error = {servo.validation_model_error} must be >= 0")
+    _require(_finite(servo.validation_disparity_px_per_mm)
+             and servo.validation_disparity_px_per_mm >= 0,
+             f"servo.validation_disparity_px_per_mm = {servo.validation_disparity_px_per_mm} "
+             "must be >= 0")
+    _require(isinstance(servo.rejected_looks_limit, int) and servo.rejected_looks_limit >= 1,
+             f"servo.rejected_looks_limit = {servo.rejected_looks_limit} must be an integer >= 1")
     _require(servo.controller in CONTROLLERS,
              f"servo.controller = {servo.controller!r} must be one of {', '.join(CONTROLLERS)}")
     _require(servo.baseline_condition in BASELINE_CONDITIONS,

@@ -24,6 +24,7 @@ from activeeye_drake.video import write_video
 from activeeye_drake.scenario import MountingImperfections, Scenario, ServoConfig
 from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
 from activeeye_drake.servo import DONE, FAILED, Controller, Memory, make_controller, new_memory
+from activeeye_drake.servo.look_validation import ValidationLimits
 from activeeye_drake.systems.capture_log import CaptureLog
 from activeeye_drake.systems.head_turn import HeadTurn
 from activeeye_drake.systems.look_recorder import LookRecorder
@@ -117,7 +118,8 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
     memory = _initial_memory(controller, rig, control_plant, q0)
     supervisor = builder.AddNamedSystem("supervisor", ServoSupervisor(
         scenario.servo, scenario.lens.zoom_rate_mm_per_s, controller, control_plant, q_limits,
-        _flange_pose(control_plant, q0).rotation(), memory, timing=timing))
+        _flange_pose(control_plant, q0).rotation(), memory, timing=timing,
+        validation=validation_limits(scenario)))
     capture_log = builder.AddNamedSystem("left_camera.capture_log", CaptureLog(
         scenario.sensor.frame_period_s, scenario.perception.tracker_delay_s))
 
@@ -171,6 +173,21 @@ def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform
     context = control_plant.CreateDefaultContext()
     control_plant.SetPositions(context, q)
     return control_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
+
+
+def validation_limits(scenario: Scenario) -> ValidationLimits | None:
+    """What looks are checked against (``servo.look_validation``): the
+    tracker's sigmas from its error model, and the servo's tolerances."""
+    servo, model = scenario.servo, scenario.perception.error_model
+    if not servo.look_validation:
+        return None
+    return ValidationLimits(
+        target_sigma_px=np.array(model.target.sigma_px, float),
+        reference_sigma_px=np.array(model.reference.sigma_px, float),
+        sigmas=servo.validation_sigmas, model_error=servo.validation_model_error,
+        disparity_px_per_mm=servo.validation_disparity_px_per_mm,
+        initial_focal_mm=scenario.lens.initial_focal_length_mm,
+        min_abs_v_px=scenario.perception.min_abs_v_px)
 
 
 def _initial_memory(controller: Controller, rig: Rig, control_plant, q0) -> Memory:
@@ -482,6 +499,9 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         estimator=summary.estimator,
         converged=converged, reason=reason, iterations=summary.iterations,
         looks=memory.looks, sim_time_s=context.get_time(),
+        # Looks validation refused, by reason (confirmed: a refused look's
+        # change seen again and believed).
+        rejected_looks=dict(memory.validation.rejected),
         error_mm=((p_ref - p_tgt) * 1000.0).tolist(),
         q_iiwa=rig.plant.GetPositions(plant_context, rig.models.iiwa).tolist(),
         X_W_target=dict(xyz=X_T.translation().tolist(),

@@ -36,9 +36,14 @@ def _campaign(name: str):
 @pytest.mark.parametrize("name, override", [
     ("campaign", "{}"), ("campaign_projected", "{sensor: {fidelity: projected}}")])
 def test_the_published_campaigns_are_of_the_shipped_scenario(name, override):
+    """The campaign's scenario, read by today's loader (a key added since
+    takes its default), is the shipped one."""
     manifest, records = _campaign(name)
     shipped = load_scenario(scenario_path("paper_experiment.yaml"), override)
-    assert manifest["scenario_hash"] == scenario_hash(campaign_scenario_yaml(shipped))
+    published = load_scenario(scenario_text=manifest["scenario"])
+    assert (scenario_hash(campaign_scenario_yaml(published))
+            == scenario_hash(campaign_scenario_yaml(shipped)))
+    assert manifest["scenario_hash"] == scenario_hash(manifest["scenario"])
     assert {r["scenario_hash"] for r in records.values()} == {manifest["scenario_hash"]}
     assert len(records) == 300
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from activeeye_drake.scenario import ServoConfig
+from activeeye_drake.servo.look_validation import ValidationLimits, ValidationState, validate
 from activeeye_drake.servo.protocol import (CONTACT, DONE, FAILED, JOINT_LIMIT, LENS_SHORT,
                                             LOST_TRACK, NO_FRAMES, NON_FINITE, OUT_OF_REACH,
                                             TIMEOUT, Action, Controller, Done, Fail, Look,
@@ -42,6 +43,8 @@ class Memory(CopiesContainers):
     look_id: int = 0
     looks: int = 0
     unusable_looks: int = 0             # in a row
+    rejected_looks: int = 0             # in a row, by look validation
+    validation: ValidationState = dc.field(default_factory=ValidationState)
     # Records for the trial's report.
     zooms: list = dc.field(default_factory=list)       # dicts: from/to mm, k_measured, times
     stage_log: list = dc.field(default_factory=list)   # (stage, start time s)
@@ -71,10 +74,14 @@ def pinned_joints(q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
 class LookAndMoveExecutor:
     """Advances a Memory by one supervisor tick, running ``controller``."""
 
-    def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller):
+    def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller,
+                 validation: ValidationLimits | None = None):
+        """``validation``: the limits looks are checked against before a
+        controller sees them (``servo.look_validation``); None checks none."""
         self.c = config
         self.zoom_rate = zoom_rate_mm_per_s
         self.controller = controller
+        self.validation = validation
 
     def tick(self, m: Memory, t: float, look: Look | None, q: np.ndarray, v: np.ndarray,
              q_limits: tuple[np.ndarray, np.ndarray], p_WE_measured: np.ndarray,
@@ -110,6 +117,19 @@ class LookAndMoveExecutor:
             if corrupted:
                 return self._apply(m, t, look, LookAgain(m.stage, unusable=corrupted),
                                    lost_track=NON_FINITE)
+            if self.validation is not None:
+                predict = getattr(self.controller, "prediction", None)
+                rejected = validate(self.validation, m.validation, look,
+                                    predict(m.controller) if predict else None,
+                                    m.focal_command_mm)
+                if rejected:
+                    m.rejected_looks += 1
+                    if m.rejected_looks >= self.c.rejected_looks_limit:
+                        return self._fail(m, t, f"{LOST_TRACK} ({m.rejected_looks} looks in a "
+                                                f"row rejected, the last: {rejected})")
+                    self._request_look(m, t)
+                    return
+                m.rejected_looks = 0
             short = self._log_zoom_end(m, look)
             if short:
                 return self._fail(m, t, f"{LENS_SHORT} ({short})")
@@ -147,11 +167,14 @@ class LookAndMoveExecutor:
         elif isinstance(action, MoveArm):
             m.p_WE_command = m.p_WE_command + np.asarray(action.move_m, float)
             m.pending, m.pending_since_s = "move", t
+            m.validation.commanded_arm(action.move_m)
         elif isinstance(action, TurnHead):
             for camera, turn in action.turn_rad.items():
                 m.pan_tilt_command[camera] = m.pan_tilt_command[camera] + turn
             m.pending, m.pending_since_s = "move", t
+            m.validation.commanded_head()
         elif isinstance(action, Zoom):
+            m.validation.commanded_head()
             m.zooms.append(dict(from_mm=m.focal_command_mm, to_mm=action.to_mm,
                                 size_before_px=look.target_size_px, start_s=look.time_s,
                                 sizes_before_px=dict(look.target_sizes_px)))

@@ -120,6 +120,16 @@ class UncalibratedController:
     def act(self, s: UncalibratedState, look: Look, situation: Situation) -> Action:
         return self._stages[s.stage](s, look)
 
+    def prediction(self, s: UncalibratedState) -> tuple | None:
+        """What the model says the next look's pseudo-image is: ``(u before
+        the last servo step, the change J predicts for it)``, None when the
+        last action was not a servo step with a model (a probe, a zoom, a
+        turn of the head, the final move)."""
+        if (s.stage not in ("approach", "refine") or s.estimate is None
+                or s.last_u is None or s.last_move_m is None):
+            return None
+        return s.last_u, -s.estimate.J @ np.asarray(s.last_move_m, float)
+
     def summary(self, s: UncalibratedState) -> ControllerSummary:
         return ControllerSummary(
             iterations=s.iterations, jacobian_condition=s.jacobian_condition,

@@ -9,6 +9,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo import CAMERAS, Controller, Look, LookAndMoveExecutor, Memory
+from activeeye_drake.servo.look_validation import ValidationLimits
 from activeeye_drake.timing import TimeAccount
 
 
@@ -25,11 +26,13 @@ class ServoSupervisor(LeafSystem):
 
     def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller,
                  control_plant, q_limits: tuple[np.ndarray, np.ndarray], R_WE: RotationMatrix,
-                 initial: Memory, timing: TimeAccount | None = None):
-        """``q_limits``: the joint limits differential IK keeps the arm inside."""
+                 initial: Memory, timing: TimeAccount | None = None,
+                 validation: ValidationLimits | None = None):
+        """``q_limits``: the joint limits differential IK keeps the arm inside;
+        ``validation``: what looks are checked against (None: not checked)."""
         super().__init__()
         self._timing = timing if timing is not None else TimeAccount()
-        self._logic = LookAndMoveExecutor(config, zoom_rate_mm_per_s, controller)
+        self._logic = LookAndMoveExecutor(config, zoom_rate_mm_per_s, controller, validation)
         self._rest_s = config.rest_s
         self._plant = control_plant
         self._plant_context = control_plant.CreateDefaultContext()

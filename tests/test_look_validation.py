@@ -1,0 +1,139 @@
+"""Look validation on streams of looks: a clean stream has nothing rejected;
+each check rejects the outlier it is for, and a change seen twice is believed."""
+
+import numpy as np
+import pytest
+
+from activeeye_drake.pseudo_image import pseudo_image_vector, relative_stereo_disparity
+from activeeye_drake.servo.look_validation import (CONFIRMED, OFF_PREDICTION,
+                                                   STEREO_DISAGREEMENT, TARGET_MOVED,
+                                                   ValidationLimits, ValidationState,
+                                                   relative_vertical_disparity, validate)
+from activeeye_drake.servo.protocol import Look
+
+# The tracker's error model (perception.error_model's defaults).
+SIGMA_T, SIGMA_R = np.array([0.072, 0.038]), np.array([0.062, 0.035])
+LIMITS = ValidationLimits(target_sigma_px=SIGMA_T, reference_sigma_px=SIGMA_R)
+
+
+def look(target, reference, time_s=0.0):
+    """A look from per-camera corners (centred px), its pseudo-image by eq. (1)."""
+    target = {c: np.asarray(v, float) for c, v in target.items()}
+    reference = {c: np.asarray(v, float) for c, v in reference.items()}
+    rsd = relative_stereo_disparity(target["left_camera"], reference["left_camera"],
+                                    target["right_camera"], reference["right_camera"], 40.0)
+    u = pseudo_image_vector(target["left_camera"], reference["left_camera"], rsd)
+    return Look(time_s=time_s, u=u, u_reason="", target_uv=target,
+                target_reason={c: "" for c in target}, target_size_px=100.0,
+                reference_uv=reference, reference_reason={c: "" for c in reference})
+
+
+TARGET = {"left_camera": (-40.0, -90.0), "right_camera": (-20.0, -92.0)}
+
+
+def reference_at(step: int):
+    """The reference corner walking towards the target, 2 px a step, both cameras."""
+    return {"left_camera": (-100.0 + 2 * step, -160.0 + 2 * step),
+            "right_camera": (-80.0 + 2 * step, -161.0 + 2 * step)}
+
+
+def noisy(corners, rng, sigma):
+    return {c: np.asarray(v) + rng.normal(0.0, sigma) for c, v in corners.items()}
+
+
+def clean_look(rng, pose, target=TARGET):
+    return pose, look(noisy(target, rng, SIGMA_T), noisy(reference_at(pose), rng, SIGMA_R))
+
+
+def clean_stream(rng, steps=40):
+    """(pose, look): one look at each pose of the walk."""
+    return [clean_look(rng, i) for i in range(steps)]
+
+
+def retaken(stream, i, bad_look, rng):
+    """The stream with look i replaced by ``bad_look`` and a clean retake at
+    the same pose after it (the executor looks again without moving)."""
+    pose = stream[i][0]
+    return stream[:i] + [(pose, bad_look), clean_look(rng, pose)] + stream[i + 1:]
+
+
+def run(stream, with_model=False):
+    """Validates each look in turn, the arm commanded 2 mm between poses;
+    with a model, the true geometry's change from the last accepted pose is
+    the prediction. Returns the reasons ('' for accepted) and the state."""
+    state = ValidationState()
+    reasons = []
+    accepted = None                  # (pose, look)
+    for pose, x in stream:
+        if accepted is not None and pose != accepted[0]:
+            state.commanded_arm(np.array([0.002 * (pose - accepted[0]), 0.0, 0.0]))
+        prediction = None
+        if with_model and accepted is not None and pose != accepted[0]:
+            change = look(TARGET, reference_at(pose)).u - look(TARGET, reference_at(accepted[0])).u
+            prediction = (accepted[1].u, change)
+        reason = validate(LIMITS, state, x, prediction, 25.0)
+        reasons.append(reason)
+        if not reason:
+            accepted = (pose, x)
+    return reasons, state
+
+
+def test_a_clean_stream_has_nothing_rejected():
+    for seed in range(5):
+        reasons, state = run(clean_stream(np.random.default_rng(seed)), with_model=True)
+        assert reasons == [""] * 40 and state.rejected == {}
+
+
+def test_a_displaced_target_corner_is_rejected_and_the_next_clean_look_accepted():
+    rng = np.random.default_rng(1)
+    stream = retaken(clean_stream(rng), 10, look({**TARGET, "right_camera": (-17.0, -96.0)},
+                                                 reference_at(10)), rng)
+    reasons, state = run(stream)
+    assert reasons[10] == f"{TARGET_MOVED} (right_camera)"
+    assert reasons[11] == "" and state.rejected == {TARGET_MOVED: 1}
+
+
+def test_a_displaced_reference_corner_breaks_the_stereo_pair():
+    rng = np.random.default_rng(2)
+    bad = reference_at(20)
+    bad["left_camera"] = (bad["left_camera"][0], bad["left_camera"][1] + 5.0)
+    stream = retaken(clean_stream(rng), 20, look(TARGET, bad), rng)
+    assert relative_vertical_disparity(stream[20][1]) == pytest.approx(
+        relative_vertical_disparity(look(TARGET, reference_at(20))) + 5.0)
+    reasons, state = run(stream)
+    assert reasons[20] == STEREO_DISAGREEMENT and reasons[21] == ""
+
+
+def test_a_reference_displaced_along_the_row_is_off_the_models_prediction():
+    # Horizontal: the vertical disparity does not see it, the model does.
+    rng = np.random.default_rng(3)
+    bad = reference_at(25)
+    bad["left_camera"] = (bad["left_camera"][0] + 5.0, bad["left_camera"][1])
+    stream = retaken(clean_stream(rng), 25, look(TARGET, bad), rng)
+    reasons, _ = run(stream, with_model=True)
+    assert reasons[25] == OFF_PREDICTION and reasons[26] == ""
+    reasons, _ = run(stream)          # without a model, nothing sees it
+    assert reasons[25] == ""
+
+
+def test_a_change_seen_twice_is_believed():
+    # The head bumped: the target jumps in the right image and stays there;
+    # the executor looks again at the same pose, then goes on.
+    rng = np.random.default_rng(4)
+    moved = {**TARGET, "right_camera": (-20.0 + 30.0, -92.0)}
+    stream = clean_stream(rng, 10) + [clean_look(rng, 10 + max(0, i - 1), moved)
+                                      for i in range(5)]
+    reasons, state = run(stream)
+    assert reasons[10] == f"{TARGET_MOVED} (right_camera)"
+    assert reasons[11:] == [""] * 4
+    assert state.rejected == {TARGET_MOVED: 1, CONFIRMED: 1}
+
+
+def test_a_head_or_lens_command_lets_the_target_move():
+    stream = clean_stream(np.random.default_rng(5), 5)
+    state = ValidationState()
+    for _, x in stream:
+        assert validate(LIMITS, state, x, None, 25.0) == ""
+    state.commanded_head()
+    turned = look({c: np.asarray(v) + 40.0 for c, v in TARGET.items()}, reference_at(5))
+    assert validate(LIMITS, state, turned, None, 25.0) == ""
