@@ -407,6 +407,17 @@ class ServoConfig:
     validation_model_error: float = 0.3
     validation_disparity_px_per_mm: float = 0.1
     rejected_looks_limit: int = 20
+    # How many times the paper's servo may search again (and learn J afresh)
+    # when the head moved behind its back or the target left the view.
+    max_recoveries: int = 2
+    # A target that jumps further than this without a command (seen twice)
+    # means the head moved: the servo searches again. A smaller jump only
+    # moves the baseline the checks compare with.
+    disturbance_px: float = 40.0
+    # Once a rejected look has turned out to be an outlier in a trial, each
+    # decision takes the median of this many looks at one pose (1: single
+    # looks throughout).
+    consensus_looks: int = 3
     look_timeout_s: float = 0.5
     no_progress_steps: int = 6
     max_looks: int = 150
@@ -930,6 +941,12 @@ def validate_scenario(s: Scenario) -> None:
              "must be >= 0")
     _require(isinstance(servo.rejected_looks_limit, int) and servo.rejected_looks_limit >= 1,
              f"servo.rejected_looks_limit = {servo.rejected_looks_limit} must be an integer >= 1")
+    _require(isinstance(servo.consensus_looks, int) and servo.consensus_looks >= 1,
+             f"servo.consensus_looks = {servo.consensus_looks} must be an integer >= 1")
+    _require(_finite(servo.disturbance_px) and servo.disturbance_px > 0,
+             f"servo.disturbance_px = {servo.disturbance_px} must be a positive number")
+    _require(isinstance(servo.max_recoveries, int) and servo.max_recoveries >= 0,
+             f"servo.max_recoveries = {servo.max_recoveries} must be an integer >= 0")
     _require(servo.controller in CONTROLLERS,
              f"servo.controller = {servo.controller!r} must be one of {', '.join(CONTROLLERS)}")
     _require(servo.baseline_condition in BASELINE_CONDITIONS,

@@ -187,7 +187,8 @@ def validation_limits(scenario: Scenario) -> ValidationLimits | None:
         sigmas=servo.validation_sigmas, model_error=servo.validation_model_error,
         disparity_px_per_mm=servo.validation_disparity_px_per_mm,
         initial_focal_mm=scenario.lens.initial_focal_length_mm,
-        min_abs_v_px=scenario.perception.min_abs_v_px)
+        min_abs_v_px=scenario.perception.min_abs_v_px,
+        rsd_method=scenario.perception.rsd_method)
 
 
 def _initial_memory(controller: Controller, rig: Rig, control_plant, q0) -> Memory:
@@ -502,6 +503,9 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         # Looks validation refused, by reason (confirmed: a refused look's
         # change seen again and believed).
         rejected_looks=dict(memory.validation.rejected),
+        # Each time the servo searched again after the head moved behind its
+        # back, or the target left the view, why.
+        recoveries=list(summary.recoveries),
         error_mm=((p_ref - p_tgt) * 1000.0).tolist(),
         q_iiwa=rig.plant.GetPositions(plant_context, rig.models.iiwa).tolist(),
         X_W_target=dict(xyz=X_T.translation().tolist(),

@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from activeeye_drake.scenario import ServoConfig
-from activeeye_drake.servo.look_validation import ValidationLimits, ValidationState, validate
+from activeeye_drake.servo.look_validation import (OFF_PREDICTION, TARGET_MOVED, ValidationLimits,
+                                                   ValidationState, median_look, validate)
 from activeeye_drake.servo.protocol import (CONTACT, DONE, FAILED, JOINT_LIMIT, LENS_SHORT,
                                             LOST_TRACK, NO_FRAMES, NON_FINITE, OUT_OF_REACH,
                                             TIMEOUT, Action, Controller, Done, Fail, Look,
@@ -45,6 +46,7 @@ class Memory(CopiesContainers):
     unusable_looks: int = 0             # in a row
     rejected_looks: int = 0             # in a row, by look validation
     validation: ValidationState = dc.field(default_factory=ValidationState)
+    consensus: list = dc.field(default_factory=list)   # looks at this pose, for the median
     # Records for the trial's report.
     zooms: list = dc.field(default_factory=list)       # dicts: from/to mm, k_measured, times
     stage_log: list = dc.field(default_factory=list)   # (stage, start time s)
@@ -118,6 +120,16 @@ class LookAndMoveExecutor:
                 return self._apply(m, t, look, LookAgain(m.stage, unusable=corrupted),
                                    lost_track=NON_FINITE)
             if self.validation is not None:
+                if m.validation.outliers and self.c.consensus_looks > 1:
+                    # The stream has shown outliers: decide from the median
+                    # of several looks at this pose.
+                    m.consensus.append(look)
+                    if len(m.consensus) < self.c.consensus_looks:
+                        self._request_look(m, t)
+                        return
+                    look = median_look(m.consensus[-self.c.consensus_looks:],
+                                       self.validation.min_abs_v_px,
+                                       self.validation.rsd_method)
                 predict = getattr(self.controller, "prediction", None)
                 rejected = validate(self.validation, m.validation, look,
                                     predict(m.controller) if predict else None,
@@ -130,13 +142,31 @@ class LookAndMoveExecutor:
                     self._request_look(m, t)
                     return
                 m.rejected_looks = 0
+                m.consensus = []
             short = self._log_zoom_end(m, look)
             if short:
                 return self._fail(m, t, f"{LENS_SHORT} ({short})")
+            disturbed = self._disturbance(m.validation.confirmed)
+            m.validation.confirmed = ""
             situation = Situation(time_s=t, flange_command_m=m.p_WE_command,
                                   focal_command_mm=m.focal_command_mm,
-                                  initial_focal_mm=m.initial_focal_mm)
+                                  initial_focal_mm=m.initial_focal_mm, disturbed=disturbed)
             self._apply(m, t, look, self.controller.act(m.controller, look, situation))
+
+    def _disturbance(self, confirmed: str) -> str:
+        """What a change look validation saw twice tells the controller: the
+        head moved behind its back (the target jumped further than
+        ``servo.disturbance_px`` without a command), or its model is wrong
+        (the prediction failed twice); '' otherwise (a smaller jump: the
+        last accepted look was the outlier, or a bump the estimator follows)."""
+        if confirmed.startswith(TARGET_MOVED):
+            camera = confirmed.partition("(")[2].partition(")")[0]
+            jump = float(confirmed.rpartition("by ")[2].split(" ")[0])
+            if jump > self.c.disturbance_px:
+                return f"the target jumped {jump:.0f} px in {camera} without a command"
+        if confirmed.startswith(OFF_PREDICTION):
+            return "the model's prediction failed on two looks"
+        return ""
 
     # ---- actions --------------------------------------------------------
     def _why_no_look(self, m: Memory, look: Look | None) -> str:

@@ -23,10 +23,15 @@ look's sigma. Three checks:
   growing as the square of the focal length) per millimetre the arm moved.
   One camera's displaced corner breaks it; a real move does not.
 
-A rejected look is taken again. If the next look agrees with the rejected one
-(each corner within ``n sqrt(2) sigma`` of it) the change was real (the head
-was bumped, or the model is wrong) and the look is used; if it passes the
-checks, the rejected one was an outlier. A clean look is never rejected: the
+A rejected look is taken again. If a later look agrees with one rejected
+since the last accepted look (each corner within ``n sqrt(2) sigma`` of it)
+the change was real (the head was bumped, the model is wrong, or the last
+accepted look was itself the outlier) and the look is used; if it passes the
+checks, the rejected one was an outlier. Two outliers agree only by chance
+(each displaces a corner drawn at random in a random direction). Once a rejected look has turned out to be an outlier in a trial (the look
+after it passed the checks), every decision is taken from the consensus of
+``servo.consensus_looks`` looks at one pose (``median_look``), validated in
+its turn. A clean look is never rejected: the
 thresholds sit far outside the tracker's noise, so a trial without outliers
 or disturbances sees exactly the looks it saw before validation existed.
 """
@@ -37,7 +42,7 @@ import dataclasses as dc
 
 import numpy as np
 
-from activeeye_drake.pseudo_image import relative_stereo_disparity
+from activeeye_drake.pseudo_image import PAPER, compute_pseudo_image, relative_stereo_disparity
 from activeeye_drake.servo.protocol import CAMERAS, Look
 from activeeye_drake.values import CopiesContainers
 
@@ -59,6 +64,7 @@ class ValidationLimits:
     disparity_px_per_mm: float = 0.1
     initial_focal_mm: float = 25.0
     min_abs_v_px: float = 40.0
+    rsd_method: str = PAPER
 
 
 @dc.dataclass
@@ -69,8 +75,15 @@ class ValidationState(CopiesContainers):
     disparity_px: float | None = None  # the relative vertical disparity there
     head_moved: bool = True           # a head or lens command since (no target baseline)
     arm_moved_m: float = 0.0          # how far the arm was commanded since
-    suspect: Look | None = None       # the last rejected look
+    # The looks rejected since the last accepted one, with why.
+    suspects: list = dc.field(default_factory=list)
     rejected: dict = dc.field(default_factory=dict)   # reason -> count
+    # Set when a rejected look's change was seen again and believed: why it
+    # had been rejected (the executor tells the controller, then clears it).
+    confirmed: str = ""
+    # Rejected looks that the next accepted look showed were outliers (it
+    # passed the checks, rather than confirming them).
+    outliers: int = 0
 
     def commanded_arm(self, move_m: np.ndarray) -> None:
         self.arm_moved_m += float(np.linalg.norm(move_m))
@@ -156,6 +169,41 @@ def check_look(limits: ValidationLimits, state: ValidationState, look: Look,
     return ""
 
 
+def median_look(looks: list[Look], min_abs_v_px: float = 40.0,
+                rsd_method: str = PAPER) -> Look:
+    """The consensus of looks taken at one pose: each corner coordinate and
+    the sizes the median over the looks that have them, and the pseudo-image
+    computed again from those corners (eq. 1; a median of the pseudo-images
+    would keep an outlier of any one of the eight coordinates); the time and
+    reasons the last look's. One outlier among three is gone."""
+    last = looks[-1]
+
+    def median(values):
+        values = [np.asarray(v, float) for v in values if v is not None]
+        return None if not values else np.median(np.stack(values), axis=0)
+
+    def corners(name):
+        return {c: median([getattr(x, name).get(c) for x in looks]) if getattr(last, name).get(c)
+                is not None else None for c in CAMERAS}
+
+    def finite_median(values) -> float:
+        values = [v for v in values if np.isfinite(v)]
+        return float(np.median(values)) if values else float("nan")
+
+    sizes = {c: finite_median([x.target_sizes_px.get(c, np.nan) for x in looks])
+             for c in last.target_sizes_px}
+    target, reference = corners("target_uv"), corners("reference_uv")
+    u = None if last.u is None else median([x.u for x in looks])
+    if u is not None and rsd_method == PAPER:
+        pseudo = compute_pseudo_image(target["left_camera"], reference["left_camera"],
+                                      target["right_camera"], reference["right_camera"],
+                                      PAPER, min_abs_v_px)
+        u = pseudo.u if pseudo.valid else u
+    return dc.replace(last, u=u, target_uv=target, reference_uv=reference,
+                      target_size_px=finite_median([x.target_size_px for x in looks]),
+                      target_sizes_px=sizes)
+
+
 def agrees(limits: ValidationLimits, a: Look, b: Look) -> bool:
     """Two looks at the same pose see the same corners (within the noise)."""
     n = limits.sigmas * np.sqrt(2.0)
@@ -175,16 +223,33 @@ def validate(limits: ValidationLimits, state: ValidationState, look: Look,
     """Checks a look and updates ``state``: '' when the look may be used
     (it becomes the new baseline), else the reason it is rejected (counted)."""
     reason = check_look(limits, state, look, prediction, focal_mm)
-    if reason and state.suspect is not None and agrees(limits, look, state.suspect):
-        state.rejected[CONFIRMED] = state.rejected.get(CONFIRMED, 0) + 1
-        reason = ""
+    if reason:
+        seen = next((why for suspect, why in state.suspects if agrees(limits, look, suspect)),
+                    "")
+        if seen:
+            state.rejected[CONFIRMED] = state.rejected.get(CONFIRMED, 0) + 1
+            state.confirmed = _confirmed(state, look, seen)
+            reason = ""
     if reason:
         key = reason.split(" ")[0]
         state.rejected[key] = state.rejected.get(key, 0) + 1
-        state.suspect = look
+        state.suspects.append((look, reason))
         return reason
     state.target_uv = {c: (None if look.target_uv.get(c) is None
                            else np.array(look.target_uv[c], float)) for c in CAMERAS}
     state.disparity_px = relative_vertical_disparity(look)
-    state.head_moved, state.arm_moved_m, state.suspect = False, 0.0, None
+    if not state.confirmed:
+        state.outliers += len(state.suspects)
+    state.head_moved, state.arm_moved_m, state.suspects = False, 0.0, []
     return ""
+
+
+def _confirmed(state: ValidationState, look: Look, why: str) -> str:
+    """What a change seen twice means, for the controller: ``why`` it was
+    rejected, with (for the target) how far it jumped, px."""
+    if not why.startswith(TARGET_MOVED) or state.target_uv is None:
+        return why
+    jumps = [float(np.max(np.abs(np.asarray(look.target_uv[c]) - state.target_uv[c])))
+             for c in CAMERAS if look.target_uv.get(c) is not None
+             and state.target_uv.get(c) is not None]
+    return f"{why} by {max(jumps, default=0.0):.1f} px"

@@ -79,6 +79,9 @@ class Situation(SharedOnCopy):
     flange_command_m: np.ndarray      # the commanded flange position, m
     focal_command_mm: float           # the lenses' current command
     initial_focal_mm: float           # the command the trial started at
+    # Why the head is known to have moved behind the servo's back ('' if it
+    # is not): look validation saw the target jump without a command, twice.
+    disturbed: str = ""
 
 
 # ---- actions -------------------------------------------------------------
@@ -156,6 +159,9 @@ class ControllerSummary:
     estimator: str
     # Whether the search had to go wide (zoom out to the widest focal length).
     wide_search: bool = False
+    # Each time the servo searched again after the head moved behind its
+    # back (or the target left the view), why.
+    recoveries: tuple = ()
 
 
 class Controller(Protocol):

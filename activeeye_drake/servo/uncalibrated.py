@@ -85,6 +85,7 @@ class UncalibratedState(CopiesContainers):
     iterations: int = 0
     jacobian_condition: float = float("nan")
     final_u: np.ndarray | None = None
+    recoveries: list = dc.field(default_factory=list)   # why the servo searched again
 
 
 class UncalibratedController:
@@ -118,7 +119,46 @@ class UncalibratedController:
         return UncalibratedState(zoom_plan_mm=list(self._zoom_plan))
 
     def act(self, s: UncalibratedState, look: Look, situation: Situation) -> Action:
+        if (self.c.active_head and s.stage in self.RECOVERABLE
+                and len(s.recoveries) < self.c.max_recoveries):
+            why = situation.disturbed or self._target_lost(look)
+            if why:
+                return self._recover(s, look, why)
         return self._stages[s.stage](s, look)
+
+    # The stages after the search in which a disturbed head is searched for
+    # again (the search and the zooms handle a missing target themselves).
+    RECOVERABLE = ("probe", "approach", "refine")
+
+    @staticmethod
+    def _target_lost(look: Look) -> str:
+        """Why the target is out of a camera's view ('' if it is in both, or
+        only hidden by the other disk)."""
+        lost = [f"{c}: {look.target_reason.get(c)}" for c in CAMERAS
+                if look.target_uv.get(c) is None
+                and look.target_reason.get(c) in ("out_of_view", "not_found")]
+        return f"the target left the view ({', '.join(lost)})" if lost else ""
+
+    def _recover(self, s: UncalibratedState, look: Look, why: str) -> Action:
+        """The head moved behind the servo's back: search again (gaze at the
+        target, going wide when it is out of view), then learn J afresh. The
+        zooms still to come, and a fixation done, are done again from there."""
+        s.recoveries.append(why)
+        s.last_u, s.last_move_m, s.errors_px = None, None, []
+        if why.startswith("the model's"):
+            # The head is where it was: only J is wrong. Learn it afresh here.
+            self._enter(s, "probe")
+            return self._probe(s, look)
+        # J is learned again on the way in, and afresh near the target.
+        s.local_probe = False
+        if any(look.target_uv.get(c) is None for c in CAMERAS):
+            if self._can_widen and not s.wide:
+                return self._widen(s, look)
+            return self._stages[s.stage](s, look)
+        stage = "fixate" if (self.c.fixate and s.fixated) else "search"
+        s.fixated = False
+        self._enter(s, stage)
+        return self._stages[stage](s, look)
 
     def prediction(self, s: UncalibratedState) -> tuple | None:
         """What the model says the next look's pseudo-image is: ``(u before
@@ -134,7 +174,7 @@ class UncalibratedController:
         return ControllerSummary(
             iterations=s.iterations, jacobian_condition=s.jacobian_condition,
             final_u=s.final_u, J=None if s.estimate is None else s.estimate.J,
-            estimator=self.estimator.name, wide_search=s.wide)
+            estimator=self.estimator.name, wide_search=s.wide, recoveries=tuple(s.recoveries))
 
     # ---- stages ---------------------------------------------------------
     def _enter(self, s: UncalibratedState, stage: str) -> None:

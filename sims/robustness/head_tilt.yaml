@@ -1,0 +1,16 @@
+# One of the robustness sweeps: the paper's uncalibrated method beside the
+# calibrated ones (triangulation and IBVS) in their conditions, on the same
+# seeds at each value. The rig is sims/default.yaml's.
+# The effect: the right camera's pan-tilt unit tilted behind every method's
+# back as its last stage starts (the uncalibrated method's refine, the
+# baselines' refine3d), deg.
+sensor: {fidelity: projected}
+trial: {head_turn: {stages: [refine, refine3d], after_s: 0.0}}
+campaign:
+  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation',
+            'ibvs:as_calibrated', 'ibvs:after_zoom', 'ibvs:after_fixation']
+  heads: [turned]
+  focal_lengths_mm: [45.0]
+  trials_per_cell: 20
+  first_seed: 0
+  sweep: {parameter: 'trial.head_turn.turn_deg[1]', values: [0.0, 0.5, 1.0, 2.0, 4.0]}
