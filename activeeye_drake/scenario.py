@@ -278,7 +278,22 @@ class ReprobeOnly:
     max_reprobes: int = 3
 
 
-JacobianEstimatorConfig = typing.Union[Broyden, Rls, Kalman, ReprobeOnly]
+@dc.dataclass
+class Robust:
+    """An M-estimator over a window of steps: J fitted by iteratively
+    reweighted least squares with Huber's weights to the last ``window``
+    steps (the probes first among them), so that one step whose look carried
+    an outlier counts only in proportion to ``huber_px`` over its residual
+    (px) instead of in full; held towards the previous J where the window's
+    steps do not reach. Steps shorter than ``min_step_m`` are not learned
+    from."""
+
+    window: int = 8
+    huber_px: float = 0.5
+    min_step_m: float = 0.0015
+
+
+JacobianEstimatorConfig = typing.Union[Broyden, Rls, Kalman, ReprobeOnly, Robust]
 
 
 @dc.dataclass
@@ -781,6 +796,13 @@ def _validate_estimator(e) -> None:
         _require(isinstance(e.max_reprobes, int) and e.max_reprobes >= 0,
                  f"servo.estimator !ReprobeOnly max_reprobes = {e.max_reprobes} must be "
                  "an integer >= 0")
+    elif isinstance(e, Robust):
+        _require(isinstance(e.window, int) and e.window >= 3,
+                 f"servo.estimator !Robust window = {e.window} must be an integer >= 3")
+        _require(_finite(e.huber_px) and e.huber_px > 0,
+                 f"servo.estimator !Robust huber_px = {e.huber_px} must be > 0")
+        _require(_finite(e.min_step_m) and e.min_step_m >= 0,
+                 f"servo.estimator !Robust min_step_m = {e.min_step_m} must be >= 0")
     else:
         raise ScenarioError(f"servo.estimator: unknown estimator {tag}")
 

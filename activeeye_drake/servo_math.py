@@ -162,3 +162,36 @@ def triangulate(P_left: np.ndarray, P_right: np.ndarray, uv_left, uv_right) -> n
     X = cv2.triangulatePoints(P_left, P_right, np.asarray(uv_left, float).reshape(2, 1),
                               np.asarray(uv_right, float).reshape(2, 1))
     return (X[:3] / X[3]).ravel()
+
+
+def huber_jacobian(dF: np.ndarray, du: np.ndarray, threshold_px: float,
+                   J_prior: np.ndarray | None = None, prior_weight: float = 0.01,
+                   iterations: int = 10) -> np.ndarray:
+    """J of ``du = J s``, ``s = -dF``, from the steps in the columns of ``dF``
+    (3 x n, m) and ``du`` (3 x n, px), by iteratively reweighted least
+    squares with Huber's weights: a step whose image change is off the fit by
+    ``r`` px more than ``threshold_px`` counts ``threshold_px / r`` as much
+    (each row of J on its own residuals), so one corrupted step cannot pull J
+    more than its weight. ``J_prior``, weighted by ``prior_weight`` of the
+    steps' mean information, holds J where the steps do not reach (a window
+    of steps along one direction)."""
+    S = -np.atleast_2d(np.asarray(dF, float))
+    U = np.atleast_2d(np.asarray(du, float))
+    n = S.shape[1]
+    ridge = prior_weight * float(np.trace(S @ S.T)) / 3.0 if J_prior is not None else 0.0
+    prior = np.zeros((3, 3)) if J_prior is None else np.asarray(J_prior, float)
+    w = np.ones((3, n))
+    J = prior
+    for _ in range(iterations):
+        rows = []
+        for i in range(3):
+            SW = S * w[i]
+            rows.append(np.linalg.solve(SW @ S.T + ridge * np.eye(3),
+                                        SW @ U[i] + ridge * prior[i]))
+        J_new = np.array(rows)
+        r = np.abs(U - J_new @ S)
+        w = np.where(r <= threshold_px, 1.0, threshold_px / np.maximum(r, 1e-12))
+        if np.allclose(J_new, J, rtol=1e-10, atol=1e-12):
+            break
+        J = J_new
+    return J_new

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from servo_plants import PinholeHead, rotation_z, run_servo
 
-from activeeye_drake.scenario import Broyden, Kalman, ReprobeOnly, Rls, ServoConfig
+from activeeye_drake.scenario import Broyden, Kalman, ReprobeOnly, Rls, Robust, ServoConfig
 from activeeye_drake.servo import (DONE, JOINT_LIMIT, LOST_TRACK, OUT_OF_REACH, CalibratedController,
                                    LookAndMoveExecutor, UncalibratedController, make_estimator,
                                    new_memory)
@@ -22,7 +22,7 @@ from activeeye_drake.servo.uncalibrated import UncalibratedState
 # A J of the rig's kind at 25 mm: image rows ~1250 px/m, the rsd row weaker.
 J_TRUE = np.array([[30.0, -1250.0, 10.0], [15.0, 20.0, -1250.0], [-420.0, -60.0, 5.0]])
 ESTIMATORS = {"broyden": Broyden(), "rls": Rls(), "kalman": Kalman(),
-              "reprobe_only": ReprobeOnly()}
+              "reprobe_only": ReprobeOnly(), "robust": Robust()}
 TARGET = np.array([0.75, 0.0, 0.42])
 
 
@@ -41,7 +41,7 @@ def probes(J, rng, noise_px):
     return du, dF
 
 
-@pytest.mark.parametrize("name", ["broyden", "rls", "kalman"])
+@pytest.mark.parametrize("name", ["broyden", "rls", "kalman", "robust"])
 def test_each_estimator_tracks_a_jacobian_that_changes(name):
     """Servo-sized steps (3-10 mm, every direction), 0.05 px noise; at step 20
     the head turns 10 degrees. Each estimator starts from the probes within
@@ -78,7 +78,7 @@ def test_reprobe_only_keeps_its_probes_and_rescales_for_zoom():
     assert relative_error(again.J, head_turn(J_TRUE, 10.0)) < 0.02
 
 
-@pytest.mark.parametrize("name", ["rls", "kalman"])
+@pytest.mark.parametrize("name", ["rls", "kalman", "robust"])
 def test_zoom_rescales_the_estimate_and_its_uncertainty_consistently(name):
     """After a zoom by k the estimator learns k J as fast as it learned J."""
     estimator = make_estimator(ESTIMATORS[name])

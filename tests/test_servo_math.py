@@ -92,3 +92,26 @@ def test_projection_fit_and_triangulation_recover_a_pinhole():
                                atol=1e-7)
     with pytest.raises(ValueError, match="at least 6"):
         fit_projection_matrix(points[:5], np.zeros((5, 2)))
+
+
+def test_huber_jacobian_outweighs_one_corrupted_step():
+    """Eight steps of a known J with 0.05 px noise, one of them 5 px off (a
+    look with a displaced corner): least squares is pulled by it, Huber's
+    IRLS is not."""
+    from activeeye_drake.servo_math import huber_jacobian
+    rng = np.random.default_rng(7)
+    J = np.array([[30.0, -1250.0, 10.0], [15.0, 20.0, -1250.0], [-420.0, -60.0, 5.0]])
+    dF = rng.normal(size=(3, 8)) * 0.004
+    du = -J @ dF + 0.05 * rng.normal(size=(3, 8))
+    du[:, 5] += [0.0, 0.0, 5.0]
+    plain = du @ np.linalg.pinv(-dF)
+    robust = huber_jacobian(dF, du, 0.5)
+    error = lambda K: np.linalg.norm(K - J) / np.linalg.norm(J)
+    # Huber bounds the step's influence (it does not reject it): the closer
+    # the threshold to the noise, the less it counts.
+    assert error(plain) > 0.2 and error(plain) > 4 * error(robust)
+    assert error(huber_jacobian(dF, du, 0.1)) < 0.02
+    # Without outliers it is least squares.
+    clean = -J @ dF + 0.05 * rng.normal(size=(3, 8))
+    np.testing.assert_allclose(huber_jacobian(dF, clean, 10.0), clean @ np.linalg.pinv(-dF),
+                               rtol=1e-9, atol=1e-9)

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from activeeye_drake.scenario import Broyden, Kalman, ReprobeOnly, Rls
+from activeeye_drake.scenario import Broyden, Kalman, ReprobeOnly, Rls, Robust
 from activeeye_drake.servo.protocol import JacobianEstimate, JacobianEstimator
-from activeeye_drake.servo_math import (broyden_update, jacobian_from_probes,
+from activeeye_drake.servo_math import (broyden_update, huber_jacobian, jacobian_from_probes,
                                         kalman_initial_covariance, kalman_update,
                                         probe_information, rescale_for_zoom, rls_update)
 from activeeye_drake.values import frozen_array
@@ -116,8 +116,43 @@ class ReprobeOnlyEstimator:
         return self.c.max_reprobes
 
 
+class RobustEstimator:
+    """Huber's M-estimator over the last ``window`` steps, the probes first
+    among them (``scenario.Robust``): J refitted by IRLS after every step,
+    held towards the previous J where the window's steps do not reach."""
+
+    name = "robust"
+
+    def __init__(self, config: Robust):
+        self.c = config
+
+    def initialise(self, du, dF) -> JacobianEstimate:
+        du, dF = np.atleast_2d(du), np.atleast_2d(dF)
+        steps = tuple((frozen_array(dF[:, i]), frozen_array(du[:, i]))
+                      for i in range(dF.shape[1]))
+        return JacobianEstimate(J=frozen_array(jacobian_from_probes(du, dF)), steps=steps)
+
+    def update(self, estimate, dF, du) -> JacobianEstimate:
+        if float(np.linalg.norm(dF)) < self.c.min_step_m:
+            return estimate
+        steps = (estimate.steps + ((frozen_array(np.array(dF, float)),
+                                    frozen_array(np.array(du, float))),))[-self.c.window:]
+        J = huber_jacobian(np.column_stack([s[0] for s in steps]),
+                           np.column_stack([s[1] for s in steps]), self.c.huber_px,
+                           J_prior=estimate.J)
+        return JacobianEstimate(J=frozen_array(J), steps=steps)
+
+    def rescale(self, estimate, k) -> JacobianEstimate:
+        # Image changes scale by k with the zoom; the moves do not.
+        steps = tuple((dF, frozen_array(k * np.asarray(du))) for dF, du in estimate.steps)
+        return JacobianEstimate(J=frozen_array(rescale_for_zoom(estimate.J, k)), steps=steps)
+
+    def reprobes(self) -> int:
+        return 1
+
+
 _ESTIMATORS = {Broyden: BroydenEstimator, Rls: RlsEstimator, Kalman: KalmanEstimator,
-               ReprobeOnly: ReprobeOnlyEstimator}
+               ReprobeOnly: ReprobeOnlyEstimator, Robust: RobustEstimator}
 ESTIMATOR_NAMES = tuple(e.name for e in _ESTIMATORS.values())
 
 

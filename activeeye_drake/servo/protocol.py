@@ -184,6 +184,8 @@ class JacobianEstimate(SharedOnCopy):
 
     J: np.ndarray
     P: np.ndarray | None = None
+    # The steps a windowed estimator fits J to: ((dF (3,), du (3,)), ...).
+    steps: tuple = ()
 
 
 class JacobianEstimator(Protocol):
