@@ -132,6 +132,26 @@ TRIAL_FAULTS = (
                "drawn; in trials, see the outlier sweep",
                ("test_tracker_faults.py::"
                 "test_with_every_look_an_outlier_one_corner_per_camera_moves_by_outlier_px",)),
+    TrialFault("a look with a displaced corner",
+               "refused before any controller sees it (`rejected_looks`: `target_moved`, "
+               "`stereo_disagreement`, `off_prediction`) and taken again; once one proved an "
+               "outlier, every decision takes the median of `servo.consensus_looks` looks",
+               ("test_look_validation.py::"
+                "test_a_displaced_target_corner_is_rejected_and_the_next_clean_look_accepted",
+                "test_look_validation.py::test_a_displaced_reference_corner_breaks_the_stereo_pair",
+                "test_look_validation.py::"
+                "test_a_reference_displaced_along_the_row_is_off_the_models_prediction",
+                "test_disturbances.py::test_at_40_percent_outliers_the_trial_converges_inside_the_bound")),
+    TrialFault("looks refused in a row", "`lost_track (N looks in a row rejected, the last: …)` "
+               "after `servo.rejected_looks_limit`",
+               ("test_look_validation.py::"
+                "test_looks_rejected_in_a_row_end_the_trial_as_lost_track",)),
+    TrialFault("the head bumped: the target jumps without a command, or leaves the view",
+               "the paper's servo searches again (wide when the target is out of view) and "
+               "learns J afresh; `recoveries` in the record says why",
+               ("test_look_validation.py::test_a_change_seen_twice_is_believed",
+                "test_disturbances.py::test_a_tilted_head_is_searched_for_again_and_the_trial_recovers",
+                "test_disturbances.py::test_without_recovery_the_same_tilt_loses_the_target")),
     TrialFault("a late tracker", "the look waits; accuracy kept",
                ("test_tracker_faults.py::test_in_look_and_move_latency_costs_time_not_accuracy",)),
     TrialFault("a right lens that travels further when zooming",

@@ -153,3 +153,41 @@ def test_the_median_of_three_looks_drops_one_outlier_and_recomputes_u():
     np.testing.assert_allclose(consensus.u, truth.u, atol=0.6)
     np.testing.assert_allclose(consensus.reference_uv["right_camera"],
                                reference_at(3)["right_camera"], atol=0.3)
+
+
+class _Stays:
+    """A controller that only looks (and never minds what it sees)."""
+
+    def initial_state(self):
+        return type("S", (), {"stage": "refine"})()
+
+    def act(self, state, look, situation):
+        from activeeye_drake.servo.protocol import LookAgain
+        return LookAgain("refine")
+
+
+def test_looks_rejected_in_a_row_end_the_trial_as_lost_track():
+    """Every look's target somewhere else (none agrees with another): after
+    servo.rejected_looks_limit refusals in a row the trial fails by name."""
+    import dataclasses as dc
+    from activeeye_drake.scenario import ServoConfig
+    from activeeye_drake.servo import LookAndMoveExecutor, new_memory
+    config = dc.replace(ServoConfig(), rejected_looks_limit=5)
+    executor = LookAndMoveExecutor(config, 20.0, _Stays(), LIMITS)
+    memory = new_memory(_Stays(), np.zeros(3), {}, 25.0)
+    rng = np.random.default_rng(8)
+    t = 0.0
+    for i in range(200):
+        t += 0.02
+        x = None
+        if memory.pending == "look":
+            jump = rng.uniform(-20, 20, 2) if i > 2 else np.zeros(2)
+            x = dc.replace(look({c: np.asarray(v) + jump for c, v in TARGET.items()},
+                                reference_at(0)), time_s=t)
+        executor.tick(memory, t, x, np.zeros(7), np.zeros(7), (-np.ones(7), np.ones(7)),
+                      memory.p_WE_command)
+        if memory.finished:
+            break
+    assert memory.reason.startswith("lost_track (5 looks in a row rejected, the last: "
+                                    "target_moved")
+    assert memory.validation.rejected["target_moved"] == 5
