@@ -233,7 +233,7 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
                                                else None, estimators, kind)
     if compared is not None:
         text += _level_comparison(results_dir, records, compare_dir, compared)
-    text += _sweep_markdown(sweeps)
+    text += _sweep_markdown(sweeps) + _validation_markdown(swept)
     if kind == "workspace":
         bins = workspace_bins(records)
         write_workspace_figures(bins, out_dir)
@@ -591,6 +591,31 @@ def _sweep_figure(parameter: str, focal: float, curves: dict, path: Path) -> Non
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def _validation_markdown(swept: list[dict]) -> str:
+    """Per method and swept value: the looks a trial took (median), the looks
+    look validation refused (mean per trial) and the trials that searched
+    again after a disturbance, where the records say."""
+    if not swept or not any("rejected_looks" in r for r in swept):
+        return ""
+    groups: dict = {}
+    for r in swept:
+        groups.setdefault((record_method(r), float(r["sweep_value"])), []).append(r)
+    lines = ["", "## Looks refused and recoveries", "",
+             "Per method and value: the looks a trial took (median), the looks validation "
+             "refused before a controller saw them (mean per trial; see How it works), and the "
+             "trials whose servo searched again after the head moved behind its back.", "",
+             "| method | value | looks (median) | refused looks per trial | trials that "
+             "searched again |", "|---|---|---|---|---|"]
+    for (method, value), group in sorted(groups.items(),
+                                         key=lambda kv: (_method_order(kv[0][0]), kv[0][1])):
+        refused = [sum(v for k, v in r.get("rejected_looks", {}).items() if k != "confirmed")
+                   for r in group]
+        recovered = sum(1 for r in group if r.get("recoveries"))
+        lines.append(f"| {method} | {value:g} | {np.median([r['looks'] for r in group]):.0f} | "
+                     f"{np.mean(refused):.1f} | {recovered} of {len(group)} |")
+    return "\n".join(lines) + "\n"
 
 
 def _sweep_markdown(sweeps: dict) -> str:

@@ -139,20 +139,22 @@ def test_a_head_or_lens_command_lets_the_target_move():
     assert validate(LIMITS, state, turned, None, 25.0) == ""
 
 
-def test_the_median_of_three_looks_drops_one_outlier_and_recomputes_u():
-    from activeeye_drake.servo.look_validation import median_look
+def test_the_consensus_of_looks_outvotes_an_outlier_and_recomputes_u():
+    from activeeye_drake.servo.look_validation import consensus_look
     rng = np.random.default_rng(6)
     clean = [look(noisy(TARGET, rng, SIGMA_T), noisy(reference_at(3), rng, SIGMA_R))
              for _ in range(2)]
     bad = reference_at(3)
     bad["right_camera"] = (bad["right_camera"][0] + 5.0, bad["right_camera"][1])
-    consensus = median_look([clean[0], look(TARGET, bad), clean[1]])
     truth = look(TARGET, reference_at(3))
-    # The rsd moved 5 px with the outlier; the median's is the clean looks'.
+    # The rsd moved 5 px with the outlier; the consensus's is the clean looks'.
     assert abs(look(TARGET, bad).u[2] - truth.u[2]) > 4.0
+    consensus = consensus_look([clean[0], look(TARGET, bad), clean[1]], LIMITS)
     np.testing.assert_allclose(consensus.u, truth.u, atol=0.6)
     np.testing.assert_allclose(consensus.reference_uv["right_camera"],
                                reference_at(3)["right_camera"], atol=0.3)
+    # Two looks that disagree on a corner give no consensus yet.
+    assert consensus_look([clean[0], look(TARGET, bad)], LIMITS) is None
 
 
 class _Stays:

@@ -17,7 +17,7 @@ import numpy as np
 
 from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo.look_validation import (OFF_PREDICTION, TARGET_MOVED, ValidationLimits,
-                                                   ValidationState, median_look, validate)
+                                                   ValidationState, consensus_look, validate)
 from activeeye_drake.servo.protocol import (CONTACT, DONE, FAILED, JOINT_LIMIT, LENS_SHORT,
                                             LOST_TRACK, NO_FRAMES, NON_FINITE, OUT_OF_REACH,
                                             TIMEOUT, Action, Controller, Done, Fail, Look,
@@ -76,6 +76,9 @@ def pinned_joints(q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
 class LookAndMoveExecutor:
     """Advances a Memory by one supervisor tick, running ``controller``."""
 
+    # How many looks at one pose a consensus is sought among (the latest).
+    CONSENSUS_KEPT = 8
+
     def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller,
                  validation: ValidationLimits | None = None):
         """``validation``: the limits looks are checked against before a
@@ -121,15 +124,19 @@ class LookAndMoveExecutor:
                                    lost_track=NON_FINITE)
             if self.validation is not None:
                 if m.validation.outliers and self.c.consensus_looks > 1:
-                    # The stream has shown outliers: decide from the median
-                    # of several looks at this pose.
-                    m.consensus.append(look)
-                    if len(m.consensus) < self.c.consensus_looks:
+                    # The stream has shown outliers: decide from the looks
+                    # at this pose that agree with each other.
+                    m.consensus = (m.consensus + [look])[-self.CONSENSUS_KEPT:]
+                    agreed = (consensus_look(m.consensus, self.validation)
+                              if len(m.consensus) >= self.c.consensus_looks else None)
+                    if agreed is None:
+                        m.rejected_looks += 1
+                        if m.rejected_looks >= self.c.rejected_looks_limit:
+                            return self._fail(m, t, f"{LOST_TRACK} ({m.rejected_looks} looks "
+                                                    "in a row without a consensus)")
                         self._request_look(m, t)
                         return
-                    look = median_look(m.consensus[-self.c.consensus_looks:],
-                                       self.validation.min_abs_v_px,
-                                       self.validation.rsd_method)
+                    look = agreed
                 predict = getattr(self.controller, "prediction", None)
                 rejected = validate(self.validation, m.validation, look,
                                     predict(m.controller) if predict else None,

@@ -29,9 +29,9 @@ the change was real (the head was bumped, the model is wrong, or the last
 accepted look was itself the outlier) and the look is used; if it passes the
 checks, the rejected one was an outlier. Two outliers agree only by chance
 (each displaces a corner drawn at random in a random direction). Once a rejected look has turned out to be an outlier in a trial (the look
-after it passed the checks), every decision is taken from the consensus of
-``servo.consensus_looks`` looks at one pose (``median_look``), validated in
-its turn. A clean look is never rejected: the
+after it passed the checks), every decision is taken from the consensus of at
+least ``servo.consensus_looks`` looks at one pose (``consensus_look``: each
+corner the mean of the looks that agree on it), validated in its turn. A clean look is never rejected: the
 thresholds sit far outside the tracker's noise, so a trial without outliers
 or disturbances sees exactly the looks it saw before validation existed.
 """
@@ -169,36 +169,57 @@ def check_look(limits: ValidationLimits, state: ValidationState, look: Look,
     return ""
 
 
-def median_look(looks: list[Look], min_abs_v_px: float = 40.0,
-                rsd_method: str = PAPER) -> Look:
-    """The consensus of looks taken at one pose: each corner coordinate and
-    the sizes the median over the looks that have them, and the pseudo-image
-    computed again from those corners (eq. 1; a median of the pseudo-images
-    would keep an outlier of any one of the eight coordinates); the time and
-    reasons the last look's. One outlier among three is gone."""
+def consensus_look(looks: list[Look], limits: ValidationLimits) -> Look | None:
+    """The consensus of looks taken at one pose, or None while there is none
+    yet: each corner, in each camera, is the mean of the largest group of
+    looks that agree on it (within ``n sqrt(2) sigma`` of each other), at
+    least two; the pseudo-image is computed again from those corners (eq. 1;
+    one displaced coordinate of eight spoils a look's pseudo-image), the
+    sizes are the medians, the time and reasons the last look's. Two outliers
+    agree only by chance (each displaces a corner drawn at random in a random
+    direction), so one corrupted look among several is outvoted, never
+    averaged in."""
     last = looks[-1]
+    n = limits.sigmas * np.sqrt(2.0)
 
-    def median(values):
-        values = [np.asarray(v, float) for v in values if v is not None]
-        return None if not values else np.median(np.stack(values), axis=0)
+    def agreed(name: str, sigma: np.ndarray) -> dict | None:
+        out = {}
+        for c in CAMERAS:
+            if getattr(last, name).get(c) is None:
+                out[c] = None
+                continue
+            values = [np.asarray(getattr(x, name)[c], float) for x in looks
+                      if getattr(x, name).get(c) is not None]
+            best: list = []
+            for v in values:
+                group = [w for w in values if np.all(np.abs(w - v) <= n * sigma)]
+                if len(group) > len(best):
+                    best = group
+            if len(best) < 2:
+                return None
+            out[c] = np.mean(best, axis=0)
+        return out
 
-    def corners(name):
-        return {c: median([getattr(x, name).get(c) for x in looks]) if getattr(last, name).get(c)
-                is not None else None for c in CAMERAS}
+    target = agreed("target_uv", limits.target_sigma_px)
+    reference = agreed("reference_uv", limits.reference_sigma_px)
+    if target is None or reference is None:
+        return None
 
     def finite_median(values) -> float:
         values = [v for v in values if np.isfinite(v)]
         return float(np.median(values)) if values else float("nan")
 
+    u = last.u
+    if u is not None and all(v is not None for v in (*target.values(), *reference.values())):
+        if limits.rsd_method == PAPER:
+            pseudo = compute_pseudo_image(target["left_camera"], reference["left_camera"],
+                                          target["right_camera"], reference["right_camera"],
+                                          PAPER, limits.min_abs_v_px)
+            u = pseudo.u if pseudo.valid else None
+        else:
+            u = np.median(np.stack([x.u for x in looks if x.u is not None]), axis=0)
     sizes = {c: finite_median([x.target_sizes_px.get(c, np.nan) for x in looks])
              for c in last.target_sizes_px}
-    target, reference = corners("target_uv"), corners("reference_uv")
-    u = None if last.u is None else median([x.u for x in looks])
-    if u is not None and rsd_method == PAPER:
-        pseudo = compute_pseudo_image(target["left_camera"], reference["left_camera"],
-                                      target["right_camera"], reference["right_camera"],
-                                      PAPER, min_abs_v_px)
-        u = pseudo.u if pseudo.valid else u
     return dc.replace(last, u=u, target_uv=target, reference_uv=reference,
                       target_size_px=finite_median([x.target_size_px for x in looks]),
                       target_sizes_px=sizes)
