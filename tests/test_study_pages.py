@@ -33,8 +33,9 @@ def write_records(directory: Path, records: list[dict], scenario_text: str | Non
 
 def record(method="uncalibrated", head="static", focal=45.0, seed=0, error=(0.0, 0.0, 0.0),
            converged=True, value=None, reason="", **more):
+    more.setdefault("looks", 20)
     r = dict(head=head, focal_mm=focal, seed=seed, converged=converged, iterations=9,
-             looks=20, method=method, estimator_config=BROYDEN if method == "uncalibrated"
+             method=method, estimator_config=BROYDEN if method == "uncalibrated"
              else "", error_mm=list(error), reason=reason,
              campaign_key=[method, BROYDEN, head, focal, seed, value], **more)
     if value is not None:
@@ -149,3 +150,16 @@ def test_readme_is_a_guide_of_at_most_300_lines_linking_every_study_page():
     for page in GENERATED:
         assert f"docs/{page}" in text, page
     assert not re.search(r"\b(session|issue #?\d+|I (did|measured|found))\b", text)
+
+
+def test_a_sweep_page_counts_refused_looks_and_recoveries_per_value(tmp_path):
+    records = [record(value=v, seed=s, error=(0.1, 0.1, 0.1), looks=20 + 10 * s,
+                      rejected_looks={"target_moved": s, "confirmed": 5},
+                      recoveries=["the target left the view"] if (v and s == 0) else [])
+               for v in (0.0, 0.4) for s in range(3)]
+    write_records(tmp_path / "s", records)
+    text = write_report(tmp_path / "s", tmp_path / "r").read_text()
+    # Looks 20, 30, 40: median 30; refused 0, 1, 2 (confirmed ones are not
+    # refusals): mean 1.0; one trial at 0.4 searched again.
+    assert "| uncalibrated | 0 | 30 | 1.0 | 0 of 3 |" in text
+    assert "| uncalibrated | 0.4 | 30 | 1.0 | 1 of 3 |" in text
