@@ -430,8 +430,8 @@ class ServoConfig:
     # moves the baseline the checks compare with.
     disturbance_px: float = 40.0
     # Once a rejected look has turned out to be an outlier in a trial, each
-    # decision takes the median of this many looks at one pose (1: single
-    # looks throughout).
+    # decision is taken from at least this many looks at one pose, each
+    # corner the mean of the looks that agree on it (1: single looks).
     consensus_looks: int = 3
     look_timeout_s: float = 0.5
     no_progress_steps: int = 6

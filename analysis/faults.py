@@ -135,7 +135,7 @@ TRIAL_FAULTS = (
     TrialFault("a look with a displaced corner",
                "refused before any controller sees it (`rejected_looks`: `target_moved`, "
                "`stereo_disagreement`, `off_prediction`) and taken again; once one proved an "
-               "outlier, every decision takes the median of `servo.consensus_looks` looks",
+               "outlier, every decision is taken from looks that agree corner by corner",
                ("test_look_validation.py::"
                 "test_a_displaced_target_corner_is_rejected_and_the_next_clean_look_accepted",
                 "test_look_validation.py::test_a_displaced_reference_corner_breaks_the_stereo_pair",
