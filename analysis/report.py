@@ -311,7 +311,8 @@ def _curve_outcome(curve) -> str:
     if len({c.converged for _, c in curve}) == 1:
         counts = f"{curve[0][1].converged} at every value"
     outside = [(v, c.outside_bound) for v, c in curve if c.outside_bound]
-    if all(c.converged and c.outside_bound == c.converged for _, c in curve):
+    if any(c.converged for _, c in curve) and all(c.outside_bound == c.converged
+                                                  for _, c in curve):
         counts += " (none inside)"
     elif outside:
         counts += " (outside: " + ", ".join(f"{v:g}: {n}" for v, n in outside) + ")"
