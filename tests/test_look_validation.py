@@ -167,6 +167,9 @@ class _Stays:
         from activeeye_drake.servo.protocol import LookAgain
         return LookAgain("refine")
 
+    def prediction(self, state):
+        return None
+
 
 def test_looks_rejected_in_a_row_end_the_trial_as_lost_track():
     """Every look's target somewhere else (none agrees with another): after

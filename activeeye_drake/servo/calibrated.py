@@ -70,6 +70,10 @@ class CalibratedController:
     def act(self, s: CalibratedState, look: Look, situation: Situation) -> Action:
         return self._stages[s.stage](s, look, situation)
 
+    def prediction(self, state) -> None:
+        """No image-space model of a move to check looks against."""
+        return None
+
     def summary(self, s: CalibratedState) -> ControllerSummary:
         return ControllerSummary(iterations=s.iterations, jacobian_condition=float("nan"),
                                  final_u=s.final_u, J=None, estimator="")

@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from activeeye_drake.scenario import ServoConfig
-from activeeye_drake.servo.look_validation import (OFF_PREDICTION, TARGET_MOVED, ValidationLimits,
+from activeeye_drake.servo.look_validation import (OFF_PREDICTION, TARGET_MOVED, Refusal,
+                                                   ValidationLimits,
                                                    ValidationState, consensus_look, validate)
 from activeeye_drake.servo.protocol import (CONTACT, DONE, FAILED, JOINT_LIMIT, LENS_SHORT,
                                             LOST_TRACK, NO_FRAMES, NON_FINITE, OUT_OF_REACH,
@@ -137,9 +138,8 @@ class LookAndMoveExecutor:
                         self._request_look(m, t)
                         return
                     look = agreed
-                predict = getattr(self.controller, "prediction", None)
                 rejected = validate(self.validation, m.validation, look,
-                                    predict(m.controller) if predict else None,
+                                    self.controller.prediction(m.controller),
                                     m.focal_command_mm)
                 if rejected:
                     m.rejected_looks += 1
@@ -153,27 +153,26 @@ class LookAndMoveExecutor:
             short = self._log_zoom_end(m, look)
             if short:
                 return self._fail(m, t, f"{LENS_SHORT} ({short})")
-            disturbed = self._disturbance(m.validation.confirmed)
-            m.validation.confirmed = ""
+            disturbed, refuted = self._disturbance(m.validation.confirmed)
+            m.validation.confirmed = None
             situation = Situation(time_s=t, flange_command_m=m.p_WE_command,
                                   focal_command_mm=m.focal_command_mm,
-                                  initial_focal_mm=m.initial_focal_mm, disturbed=disturbed)
+                                  initial_focal_mm=m.initial_focal_mm, disturbed=disturbed,
+                                  model_refuted=refuted)
             self._apply(m, t, look, self.controller.act(m.controller, look, situation))
 
-    def _disturbance(self, confirmed: str) -> str:
-        """What a change look validation saw twice tells the controller: the
-        head moved behind its back (the target jumped further than
-        ``servo.disturbance_px`` without a command), or its model is wrong
-        (the prediction failed twice); '' otherwise (a smaller jump: the
-        last accepted look was the outlier, or a bump the estimator follows)."""
-        if confirmed.startswith(TARGET_MOVED):
-            camera = confirmed.partition("(")[2].partition(")")[0]
-            jump = float(confirmed.rpartition("by ")[2].split(" ")[0])
-            if jump > self.c.disturbance_px:
-                return f"the target jumped {jump:.0f} px in {camera} without a command"
-        if confirmed.startswith(OFF_PREDICTION):
-            return "the model's prediction failed on two looks"
-        return ""
+    def _disturbance(self, confirmed: Refusal | None) -> tuple[str, bool]:
+        """What a change look validation saw twice tells the controller: why
+        the head moved behind its back (the target jumped further than
+        ``servo.disturbance_px`` without a command; '' for a smaller jump: the
+        last accepted look was the outlier, or a bump the estimator follows),
+        and whether its model is wrong (the prediction failed twice)."""
+        if confirmed is None:
+            return "", False
+        if confirmed.reason == TARGET_MOVED and confirmed.jump_px > self.c.disturbance_px:
+            return (f"the target jumped {confirmed.jump_px:.0f} px in {confirmed.camera} "
+                    "without a command"), False
+        return "", confirmed.reason == OFF_PREDICTION
 
     # ---- actions --------------------------------------------------------
     def _why_no_look(self, m: Memory, look: Look | None) -> str:

@@ -67,6 +67,21 @@ class ValidationLimits:
     rsd_method: str = PAPER
 
 
+@dc.dataclass(frozen=True)
+class Refusal:
+    """Why a look was refused: the check (one of ``REASONS``) and, for the
+    target check, the camera; with ``jump_px``, how far a confirmed change
+    moved the target."""
+
+    reason: str
+    camera: str = ""
+    jump_px: float = 0.0
+
+    @property
+    def message(self) -> str:
+        return f"{self.reason} ({self.camera})" if self.camera else self.reason
+
+
 @dc.dataclass
 class ValidationState(CopiesContainers):
     """What validation remembers between looks (in the executor's Memory)."""
@@ -75,12 +90,12 @@ class ValidationState(CopiesContainers):
     disparity_px: float | None = None  # the relative vertical disparity there
     head_moved: bool = True           # a head or lens command since (no target baseline)
     arm_moved_m: float = 0.0          # how far the arm was commanded since
-    # The looks rejected since the last accepted one, with why.
+    # The looks rejected since the last accepted one, with their Refusals.
     suspects: list = dc.field(default_factory=list)
     rejected: dict = dc.field(default_factory=dict)   # reason -> count
     # Set when a rejected look's change was seen again and believed: why it
     # had been rejected (the executor tells the controller, then clears it).
-    confirmed: str = ""
+    confirmed: Refusal | None = None
     # Rejected looks that the next accepted look showed were outliers (it
     # passed the checks, rather than confirming them).
     outliers: int = 0
@@ -138,8 +153,8 @@ def pseudo_image_sigma(look: Look, limits: ValidationLimits) -> np.ndarray:
 
 
 def check_look(limits: ValidationLimits, state: ValidationState, look: Look,
-               prediction: tuple | None, focal_mm: float) -> str:
-    """Why the look must not be used ('' when it may), by the checks above.
+               prediction: tuple | None, focal_mm: float) -> Refusal | None:
+    """Why the look must not be used (None when it may), by the checks above.
     ``prediction``: the controller's ``(u before its last move, the change
     its model predicts)``, or None when it has no model of that move."""
     n = limits.sigmas * np.sqrt(2.0)
@@ -149,7 +164,7 @@ def check_look(limits: ValidationLimits, state: ValidationState, look: Look,
             if before is None or now is None:
                 continue
             if np.any(np.abs(np.asarray(now) - before) > n * limits.target_sigma_px):
-                return f"{TARGET_MOVED} ({camera})"
+                return Refusal(TARGET_MOVED, camera)
     disparity = relative_vertical_disparity(look)
     if not state.head_moved and disparity is not None and state.disparity_px is not None:
         sigma_d = np.sqrt(2 * limits.target_sigma_px[1] ** 2
@@ -157,7 +172,7 @@ def check_look(limits: ValidationLimits, state: ValidationState, look: Look,
         per_mm = limits.disparity_px_per_mm * (focal_mm / limits.initial_focal_mm) ** 2
         allowed = n * sigma_d + per_mm * 1000.0 * state.arm_moved_m
         if abs(disparity - state.disparity_px) > allowed:
-            return STEREO_DISAGREEMENT
+            return Refusal(STEREO_DISAGREEMENT)
     if prediction is not None and look.u is not None and disparity is not None:
         u_before, change = (np.asarray(x, float) for x in prediction)
         # A model a fraction wrong errs by that fraction of the whole move's
@@ -165,8 +180,8 @@ def check_look(limits: ValidationLimits, state: ValidationState, look: Look,
         allowed = (n * pseudo_image_sigma(look, limits)
                    + limits.model_error * float(np.linalg.norm(change)))
         if np.any(np.abs(np.asarray(look.u) - (u_before + change)) > allowed):
-            return OFF_PREDICTION
-    return ""
+            return Refusal(OFF_PREDICTION)
+    return None
 
 
 def consensus_look(looks: list[Look], limits: ValidationLimits) -> Look | None:
@@ -242,35 +257,35 @@ def agrees(limits: ValidationLimits, a: Look, b: Look) -> bool:
 def validate(limits: ValidationLimits, state: ValidationState, look: Look,
              prediction: tuple | None, focal_mm: float) -> str:
     """Checks a look and updates ``state``: '' when the look may be used
-    (it becomes the new baseline), else the reason it is rejected (counted)."""
-    reason = check_look(limits, state, look, prediction, focal_mm)
-    if reason:
+    (it becomes the new baseline), else why it is rejected (counted)."""
+    refusal = check_look(limits, state, look, prediction, focal_mm)
+    confirmed = None
+    if refusal is not None:
         seen = next((why for suspect, why in state.suspects if agrees(limits, look, suspect)),
-                    "")
-        if seen:
+                    None)
+        if seen is not None:
             state.rejected[CONFIRMED] = state.rejected.get(CONFIRMED, 0) + 1
-            state.confirmed = _confirmed(state, look, seen)
-            reason = ""
-    if reason:
-        key = reason.split(" ")[0]
-        state.rejected[key] = state.rejected.get(key, 0) + 1
-        state.suspects.append((look, reason))
-        return reason
+            confirmed = state.confirmed = _confirmed(state, look, seen)
+            refusal = None
+    if refusal is not None:
+        state.rejected[refusal.reason] = state.rejected.get(refusal.reason, 0) + 1
+        state.suspects.append((look, refusal))
+        return refusal.message
     state.target_uv = {c: (None if look.target_uv.get(c) is None
                            else np.array(look.target_uv[c], float)) for c in CAMERAS}
     state.disparity_px = relative_vertical_disparity(look)
-    if not state.confirmed:
+    if confirmed is None:
         state.outliers += len(state.suspects)
     state.head_moved, state.arm_moved_m, state.suspects = False, 0.0, []
     return ""
 
 
-def _confirmed(state: ValidationState, look: Look, why: str) -> str:
+def _confirmed(state: ValidationState, look: Look, why: Refusal) -> Refusal:
     """What a change seen twice means, for the controller: ``why`` it was
     rejected, with (for the target) how far it jumped, px."""
-    if not why.startswith(TARGET_MOVED) or state.target_uv is None:
+    if why.reason != TARGET_MOVED or state.target_uv is None:
         return why
     jumps = [float(np.max(np.abs(np.asarray(look.target_uv[c]) - state.target_uv[c])))
              for c in CAMERAS if look.target_uv.get(c) is not None
              and state.target_uv.get(c) is not None]
-    return f"{why} by {max(jumps, default=0.0):.1f} px"
+    return dc.replace(why, jump_px=max(jumps, default=0.0))

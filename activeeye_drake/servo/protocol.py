@@ -82,6 +82,9 @@ class Situation(SharedOnCopy):
     # Why the head is known to have moved behind the servo's back ('' if it
     # is not): look validation saw the target jump without a command, twice.
     disturbed: str = ""
+    # Look validation saw the controller's prediction fail on two looks that
+    # agree with each other: its model is wrong, not the looks.
+    model_refuted: bool = False
 
 
 # ---- actions -------------------------------------------------------------
@@ -175,6 +178,11 @@ class Controller(Protocol):
 
     def summary(self, state: Any) -> ControllerSummary:
         ...
+
+    def prediction(self, state: Any) -> tuple | None:
+        """What the next look's pseudo-image should be after the last move:
+        ``(u before it, the change the model predicts)``, or None for a law
+        with no such model (look validation then skips that check)."""
 
 
 @dc.dataclass(frozen=True)

@@ -121,6 +121,8 @@ class UncalibratedController:
     def act(self, s: UncalibratedState, look: Look, situation: Situation) -> Action:
         if (self.c.active_head and s.stage in self.RECOVERABLE
                 and len(s.recoveries) < self.c.max_recoveries):
+            if situation.model_refuted:
+                return self._relearn(s, look)
             why = situation.disturbed or self._target_lost(look)
             if why:
                 return self._recover(s, look, why)
@@ -139,16 +141,20 @@ class UncalibratedController:
                 and look.target_reason.get(c) in ("out_of_view", "not_found")]
         return f"the target left the view ({', '.join(lost)})" if lost else ""
 
+    def _relearn(self, s: UncalibratedState, look: Look) -> Action:
+        """The model's prediction failed on two agreeing looks: the head is
+        where it was, only J is wrong. Learn it afresh here."""
+        s.recoveries.append("the model's prediction failed on two looks")
+        s.last_u, s.last_move_m, s.errors_px = None, None, []
+        self._enter(s, "probe")
+        return self._probe(s, look)
+
     def _recover(self, s: UncalibratedState, look: Look, why: str) -> Action:
         """The head moved behind the servo's back: search again (gaze at the
         target, going wide when it is out of view), then learn J afresh. The
         zooms still to come, and a fixation done, are done again from there."""
         s.recoveries.append(why)
         s.last_u, s.last_move_m, s.errors_px = None, None, []
-        if why.startswith("the model's"):
-            # The head is where it was: only J is wrong. Learn it afresh here.
-            self._enter(s, "probe")
-            return self._probe(s, look)
         # J is learned again on the way in, and afresh near the target.
         s.local_probe = False
         if any(look.target_uv.get(c) is None for c in CAMERAS):
