@@ -20,7 +20,8 @@ import traceback
 from pathlib import Path
 
 from activeeye_drake.provenance import (campaign_scenario_yaml, check_same_scenario,
-                                        new_manifest, read_manifest, scenario_hash,
+                                        new_manifest, new_run, read_manifest,
+                                        scenario_hash, source_revision,
                                         scenarios_in, write_manifest)
 from activeeye_drake.scenario import (Scenario, ScenarioError, SweepConfig, load_scenario,
                                       set_scenario_number, validate_scenario)
@@ -223,8 +224,16 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
     client = _connect(scheduler) if scheduler is not None and tasks else None
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
-        if manifest is None:
-            write_manifest(out_dir, new_manifest(scenario_yaml, command_line))
+        fresh = manifest is None
+        if fresh:
+            manifest = new_manifest(scenario_yaml, command_line)
+        if tasks:
+            # Every run that adds trials is logged, and its records name the
+            # source revision that made them.
+            manifest.setdefault("runs", []).append(new_run(command_line, len(done)))
+        if fresh or tasks:
+            write_manifest(out_dir, manifest)
+        revision = source_revision()
         records = list(done.values())
         total = len(records) + len(tasks)
         bar = _progress_bar(len(tasks), len(done), progress)
@@ -233,6 +242,7 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
         try:
             for record in finished:
                 record["scenario_hash"] = this_hash
+                record["source_revision"] = revision
                 _append(path, record)
                 records.append(record)
                 failures += 0 if record.get("converged") else 1

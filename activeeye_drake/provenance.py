@@ -123,6 +123,18 @@ def new_manifest(scenario_yaml: str, command_line: list[str] | None = None) -> d
         scenario=scenario_yaml)
 
 
+def new_run(command_line: list[str] | None = None, trials_before: int = 0) -> dict:
+    """One run of a campaign command: what made the trials it adds (a
+    campaign extended with more seeds, or with records removed to be made
+    again, holds trials of several runs)."""
+    argv = sys.argv if command_line is None else command_line
+    return dict(
+        source_revision=source_revision(), package_version=package_version("activeeye_drake"),
+        drake_version=package_version("drake"), command_line=shlex.join(argv),
+        started=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        trials_before=trials_before)
+
+
 def read_manifest(out_dir: Path) -> dict | None:
     path = Path(out_dir) / MANIFEST_FILE
     if not path.exists():

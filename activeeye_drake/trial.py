@@ -15,7 +15,7 @@ from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsI
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator, SimulatorStatus
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventStatus
 
 from activeeye_drake.diagram import Rig, build_rig
 from activeeye_drake.ground_truth import frame_position_in_world, true_jacobian
@@ -24,7 +24,9 @@ from activeeye_drake.video import write_video
 from activeeye_drake.scenario import MountingImperfections, Scenario, ServoConfig
 from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
 from activeeye_drake.servo import DONE, FAILED, Controller, Memory, make_controller, new_memory
+from activeeye_drake.servo.estimators import make_estimator
 from activeeye_drake.servo.look_validation import ValidationLimits
+from activeeye_drake.systems.jacobian_estimator import JacobianEstimatorSystem
 from activeeye_drake.systems.capture_log import CaptureLog
 from activeeye_drake.systems.head_turn import HeadTurn
 from activeeye_drake.systems.look_recorder import LookRecorder
@@ -71,6 +73,8 @@ class Trial:
     head_turn: HeadTurn | None = None
     # One video frame per look (None unless built with video=True).
     look_recorder: LookRecorder | None = None
+    # Learns J from what the supervisor sends it.
+    jacobian_estimator: JacobianEstimatorSystem | None = None
 
 
 @dc.dataclass(frozen=True)
@@ -120,6 +124,8 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
         scenario.servo, scenario.lens.zoom_rate_mm_per_s, controller, control_plant, q_limits,
         _flange_pose(control_plant, q0).rotation(), memory, timing=timing,
         validation=validation_limits(scenario)))
+    estimator = builder.AddNamedSystem("jacobian_estimator", JacobianEstimatorSystem(
+        make_estimator(scenario.servo.estimator), scenario.servo.tick_s))
     capture_log = builder.AddNamedSystem("left_camera.capture_log", CaptureLog(
         scenario.sensor.frame_period_s, scenario.perception.tracker_delay_s))
 
@@ -145,6 +151,8 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
                         s.GetInputPort(f"{camera.split('_')[0]}_observation"))
     builder.Connect(s.GetOutputPort("capture_request"), d.GetInputPort("cameras.capture_request"))
     builder.Connect(d.GetOutputPort("pseudo_image"), s.GetInputPort("pseudo_image"))
+    builder.Connect(s.GetOutputPort("learning"), estimator.GetInputPort("learning"))
+    builder.Connect(estimator.GetOutputPort("model"), s.GetInputPort("jacobian_model"))
     builder.Connect(d.GetOutputPort("iiwa.state"), s.GetInputPort("iiwa_state"))
     builder.Connect(d.GetOutputPort("contact"), s.GetInputPort("contact"))
     builder.Connect(d.GetOutputPort("left_camera.frame"), capture_log.GetInputPort("frame"))
@@ -166,7 +174,7 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
     return Trial(diagram=diagram, rig=rig, supervisor=supervisor, diff_ik=diff_ik,
                  control_plant=control_plant, capture_log=capture_log, scenario=scenario,
                  timing=timing, controller=controller, head_turn=head_turn,
-                 look_recorder=look_recorder)
+                 look_recorder=look_recorder, jacobian_estimator=estimator)
 
 
 def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:
@@ -383,6 +391,8 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     if on_context is not None:
         on_context(trial, context)
     simulator = Simulator(trial.diagram, context)
+    jacobian_trace = []
+    simulator.set_monitor(lambda root: _trace_jacobian(trial, root, jacobian_trace))
     if trial.look_recorder is not None:
         trial.look_recorder.reset(context)
     setup_s = time.perf_counter() - wall_start
@@ -413,12 +423,29 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
         trial.capture_log.GetMyContextFromRoot(context))
     record = trial_record(trial, context, seed, setup, memory, dict(capture_log.entries))
     record["solver_rest_resets"] = rest_resets
+    # [t s, |J - J_true| / |J_true|] after each learning step (a diagnostic:
+    # J_true is the ground truth's, which the method never sees).
+    record["jacobian_trace"] = [[t, error] for t, _, error in jacobian_trace]
     wall_s = time.perf_counter() - wall_start
     record.update(
         wall_time_s=wall_s, timing_s=trial_breakdown(timing, setup_s, advance_s, wall_s),
         render_calls=int(timing.counters.get("render_calls", 0)),
         pixels_rendered=int(timing.counters.get("pixels_rendered", 0)))
     return record
+
+
+def _trace_jacobian(trial: Trial, root_context: Context, trace: list) -> EventStatus:
+    """A Simulator monitor: after each step in which the Jacobian estimator
+    learned, J's error against the ground truth's where the corners are
+    (the arm holds still while a step is learned). ``trace`` gets
+    ``(t s when it learned, learning step, relative error)``."""
+    estimator = trial.jacobian_estimator
+    model = estimator.model(estimator.GetMyContextFromRoot(root_context))
+    if model.estimate is not None and (not trace or trace[-1][1] < model.learned):
+        J_true = true_jacobian(trial.rig, root_context)
+        error = float(np.linalg.norm(model.estimate.J - J_true) / np.linalg.norm(J_true))
+        trace.append((model.time_s, model.learned, error))
+    return EventStatus.Succeeded()
 
 
 # Drake's SAP solver (1.51) can fail to converge on a step that starts

@@ -41,9 +41,29 @@ def records_provenance(results_dir: Path, records: list[dict], what: str = "Reco
                 "were made before campaigns wrote one, so the scenario hash and the source "
                 "revision that made them are not recorded.")
     revision = manifest.get("source_revision") or "not a git checkout"
-    return (f"{counted}, made by `{manifest.get('command_line', '?')}` on "
+    text = (f"{counted}, made by `{manifest.get('command_line', '?')}` on "
             f"{str(manifest.get('created', '?'))[:10]} (activeeye_drake "
             f"{manifest.get('package_version')}, drake {manifest.get('drake_version')}, "
-            f"revision `{revision[:12]}{'+dirty' if revision.endswith('+dirty') else ''}`); "
+            f"revision `{_short(revision)}`); "
             f"scenario hash `{manifest.get('scenario_hash')}` (the resolved scenario is in "
             "its `campaign.json`).")
+    # Records name the revision that made them (those made before they did:
+    # the manifest's); a campaign some of whose trials were made again, or
+    # extended later, says how many each revision made.
+    made_by: dict[str, int] = {}
+    for r in records:
+        key = r.get("source_revision") or revision
+        made_by[key] = made_by.get(key, 0) + 1
+    if len(made_by) > 1:
+        runs = {run.get("source_revision"): run for run in manifest.get("runs", [])}
+        parts = []
+        for key, n in made_by.items():
+            run = runs.get(key)
+            when = f", {run['started'][:10]}" if run else ""
+            parts.append(f"{n} by revision `{_short(key)}`{when}")
+        text += " Its trials were made in several runs: " + "; ".join(parts) + "."
+    return text
+
+
+def _short(revision: str) -> str:
+    return f"{revision[:12]}{'+dirty' if revision.endswith('+dirty') else ''}"

@@ -4,7 +4,9 @@
 target, with zoom: it turns the world into looks (the corners' images, the
 pseudo-image of eq. 1, the target's apparent size), with Gaussian noise. The
 arm reaches every command at once. ``run_servo`` closes the executor and a
-controller around it, tick by tick, as the supervisor does in the Diagram.
+controller around it, tick by tick, as the supervisor does in the Diagram,
+and answers the controller's learning steps between ticks, as the estimator
+block does.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import numpy as np
 from activeeye_drake.pseudo_image import compute_pseudo_image
 from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo import CAMERAS, Look, LookAndMoveExecutor, Memory, new_memory
+from activeeye_drake.servo.estimators import learn
+from activeeye_drake.servo.protocol import JacobianModel
 
 PIXEL_PITCH_MM = 0.010
 WIDTH_PX, HEIGHT_PX = 640, 480
@@ -116,6 +120,7 @@ def run_servo(controller, head: PinholeHead, config: ServoConfig, F0: np.ndarray
     memory = new_memory(controller, F0, {c: np.zeros(2) for c in CAMERAS}, head.focal_mm)
     executor = LookAndMoveExecutor(config, 20.0, controller)
     q_limits = (-np.ones(7), np.ones(7))
+    model = JacobianModel()
     t = 0.0
     while not memory.finished and t < max_s:
         t += config.tick_s
@@ -125,5 +130,10 @@ def run_servo(controller, head: PinholeHead, config: ServoConfig, F0: np.ndarray
             during(memory, head)
         F = memory.p_WE_command
         look = head.look(t, F) if memory.pending == "look" else None
-        executor.tick(memory, t, look, np.zeros(7), np.zeros(7), q_limits, F)
+        executor.tick(memory, t, look, np.zeros(7), np.zeros(7), q_limits, F, model=model)
+        # The estimator block's part, between ticks.
+        request = memory.learning
+        if request.number > model.learned:
+            model = JacobianModel(request.number,
+                                  learn(controller.estimator, model.estimate, request.step))
     return memory

@@ -21,6 +21,7 @@ BLOCKS = {
                        "right_camera.pan_tilt_command_to_desired_state"],
     "trackers": ["left_camera.tracker", "right_camera.tracker"],
     "pseudo image": "pseudo_image",
+    "Jacobian estimator": "jacobian_estimator",
     "servo controller": "supervisor",
     "differential IK": "diff_ik",
 }
@@ -50,3 +51,19 @@ def test_an_unknown_picture_kind_is_one_line(tmp_path):
                             timeout=120)
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "a Diagram is written as .dot, .svg, .png" in result.stderr
+
+
+def test_the_estimator_and_the_supervisor_are_wired_both_ways():
+    """The supervisor sends learning steps to the estimator block and reads
+    its model back, through ports of the Diagram."""
+    trial = build_trial(load_scenario())
+    estimator, supervisor = trial.jacobian_estimator, trial.supervisor
+    connections = {
+        (dst.get_name(), dst.get_input_port(i).get_name()):
+        (src.get_name(), src.get_output_port(j).get_name())
+        for (dst, i), (src, j) in trial.diagram.connection_map().items()}
+    assert connections[("jacobian_estimator", "learning")] == ("supervisor", "learning")
+    assert connections[("supervisor", "jacobian_model")] == ("jacobian_estimator", "model")
+    for port in ("J", "condition_number", "covariance"):
+        assert estimator.HasOutputPort(port)
+    assert supervisor.HasInputPort("jacobian_model")

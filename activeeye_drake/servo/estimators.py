@@ -10,7 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from activeeye_drake.scenario import Broyden, Kalman, ReprobeOnly, Rls, Robust
-from activeeye_drake.servo.protocol import JacobianEstimate, JacobianEstimator
+from activeeye_drake.servo.protocol import (JacobianEstimate, JacobianEstimator,
+                                            LearnFromProbes, LearnFromStep, LearningStep,
+                                            RescaleForZoom)
 from activeeye_drake.servo_math import (broyden_update, huber_jacobian, jacobian_from_probes,
                                         kalman_initial_covariance, kalman_update,
                                         probe_information, rescale_for_zoom, rls_update)
@@ -159,3 +161,19 @@ ESTIMATOR_NAMES = tuple(e.name for e in _ESTIMATORS.values())
 def make_estimator(config) -> JacobianEstimator:
     """The estimator a ``servo.estimator`` config describes."""
     return _ESTIMATORS[type(config)](config)
+
+
+def learn(estimator: JacobianEstimator, estimate: JacobianEstimate | None,
+          step: LearningStep) -> JacobianEstimate:
+    """``estimate`` after one learning step (probes give J afresh; a servo
+    step or a zoom needs an estimate to refine)."""
+    if isinstance(step, LearnFromProbes):
+        return estimator.initialise(step.du, step.dF)
+    if estimate is None:
+        raise ValueError(f"{type(step).__name__} before any estimate: J is learned from "
+                         "probes first")
+    if isinstance(step, LearnFromStep):
+        return estimator.update(estimate, step.dF, step.du)
+    if isinstance(step, RescaleForZoom):
+        return estimator.rescale(estimate, step.k)
+    raise TypeError(f"{step!r} is not a learning step")

@@ -3,7 +3,9 @@
 It commands a move (arm, pan-tilt or zoom), waits until the arm has settled
 (and the zoom has run), checks the move (reach, joint limits), asks the
 cameras for one stereo pair, and hands the look to its controller, which says
-what to do next. It owns the stage and look time-outs, the count of unusable
+what to do next. A controller that learns (``Learn``) has its learning step
+put on ``Memory.learning`` for the Jacobian estimator, and is given the same
+look again once the estimator's answer (``tick``'s ``model``) covers it. It owns the stage and look time-outs, the count of unusable
 looks, and the trial's log; any controller (``servo.protocol.Controller``)
 plugs in.
 """
@@ -21,7 +23,8 @@ from activeeye_drake.servo.look_validation import (OFF_PREDICTION, TARGET_MOVED,
                                                    ValidationState, consensus_look, validate)
 from activeeye_drake.servo.protocol import (CONTACT, DONE, FAILED, JOINT_LIMIT, LENS_SHORT,
                                             LOST_TRACK, NO_FRAMES, NON_FINITE, OUT_OF_REACH,
-                                            TIMEOUT, Action, Controller, Done, Fail, Look,
+                                            TIMEOUT, Action, Controller, Done, Fail,
+                                            JacobianModel, Learn, LearningRequest, Look,
                                             LookAgain, MoveArm, Situation, TurnHead, Zoom)
 from activeeye_drake.servo_math import zoom_factor
 from activeeye_drake.values import CopiesContainers
@@ -39,7 +42,7 @@ class Memory(CopiesContainers):
     stage: str = "search"
     reason: str = ""
     stage_started_s: float = 0.0
-    pending: str = "look"               # "look", "move" or ""
+    pending: str = "look"               # "look", "move", "model" or ""
     pending_since_s: float = 0.0
     zoom_ready_s: float = 0.0
     look_id: int = 0
@@ -48,6 +51,10 @@ class Memory(CopiesContainers):
     rejected_looks: int = 0             # in a row, by look validation
     validation: ValidationState = dc.field(default_factory=ValidationState)
     consensus: list = dc.field(default_factory=list)   # looks at this pose, for the median
+    # The learning step last sent to the Jacobian estimator, and the look
+    # (and when it was taken) the controller is given again with its answer.
+    learning: LearningRequest = dc.field(default_factory=LearningRequest)
+    held_look: Look | None = None
     # Records for the trial's report.
     zooms: list = dc.field(default_factory=list)       # dicts: from/to mm, k_measured, times
     stage_log: list = dc.field(default_factory=list)   # (stage, start time s)
@@ -91,9 +98,10 @@ class LookAndMoveExecutor:
 
     def tick(self, m: Memory, t: float, look: Look | None, q: np.ndarray, v: np.ndarray,
              q_limits: tuple[np.ndarray, np.ndarray], p_WE_measured: np.ndarray,
-             contact: str = "") -> None:
+             contact: str = "", model: JacobianModel | None = None) -> None:
         """``q_limits`` are the limits differential IK keeps the joints inside;
-        ``contact`` names bodies of the task found touching ('' when none)."""
+        ``contact`` names bodies of the task found touching ('' when none);
+        ``model``: the Jacobian estimator's latest answer."""
         if m.finished:
             return
         if contact:
@@ -110,6 +118,17 @@ class LookAndMoveExecutor:
                 return self._fail(m, t, JOINT_LIMIT if pinned.size else OUT_OF_REACH)
             self._request_look(m, t)
             return
+        if m.pending == "model":
+            if model is None or model.learned < m.learning.number:
+                if t - m.pending_since_s > self.c.look_timeout_s:
+                    return self._fail(m, t, f"{TIMEOUT}: the Jacobian estimator did not "
+                                            f"answer learning step {m.learning.number}")
+                return
+            look, m.held_look, m.pending = m.held_look, None, ""
+            situation = Situation(time_s=t, flange_command_m=m.p_WE_command,
+                                  focal_command_mm=m.focal_command_mm,
+                                  initial_focal_mm=m.initial_focal_mm, estimate=model.estimate)
+            return self._apply(m, t, look, self.controller.act(m.controller, look, situation))
         if m.pending == "look":
             if look is None or not look.time_s >= m.pending_since_s:
                 if t - m.pending_since_s > self.c.look_timeout_s:
@@ -158,7 +177,8 @@ class LookAndMoveExecutor:
             situation = Situation(time_s=t, flange_command_m=m.p_WE_command,
                                   focal_command_mm=m.focal_command_mm,
                                   initial_focal_mm=m.initial_focal_mm, disturbed=disturbed,
-                                  model_refuted=refuted)
+                                  model_refuted=refuted,
+                                  estimate=None if model is None else model.estimate)
             self._apply(m, t, look, self.controller.act(m.controller, look, situation))
 
     def _disturbance(self, confirmed: Refusal | None) -> tuple[str, bool]:
@@ -198,6 +218,10 @@ class LookAndMoveExecutor:
             m.unusable_looks = 0
         if isinstance(action, Done):
             m.pending = ""
+        elif isinstance(action, Learn):
+            m.learning = LearningRequest(m.learning.number + 1, action.step)
+            m.held_look = look
+            m.pending, m.pending_since_s = "model", t
         elif isinstance(action, LookAgain):
             self._request_look(m, t)
         elif isinstance(action, MoveArm):

@@ -85,6 +85,8 @@ class Situation(SharedOnCopy):
     # Look validation saw the controller's prediction fail on two looks that
     # agree with each other: its model is wrong, not the looks.
     model_refuted: bool = False
+    # The Jacobian estimator's latest estimate (None before it has one).
+    estimate: "JacobianEstimate | None" = None
 
 
 # ---- actions -------------------------------------------------------------
@@ -126,6 +128,53 @@ class LookAgain:
 
 
 @dc.dataclass(frozen=True)
+class LearnFromProbes:
+    """Column i of ``dF`` (3 x n, m) moved the reference corner and changed
+    the pseudo-image by column i of ``du`` (3 x n, px): J afresh from them."""
+
+    du: np.ndarray
+    dF: np.ndarray
+
+
+@dc.dataclass(frozen=True)
+class LearnFromStep:
+    """One servo step moved the reference corner by ``dF`` (3,) m and changed
+    the pseudo-image by ``du`` (3,) px: J refined by it."""
+
+    dF: np.ndarray
+    du: np.ndarray
+
+
+@dc.dataclass(frozen=True)
+class RescaleForZoom:
+    """The lenses zoomed by the measured ``k`` = f'/f: J rescaled (eq. 5)."""
+
+    k: float
+
+
+LearningStep = LearnFromProbes | LearnFromStep | RescaleForZoom
+
+
+@dc.dataclass(frozen=True)
+class Learn:
+    """Send ``step`` to the Jacobian estimator and hold: the controller is
+    given the same look again, with the new estimate in its Situation, once
+    the estimator has it."""
+
+    stage: str
+    step: LearningStep
+
+
+@dc.dataclass(frozen=True)
+class LearningRequest(SharedOnCopy):
+    """What the executor puts on the estimator's input: the ``number``-th
+    learning step of the trial (0: none yet)."""
+
+    number: int = 0
+    step: LearningStep | None = None
+
+
+@dc.dataclass(frozen=True)
 class Done:
     """The servo has ended; the last move's result is its answer."""
 
@@ -140,7 +189,7 @@ class Fail:
     stage: str = FAILED
 
 
-Action = MoveArm | TurnHead | Zoom | LookAgain | Done | Fail
+Action = MoveArm | TurnHead | Zoom | LookAgain | Learn | Done | Fail
 
 
 def final_look_u(look: Look) -> np.ndarray | None:
@@ -194,6 +243,16 @@ class JacobianEstimate(SharedOnCopy):
     P: np.ndarray | None = None
     # The steps a windowed estimator fits J to: ((dF (3,), du (3,)), ...).
     steps: tuple = ()
+
+
+@dc.dataclass(frozen=True)
+class JacobianModel(SharedOnCopy):
+    """The estimator's answer: its estimate after the ``learned``-th
+    learning step (None before the first)."""
+
+    learned: int = 0
+    estimate: JacobianEstimate | None = None
+    time_s: float = float("nan")       # when the estimator learned it
 
 
 class JacobianEstimator(Protocol):

@@ -17,6 +17,11 @@ the head optionally fixates, J is learned afresh near the target (the linear
 model holds only there), the servo refines, and one last move removes the
 approach offset with visual feedback off. Only image measurements and the
 robot's own commanded moves are used.
+
+J is learned by the trial's Jacobian estimator, not here: each learning step
+(the probes, a servo step, a zoom's k) is sent with a ``Learn`` action, and
+the same look comes back with the new estimate, where the stage goes on
+(``UncalibratedState.awaiting`` says from where).
 """
 
 from __future__ import annotations
@@ -30,8 +35,9 @@ from activeeye_drake.servo.gaze import GazeController, GazeState, target_out_of_
 from activeeye_drake.servo.protocol import (CAMERAS, ILL_CONDITIONED, NO_PROGRESS,
                                             REFERENCE_OUT_OF_VIEW, Action, ControllerSummary,
                                             Done, Fail, JacobianEstimate, JacobianEstimator,
-                                            Look, LookAgain, MoveArm, Situation, Zoom,
-                                            final_look_u)
+                                            Learn, LearnFromProbes, LearnFromStep, Look,
+                                            LookAgain, MoveArm, RescaleForZoom, Situation,
+                                            Zoom, final_look_u)
 from activeeye_drake.servo_math import (condition_number, offset_goal, servo_displacement,
                                         zoom_factor)
 from activeeye_drake.values import CopiesContainers
@@ -66,7 +72,10 @@ class UncalibratedState(CopiesContainers):
     gaze: GazeState = dc.field(default_factory=GazeState)
     probe_u: list = dc.field(default_factory=list)
     probe_moves: list = dc.field(default_factory=list)
-    estimate: JacobianEstimate | None = None
+    estimate: JacobianEstimate | None = None   # the estimator's latest answer
+    # Where the stage goes on once the estimator has answered a Learn ('' when
+    # no answer is awaited): "probed", "stepped" or "rescaled".
+    awaiting: str = ""
     last_u: np.ndarray | None = None     # the look the last learning step was taken at
     last_move_m: np.ndarray | None = None
     errors_px: list = dc.field(default_factory=list)
@@ -97,9 +106,11 @@ class UncalibratedController:
     def __init__(self, config: ServoConfig, estimator: JacobianEstimator,
                  initial_focal_mm: float, widest_focal_mm: float | None = None,
                  image_size_px: tuple[int, int] = (640, 480)):
-        """``widest_focal_mm``: the lens's shortest focal length (from its
-        specification), where the wide search looks; ``image_size_px``: the
-        images' width and height."""
+        """``estimator``: the one the trial's estimator block runs (its name
+        and how often J may be learned afresh are read here, nothing is
+        learned with it); ``widest_focal_mm``: the lens's shortest focal
+        length (from its specification), where the wide search looks;
+        ``image_size_px``: the images' width and height."""
         self.c = config
         self.estimator = estimator
         self.gaze = GazeController(config)
@@ -114,11 +125,18 @@ class UncalibratedController:
         self._stages = dict(search=self._search, fixate=self._gaze, probe=self._probe,
                             approach=self._servo, refine=self._servo, zoom=self._zoomed,
                             regaze=self._regaze, final=self._final)
+        self._after_learning = dict(probed=self._probed, stepped=self._stepped,
+                                    rescaled=self._rescaled)
 
     def initial_state(self) -> UncalibratedState:
         return UncalibratedState(zoom_plan_mm=list(self._zoom_plan))
 
     def act(self, s: UncalibratedState, look: Look, situation: Situation) -> Action:
+        if s.awaiting:
+            # The estimator has answered: go on where the look was held.
+            then, s.awaiting = s.awaiting, ""
+            s.estimate = situation.estimate
+            return self._after_learning[then](s, look)
         if (self.c.active_head and s.stage in self.RECOVERABLE
                 and len(s.recoveries) < self.c.max_recoveries):
             if situation.model_refuted:
@@ -315,7 +333,14 @@ class UncalibratedController:
             s.probe_moves.append(move)
             return MoveArm("probe", move)
         du = np.column_stack([b - a for a, b in zip(s.probe_u[:-1], s.probe_u[1:])])
-        s.estimate = self.estimator.initialise(du, np.column_stack(s.probe_moves))
+        return self._learn(s, "probed", LearnFromProbes(du, np.column_stack(s.probe_moves)))
+
+    def _learn(self, s, then: str, step) -> Learn:
+        s.awaiting = then
+        return Learn(s.stage, step)
+
+    def _probed(self, s, look) -> Action:
+        """J learned from the probes."""
         if failure := self._check_condition(s):
             return failure
         s.errors_px = []
@@ -333,7 +358,10 @@ class UncalibratedController:
         if look.u is None or not np.isfinite(look.target_size_px):
             return LookAgain(s.stage, unusable=look.u_reason or "target size not measured")
         k = zoom_factor(s.size_before_px, look.target_size_px)
-        s.estimate = self.estimator.rescale(s.estimate, k)
+        return self._learn(s, "rescaled", RescaleForZoom(k))
+
+    def _rescaled(self, s, look) -> Action:
+        """J rescaled by the zoom's k."""
         s.last_u, s.last_move_m, s.errors_px = None, None, []
         self._enter(s, "approach")
         return self._servo(s, look)
@@ -405,9 +433,9 @@ class UncalibratedController:
             return LookAgain(s.stage, unusable=look.u_reason)
         u = np.asarray(look.u)
         if s.last_u is not None and s.last_move_m is not None:
-            s.estimate = self.estimator.update(s.estimate, s.last_move_m, u - s.last_u)
-            if failure := self._check_condition(s):
-                return failure
+            step = LearnFromStep(s.last_move_m, u - s.last_u)
+            s.last_u, s.last_move_m = None, None
+            return self._learn(s, "stepped", step)
         J = s.estimate.J
         offset = self._approach_offset(s)
         error = u - offset_goal(J, offset)
@@ -437,3 +465,9 @@ class UncalibratedController:
         s.last_move_m = servo_displacement(J, u, offset_goal(J, offset), self.c.gain,
                                            self.c.max_step_m)
         return MoveArm(s.stage, s.last_move_m)
+
+    def _stepped(self, s, look) -> Action:
+        """J refined by the last servo step: the step's look decides the next."""
+        if failure := self._check_condition(s):
+            return failure
+        return self._servo(s, look)

@@ -10,15 +10,19 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo import CAMERAS, Controller, Look, LookAndMoveExecutor, Memory
 from activeeye_drake.servo.look_validation import ValidationLimits
+from activeeye_drake.servo.protocol import JacobianModel, LearningRequest
 from activeeye_drake.timing import TimeAccount
 
 
 class ServoSupervisor(LeafSystem):
     """Inputs: ``pseudo_image`` (PseudoImage), ``left_observation`` and
-    ``right_observation`` (CameraObservation), ``iiwa_state`` (14, measured).
-    Outputs: ``X_WE_desired`` (RigidTransform of the flange, orientation held),
+    ``right_observation`` (CameraObservation), ``iiwa_state`` (14, measured),
+    ``contact`` (what of the task touches) and ``jacobian_model`` (the
+    Jacobian estimator's JacobianModel). Outputs: ``X_WE_desired``
+    (RigidTransform of the flange, orientation held),
     ``<camera>.pan_tilt_command`` (2), ``focal_length_command_mm`` (1),
-    ``capture_request`` (1) and ``memory`` (the Memory, for reports).
+    ``capture_request`` (1), ``learning`` (the LearningRequest for the
+    estimator) and ``memory`` (the Memory, for reports).
     State: the Memory, advanced every ``config.tick_s`` by a periodic
     unrestricted update, which asks the Simulator to stop ``config.rest_s``
     after the trial has ended (done or failed), its commands held meanwhile
@@ -45,6 +49,8 @@ class ServoSupervisor(LeafSystem):
                      for c in CAMERAS}
         self._iiwa = self.DeclareVectorInputPort("iiwa_state", 14)
         self._contact = self.DeclareAbstractInputPort("contact", AbstractValue.Make(""))
+        self._model = self.DeclareAbstractInputPort("jacobian_model",
+                                                    AbstractValue.Make(JacobianModel()))
         self._memory = self.DeclareAbstractState(AbstractValue.Make(initial))
         self.DeclareAbstractOutputPort(
             "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose,
@@ -61,6 +67,10 @@ class ServoSupervisor(LeafSystem):
         self.DeclareVectorOutputPort(
             "capture_request", 1,
             lambda context, out: out.SetAtIndex(0, float(self._m(context).look_id)),
+            prerequisites_of_calc={self.abstract_state_ticket(self._memory)})
+        self.DeclareAbstractOutputPort(
+            "learning", lambda: AbstractValue.Make(LearningRequest()),
+            lambda context, out: out.set_value(self._m(context).learning),
             prerequisites_of_calc={self.abstract_state_ticket(self._memory)})
         self.DeclareStateOutputPort("memory", self._memory)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
@@ -86,10 +96,12 @@ class ServoSupervisor(LeafSystem):
             q, v = x[:7], x[7:]
             self._plant.SetPositions(self._plant_context, q)
             p_WE = self._flange.CalcPoseInWorld(self._plant_context).translation()
-            # The logic reads a look only while it waits for one.
+            # The logic reads a look only while it waits for one, and the
+            # estimator's answer only when it may hand it on.
             look = self._look(context) if memory.pending == "look" else None
+            model = self._model.Eval(context) if memory.pending in ("look", "model") else None
             self._logic.tick(memory, context.get_time(), look, q, v, self._q_limits, p_WE,
-                             contact=self._contact.Eval(context))
+                             contact=self._contact.Eval(context), model=model)
         if memory.finished:
             return self._after_the_end(memory, context.get_time())
         return EventStatus.Succeeded()
