@@ -195,3 +195,8 @@ def huber_jacobian(dF: np.ndarray, du: np.ndarray, threshold_px: float,
             break
         J = J_new
     return J_new
+
+
+def stalled(errors: list, steps: int) -> bool:
+    """No 10 % progress over the last ``steps`` errors against all before them."""
+    return len(errors) > steps and min(errors[-steps:]) > 0.9 * min(errors[:-steps])

@@ -209,6 +209,9 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
     estimators = estimator_comparison(shown)
     if len(estimators) > 1:
         _estimator_figure(estimators, out_dir / "fig_estimators.png")
+    traced = _jacobian_traces(shown)
+    if traced:
+        _jacobian_trace_figure(traced, out_dir / JACOBIAN_TRACE_FIGURE)
     sweeps = sweep_statistics(swept)
     for (parameter, focal), curves in sweeps.items():
         _sweep_figure(parameter, focal, curves, out_dir / sweep_figure_name(parameter, focal))
@@ -229,6 +232,8 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
         lines += _methods_findings(shown, comparison, read_manifest(results_dir))
     if kind == "estimators":
         lines += _estimator_pairs(shown)
+    if traced:
+        lines += _jacobian_trace_markdown(shown, traced)
     text = "\n".join(lines) + "\n" + _markdown(shown, cells, comparison if kind != "sweep"
                                                else None, estimators, kind)
     if compared is not None:
@@ -639,6 +644,73 @@ def _sweep_markdown(sweeps: dict) -> str:
 def estimator_comparison(records: list[dict]) -> dict[str, list[CellStatistics]]:
     """Per Jacobian estimator, the uncalibrated method's cells."""
     return {e: campaign_statistics(records, "uncalibrated", e) for e in estimators_in(records)}
+
+
+JACOBIAN_TRACE_FIGURE = "fig_jacobian_trace.png"
+# How many trials per estimator the J-error figure draws.
+TRACED_TRIALS = 4
+
+
+def _jacobian_traces(records: list[dict]) -> dict[str, list[dict]]:
+    """Per estimator, the first TRACED_TRIALS trials of the campaign's last
+    cell (the longest focal length) whose records carry ``jacobian_trace``."""
+    traced = [r for r in records if record_method(r) == "uncalibrated"
+              and r.get("jacobian_trace")]
+    if not traced:
+        return {}
+    last = max((r["head"] != "static", float(r["focal_mm"])) for r in traced)
+    out: dict[str, list[dict]] = {}
+    for r in traced:
+        if (r["head"] != "static", float(r["focal_mm"])) == last:
+            out.setdefault(record_estimator(r), [])
+            if len(out[record_estimator(r)]) < TRACED_TRIALS:
+                out[record_estimator(r)].append(r)
+    return out
+
+
+def _jacobian_trace_figure(traced: dict[str, list[dict]], path: Path) -> None:
+    import matplotlib.pyplot as plt
+    names = short_names(list(traced))
+    fig, axes = plt.subplots(1, len(traced), figsize=(4.2 * len(traced) + 1.0, 3.8),
+                             sharey=True, squeeze=False)
+    for ax, (estimator, records) in zip(axes[0], traced.items()):
+        for r in records:
+            t, error = np.array(r["jacobian_trace"], float).T
+            ax.semilogy(t, error, ".-", linewidth=1, markersize=4, label=f"seed {r['seed']}")
+        head, focal = records[0]["head"], float(records[0]["focal_mm"])
+        ax.set_title(f"{names[estimator].split('(')[0]}: {head} head, {focal:g} mm",
+                     fontsize=10)
+        ax.set_xlabel("simulated time (s)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("|J - J_true| / |J_true|")
+    handles, labels = axes[0, -1].get_legend_handles_labels()
+    axes[0, -1].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                       fontsize=8)
+    fig.suptitle("J's error against the ground truth after each learning step", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _jacobian_trace_markdown(records: list[dict], traced: dict[str, list[dict]]) -> list[str]:
+    """The figure, and per estimator over every traced trial: the median
+    error after the first probes and after the last learning step."""
+    rows = ["| estimator | trials | learning steps per trial (median) | error after the "
+            "first probes (median) | after the last step (median) |", "|---|---|---|---|---|"]
+    names = short_names(list(traced))
+    for estimator in traced:
+        traces = [r["jacobian_trace"] for r in records if record_method(r) == "uncalibrated"
+                  and record_estimator(r) == estimator and r.get("jacobian_trace")]
+        rows.append(f"| {names[estimator].split('(')[0]} | {len(traces)} | "
+                    f"{np.median([len(t) for t in traces]):.0f} | "
+                    f"{np.median([t[0][1] for t in traces]):.3f} | "
+                    f"{np.median([t[-1][1] for t in traces]):.3f} |")
+    return [f"![J's error over a trial]({JACOBIAN_TRACE_FIGURE})", "",
+            "J's relative error against the ground truth's Jacobian (central differences of "
+            "the true projection where the corners are; the method never sees it) after "
+            "every learning step: the probes, each servo step, each zoom's rescale. The "
+            f"figure draws {TRACED_TRIALS} trials of one cell per estimator; the table "
+            "counts every trial.", "", *rows, ""]
 
 
 def short_names(labels: list[str]) -> dict[str, str]:

@@ -7,6 +7,7 @@ import json
 import pytest
 from pydrake.common.yaml import yaml_dump_typed
 
+from activeeye_drake.analysis.pages import records_provenance
 from activeeye_drake.analysis.report import write_report
 from activeeye_drake.campaign import RESULTS_FILE, run_campaign
 from activeeye_drake.provenance import MANIFEST_FILE, first_difference, scenario_hash
@@ -66,6 +67,28 @@ def test_more_seeds_of_the_same_scenario_are_added(tmp_path):
     assert len(first) == 1 and len(more) == 2
     assert sorted(r["seed"] for r in more) == [0, 1]
     assert len({r["scenario_hash"] for r in more}) == 1
+
+
+def test_every_run_that_adds_trials_is_logged_and_records_name_their_revision(tmp_path):
+    scenario = load_scenario(scenario_text=ONE_CELL)
+    run_campaign(scenario, tmp_path, workers=1, progress=False,
+                 command_line=["activeeye", "campaign", "one"])
+    run_campaign(scenario, tmp_path, workers=1, progress=False)       # nothing to add
+    run_campaign(scenario, tmp_path, trials=2, workers=1, progress=False,
+                 command_line=["activeeye", "campaign", "two"])
+    manifest = json.loads((tmp_path / MANIFEST_FILE).read_text())
+    runs = manifest["runs"]
+    assert [r["command_line"] for r in runs] == ["activeeye campaign one",
+                                                 "activeeye campaign two"]
+    assert [r["trials_before"] for r in runs] == [0, 1]
+    records = [json.loads(line) for line in (tmp_path / RESULTS_FILE).read_text().splitlines()]
+    assert [r["source_revision"] for r in records] == [r["source_revision"] for r in runs]
+    # The provenance line counts the records by revision when several made them.
+    records[0]["source_revision"] = "0123456789abcdef"
+    runs[0]["source_revision"] = "0123456789abcdef"
+    (tmp_path / MANIFEST_FILE).write_text(json.dumps(manifest))
+    line = records_provenance(tmp_path, records)
+    assert "1 by revision `0123456789ab`" in line and "several runs" in line
 
 
 def test_trials_without_a_manifest_are_refused(tmp_path):

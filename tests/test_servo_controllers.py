@@ -280,3 +280,43 @@ def test_a_wide_way_in_keeps_the_final_stages_offset_in_pixels_and_trigger_in_me
     for s in (paper, final):
         np.testing.assert_allclose(controller._approach_offset(s), [0, 0, offset])
         assert controller._zoom_trigger_px(s) == config.zoom_trigger_px
+
+
+def _gaze_until_there(gaze, head: PinholeHead, corrupt_probe_px: float, looks: int = 30):
+    """Runs a search gaze on the pinhole head; the pan probe's look of the
+    left camera is displaced by ``corrupt_probe_px`` up and to the left (an
+    outlier). Returns the gaze's state and how many looks it took (None:
+    not there)."""
+    from activeeye_drake.servo.gaze import GazeState
+    state, F = GazeState(), head.T + np.array([0.0, 0.08, 0.08])
+    for n in range(1, looks + 1):
+        look = head.look(0.0, F)
+        if n == 2:
+            uv = dict(look.target_uv)
+            uv["left_camera"] = uv["left_camera"] + corrupt_probe_px * np.array(
+                [-1.0, 1.0]) / np.sqrt(2.0)
+            look = dc.replace(look, target_uv=uv)
+        action = gaze.act(state, look, "search")
+        if action is None:
+            return state, n
+        for camera, turn in action.turn_rad.items():
+            head.pan_tilt[camera] = head.pan_tilt[camera] + turn
+    return state, None
+
+
+def test_a_gaze_whose_probe_was_an_outlier_learns_its_jacobian_again():
+    """A 6 px outlier on the pan probe's look (a 12.5 px change) leaves a
+    Jacobian under which the left camera's gaze oscillates; learning it again
+    when the gaze makes no progress brings the target to its goal."""
+    from activeeye_drake.servo.gaze import GazeController
+    config = servo_config()
+    stuck = GazeController(config)
+    stuck.MAX_REPROBES = 0
+    _, never = _gaze_until_there(stuck, PinholeHead([0.7, 0.0, 0.35], noise_px=0.05), 6.0)
+    assert never is None, "the outlier does not break the gaze: the test shows nothing"
+    state, n = _gaze_until_there(GazeController(config),
+                                 PinholeHead([0.7, 0.0, 0.35], noise_px=0.05), 6.0)
+    assert n is not None and state.reprobes >= 1
+    clean, n_clean = _gaze_until_there(GazeController(config),
+                                       PinholeHead([0.7, 0.0, 0.35], noise_px=0.05), 0.0)
+    assert n_clean is not None and clean.reprobes == 0

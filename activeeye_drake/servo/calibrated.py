@@ -21,8 +21,7 @@ from activeeye_drake.servo.gaze import GazeController, GazeState
 from activeeye_drake.servo.protocol import (CAMERAS, NO_PROGRESS, Action, ControllerSummary,
                                             Done, Fail, Look, LookAgain, MoveArm, Situation,
                                             Zoom, final_look_u)
-from activeeye_drake.servo.uncalibrated import stalled
-from activeeye_drake.servo_math import fit_projection_matrix, triangulate
+from activeeye_drake.servo_math import fit_projection_matrix, stalled, triangulate
 from activeeye_drake.values import CopiesContainers
 
 # The triangulated error below which the head makes its condition's changes, m.

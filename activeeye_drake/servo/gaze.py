@@ -1,6 +1,8 @@
 """The gaze controller that the search and the fixation share: image-based
 pan-tilt control of both cameras, with each unit's 2 x 2 image Jacobian
-learned from two probing turns."""
+learned from two probing turns, and learned again when the gaze stops
+getting closer to its goal (a probe's look that was an outlier leaves a
+Jacobian under which the gaze oscillates)."""
 
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ import numpy as np
 
 from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo.protocol import CAMERAS, OUT_OF_VIEW, Action, Fail, Look, LookAgain, TurnHead
-from activeeye_drake.servo_math import gaze_jacobian, gaze_step
+from activeeye_drake.servo_math import gaze_jacobian, gaze_step, stalled
 from activeeye_drake.values import CopiesContainers
 
 
@@ -22,6 +24,8 @@ class GazeState(CopiesContainers):
     uv: dict = dc.field(default_factory=dict)          # camera -> last target uv, px
     probe_duv: dict = dc.field(default_factory=dict)   # camera -> the pan probe's change
     G: dict = dc.field(default_factory=dict)           # camera -> 2 x 2 image Jacobian
+    errors_px: list = dc.field(default_factory=list)   # the gazed point's error, per step
+    reprobes: int = 0                                  # times G was learned again
 
 
 def target_out_of_view(look: Look) -> Fail:
@@ -49,6 +53,10 @@ def pair_centre(look: Look, camera: str) -> np.ndarray:
 class GazeController:
     """Brings the target corner to a goal (centred px) in both images: the
     search's (``search_goal_v_px``) or the fixation's (``fixation_goal_v_px``)."""
+
+    # How many times one gaze may learn its image Jacobians again after
+    # servo.no_progress_steps steps without 10 % progress.
+    MAX_REPROBES = 3
 
     def __init__(self, config: ServoConfig, gain: float = 0.9, max_step_rad: float = 0.05):
         self.c = config
@@ -122,5 +130,12 @@ class GazeController:
             state.substep = 3
         if all(np.abs(uv[c] - goal).max() <= tolerance_px for c in CAMERAS):
             return None
+        state.errors_px.append(max(float(np.abs(uv[c] - goal).max()) for c in CAMERAS))
+        if (stalled(state.errors_px, self.c.no_progress_steps)
+                and state.reprobes < self.MAX_REPROBES):
+            # No progress under this G: learn it again, from here.
+            state.reprobes += 1
+            state.errors_px, state.uv, state.substep = [], uv, 1
+            return {c: np.array([d, 0.0]) for c in CAMERAS}
         return {c: gaze_step(state.G[c], uv[c], goal, self.gain, self.max_step_rad)
                 for c in CAMERAS}

@@ -28,8 +28,7 @@ import numpy as np
 
 from activeeye_drake.servo.calibrated import CHANGE_AT_M, CalibratedController
 from activeeye_drake.servo.protocol import CAMERAS, NO_PROGRESS, Action, Fail, LookAgain, MoveArm
-from activeeye_drake.servo.uncalibrated import stalled
-from activeeye_drake.servo_math import triangulate
+from activeeye_drake.servo_math import stalled, triangulate
 
 
 def point_image_jacobian(P: np.ndarray, p_W: np.ndarray) -> np.ndarray:

@@ -39,7 +39,7 @@ from activeeye_drake.servo.protocol import (CAMERAS, ILL_CONDITIONED, NO_PROGRES
                                             LookAgain, MoveArm, RescaleForZoom, Situation,
                                             Zoom, final_look_u)
 from activeeye_drake.servo_math import (condition_number, offset_goal, servo_displacement,
-                                        zoom_factor)
+                                        stalled, zoom_factor)
 from activeeye_drake.values import CopiesContainers
 
 
@@ -58,11 +58,6 @@ def zoom_plan(initial_mm: float, final_mm: float, step_mm: float) -> list:
                          f"{initial_mm} mm: the servo zooms in, never out")
     n = int(np.ceil((final_mm - initial_mm) / step_mm - 1e-9))
     return [float(x) for x in np.linspace(initial_mm, final_mm, n + 1)[1:]]
-
-
-def stalled(errors: list, steps: int) -> bool:
-    """No 10 % progress over the last ``steps`` errors against all before them."""
-    return len(errors) > steps and min(errors[-steps:]) > 0.9 * min(errors[:-steps])
 
 
 @dc.dataclass
