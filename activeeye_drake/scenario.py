@@ -2,8 +2,11 @@
 
 A scenario is a tree of dataclasses read with Drake's ``yaml_load_typed``, so an
 unknown key, a missing structure or a wrong type is an error for free. Values
-are checked once, here, and any bad one raises :class:`ScenarioError` with a
-one-line message that names it.
+are checked once, when loaded, and any bad one raises :class:`ScenarioError`
+with a one-line message that names it: a field's own range or choices are
+declared with the field (``positive(0.7)``, ``one_of(...)``: see
+``field_checks``), and :func:`validate_scenario` holds the rules that relate
+several fields.
 """
 
 
@@ -16,6 +19,10 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
+
+from activeeye_drake.field_checks import (Check, at_least, checked, each_of, field_problems,
+                                          finite, integer_at_least, number_range, numbers,
+                                          one_of, positive, positive_integer, within)
 
 
 # Controllers: the paper's method and the two calibrated ones it is compared
@@ -30,6 +37,8 @@ METHODS = ("uncalibrated", *(f"{controller}:{condition}" for controller in CONTR
 
 # Campaign head modes.
 HEADS = ("static", "fixating", "turned", "passive")
+# The fidelity levels (sensor.fidelity).
+FIDELITY_LEVELS = ("rendered", "projected")
 
 
 class ScenarioError(ValueError):
@@ -41,42 +50,42 @@ class LensConfig:
     """A motorised zoom lens (the same model for both cameras)."""
 
     # Focal length at the start of a simulation, mm.
-    initial_focal_length_mm: float = 25.0
+    initial_focal_length_mm: float = positive(25.0)
     # The lens's zoom range, mm: a 6x motorised C-mount zoom of the class of
     # the Computar M6Z1212 (12.5-75 mm, f/1.2, for 1/2-inch sensors, with
     # motorised zoom, focus and iris), the kind of lens active heads of the
     # paper's time carried; the figures are that lens's published
     # specification as remembered, not checked against a datasheet here (no
     # network). The paper's 25-45 mm lie inside it.
-    min_focal_length_mm: float = 12.5
-    max_focal_length_mm: float = 75.0
+    min_focal_length_mm: float = positive(12.5)
+    max_focal_length_mm: float = positive(75.0)
     # How fast the zoom motor moves the focal length, mm/s.
-    zoom_rate_mm_per_s: float = 20.0
+    zoom_rate_mm_per_s: float = positive(20.0)
     # Period of the lens motor's update, s (0.4 mm a step at 20 mm/s).
-    update_period_s: float = 0.02
+    update_period_s: float = positive(0.02)
 
 
 @dc.dataclass
 class SensorConfig:
     """The camera's image sensor (default: 1/2-inch, 640 x 480, 10 um pixels)."""
 
-    width_px: int = 640
-    height_px: int = 480
+    width_px: int = positive_integer(640)
+    height_px: int = positive_integer(480)
     # Side of one square pixel, mm.
-    pixel_pitch_mm: float = 0.010
+    pixel_pitch_mm: float = positive(0.010)
     # Each pixel integrates light over its area: the renderer point-samples a
     # picture this many times finer on each axis and the sensor averages it
     # down. Full frames serve detection and the disks' apparent sizes, for
     # which point sampling suffices (measured: see README); the windows around
     # tracked corners, where sub-pixel accuracy is needed, use the next factor.
-    oversampling: int = 1
+    oversampling: int = positive_integer(1)
     # Windows of the image that a tracker asks for (around the corners it
     # follows) are integrated this many times finer per axis, at a fraction of
     # the cost of oversampling the whole frame.
-    window_oversampling: int = 6
+    window_oversampling: int = positive_integer(6)
     # Time between frames, s: the camera renders once per period (and, when
     # its capture_request input is connected, only if a new look was asked for).
-    frame_period_s: float = 0.02
+    frame_period_s: float = positive(0.02)
     # What a real camera adds, all off by default (neither method knows of
     # them): radial lens distortion (normalised coordinates, x_d = x (1 + k1
     # r^2 + k2 r^4)), applied as a remap of the rendered image and, at the
@@ -85,23 +94,23 @@ class SensorConfig:
     # and shot noise (its standard deviation at full scale, 255, growing as
     # the square root of the signal), grey levels. Blur and noise need pixels:
     # the projected level ignores them. Any of them renders whole frames.
-    distortion_k1: float = 0.0
-    distortion_k2: float = 0.0
-    blur_sigma_px: float = 0.0
-    read_noise_grey: float = 0.0
-    shot_noise_grey: float = 0.0
+    distortion_k1: float = within(0.0, -1, 1)
+    distortion_k2: float = within(0.0, -1, 1)
+    blur_sigma_px: float = within(0.0, 0, 50)
+    read_noise_grey: float = within(0.0, 0, 50)
+    shot_noise_grey: float = within(0.0, 0, 50)
     # "rendered": cameras render images and the trackers measure them; or
     # "projected": nothing is rendered, each tracker's observation is the true
     # projection of the corners plus perception.error_model (much faster,
     # for large studies; the same servo, plant and differential IK).
-    fidelity: str = "rendered"
+    fidelity: str = one_of("rendered", FIDELITY_LEVELS)
     # Which pixels a frame renders: "tracked" (the rectangles holding the
     # tracked disks, the only pixels the trackers read, the rest left at the
     # background colour; a render costs its pixels) or "full" (every pixel).
-    render_region: str = "tracked"
+    render_region: str = one_of("tracked", ("tracked", "full"))
     # Depth range the renderer draws, m; near clips the camera's own lens.
-    near_clip_m: float = 0.1
-    far_clip_m: float = 10.0
+    near_clip_m: float = positive(0.1)
+    far_clip_m: float = positive(10.0)
 
 
 @dc.dataclass
@@ -113,13 +122,13 @@ class MountingImperfections:
     """
 
     # Roll of the right camera about its optical axis, degrees.
-    cyclotorsion_deg: float = 0.0
+    cyclotorsion_deg: float = within(0.0, -10, 10, unit=" deg")
     # Extra downward tilt of the right camera about its image x axis, degrees.
-    tilt_difference_deg: float = 0.0
+    tilt_difference_deg: float = within(0.0, -10, 10, unit=" deg")
     # Height of the right camera's optical centre above the left's, mm.
     vertical_offset_mm: float = 0.0
     # Fractional error of the right lens's focal length: f_right = (1 + m) f.
-    focal_mismatch: float = 0.0
+    focal_mismatch: float = within(0.0, -0.5, 0.5, open_low=True, open_high=True)
 
 
 @dc.dataclass
@@ -127,12 +136,11 @@ class HeadConfig:
     """The active stereo head: a mount with two pan-tilt units and cameras."""
 
     # Top centre of the head's mounting bar in the world (robot base) frame, m.
-    position_W_m: list[float] = dc.field(default_factory=lambda: [2.75, 0.0, 0.75])
+    position_W_m: list[float] = numbers(lambda: [2.75, 0.0, 0.75], 3)
     # Distance between the two pan axes, along world Y, m.
-    baseline_m: float = 0.94
+    baseline_m: float = positive(0.94)
     # Both cameras start turned towards this world point, m.
-    initial_aim_point_W_m: list[float] = dc.field(
-        default_factory=lambda: [0.75, 0.06, 0.40])
+    initial_aim_point_W_m: list[float] = numbers(lambda: [0.75, 0.06, 0.40], 3)
     # PD gains of the pan-tilt motors (position servo in the plant).
     kp_Nm_per_rad: float = 20.0
     kd_Nms_per_rad: float = 1.0
@@ -145,27 +153,29 @@ class IiwaConfig:
     """The KUKA IIWA 14 and its joint position servo."""
 
     # Initial (and default commanded) joint angles, degrees.
-    q0_deg: list[float] = dc.field(
-        default_factory=lambda: [12.1, 30.19, 4.17, -81.76, 36.31, -27.18, -35.35])
+    q0_deg: list[float] = checked(
+        default_factory=lambda: [12.1, 30.19, 4.17, -81.76, 36.31, -27.18, -35.35],
+        check=Check(lambda v: len(v) == 7, "", message=lambda key, v: (
+            f"{key} has {len(v)} values, the IIWA has 7 joints")))
     # Joint stiffness and damping of the position servo (plant PD, with exact
     # gravity compensation on top).
-    kp_Nm_per_rad: list[float] = dc.field(
-        default_factory=lambda: [4000.0, 4000.0, 2500.0, 2500.0, 1000.0, 600.0, 400.0])
-    kd_Nms_per_rad: list[float] = dc.field(
-        default_factory=lambda: [150.0, 150.0, 80.0, 80.0, 20.0, 10.0, 5.0])
+    kp_Nm_per_rad: list[float] = numbers(
+        lambda: [4000.0, 4000.0, 2500.0, 2500.0, 1000.0, 600.0, 400.0], 7, non_negative=True)
+    kd_Nms_per_rad: list[float] = numbers(
+        lambda: [150.0, 150.0, 80.0, 80.0, 20.0, 10.0, 5.0], 7, non_negative=True)
     # Differential IK's pull towards q0_deg in the null space of the flange's
     # motion, 1/s (the arm is redundant: without it the elbow drifts from
     # trial to trial). Small enough that the pull's joint speeds stay below
     # the settle rule's servo.settle_speed_rad_s.
-    joint_centering_gain_per_s: float = 0.01
+    joint_centering_gain_per_s: float = at_least(0.01, 0)
 
 
 @dc.dataclass
 class PoseConfig:
     """A pose in the world frame: translation and roll-pitch-yaw."""
 
-    xyz_m: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
-    rpy_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    xyz_m: list[float] = numbers(lambda: [0.0, 0.0, 0.0], 3)
+    rpy_deg: list[float] = numbers(lambda: [0.0, 0.0, 0.0], 3)
 
 
 @dc.dataclass
@@ -180,6 +190,18 @@ class DiskErrorModel:
     size_sigma_fraction: float = 0.001
 
 
+def _usable_disk_model(m: DiskErrorModel) -> bool:
+    values = [*m.bias_px, *m.sigma_px, m.size_sigma_fraction]
+    return (len(m.bias_px) == 2 and len(m.sigma_px) == 2 and all(map(_finite, values))
+            and min(*m.sigma_px, m.size_sigma_fraction) >= 0)
+
+
+def disk_error_model(default_factory) -> DiskErrorModel:
+    return checked(default_factory=default_factory, check=Check(
+        _usable_disk_model, "needs two biases, two non-negative sigmas (px) and a "
+        "non-negative size_sigma_fraction", show=lambda m: str(dc.asdict(m))))
+
+
 @dc.dataclass
 class TrackerErrorModel:
     """The rendered tracker's errors, measured by analysis/benchmarks/tracking_accuracy.py
@@ -188,11 +210,11 @@ class TrackerErrorModel:
 
     # Target corner: mean u +0.016 v -0.024 px, sigma u 0.072 v 0.038 px;
     # apparent size sigma 0.05 %.
-    target: DiskErrorModel = dc.field(default_factory=lambda: DiskErrorModel(
+    target: DiskErrorModel = disk_error_model(lambda: DiskErrorModel(
         bias_px=[0.016, -0.024], sigma_px=[0.072, 0.038], size_sigma_fraction=0.0005))
     # Reference corner: mean u -0.003 v -0.003 px, sigma u 0.062 v 0.035 px;
     # apparent size sigma 0.08 %.
-    reference: DiskErrorModel = dc.field(default_factory=lambda: DiskErrorModel(
+    reference: DiskErrorModel = disk_error_model(lambda: DiskErrorModel(
         bias_px=[-0.003, -0.003], sigma_px=[0.062, 0.035], size_sigma_fraction=0.0008))
 
 
@@ -206,26 +228,26 @@ class PerceptionConfig:
     # How far the finely integrated windows reach along each tracked edge from
     # its corner, px: the tracker fits edge points out to 6 px less (the
     # profiles' half-width and a margin).
-    window_half_size_px: int = 36
+    window_half_size_px: int = positive(36)
     # A disk face with less apparent area is refused as too small, px.
-    min_area_px: float = 400.0
+    min_area_px: float = positive(400.0)
     # "paper" (eq. 1, a vertical ratio per point) or "common_scale" (one ratio,
     # from the target's right edge seen in both views).
-    rsd_method: str = "paper"
+    rsd_method: str = one_of("paper", ("paper", "common_scale"))
     # Eq. (1)'s guard: |v| in the right image at least this, px.
-    min_abs_v_px: float = 40.0
+    min_abs_v_px: float = positive(40.0)
     # The tracker's error model, for sensor.fidelity: projected.
     error_model: TrackerErrorModel = dc.field(default_factory=TrackerErrorModel)
     # Tracker faults, off by default: observations delivered this many frame
     # periods late; and this fraction of observations with one corner (drawn
     # at random) displaced by outlier_px in a random direction.
-    latency_frames: int = 0
-    outlier_fraction: float = 0.0
-    outlier_px: float = 5.0
+    latency_frames: int = within(0, 0, 20, integer=True)
+    outlier_fraction: float = within(0.0, 0, 1)
+    outlier_px: float = at_least(5.0, 0, "must be >= 0")
     # A bias on every apparent size the tracker reports, px (an edge that
     # blurs outwards, a threshold): sizes s1 and s2 give k = (s2 + b)/(s1 + b),
     # an error in the zoom factor that neither method knows of.
-    size_bias_px: float = 0.0
+    size_bias_px: float = within(0.0, -50, 50)
 
 
 # The Jacobian estimators (servo.estimator), chosen in YAML by tag, e.g.
@@ -242,8 +264,8 @@ class Broyden:
     ``max_relative_change`` of |J| (an outlier, or a model that no longer
     holds: the servo re-probes when it stops making progress)."""
 
-    min_step_m: float = 0.0015
-    max_relative_change: float = 0.3
+    min_step_m: float = at_least(0.0015, 0, "must be >= 0")
+    max_relative_change: float = positive(0.3, "must be > 0")
 
 
 @dc.dataclass
@@ -253,8 +275,8 @@ class Rls:
     older steps weigh ``forgetting`` times less per step. Steps shorter than
     ``min_step_m`` are not learned from."""
 
-    forgetting: float = 0.9
-    min_step_m: float = 0.0015
+    forgetting: float = within(0.9, 0, 1, open_low=True)
+    min_step_m: float = at_least(0.0015, 0, "must be >= 0")
 
 
 @dc.dataclass
@@ -265,8 +287,8 @@ class Kalman:
     standard deviation per component (the tracker's noise, through the
     difference of two looks)."""
 
-    process_noise_fraction: float = 0.02
-    measurement_noise_px: float = 0.15
+    process_noise_fraction: float = positive(0.02, "must be > 0")
+    measurement_noise_px: float = positive(0.15, "must be > 0")
 
 
 @dc.dataclass
@@ -275,7 +297,7 @@ class ReprobeOnly:
     moves) whenever the servo stops making progress, up to ``max_reprobes``
     times in a trial."""
 
-    max_reprobes: int = 3
+    max_reprobes: int = integer_at_least(3, 0)
 
 
 @dc.dataclass
@@ -288,9 +310,9 @@ class Robust:
     steps do not reach. Steps shorter than ``min_step_m`` are not learned
     from."""
 
-    window: int = 8
-    huber_px: float = 0.5
-    min_step_m: float = 0.0015
+    window: int = integer_at_least(8, 3)
+    huber_px: float = positive(0.5, "must be > 0")
+    min_step_m: float = at_least(0.0015, 0, "must be >= 0")
 
 
 JacobianEstimatorConfig = typing.Union[Broyden, Rls, Kalman, ReprobeOnly, Robust]
@@ -304,47 +326,48 @@ class ServoConfig:
     # paper argues against: projection matrices fitted once, triangulation)
     # or "ibvs" (image-based visual servoing on the same calibration: both
     # cameras' image errors, the interaction matrix from the projections).
-    controller: str = "uncalibrated"
+    controller: str = one_of("uncalibrated", CONTROLLERS)
     # For the calibrated controllers: "as_calibrated" (calibrated at the final
     # focal length, head still), "after_zoom" (calibrated at the initial focal
     # length, then zoomed) or "after_fixation" (calibrated, then fixating).
-    baseline_condition: str = "as_calibrated"
+    baseline_condition: str = one_of("as_calibrated", BASELINE_CONDITIONS)
     # The baseline's calibration moves: the corners of a cube this wide, m;
     # and its convergence threshold on the triangulated error, m (about what
     # the rsd method's 0.3 px means at 25 mm: triangulation noise is larger
     # than a tighter threshold).
-    calibration_cube_m: float = 0.03
-    converged_m: float = 0.0003
+    calibration_cube_m: float = positive(0.03)
+    converged_m: float = positive(0.0003)
     # Focal length the lenses end at, mm (they start at lens.initial_focal_length_mm).
     final_focal_length_mm: float = 25.0
     # Zoom in stages of at most this much, each once the corners are close, mm.
-    zoom_step_mm: float = 10.0
+    zoom_step_mm: float = positive(10.0)
     # Turn the cameras to fixate the target after the zoom (else the head is
     # static after the search stage).
     fixate: bool = False
     # Length of each of the three orthogonal probing moves, m.
-    probe_step_m: float = 0.01
+    probe_step_m: float = positive(0.01)
     # The reference corner approaches the point this far above the target
     # corner, so neither disk hides the other's corner, m.
-    approach_offset_m: float = 0.0015
+    approach_offset_m: float = at_least(0.0015, 0)
     # Fraction of the estimated remaining move taken per step, and its cap.
-    gain: float = 0.7
-    max_step_m: float = 0.03
+    gain: float = positive(0.7, also=(Check(lambda v: v <= 1, "must lie in (0, 1]"),))
+    max_step_m: float = positive(0.03)
     # Next zoom stage once the servo error is below this, px.
-    zoom_trigger_px: float = 6.0
+    zoom_trigger_px: float = positive(6.0)
     # Converged (switch visual feedback off, make the final move) below this, px.
-    converged_px: float = 0.3
+    converged_px: float = positive(0.3)
     # How J is learned from the servo's own steps (see Broyden, Rls, Kalman,
     # ReprobeOnly above).
     estimator: JacobianEstimatorConfig = dc.field(default_factory=Broyden)
     # A Jacobian whose condition number exceeds this is refused.
-    max_condition: float = 200.0
+    max_condition: float = positive(200.0)
     # Differential IK keeps every joint this far inside its limits, deg; a
     # move that stops short of its command with a joint within
     # joint_limit_check_deg of that bound fails as joint_limit (else
     # target_out_of_reach).
-    joint_margin_deg: float = 8.0
-    joint_limit_check_deg: float = 0.5
+    joint_margin_deg: float = positive(8.0, also=(
+        Check(lambda v: v < 45, "must be below 45"),))
+    joint_limit_check_deg: float = positive(0.5)
     # The elbow (joint 4) stays bent by at least this much, deg, on the side
     # of iiwa.q0_deg: differential IK keeps it there, and a trial's start and
     # goal are drawn again where the arm reaches them only with the elbow
@@ -356,39 +379,39 @@ class ServoConfig:
     # lengthened by this fraction (a lens whose focal lengths are up to this
     # much longer than nominal travels that much further at the same rate),
     # plus zoom_settle_s, s. Must cover the right lens's focal mismatch.
-    zoom_travel_margin: float = 0.1
-    zoom_settle_s: float = 0.05
+    zoom_travel_margin: float = at_least(0.1, 0)
+    zoom_settle_s: float = at_least(0.05, 0)
     # The first look after a zoom measures k from the target's apparent size
     # in each image; a k this far (as a fraction) from the commanded ratio
     # fails the trial as lens_short_of_command (a lens that did not get there).
-    zoom_check_tolerance: float = 0.15
+    zoom_check_tolerance: float = positive(0.15)
     # The arm has settled when every joint turns slower than this, rad/s,
     # and at least this long after a command, s.
-    settle_speed_rad_s: float = 0.003
-    min_settle_s: float = 0.15
+    settle_speed_rad_s: float = positive(0.003)
+    min_settle_s: float = positive(0.15)
     # ...and the flange (from the joint angles) is this close to its commanded
     # position, m, or has stopped short of it for settle_wait_s, s.
-    settle_position_m: float = 1e-5
-    settle_wait_s: float = 1.0
+    settle_position_m: float = positive(1e-5)
+    settle_wait_s: float = positive(1.0)
     # Once the servo has ended (done or failed) the trial goes on this long
     # with the commands held, so that the error is measured with the arm at
     # rest (the paper measured it so, with a teach pendant): the settle
     # check above is instantaneous, and the last look can fall on a zero
     # crossing of the arm's ringing after the final move, s.
-    rest_s: float = 0.5
+    rest_s: float = at_least(0.5, 0)
     # The commanded and measured flange positions may differ by this much
     # once settled, m (else: out of reach).
-    reach_tolerance_m: float = 0.002
+    reach_tolerance_m: float = positive(0.002)
     # Where the search stage puts the target corner in both images: u = 0,
     # v this far above the principal point (negative: above), px at the
     # initial focal length; and how near is near enough, px.
-    search_goal_v_px: float = -60.0
-    search_tolerance_px: float = 20.0
+    search_goal_v_px: float = finite(-60.0)
+    search_tolerance_px: float = positive(20.0)
     # Where fixation holds the target corner (v, px; u = 0) and how precisely.
-    fixation_goal_v_px: float = -100.0
-    fixation_tolerance_px: float = 3.0
+    fixation_goal_v_px: float = finite(-100.0)
+    fixation_tolerance_px: float = positive(3.0)
     # Size of the gaze controller's probing turns, rad.
-    gaze_probe_rad: float = 0.005
+    gaze_probe_rad: float = positive(0.005)
     # The wide search: when the target is missing from an image at the
     # search, or the reference stays out of one for lost_track_looks looks
     # once the search has put the target at its goal, zoom out to the lens's
@@ -404,10 +427,10 @@ class ServoConfig:
     # initial one); a corner out of view at the start fails the trial.
     active_head: bool = True
     # The supervisor's period, s.
-    tick_s: float = 0.02
+    tick_s: float = positive(0.02)
     # Failure limits: looks without a valid pseudo-image in a row; seconds a
     # look may take; steps without 10 % progress; looks in all; seconds in a stage.
-    lost_track_looks: int = 3
+    lost_track_looks: int = integer_at_least(3, 1)
     # Look validation (servo/look_validation.py): each look is checked before
     # it is used against the scene (the target fixed unless the head or lens
     # was commanded), the model's prediction of the last move and the stereo
@@ -418,25 +441,25 @@ class ServoConfig:
     # (growing as the focal length squared). A rejected look is taken again;
     # rejected_looks_limit in a row end the trial (lost_track).
     look_validation: bool = True
-    validation_sigmas: float = 10.0
-    validation_model_error: float = 0.3
-    validation_disparity_px_per_mm: float = 0.1
-    rejected_looks_limit: int = 20
+    validation_sigmas: float = positive(10.0)
+    validation_model_error: float = at_least(0.3, 0, "must be >= 0")
+    validation_disparity_px_per_mm: float = at_least(0.1, 0, "must be >= 0")
+    rejected_looks_limit: int = integer_at_least(20, 1)
     # How many times the paper's servo may search again (and learn J afresh)
     # when the head moved behind its back or the target left the view.
-    max_recoveries: int = 2
+    max_recoveries: int = integer_at_least(2, 0)
     # A target that jumps further than this without a command (seen twice)
     # means the head moved: the servo searches again. A smaller jump only
     # moves the baseline the checks compare with.
-    disturbance_px: float = 40.0
+    disturbance_px: float = positive(40.0)
     # Once a rejected look has turned out to be an outlier in a trial, each
     # decision is taken from at least this many looks at one pose, each
     # corner the mean of the looks that agree on it (1: single looks).
-    consensus_looks: int = 3
-    look_timeout_s: float = 0.5
-    no_progress_steps: int = 6
-    max_looks: int = 150
-    stage_timeout_s: float = 30.0
+    consensus_looks: int = integer_at_least(3, 1)
+    look_timeout_s: float = positive(0.5)
+    no_progress_steps: int = integer_at_least(6, 1)
+    max_looks: int = integer_at_least(150, 1)
+    stage_timeout_s: float = positive(30.0)
 
 
 @dc.dataclass
@@ -454,9 +477,9 @@ class TrialRandomization:
     # head's right, +y, towards -x, away from the head and towards the
     # robot's base: [-180, 180] is all round);
     # a start whose disk would touch the target is drawn again.
-    reference_distance_m: list[float] = dc.field(default_factory=lambda: [0.08, 0.15])
-    reference_elevation_deg: list[float] = dc.field(default_factory=lambda: [30.0, 60.0])
-    reference_azimuth_deg: list[float] = dc.field(default_factory=list)
+    reference_distance_m: list[float] = number_range(lambda: [0.08, 0.15], 1e-3, 2.0)
+    reference_elevation_deg: list[float] = number_range(lambda: [30.0, 60.0], -90.0, 90.0)
+    reference_azimuth_deg: list[float] = number_range(list, -180.0, 180.0, may_be_empty=True)
     # Head mounting imperfections within +- these.
     cyclotorsion_deg: float = 1.0
     tilt_difference_deg: float = 0.5
@@ -475,10 +498,12 @@ class HeadTurnConfig:
     learned J afresh near the target); the calibrated baseline's servo3d
     and refine3d (after its condition's zoom, re-calibration or fixation)."""
 
-    camera: str = "right_camera"
-    turn_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    camera: str = one_of("right_camera", ("left_camera", "right_camera"))
+    turn_deg: list[float] = checked(default_factory=lambda: [0.0, 0.0], check=Check(
+        lambda v: len(v) == 2 and all(abs(x) <= 10 for x in v) and all(map(math.isfinite, v)),
+        "must be 2 angles within 10 deg"))
     stages: list[str] = dc.field(default_factory=lambda: ["approach"])
-    after_s: float = 0.6
+    after_s: float = at_least(0.6, 0)
 
 
 @dc.dataclass
@@ -509,10 +534,10 @@ class CampaignConfig:
     # in a condition: "calibrated:as_calibrated", "calibrated:after_zoom",
     # "calibrated:after_fixation" (the baseline runs with the static head; its
     # fixation is the after_fixation condition).
-    methods: list[str] = dc.field(default_factory=lambda: ["uncalibrated"])
+    methods: list[str] = each_of(lambda: ["uncalibrated"], METHODS)
     # Head modes: "static", "fixating" and/or "turned" (the static head with
     # trial.head_turn applied mid-servo, behind the method's back).
-    heads: list[str] = dc.field(default_factory=lambda: ["static", "fixating"])
+    heads: list[str] = each_of(lambda: ["static", "fixating"], HEADS)
     # Jacobian estimators: every uncalibrated cell runs once with each (empty:
     # servo.estimator only). YAML tags, e.g. [!Broyden {}, !Rls {forgetting: 0.9}].
     estimators: list[JacobianEstimatorConfig] = dc.field(default_factory=list)
@@ -522,8 +547,8 @@ class CampaignConfig:
     focal_lengths_mm: list[float] = dc.field(default_factory=lambda: [25.0, 35.0, 45.0])
     # Trials per cell; trial i of every cell uses seed first_seed + i, so each
     # target placement is run in every cell, as the paper did.
-    trials_per_cell: int = 50
-    first_seed: int = 0
+    trials_per_cell: int = positive_integer(50)
+    first_seed: int = integer_at_least(0, 0)
 
 
 @dc.dataclass
@@ -532,9 +557,9 @@ class Scenario:
 
     # The seed `activeeye trial` runs when no --seed is given (a trial's
     # randomness comes from its seed alone; campaigns use campaign.first_seed).
-    random_seed: int = 0
+    random_seed: int = integer_at_least(0, 0)
     # Simulated time a plain run lasts, s.
-    simulation_duration_s: float = 2.0
+    simulation_duration_s: float = at_least(2.0, 0, "must be >= 0")
     # The physics: a discrete plant at 200 Hz with SAP (needed for plant PD:
     # SAP treats the joint servos implicitly, so the stiff arm is stable at
     # this step; the arm holds its pose and moves as at 1 kHz, see
@@ -774,216 +799,58 @@ def set_scenario_number(scenario: "Scenario", key: str, value: float) -> None:
         setattr(holder, last, value)
 
 
-def _validate_estimator(e) -> None:
-    tag = type(e).__name__
-    if isinstance(e, Broyden):
-        _require(_finite(e.min_step_m) and e.min_step_m >= 0,
-                 f"servo.estimator !Broyden min_step_m = {e.min_step_m} must be >= 0")
-        _require(_finite(e.max_relative_change) and e.max_relative_change > 0,
-                 f"servo.estimator !Broyden max_relative_change = {e.max_relative_change} "
-                 "must be > 0")
-    elif isinstance(e, Rls):
-        _require(_finite(e.forgetting) and 0 < e.forgetting <= 1,
-                 f"servo.estimator !Rls forgetting = {e.forgetting} must lie in (0, 1]")
-        _require(_finite(e.min_step_m) and e.min_step_m >= 0,
-                 f"servo.estimator !Rls min_step_m = {e.min_step_m} must be >= 0")
-    elif isinstance(e, Kalman):
-        for name in ("process_noise_fraction", "measurement_noise_px"):
-            value = getattr(e, name)
-            _require(_finite(value) and value > 0,
-                     f"servo.estimator !Kalman {name} = {value} must be > 0")
-    elif isinstance(e, ReprobeOnly):
-        _require(isinstance(e.max_reprobes, int) and e.max_reprobes >= 0,
-                 f"servo.estimator !ReprobeOnly max_reprobes = {e.max_reprobes} must be "
-                 "an integer >= 0")
-    elif isinstance(e, Robust):
-        _require(isinstance(e.window, int) and e.window >= 3,
-                 f"servo.estimator !Robust window = {e.window} must be an integer >= 3")
-        _require(_finite(e.huber_px) and e.huber_px > 0,
-                 f"servo.estimator !Robust huber_px = {e.huber_px} must be > 0")
-        _require(_finite(e.min_step_m) and e.min_step_m >= 0,
-                 f"servo.estimator !Robust min_step_m = {e.min_step_m} must be >= 0")
-    else:
-        raise ScenarioError(f"servo.estimator: unknown estimator {tag}")
-
-
 def validate_scenario(s: Scenario) -> None:
-    """Raises ScenarioError naming the first value that cannot be simulated.
+    """Raises ScenarioError naming the first value that cannot be simulated:
+    first any value that breaks its own field's rule (declared with the
+    field, ``field_checks``), then the rules that relate several fields.
 
     Joint-limit checks need the model and happen where the plant is built
     (see ``diagram.build_rig``).
     """
-    _require(isinstance(s.random_seed, int) and s.random_seed >= 0,
-             f"random_seed = {s.random_seed} must be an integer >= 0")
-    _require(isinstance(s.campaign.first_seed, int) and s.campaign.first_seed >= 0,
-             f"campaign.first_seed = {s.campaign.first_seed} must be an integer >= 0")
-    r = s.trial.randomization
-    for name, low, high in (("reference_distance_m", 1e-3, 2.0),
-                            ("reference_elevation_deg", -90.0, 90.0),
-                            ("reference_azimuth_deg", -180.0, 180.0)):
-        value = getattr(r, name)
-        if name == "reference_azimuth_deg" and len(value) == 0:
-            continue  # the paper's sides
-        _require(len(value) == 2 and all(_finite(v) for v in value)
-                 and low <= value[0] <= value[1] <= high,
-                 f"trial.randomization.{name} = {value} must be a range [low, high] "
-                 f"within [{low:g}, {high:g}]")
+    for problem in field_problems(s):
+        raise ScenarioError(problem)
     lens = s.lens
-    for name in ("initial_focal_length_mm", "min_focal_length_mm",
-                 "max_focal_length_mm", "zoom_rate_mm_per_s", "update_period_s"):
-        value = getattr(lens, name)
-        _require(_finite(value) and value > 0,
-                 f"lens.{name} = {value} must be a positive number")
     _require(lens.min_focal_length_mm <= lens.initial_focal_length_mm
              <= lens.max_focal_length_mm,
              f"lens.initial_focal_length_mm = {lens.initial_focal_length_mm} is "
              f"outside the zoom range [{lens.min_focal_length_mm}, "
              f"{lens.max_focal_length_mm}] mm")
     sensor = s.sensor
-    for name in ("width_px", "height_px", "oversampling", "window_oversampling"):
-        value = getattr(sensor, name)
-        _require(isinstance(value, int) and value > 0,
-                 f"sensor.{name} = {value} must be a positive integer")
-    for name in ("blur_sigma_px", "read_noise_grey", "shot_noise_grey"):
-        value = getattr(sensor, name)
-        _require(_finite(value) and 0 <= value <= 50,
-                 f"sensor.{name} = {value} must lie in [0, 50]")
-    for name in ("distortion_k1", "distortion_k2"):
-        value = getattr(sensor, name)
-        _require(_finite(value) and abs(value) <= 1,
-                 f"sensor.{name} = {value} must lie in [-1, 1]")
-    for name in ("pixel_pitch_mm", "frame_period_s", "near_clip_m", "far_clip_m"):
-        value = getattr(sensor, name)
-        _require(_finite(value) and value > 0,
-                 f"sensor.{name} = {value} must be a positive number")
-    _require(sensor.fidelity in ("rendered", "projected"),
-             f"sensor.fidelity = {sensor.fidelity!r} must be 'rendered' or 'projected'")
-    _require(sensor.render_region in ("tracked", "full"),
-             f"sensor.render_region = {sensor.render_region!r} must be 'tracked' or 'full'")
     _require(sensor.near_clip_m < sensor.far_clip_m,
              f"sensor.near_clip_m = {sensor.near_clip_m} must be less than "
              f"sensor.far_clip_m = {sensor.far_clip_m}")
-    _require(_finite(s.simulation_duration_s) and s.simulation_duration_s >= 0,
-             f"simulation_duration_s = {s.simulation_duration_s} must be >= 0")
     _require(s.plant_config.time_step > 0,
              f"plant_config.time_step = {s.plant_config.time_step} must be > 0 "
              "(the rig needs a discrete plant)")
-    _require(len(s.iiwa.q0_deg) == 7,
-             f"iiwa.q0_deg has {len(s.iiwa.q0_deg)} values, the IIWA has 7 joints")
-    for name in ("kp_Nm_per_rad", "kd_Nms_per_rad"):
-        gains = getattr(s.iiwa, name)
-        _require(len(gains) == 7 and all(_finite(g) and g >= 0 for g in gains),
-                 f"iiwa.{name} = {gains} must be 7 non-negative numbers")
     perception = s.perception
-    _require(perception.rsd_method in ("paper", "common_scale"),
-             f"perception.rsd_method = {perception.rsd_method!r} must be 'paper' or "
-             "'common_scale'")
     _require(_finite(perception.tracker_delay_s)
              and 0 < perception.tracker_delay_s < sensor.frame_period_s,
              f"perception.tracker_delay_s = {perception.tracker_delay_s} must lie between 0 "
              f"and sensor.frame_period_s = {sensor.frame_period_s}")
-    for disk in ("target", "reference"):
-        model = getattr(perception.error_model, disk)
-        values = [*model.bias_px, *model.sigma_px, model.size_sigma_fraction]
-        _require(len(model.bias_px) == 2 and len(model.sigma_px) == 2
-                 and all(_finite(x) for x in values)
-                 and min(*model.sigma_px, model.size_sigma_fraction) >= 0,
-                 f"perception.error_model.{disk} = {dc.asdict(model)} needs two biases, two "
-                 "non-negative sigmas (px) and a non-negative size_sigma_fraction")
-    _require(isinstance(perception.latency_frames, int) and 0 <= perception.latency_frames <= 20,
-             f"perception.latency_frames = {perception.latency_frames} must be an integer "
-             "in [0, 20]")
-    _require(_finite(perception.outlier_fraction) and 0 <= perception.outlier_fraction <= 1,
-             f"perception.outlier_fraction = {perception.outlier_fraction} must lie in [0, 1]")
-    _require(_finite(perception.size_bias_px) and abs(perception.size_bias_px) <= 50,
-             f"perception.size_bias_px = {perception.size_bias_px} must lie in [-50, 50]")
-    _require(_finite(perception.outlier_px) and perception.outlier_px >= 0,
-             f"perception.outlier_px = {perception.outlier_px} must be >= 0")
     late_s = perception.latency_frames * s.sensor.frame_period_s + perception.tracker_delay_s
     _require(late_s < s.servo.look_timeout_s,
              f"perception.latency_frames = {perception.latency_frames} delivers a look "
              f"{late_s:g} s late, past servo.look_timeout_s = {s.servo.look_timeout_s}")
-    for name in ("window_half_size_px", "min_area_px", "min_abs_v_px"):
-        value = getattr(perception, name)
-        _require(_finite(value) and value > 0,
-                 f"perception.{name} = {value} must be a positive number")
     servo = s.servo
     _require(s.lens.min_focal_length_mm <= servo.final_focal_length_mm
              <= s.lens.max_focal_length_mm,
              f"servo.final_focal_length_mm = {servo.final_focal_length_mm} is outside the "
              f"zoom range [{s.lens.min_focal_length_mm}, {s.lens.max_focal_length_mm}] mm")
-    for name in ("zoom_step_mm", "probe_step_m", "gain", "max_step_m", "zoom_trigger_px",
-                 "converged_px", "converged_m", "calibration_cube_m", "max_condition",
-                 "settle_speed_rad_s", "settle_position_m", "settle_wait_s", "min_settle_s",
-                 "reach_tolerance_m", "search_tolerance_px", "fixation_tolerance_px",
-                 "tick_s", "look_timeout_s", "stage_timeout_s", "gaze_probe_rad",
-                 "joint_margin_deg", "joint_limit_check_deg", "zoom_check_tolerance"):
-        value = getattr(servo, name)
-        _require(_finite(value) and value > 0,
-                 f"servo.{name} = {value} must be a positive number")
-    for name in ("approach_offset_m", "zoom_travel_margin", "zoom_settle_s", "rest_s"):
-        value = getattr(servo, name)
-        _require(_finite(value) and value >= 0,
-                 f"servo.{name} = {value} must be a number >= 0")
-    for name in ("search_goal_v_px", "fixation_goal_v_px"):
-        value = getattr(servo, name)
-        _require(_finite(value), f"servo.{name} = {value} must be a finite number")
-    for name in ("lost_track_looks", "no_progress_steps", "max_looks"):
-        value = getattr(servo, name)
-        _require(isinstance(value, int) and value >= 1,
-                 f"servo.{name} = {value} must be an integer >= 1")
-    _require(0 < servo.gain <= 1, f"servo.gain = {servo.gain} must lie in (0, 1]")
     _require(servo.final_focal_length_mm >= s.lens.initial_focal_length_mm,
              f"servo.final_focal_length_mm = {servo.final_focal_length_mm} is below "
              f"lens.initial_focal_length_mm = {s.lens.initial_focal_length_mm}: the servo "
              "zooms in, never out")
-    _require(servo.joint_margin_deg < 45,
-             f"servo.joint_margin_deg = {servo.joint_margin_deg} must be below 45")
     _require(_finite(servo.elbow_bend_deg) and 0 <= servo.elbow_bend_deg
              and s.iiwa.q0_deg[3] <= -servo.elbow_bend_deg,
              f"servo.elbow_bend_deg = {servo.elbow_bend_deg} must be a number >= 0 that "
              f"iiwa.q0_deg's elbow ({s.iiwa.q0_deg[3]} deg) bends beyond, to the negative side")
-    _validate_estimator(servo.estimator)
-    _require(s.iiwa.joint_centering_gain_per_s >= 0 and _finite(s.iiwa.joint_centering_gain_per_s),
-             f"iiwa.joint_centering_gain_per_s = {s.iiwa.joint_centering_gain_per_s} must be "
-             "a number >= 0")
     _require(servo.active_head or (
         servo.controller == "uncalibrated" and not servo.fixate
         and servo.final_focal_length_mm == s.lens.initial_focal_length_mm),
         f"servo.active_head = false (a fixed head) needs the uncalibrated controller, no "
         f"fixation and servo.final_focal_length_mm = lens.initial_focal_length_mm "
         f"({servo.final_focal_length_mm} vs {s.lens.initial_focal_length_mm})")
-    _require(_finite(servo.validation_sigmas) and servo.validation_sigmas > 0,
-             f"servo.validation_sigmas = {servo.validation_sigmas} must be a positive number")
-    _require(_finite(servo.validation_model_error) and servo.validation_model_error >= 0,
-             f"servo.validation_model_error = {servo.validation_model_error} must be >= 0")
-    _require(_finite(servo.validation_disparity_px_per_mm)
-             and servo.validation_disparity_px_per_mm >= 0,
-             f"servo.validation_disparity_px_per_mm = {servo.validation_disparity_px_per_mm} "
-             "must be >= 0")
-    _require(isinstance(servo.rejected_looks_limit, int) and servo.rejected_looks_limit >= 1,
-             f"servo.rejected_looks_limit = {servo.rejected_looks_limit} must be an integer >= 1")
-    _require(isinstance(servo.consensus_looks, int) and servo.consensus_looks >= 1,
-             f"servo.consensus_looks = {servo.consensus_looks} must be an integer >= 1")
-    _require(_finite(servo.disturbance_px) and servo.disturbance_px > 0,
-             f"servo.disturbance_px = {servo.disturbance_px} must be a positive number")
-    _require(isinstance(servo.max_recoveries, int) and servo.max_recoveries >= 0,
-             f"servo.max_recoveries = {servo.max_recoveries} must be an integer >= 0")
-    _require(servo.controller in CONTROLLERS,
-             f"servo.controller = {servo.controller!r} must be one of {', '.join(CONTROLLERS)}")
-    _require(servo.baseline_condition in BASELINE_CONDITIONS,
-             f"servo.baseline_condition = {servo.baseline_condition!r} must be one of "
-             f"{', '.join(BASELINE_CONDITIONS)}")
     campaign = s.campaign
-    for method in campaign.methods:
-        _require(method in METHODS,
-                 f"campaign.methods has {method!r}; each must be one of {', '.join(METHODS)}")
-    for head in campaign.heads:
-        _require(head in HEADS,
-                 f"campaign.heads has {head!r}; each must be one of {', '.join(HEADS)}")
-    turn = s.trial.head_turn
-    for estimator in campaign.estimators:
-        _validate_estimator(estimator)
     sweep = campaign.sweep
     if sweep.parameter:
         _require(bool(sweep.values), f"campaign.sweep.parameter = {sweep.parameter!r} "
@@ -993,40 +860,15 @@ def validate_scenario(s: Scenario) -> None:
                  f"campaign.sweep.values = {sweep.values} must be finite numbers")
     else:
         _require(not sweep.values, f"campaign.sweep.values = {sweep.values} needs a parameter")
-    _require(turn.camera in ("left_camera", "right_camera"),
-             f"trial.head_turn.camera = {turn.camera!r} must be 'left_camera' or 'right_camera'")
-    _require(len(turn.turn_deg) == 2 and all(_finite(x) and abs(x) <= 10 for x in turn.turn_deg),
-             f"trial.head_turn.turn_deg = {turn.turn_deg} must be 2 angles within 10 deg")
-    _require(_finite(turn.after_s) and turn.after_s >= 0,
-             f"trial.head_turn.after_s = {turn.after_s} must be a number >= 0")
     for focal in campaign.focal_lengths_mm:
         _require(_finite(focal) and s.lens.min_focal_length_mm <= focal
                  <= s.lens.max_focal_length_mm,
                  f"campaign.focal_lengths_mm has {focal}, outside the zoom range")
-    _require(isinstance(campaign.trials_per_cell, int) and campaign.trials_per_cell > 0,
-             f"campaign.trials_per_cell = {campaign.trials_per_cell} must be a positive integer")
-    head = s.head
-    for name in ("position_W_m", "initial_aim_point_W_m"):
-        value = getattr(head, name)
-        _require(len(value) == 3 and all(_finite(x) for x in value),
-                 f"head.{name} = {value} must be 3 numbers")
-    _require(_finite(head.baseline_m) and head.baseline_m > 0,
-             f"head.baseline_m = {head.baseline_m} must be a positive number")
-    imp = head.imperfections
-    _require(abs(imp.focal_mismatch) < 0.5,
-             f"head.imperfections.focal_mismatch = {imp.focal_mismatch} must lie "
-             "in (-0.5, 0.5)")
-    for name in ("cyclotorsion_deg", "tilt_difference_deg"):
-        value = getattr(imp, name)
-        _require(_finite(value) and abs(value) <= 10,
-                 f"head.imperfections.{name} = {value} must lie in [-10, 10] deg")
-    for field in ("xyz_m", "rpy_deg"):
-        value = getattr(s.target_disk_pose, field)
-        _require(len(value) == 3 and all(_finite(x) for x in value),
-                 f"target_disk_pose.{field} = {value} must be 3 numbers")
     mismatch = abs(s.head.imperfections.focal_mismatch) + abs(
         s.trial.randomization.focal_mismatch)
     _require(s.servo.zoom_travel_margin >= mismatch,
              f"servo.zoom_travel_margin = {s.servo.zoom_travel_margin} must cover the right "
              f"lens's focal mismatch ({mismatch:g}: head.imperfections.focal_mismatch plus "
              "trial.randomization.focal_mismatch), or a zoom is looked at before it ends")
+
+
