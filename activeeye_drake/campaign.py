@@ -23,8 +23,8 @@ from activeeye_drake.provenance import (campaign_scenario_yaml, check_same_scena
                                         new_manifest, new_run, read_manifest,
                                         scenario_hash, source_revision,
                                         scenarios_in, write_manifest)
-from activeeye_drake.scenario import (Scenario, ScenarioError, SweepConfig, load_scenario,
-                                      set_scenario_number, validate_scenario)
+from activeeye_drake.scenario import (ControlLaw, Scenario, ScenarioError, SweepConfig,
+                                      load_scenario, set_scenario_number, validate_scenario)
 
 RESULTS_FILE = "trials.jsonl"
 # How long a campaign waits for a Dask scheduler to answer, s.
@@ -48,7 +48,10 @@ class TrialTask:
     head: str            # "static", "fixating", "turned" or "passive"
     focal_mm: float
     seed: int
+    # The control law's name (its method_name(): keys, records, reports) and
+    # its config (None: servo.controller).
     method: str = "uncalibrated"
+    law: ControlLaw | None = None
     # Index into campaign.estimators (-1: servo.estimator), and its label.
     estimator_index: int = -1
     estimator: str = ""
@@ -76,18 +79,19 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
     estimators = (list(enumerate(c.estimators)) if c.estimators
                   else [(-1, scenario.servo.estimator)])
     tasks = []
-    for method in c.methods:
-        if method == "uncalibrated":
+    for law in c.methods:
+        if law.learns_jacobian:
             variants = [(i, estimator_label(e)) for i, e in estimators]
             heads = c.heads
         else:
-            # The baseline estimates no J, and runs with a still head (static,
-            # or turned behind its back): fixation is one of its conditions.
+            # A calibrated law estimates no J, and runs with a still head
+            # (static, or turned behind its back): fixation is one of its
+            # conditions.
             variants = [(-1, "")]
             heads = [h for h in c.heads if h not in ("fixating", "passive")] or ["static"]
         values = [float(v) for v in c.sweep.values] if c.sweep.parameter else [None]
-        tasks += [TrialTask(head, float(focal), c.first_seed + i, method, index, label, value,
-                            c.sweep.parameter if value is not None else "")
+        tasks += [TrialTask(head, float(focal), c.first_seed + i, law.method_name(), law, index,
+                            label, value, c.sweep.parameter if value is not None else "")
                   for value in values for index, label in variants for head in heads
                   for focal in c.focal_lengths_mm for i in range(n)]
     return tasks
@@ -105,14 +109,14 @@ def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:
         cell.lens.initial_focal_length_mm = task.focal_mm
     if task.head != "turned":
         cell.trial.head_turn.turn_deg = [0.0, 0.0]
-    if task.method != "uncalibrated":
-        servo.controller, servo.baseline_condition = task.method.split(":")
-    elif task.estimator_index >= 0:
+    if task.law is not None:
+        servo.controller = copy.deepcopy(task.law)
+    if task.estimator_index >= 0:
         servo.estimator = cell.campaign.estimators[task.estimator_index]
     if task.sweep_value is not None:
         set_scenario_number(cell, cell.campaign.sweep.parameter, task.sweep_value)
     # The cell's own one-cell grid.
-    cell.campaign.methods, cell.campaign.heads = [task.method], [task.head]
+    cell.campaign.methods, cell.campaign.heads = [copy.deepcopy(servo.controller)], [task.head]
     cell.campaign.focal_lengths_mm, cell.campaign.estimators = [task.focal_mm], []
     cell.campaign.sweep = SweepConfig()
     validate_scenario(cell)

@@ -25,14 +25,6 @@ from activeeye_drake.field_checks import (Check, at_least, checked, each_of, fie
                                           one_of, positive, positive_integer, within)
 
 
-# Controllers: the paper's method and the two calibrated ones it is compared
-# with (triangulation, and image-based visual servoing).
-CONTROLLERS = ("uncalibrated", "calibrated", "ibvs")
-BASELINE_CONDITIONS = ("as_calibrated", "after_zoom", "after_fixation")
-# Campaign methods: the paper's controller, and each calibrated controller in
-# each of its conditions.
-METHODS = ("uncalibrated", *(f"{controller}:{condition}" for controller in CONTROLLERS[1:]
-                             for condition in BASELINE_CONDITIONS))
 
 
 # Campaign head modes.
@@ -318,19 +310,97 @@ class Robust:
 JacobianEstimatorConfig = typing.Union[Broyden, Rls, Kalman, ReprobeOnly, Robust]
 
 
+class ControlLaw:
+    """The YAML config of a control law (``servo.controller``, each of
+    ``campaign.methods``): a dataclass subclass registered with
+    :func:`register_control_law` under its class name as tag, e.g.
+    ``!Calibrated {condition: after_zoom}``. A law is one module (its config,
+    its Controller): the scenario knows none by name."""
+
+    # The law runs with a fixed head (servo.active_head: false).
+    fixed_head: typing.ClassVar[bool] = False
+    # The law learns J with servo.estimator (campaign.estimators vary it) and
+    # turns the head itself (a campaign runs it with the fixating head too).
+    learns_jacobian: typing.ClassVar[bool] = False
+
+    def method_name(self) -> str:
+        """What campaign keys, records, statistics and reports call this law
+        in this configuration (formatted for people, never parsed)."""
+        raise NotImplementedError
+
+    @classmethod
+    def variants(cls) -> list["ControlLaw"]:
+        """Every configuration a report lists, in reading order."""
+        return [cls()]
+
+    def make_controller(self, servo: "ServoConfig", head) -> typing.Any:
+        """The law's Controller for ``servo`` and the head's specification
+        (``servo.protocol.HeadFacts``)."""
+        raise NotImplementedError
+
+
+# The registered laws, the default (the paper's method) first.
+_CONTROL_LAWS: list[type] = []
+DEFAULT_CONTROL_LAW = "Uncalibrated"
+
+
+def register_control_law(cls: type) -> type:
+    """Makes a ControlLaw dataclass a tag of ``servo.controller`` and of
+    ``campaign.methods`` (a class decorator)."""
+    if not (isinstance(cls, type) and issubclass(cls, ControlLaw) and dc.is_dataclass(cls)):
+        raise TypeError(f"{cls!r} is not a ControlLaw dataclass")
+    # Drake's loader reads a field's type from the dataclass field: resolve
+    # the annotations a module with ``from __future__ import annotations``
+    # leaves as strings.
+    for name, schema in typing.get_type_hints(cls).items():
+        if name in cls.__dataclass_fields__:
+            cls.__dataclass_fields__[name].type = schema
+    names = [law.__name__ for law in _CONTROL_LAWS]
+    if cls.__name__ in names:
+        _CONTROL_LAWS[names.index(cls.__name__)] = cls
+    else:
+        _CONTROL_LAWS.append(cls)
+    _CONTROL_LAWS.sort(key=lambda law: law.__name__ != DEFAULT_CONTROL_LAW)
+    union = typing.Union[tuple(_CONTROL_LAWS)]
+    for holder, name, schema in ((ServoConfig, "controller", union),
+                                 (CampaignConfig, "methods", list[union])):
+        holder.__annotations__[name] = schema
+        holder.__dataclass_fields__[name].type = schema
+    return cls
+
+
+def control_laws() -> list[type]:
+    """The registered control laws, the built-in ones among them."""
+    _register_built_in_laws()
+    return list(_CONTROL_LAWS)
+
+
+def method_names() -> list[str]:
+    """Every registered law's method names, in reading order."""
+    return [v.method_name() for law in control_laws() for v in law.variants()]
+
+
+def default_control_law() -> ControlLaw:
+    _register_built_in_laws()
+    return _CONTROL_LAWS[0]()
+
+
+def _register_built_in_laws() -> None:
+    # The servo package registers its laws when imported; imported here, not
+    # at the top, because its modules import this one.
+    import activeeye_drake.servo  # noqa: F401
+
+
 @dc.dataclass
 class ServoConfig:
     """The uncalibrated look-and-move servo (the paper's sections 2.2 and 3)."""
 
-    # "uncalibrated" (the paper's method), "calibrated" (the baseline the
-    # paper argues against: projection matrices fitted once, triangulation)
-    # or "ibvs" (image-based visual servoing on the same calibration: both
-    # cameras' image errors, the interaction matrix from the projections).
-    controller: str = one_of("uncalibrated", CONTROLLERS)
-    # For the calibrated controllers: "as_calibrated" (calibrated at the final
-    # focal length, head still), "after_zoom" (calibrated at the initial focal
-    # length, then zoomed) or "after_fixation" (calibrated, then fixating).
-    baseline_condition: str = one_of("as_calibrated", BASELINE_CONDITIONS)
+    # The control law, by tag: !Uncalibrated {} (the paper's method),
+    # !Calibrated {condition: ...} (the baseline the paper argues against:
+    # projection matrices fitted once, triangulation) or !Ibvs {condition:
+    # ...} (image-based visual servoing on the same calibration); see each
+    # law's module in servo/.
+    controller: ControlLaw = dc.field(default_factory=default_control_law)
     # The baseline's calibration moves: the corners of a cube this wide, m;
     # and its convergence threshold on the triangulated error, m (about what
     # the rsd method's 0.3 px means at 25 mm: triangulation noise is larger
@@ -530,11 +600,11 @@ class SweepConfig:
 class CampaignConfig:
     """The grid of trials a campaign runs (the paper's section 4 by default)."""
 
-    # Controllers: "uncalibrated" (the paper's) and/or the calibrated baseline
-    # in a condition: "calibrated:as_calibrated", "calibrated:after_zoom",
-    # "calibrated:after_fixation" (the baseline runs with the static head; its
-    # fixation is the after_fixation condition).
-    methods: list[str] = each_of(lambda: ["uncalibrated"], METHODS)
+    # Control laws, tagged as servo.controller: [!Uncalibrated {},
+    # !Calibrated {condition: after_zoom}, ...]. A law that does not learn J
+    # runs with the static head only (and turned, behind its back): its
+    # fixation is one of its conditions.
+    methods: list[ControlLaw] = dc.field(default_factory=lambda: [default_control_law()])
     # Head modes: "static", "fixating" and/or "turned" (the static head with
     # trial.head_turn applied mid-servo, behind the method's back).
     heads: list[str] = each_of(lambda: ["static", "fixating"], HEADS)
@@ -600,6 +670,7 @@ def load_scenario(filename: "str | Path | None" = None, scenario_text: str = "{}
     syntax error (with its line and column), an unknown key, a value of the
     wrong type (naming its key and the type expected) or a value out of range.
     """
+    _register_built_in_laws()
     scenario = Scenario()
     if filename is not None:
         path = Path(filename)
@@ -845,9 +916,10 @@ def validate_scenario(s: Scenario) -> None:
              f"servo.elbow_bend_deg = {servo.elbow_bend_deg} must be a number >= 0 that "
              f"iiwa.q0_deg's elbow ({s.iiwa.q0_deg[3]} deg) bends beyond, to the negative side")
     _require(servo.active_head or (
-        servo.controller == "uncalibrated" and not servo.fixate
+        servo.controller.fixed_head and not servo.fixate
         and servo.final_focal_length_mm == s.lens.initial_focal_length_mm),
-        f"servo.active_head = false (a fixed head) needs the uncalibrated controller, no "
+        f"servo.active_head = false (a fixed head) needs a law that runs it (the "
+        f"uncalibrated one; not {servo.controller.method_name()}), no "
         f"fixation and servo.final_focal_length_mm = lens.initial_focal_length_mm "
         f"({servo.final_focal_length_mm} vs {s.lens.initial_focal_length_mm})")
     campaign = s.campaign

@@ -522,8 +522,8 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
     return dict(
         seed=seed, focal_mm=servo.final_focal_length_mm, fixate=servo.fixate,
         active_head=servo.active_head, wide_search=summary.wide_search,
-        controller=servo.controller,
-        baseline_condition=servo.baseline_condition if servo.controller != "uncalibrated" else "",
+        # The control law, as campaigns and reports name it.
+        method=servo.controller.method_name(),
         estimator=summary.estimator,
         converged=converged, reason=reason, iterations=summary.iterations,
         looks=memory.looks, sim_time_s=context.get_time(),

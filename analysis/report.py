@@ -17,7 +17,7 @@ from activeeye_drake.analysis.pages import records_provenance, written_by
 from activeeye_drake.analysis.statistics import paired_rms_difference
 from activeeye_drake.provenance import read_manifest, scenarios_in
 from activeeye_drake.paper import one_pixel_error_mm
-from activeeye_drake.scenario import BASELINE_CONDITIONS, HEADS, ScenarioError, TagsAsKeys
+from activeeye_drake.scenario import HEADS, ScenarioError, TagsAsKeys, method_names
 
 FIGURES = (
     ("fig3_max_positive_error", "max_positive_mm", "Largest positive error (overshoot)", +1),
@@ -300,13 +300,14 @@ def _write_collection(directory: Path, out_dir: Path, command: str) -> Path:
 
 
 def _method_order(label: str) -> tuple:
-    """Campaign methods in reading order: the paper's, then each calibrated
-    law in its conditions' order."""
-    family, _, condition = label.partition(":")
-    family = family.split(" ")[0]
-    return ({"uncalibrated": 0, "calibrated": 1, "ibvs": 2}.get(family, 3),
-            BASELINE_CONDITIONS.index(condition) if condition in BASELINE_CONDITIONS else -1,
-            label)
+    """Campaign methods in the control laws' reading order (the registry's:
+    the paper's first, then each calibrated law in its conditions' order); a
+    sweep's ``uncalibrated <estimator>`` curves after their law's name."""
+    names = method_names()
+    for i, name in enumerate(names):
+        if label == name or label.startswith(name + " "):
+            return (i, label)
+    return (len(names), label)
 
 
 def _curve_outcome(curve) -> str:

@@ -17,7 +17,7 @@ trial:
     stages: [refine]
     after_s: 0.0
 campaign:
-  methods: [uncalibrated]
+  methods: [!Uncalibrated {}]
   heads: [static, fixating, turned]
   focal_lengths_mm: [25.0, 45.0]
   estimators:

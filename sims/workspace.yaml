@@ -14,7 +14,7 @@ trial:
     reference_elevation_deg: [10.0, 90.0]
     reference_azimuth_deg: [-180.0, 180.0]
 campaign:
-  methods: [uncalibrated]
+  methods: [!Uncalibrated {}]
   heads: [static, fixating, passive]
   focal_lengths_mm: [25.0, 45.0]
   trials_per_cell: 50

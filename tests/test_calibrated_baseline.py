@@ -12,7 +12,7 @@ from activeeye_drake.trial import build_trial, run_trial
 
 def baseline(condition: str, focal: float = 45.0, seed: int = 0) -> dict:
     return run_trial(build_trial(load_scenario(scenario_text=(
-        f"{{servo: {{controller: calibrated, baseline_condition: {condition}, "
+        f"{{servo: {{controller: !Calibrated {{condition: {condition}}}, "
         f"final_focal_length_mm: {focal}}}}}"))), seed)
 
 
@@ -20,7 +20,7 @@ def test_as_calibrated_is_inside_the_bound_and_zooming_without_recalibration_is_
     calibrated = baseline("as_calibrated")
     zoomed = baseline("after_zoom")
     assert calibrated["converged"]
-    assert calibrated["controller"] == "calibrated"
+    assert calibrated["method"] == "calibrated:as_calibrated"
     assert np.all(np.abs(calibrated["error_mm"]) <= one_pixel_error_mm(45.0))
     # Zooming by 1.8 without telling the calibration scales what it
     # triangulates: it ends far off, or drives its disk into the target
@@ -30,11 +30,13 @@ def test_as_calibrated_is_inside_the_bound_and_zooming_without_recalibration_is_
 
 
 def test_unknown_controller_or_condition_is_refused():
-    with pytest.raises(ScenarioError, match="servo.controller"):
-        load_scenario(scenario_text="{servo: {controller: magic}}")
-    with pytest.raises(ScenarioError, match="baseline_condition"):
-        load_scenario(scenario_text="{servo: {baseline_condition: sometimes}}")
-    with pytest.raises(ScenarioError, match="campaign.methods"):
+    with pytest.raises(ScenarioError, match="servo.controller = !Magic is not a known tag"):
+        load_scenario(scenario_text="{servo: {controller: !Magic {}}}")
+    with pytest.raises(ScenarioError, match="servo.controller !Calibrated condition = "
+                                            "'sometimes' must be one of as_calibrated"):
+        load_scenario(scenario_text="{servo: {controller: !Calibrated {condition: sometimes}}}")
+    with pytest.raises(ScenarioError, match=r"campaign.methods\[0\] = 'calibrated' must be "
+                                            "one of !Uncalibrated"):
         load_scenario(scenario_text="{campaign: {methods: [calibrated]}}")
 
 
@@ -45,8 +47,8 @@ def test_a_head_turn_after_the_last_calibration_reaches_the_baseline():
     # entered once, followed only by the final move).
     def run(turn_deg: float) -> dict:
         return run_trial(build_trial(load_scenario(
-            None, "{sensor: {fidelity: projected}, servo: {controller: calibrated, "
-            "baseline_condition: as_calibrated, final_focal_length_mm: 45.0}}",
+            None, "{sensor: {fidelity: projected}, servo: {controller: !Calibrated "
+            "{condition: as_calibrated}, final_focal_length_mm: 45.0}}",
             "{trial: {head_turn: {turn_deg: [%g, 0.0], stages: [refine3d], after_s: 0.0}}}"
             % turn_deg)), 0)
 

@@ -34,7 +34,7 @@ def test_grid_is_the_scenarios():
 
 def test_every_estimator_and_method_gets_its_cells_with_one_key_shape():
     scenario = load_scenario(scenario_text=(
-        "{campaign: {methods: [uncalibrated, 'calibrated:after_zoom'],"
+        "{campaign: {methods: [!Uncalibrated {}, !Calibrated {condition: after_zoom}],"
         " heads: [static, fixating, turned],"
         " focal_lengths_mm: [45.0], trials_per_cell: 2, estimators: [!Broyden {}, !Rls {}]},"
         " trial: {head_turn: {turn_deg: [1.0, 0.0]}}}"))
@@ -110,7 +110,8 @@ def test_a_crashed_trial_is_recorded_and_the_campaign_goes_on(tmp_path):
 
 def test_a_sweep_runs_every_cell_at_each_value_and_each_cell_gets_its_value():
     scenario = load_scenario(scenario_text=(
-        "{campaign: {methods: [uncalibrated, 'calibrated:as_calibrated'], heads: [static],"
+        "{campaign: {methods: [!Uncalibrated {}, !Calibrated {condition: as_calibrated}],"
+        " heads: [static],"
         " focal_lengths_mm: [25.0], trials_per_cell: 2,"
         " sweep: {parameter: 'trial.head_turn.turn_deg[1]', values: [0.0, 0.5, 1.0]}}}"))
     tasks = campaign_tasks(scenario)

@@ -9,7 +9,7 @@ import pytest
 from servo_plants import PinholeHead, run_servo
 
 from activeeye_drake.scenario import ServoConfig, load_scenario
-from activeeye_drake.servo import DONE, IbvsController, make_controller
+from activeeye_drake.servo import DONE, Ibvs, IbvsController, make_controller
 from activeeye_drake.servo.ibvs import ibvs_step, point_image_jacobian, stereo_interaction_matrix
 
 TARGET = np.array([0.75, 0.0, 0.42])
@@ -57,10 +57,9 @@ def test_a_step_is_capped_and_points_down_the_error():
 
 @pytest.mark.parametrize("condition", ["as_calibrated", "after_zoom"])
 def test_ibvs_converges_as_calibrated_and_after_zoom(condition):
-    config = dc.replace(ServoConfig(), controller="ibvs", baseline_condition=condition,
-                        final_focal_length_mm=45.0)
+    config = dc.replace(ServoConfig(), controller=Ibvs(condition), final_focal_length_mm=45.0)
     head = PinholeHead(TARGET, noise_px=0.05, seed=7)
-    memory = run_servo(IbvsController(config, 25.0), head, config, START)
+    memory = run_servo(IbvsController(config, condition, 25.0), head, config, START)
     assert memory.stage == DONE, memory.reason
     assert [z["to_mm"] for z in memory.zooms] == [45.0]
     error_mm = 1000.0 * (memory.p_WE_command - head.T)
@@ -78,6 +77,6 @@ def test_ibvs_converges_as_calibrated_and_after_zoom(condition):
 
 
 def test_the_scenario_names_ibvs_as_a_controller_and_campaign_method():
-    scenario = load_scenario(scenario_text="{servo: {controller: ibvs}, campaign: {methods: "
-                                           "[uncalibrated, 'ibvs:after_zoom']}}")
+    scenario = load_scenario(scenario_text="{servo: {controller: !Ibvs {}}, campaign: {methods: "
+                                           "[!Uncalibrated {}, !Ibvs {condition: after_zoom}]}}")
     assert isinstance(make_controller(scenario.servo, 25.0), IbvsController)

@@ -53,7 +53,7 @@ def test_default_file_equals_built_in_defaults():
     ("{head: {position_W_m: 5}}", "head.position_W_m = 5 must be a list of numbers"),
     ("{campaign: {sweep: {values: [abc]}}}", "campaign.sweep.values[0] = 'abc' must be a number"),
     ("{servo: {fixate: 1}}", "servo.fixate = 1 must be true or false"),
-    ("{servo: {controller: 3}}", "servo.controller = 3 must be a string"),
+    ("{servo: {controller: 3}}", "servo.controller = 3 must be one of !Uncalibrated"),
     ("{servo: 3}", "servo = 3 must be a mapping"),
     ("{servo: {estimator: 3}}", "servo.estimator = 3 must be one of !Broyden"),
     ("{servo: {estimator: !Rls {forgetting: x}}}", "servo.estimator.forgetting = 'x' must be"),

@@ -13,9 +13,9 @@ import pytest
 from servo_plants import PinholeHead, rotation_z, run_servo
 
 from activeeye_drake.scenario import Broyden, Kalman, ReprobeOnly, Rls, Robust, ServoConfig
-from activeeye_drake.servo import (DONE, JOINT_LIMIT, LOST_TRACK, OUT_OF_REACH, CalibratedController,
-                                   LookAndMoveExecutor, UncalibratedController, make_estimator,
-                                   new_memory)
+from activeeye_drake.servo import (DONE, JOINT_LIMIT, LOST_TRACK, OUT_OF_REACH, Calibrated,
+                                   CalibratedController, LookAndMoveExecutor,
+                                   UncalibratedController, make_estimator, new_memory)
 from activeeye_drake.servo.protocol import Look, LookAgain, MoveArm
 from activeeye_drake.servo.uncalibrated import UncalibratedState
 
@@ -159,10 +159,9 @@ def test_the_fixating_head_turns_and_the_servo_still_converges():
 
 
 def test_the_calibrated_baseline_converges_as_calibrated():
-    config = servo_config(controller="calibrated", baseline_condition="as_calibrated",
-                          final_focal_length_mm=45.0)
+    config = servo_config(controller=Calibrated("as_calibrated"), final_focal_length_mm=45.0)
     head = PinholeHead(TARGET, noise_px=0.05, seed=7)
-    memory = run_servo(CalibratedController(config, 25.0), head, config, START)
+    memory = run_servo(CalibratedController(config, "as_calibrated", 25.0), head, config, START)
     assert memory.stage == DONE, memory.reason
     # Triangulation error of 0.05 px noise at 2 m through a 45 mm lens:
     # well inside the converged_m threshold (0.3 mm) it stops at.
@@ -175,10 +174,9 @@ def test_the_calibrated_baseline_breaks_after_zoom_where_the_paper_says():
     calibrated where it ends (the paper's argument), by more than a pixel's worth."""
     errors = {}
     for condition in ("as_calibrated", "after_zoom"):
-        config = servo_config(controller="calibrated", baseline_condition=condition,
-                              final_focal_length_mm=45.0)
+        config = servo_config(controller=Calibrated(condition), final_focal_length_mm=45.0)
         head = PinholeHead(TARGET, noise_px=0.05, seed=7)
-        memory = run_servo(CalibratedController(config, 25.0), head, config, START)
+        memory = run_servo(CalibratedController(config, condition, 25.0), head, config, START)
         errors[condition] = np.linalg.norm(final_error_mm(head, memory))
     assert errors["after_zoom"] > errors["as_calibrated"] + 0.1, errors
 

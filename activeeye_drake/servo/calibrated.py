@@ -16,9 +16,11 @@ import dataclasses as dc
 
 import numpy as np
 
-from activeeye_drake.scenario import ServoConfig
+from activeeye_drake.field_checks import one_of
+from activeeye_drake.scenario import ControlLaw, ServoConfig, register_control_law
 from activeeye_drake.servo.gaze import GazeController, GazeState
 from activeeye_drake.servo.protocol import (CAMERAS, NO_PROGRESS, Action, ControllerSummary,
+                                            HeadFacts,
                                             Done, Fail, Look, LookAgain, MoveArm, Situation,
                                             Zoom, final_look_u)
 from activeeye_drake.servo_math import fit_projection_matrix, stalled, triangulate
@@ -26,6 +28,8 @@ from activeeye_drake.values import CopiesContainers
 
 # The triangulated error below which the head makes its condition's changes, m.
 CHANGE_AT_M = 0.005
+# What the calibrated laws do after calibrating, in reading order (see above).
+CONDITIONS = ("as_calibrated", "after_zoom", "after_fixation")
 
 
 def calibration_box(d: float) -> list[np.ndarray]:
@@ -53,10 +57,11 @@ class CalibratedState(CopiesContainers):
 
 
 class CalibratedController:
-    """The baseline in one of its conditions (``servo.baseline_condition``)."""
+    """The baseline in one of its conditions (one of CONDITIONS)."""
 
-    def __init__(self, config: ServoConfig, initial_focal_mm: float):
+    def __init__(self, config: ServoConfig, condition: str, initial_focal_mm: float):
         self.c = config
+        self.condition = condition
         self.gaze = GazeController(config)
         self._zooms = config.final_focal_length_mm > initial_focal_mm
         self._stages = dict(search=self._gaze, fixate=self._gaze, calibrate=self._calibrate,
@@ -82,9 +87,9 @@ class CalibratedController:
         the servo that ends the trial (``refine3d``: the head as it will stay,
         the calibration the last one)."""
         stages = ["baseline_zoom"] if self._zooms else []
-        if self.c.baseline_condition in ("as_calibrated", "after_fixation") and self._zooms:
+        if self.condition in ("as_calibrated", "after_fixation") and self._zooms:
             stages.append("calibrate")
-        if self.c.baseline_condition == "after_fixation":
+        if self.condition == "after_fixation":
             stages.append("fixate")
         return stages + ["refine3d"]
 
@@ -164,3 +169,24 @@ class CalibratedController:
     def _final(self, s, look, situation) -> Action:
         s.final_u = final_look_u(look)
         return Done()
+
+
+@register_control_law
+@dc.dataclass
+class Calibrated(ControlLaw):
+    """The triangulating baseline in a condition (YAML: ``!Calibrated
+    {condition: after_zoom}``): ``as_calibrated`` (calibrated again after
+    zooming), ``after_zoom`` (the initial focal length's calibration kept) or
+    ``after_fixation`` (calibrated again, then fixating)."""
+
+    condition: str = one_of("as_calibrated", CONDITIONS)
+
+    def method_name(self) -> str:
+        return f"calibrated:{self.condition}"
+
+    @classmethod
+    def variants(cls) -> list["Calibrated"]:
+        return [cls(condition) for condition in CONDITIONS]
+
+    def make_controller(self, servo: ServoConfig, head: HeadFacts) -> CalibratedController:
+        return CalibratedController(servo, self.condition, head.initial_focal_mm)

@@ -24,10 +24,15 @@ methods do.
 
 from __future__ import annotations
 
+import dataclasses as dc
+
 import numpy as np
 
-from activeeye_drake.servo.calibrated import CHANGE_AT_M, CalibratedController
-from activeeye_drake.servo.protocol import CAMERAS, NO_PROGRESS, Action, Fail, LookAgain, MoveArm
+from activeeye_drake.field_checks import one_of
+from activeeye_drake.scenario import ControlLaw, ServoConfig, register_control_law
+from activeeye_drake.servo.calibrated import CHANGE_AT_M, CONDITIONS, CalibratedController
+from activeeye_drake.servo.protocol import (CAMERAS, NO_PROGRESS, Action, Fail, HeadFacts,
+                                            LookAgain, MoveArm)
 from activeeye_drake.servo_math import stalled, triangulate
 
 
@@ -55,7 +60,7 @@ def ibvs_step(L: np.ndarray, error_px: np.ndarray, gain: float,
 
 
 class IbvsController(CalibratedController):
-    """IBVS in one of the baseline's conditions (``servo.baseline_condition``)."""
+    """IBVS in one of the baseline's conditions (``calibrated.CONDITIONS``)."""
 
     def _servo3d(self, s, look, situation) -> Action:
         if any(look.reference_uv.get(c) is None or look.target_uv.get(c) is None
@@ -83,3 +88,22 @@ class IbvsController(CalibratedController):
             s.stage = "final"
             return MoveArm("final", -np.linalg.pinv(L) @ (reference - target))
         return MoveArm(s.stage, ibvs_step(L, error, self.c.gain, self.c.max_step_m))
+
+
+@register_control_law
+@dc.dataclass
+class Ibvs(ControlLaw):
+    """IBVS on the baseline's calibration, in one of its conditions (YAML:
+    ``!Ibvs {condition: after_fixation}``; see ``servo.calibrated``)."""
+
+    condition: str = one_of("as_calibrated", CONDITIONS)
+
+    def method_name(self) -> str:
+        return f"ibvs:{self.condition}"
+
+    @classmethod
+    def variants(cls) -> list["Ibvs"]:
+        return [cls(condition) for condition in CONDITIONS]
+
+    def make_controller(self, servo: ServoConfig, head: HeadFacts) -> IbvsController:
+        return IbvsController(servo, self.condition, head.initial_focal_mm)

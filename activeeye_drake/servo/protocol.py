@@ -71,6 +71,17 @@ class Look(SharedOnCopy):
 
 
 @dc.dataclass(frozen=True)
+class HeadFacts:
+    """What a control law may know of the head when it is built: the lens's
+    specification and the image size (never a calibration)."""
+
+    initial_focal_mm: float
+    # The lens's shortest focal length, where a wide search looks.
+    widest_focal_mm: float
+    image_size_px: tuple = (640, 480)
+
+
+@dc.dataclass(frozen=True)
 class Situation(SharedOnCopy):
     """What a controller may know of the executor when it decides: its own
     commands (never the cameras' intrinsics, poses or true focal length)."""
@@ -220,7 +231,8 @@ class Controller(Protocol):
     """A look-and-move control law."""
 
     def initial_state(self) -> Any:
-        """A fresh state dataclass (the executor holds it)."""
+        """A fresh state dataclass (the executor holds it), whose ``stage`` is
+        the stage the law starts in."""
 
     def act(self, state: Any, look: Look, situation: Situation) -> Action:
         """Advances ``state`` in place with one look and says what to do next."""

@@ -27,12 +27,14 @@ the same look comes back with the new estimate, where the stage goes on
 from __future__ import annotations
 
 import dataclasses as dc
+import typing
 
 import numpy as np
 
-from activeeye_drake.scenario import ServoConfig
+from activeeye_drake.scenario import ControlLaw, ServoConfig, register_control_law
+from activeeye_drake.servo.estimators import make_estimator
 from activeeye_drake.servo.gaze import GazeController, GazeState, target_out_of_view
-from activeeye_drake.servo.protocol import (CAMERAS, ILL_CONDITIONED, NO_PROGRESS,
+from activeeye_drake.servo.protocol import (CAMERAS, ILL_CONDITIONED, NO_PROGRESS, HeadFacts,
                                             REFERENCE_OUT_OF_VIEW, Action, ControllerSummary,
                                             Done, Fail, JacobianEstimate, JacobianEstimator,
                                             Learn, LearnFromProbes, LearnFromStep, Look,
@@ -466,3 +468,21 @@ class UncalibratedController:
         if failure := self._check_condition(s):
             return failure
         return self._servo(s, look)
+
+
+@register_control_law
+@dc.dataclass
+class Uncalibrated(ControlLaw):
+    """The paper's method: no calibration, J learned on line by
+    ``servo.estimator`` (YAML: ``!Uncalibrated {}``)."""
+
+    fixed_head: typing.ClassVar[bool] = True
+    learns_jacobian: typing.ClassVar[bool] = True
+
+    def method_name(self) -> str:
+        return "uncalibrated"
+
+    def make_controller(self, servo: ServoConfig, head: HeadFacts) -> UncalibratedController:
+        return UncalibratedController(servo, make_estimator(servo.estimator),
+                                      head.initial_focal_mm, head.widest_focal_mm,
+                                      head.image_size_px)

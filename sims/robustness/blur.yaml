@@ -4,7 +4,11 @@
 # The effect: a Gaussian point-spread function, sigma in px; needs pixels: rendered.
 sensor: {fidelity: rendered}
 campaign:
-  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation']
+  methods:
+    - !Uncalibrated {}
+    - !Calibrated {condition: as_calibrated}
+    - !Calibrated {condition: after_zoom}
+    - !Calibrated {condition: after_fixation}
   heads: [static]
   focal_lengths_mm: [45.0]
   trials_per_cell: 20

@@ -6,7 +6,10 @@
 # after_fixation condition; the others do not fixate.
 sensor: {fidelity: projected}
 campaign:
-  methods: [uncalibrated, 'calibrated:after_fixation', 'ibvs:after_fixation']
+  methods:
+    - !Uncalibrated {}
+    - !Calibrated {condition: after_fixation}
+    - !Ibvs {condition: after_fixation}
   heads: [fixating]
   focal_lengths_mm: [45.0]
   trials_per_cell: 20

@@ -6,8 +6,14 @@ sensor: {fidelity: projected}
 trial: {randomization: {focal_mismatch: 0.0}}
 servo: {zoom_travel_margin: 0.25}
 campaign:
-  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation',
-            'ibvs:as_calibrated', 'ibvs:after_zoom', 'ibvs:after_fixation']
+  methods:
+    - !Uncalibrated {}
+    - !Calibrated {condition: as_calibrated}
+    - !Calibrated {condition: after_zoom}
+    - !Calibrated {condition: after_fixation}
+    - !Ibvs {condition: as_calibrated}
+    - !Ibvs {condition: after_zoom}
+    - !Ibvs {condition: after_fixation}
   heads: [static]
   focal_lengths_mm: [45.0]
   trials_per_cell: 20

@@ -8,8 +8,14 @@
 sensor: {fidelity: projected}
 trial: {head_turn: {stages: [refine, refine3d], after_s: 0.0}}
 campaign:
-  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation',
-            'ibvs:as_calibrated', 'ibvs:after_zoom', 'ibvs:after_fixation']
+  methods:
+    - !Uncalibrated {}
+    - !Calibrated {condition: as_calibrated}
+    - !Calibrated {condition: after_zoom}
+    - !Calibrated {condition: after_fixation}
+    - !Ibvs {condition: as_calibrated}
+    - !Ibvs {condition: after_zoom}
+    - !Ibvs {condition: after_fixation}
   heads: [turned]
   focal_lengths_mm: [45.0]
   trials_per_cell: 20

@@ -4,8 +4,14 @@
 # The effect: an error in the zoom factor k: a bias on every apparent size, px (k = (s2 + b)/(s1 + b)).
 sensor: {fidelity: projected}
 campaign:
-  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation',
-            'ibvs:as_calibrated', 'ibvs:after_zoom', 'ibvs:after_fixation']
+  methods:
+    - !Uncalibrated {}
+    - !Calibrated {condition: as_calibrated}
+    - !Calibrated {condition: after_zoom}
+    - !Calibrated {condition: after_fixation}
+    - !Ibvs {condition: as_calibrated}
+    - !Ibvs {condition: after_zoom}
+    - !Ibvs {condition: after_fixation}
   heads: [static]
   focal_lengths_mm: [45.0]
   trials_per_cell: 20

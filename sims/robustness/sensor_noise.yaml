@@ -4,7 +4,11 @@
 # The effect: sensor read noise, grey levels (shot noise 2 grey levels at full scale throughout); needs pixels: rendered.
 sensor: {fidelity: rendered, shot_noise_grey: 2.0}
 campaign:
-  methods: [uncalibrated, 'calibrated:as_calibrated', 'calibrated:after_zoom', 'calibrated:after_fixation']
+  methods:
+    - !Uncalibrated {}
+    - !Calibrated {condition: as_calibrated}
+    - !Calibrated {condition: after_zoom}
+    - !Calibrated {condition: after_fixation}
   heads: [static]
   focal_lengths_mm: [45.0]
   trials_per_cell: 20
