@@ -13,6 +13,7 @@ where the changes, made once the corners are close, depend on the condition:
 from __future__ import annotations
 
 import dataclasses as dc
+import typing
 
 import numpy as np
 
@@ -171,22 +172,29 @@ class CalibratedController:
         return Done()
 
 
+@dc.dataclass
+class CalibratedLaw(ControlLaw):
+    """A law calibrated once, in one of CONDITIONS (named ``<family>:<condition>``)."""
+
+    condition: str = one_of("as_calibrated", CONDITIONS)
+    family: typing.ClassVar[str] = "calibrated"
+    controller_class: typing.ClassVar[type] = CalibratedController
+
+    def method_name(self) -> str:
+        return f"{self.family}:{self.condition}"
+
+    @classmethod
+    def variants(cls) -> list["CalibratedLaw"]:
+        return [cls(condition) for condition in CONDITIONS]
+
+    def make_controller(self, servo: ServoConfig, head: HeadFacts) -> CalibratedController:
+        return self.controller_class(servo, self.condition, head.initial_focal_mm)
+
+
 @register_control_law
 @dc.dataclass
-class Calibrated(ControlLaw):
+class Calibrated(CalibratedLaw):
     """The triangulating baseline in a condition (YAML: ``!Calibrated
     {condition: after_zoom}``): ``as_calibrated`` (calibrated again after
     zooming), ``after_zoom`` (the initial focal length's calibration kept) or
     ``after_fixation`` (calibrated again, then fixating)."""
-
-    condition: str = one_of("as_calibrated", CONDITIONS)
-
-    def method_name(self) -> str:
-        return f"calibrated:{self.condition}"
-
-    @classmethod
-    def variants(cls) -> list["Calibrated"]:
-        return [cls(condition) for condition in CONDITIONS]
-
-    def make_controller(self, servo: ServoConfig, head: HeadFacts) -> CalibratedController:
-        return CalibratedController(servo, self.condition, head.initial_focal_mm)

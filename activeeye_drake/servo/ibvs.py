@@ -25,14 +25,13 @@ methods do.
 from __future__ import annotations
 
 import dataclasses as dc
+import typing
 
 import numpy as np
 
-from activeeye_drake.field_checks import one_of
-from activeeye_drake.scenario import ControlLaw, ServoConfig, register_control_law
-from activeeye_drake.servo.calibrated import CHANGE_AT_M, CONDITIONS, CalibratedController
-from activeeye_drake.servo.protocol import (CAMERAS, NO_PROGRESS, Action, Fail, HeadFacts,
-                                            LookAgain, MoveArm)
+from activeeye_drake.scenario import register_control_law
+from activeeye_drake.servo.calibrated import CHANGE_AT_M, CalibratedController, CalibratedLaw
+from activeeye_drake.servo.protocol import CAMERAS, NO_PROGRESS, Action, Fail, LookAgain, MoveArm
 from activeeye_drake.servo_math import stalled, triangulate
 
 
@@ -92,18 +91,9 @@ class IbvsController(CalibratedController):
 
 @register_control_law
 @dc.dataclass
-class Ibvs(ControlLaw):
+class Ibvs(CalibratedLaw):
     """IBVS on the baseline's calibration, in one of its conditions (YAML:
     ``!Ibvs {condition: after_fixation}``; see ``servo.calibrated``)."""
 
-    condition: str = one_of("as_calibrated", CONDITIONS)
-
-    def method_name(self) -> str:
-        return f"ibvs:{self.condition}"
-
-    @classmethod
-    def variants(cls) -> list["Ibvs"]:
-        return [cls(condition) for condition in CONDITIONS]
-
-    def make_controller(self, servo: ServoConfig, head: HeadFacts) -> IbvsController:
-        return IbvsController(servo, self.condition, head.initial_focal_mm)
+    family: typing.ClassVar[str] = "ibvs"
+    controller_class: typing.ClassVar[type] = IbvsController
