@@ -184,7 +184,8 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
         record["status"] = "finished"
     except Exception as e:  # a crashed trial is recorded, the campaign goes on
         record = dict(seed=task.seed, focal_mm=task.focal_mm, fixate=task.head == "fixating",
-                      converged=False, reason=f"crashed: {type(e).__name__}: {e}",
+                      converged=False, reason=f"crashed ({type(e).__name__}: {e})",
+                      failure=dict(code="crashed", detail=f"{type(e).__name__}: {e}"),
                       status="crashed", traceback=traceback.format_exc(limit=5))
     record.update(head=task.head, method=task.method, estimator_config=task.estimator,
                   sweep_parameter=task.sweep_parameter or None, sweep_value=task.sweep_value,

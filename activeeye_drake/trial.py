@@ -23,7 +23,9 @@ from activeeye_drake.overlay import write_camera_images
 from activeeye_drake.video import write_video
 from activeeye_drake.scenario import MountingImperfections, Scenario, ServoConfig
 from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
-from activeeye_drake.servo import DONE, FAILED, Controller, Memory, make_controller, new_memory
+from activeeye_drake.servo import (DONE, FAILED, TIMEOUT, Controller, Memory, make_controller,
+                                   new_memory)
+from activeeye_drake.servo.protocol import Failure
 from activeeye_drake.servo.estimators import make_estimator
 from activeeye_drake.servo.look_validation import ValidationLimits
 from activeeye_drake.systems.jacobian_estimator import JacobianEstimatorSystem
@@ -497,11 +499,11 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
     plant_context = rig.plant.GetMyContextFromRoot(context)
     X_T = rig.plant.GetFreeBodyPose(plant_context, rig.plant.GetBodyByName("target_disk"))
     if memory.stage == DONE:
-        converged, reason = True, ""
+        converged, failure = True, None
     elif memory.stage == FAILED:
-        converged, reason = False, memory.reason
+        converged, failure = False, memory.failure
     else:
-        converged, reason = False, f"timeout: trial still in stage {memory.stage}"
+        converged, failure = False, Failure(TIMEOUT, f"trial still in stage {memory.stage}")
     zooms = []
     for z in memory.zooms:
         before = left_focal_by_frame_time.get(z.get("start_s"))
@@ -525,7 +527,11 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         # The control law, as campaigns and reports name it.
         method=servo.controller.method_name(),
         estimator=summary.estimator,
-        converged=converged, reason=reason, iterations=summary.iterations,
+        converged=converged,
+        # Why it failed: for people, and as its code and detail.
+        reason="" if failure is None else str(failure),
+        failure=None if failure is None else dict(code=failure.code, detail=failure.detail),
+        iterations=summary.iterations,
         looks=memory.looks, sim_time_s=context.get_time(),
         # Looks validation refused, by reason (confirmed: a refused look's
         # change seen again and believed).

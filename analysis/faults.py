@@ -63,7 +63,7 @@ COMMAND_FAULTS = (
 TRIAL_FAULTS = (
     TrialFault("the target out of every view", "`target_out_of_view`",
                ("test_trial_failures.py::test_hidden_target_is_out_of_view",)),
-    TrialFault("a tracker that hangs (holds its last frame)", "`lost_track: no new observation`",
+    TrialFault("a tracker that hangs (holds its last frame)", "`lost_track (no new observation)`",
                ("test_trial_failures.py::test_frozen_tracker_is_lost_track",)),
     TrialFault("a tracker that outputs NaN or inf for a corner it says it found",
                "`non_finite_observation (…)` after `servo.lost_track_looks` such looks; no "
@@ -73,7 +73,7 @@ TRIAL_FAULTS = (
                "`servo.look_timeout_s`",
                ("test_faults.py::test_a_camera_that_delivers_no_frames_is_named",)),
     TrialFault("a camera that stops delivering mid-servo",
-               "`lost_track: no new observation (left_camera)`",
+               "`lost_track (no new observation from left_camera)`",
                ("test_faults.py::test_a_camera_that_stops_delivering_mid_servo_is_named",)),
     TrialFault("a lens whose travel ends short of its command",
                "`lens_short_of_command (…)`: each camera's measured k against the commanded "
@@ -110,7 +110,7 @@ TRIAL_FAULTS = (
                ("test_workspace.py::test_a_target_the_arm_cannot_reach_is_named",)),
     TrialFault("Drake's SAP failing on a step from within round-off of rest",
                "the step taken from rest, counted in `solver_rest_resets`; with the plant "
-               "moving, the trial ends `crashed: …`",
+               "moving, the trial ends `crashed (…)`",
                ("test_workspace.py::test_a_step_the_solver_cannot_take_at_rest_is_taken_from_rest",
                 "test_workspace.py::test_a_solver_failure_away_from_rest_is_raised")),
     TrialFault("a reference no view can see, even at the widest",
@@ -121,7 +121,7 @@ TRIAL_FAULTS = (
                ("test_servo_controllers.py::test_a_move_that_stops_short_names_why",)),
     TrialFault("a servo that barely moves", "`no_progress`",
                ("test_trial_failures.py::test_a_servo_that_barely_moves_reports_no_progress",)),
-    TrialFault("a stage that takes too long", "`timeout in stage …`",
+    TrialFault("a stage that takes too long", "`timeout (in stage …)`",
                ("test_trial_failures.py::test_every_stage_has_a_time_out",)),
     TrialFault("the head turned mid-servo behind the method's back", "recovered, inside the bound",
                ("test_trial_failures.py::test_head_turned_behind_the_estimators_back_is_recovered",)),
@@ -159,7 +159,7 @@ TRIAL_FAULTS = (
                ("test_servo_controllers.py::test_the_zoom_wait_covers_a_lens_that_travels_further",)),
     TrialFault("the simulation itself fails", "one line, exit 1",
                ("test_trial_end_to_end.py::test_a_simulation_that_fails_exits_1_with_one_line",)),
-    TrialFault("a trial that crashes in a campaign", "recorded `crashed: …`, the campaign goes on",
+    TrialFault("a trial that crashes in a campaign", "recorded `crashed (…)`, the campaign goes on",
                ("test_campaign.py::test_a_crashed_trial_is_recorded_and_the_campaign_goes_on",)),
     TrialFault("kill -9 in the middle of a campaign",
                "the rerun resumes, nothing lost or repeated",

@@ -61,6 +61,16 @@ def record_estimator(record: dict) -> str:
     return record.get("estimator_config") or record.get("estimator") or ""
 
 
+def failure_code(record: dict) -> str:
+    """A failed record's failure code (``lost_track``, ``timeout``, ...).
+    Records made before failures were structured carry only the text, whose
+    first word is the code."""
+    failure = record.get("failure")
+    if failure:
+        return failure["code"]
+    return record.get("reason", "").split("(")[0].split(":")[0].strip()
+
+
 def record_method(record: dict) -> str:
     """The controller a campaign record ran ("uncalibrated" unless it says)."""
     return record.get("method") or "uncalibrated"

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from activeeye_drake.analysis.statistics import failure_code
 from activeeye_drake.paper import one_pixel_error_mm
 
 DISTANCE_BINS_M = (0.1, 0.2, 0.3, 0.4, 0.5)
@@ -124,14 +125,14 @@ def failure_reasons(records: list[dict], head: str, focal_mm: float,
                     distance_m: tuple[float, float] = (0.0, float("inf"))) -> dict[str, int]:
     """The failure reasons of a cell's trials whose start distance lies in
     ``distance_m`` (low exclusive, high inclusive; all by default), by their
-    name (the text before any '(' or ':')."""
+    failure code."""
     counts: dict[str, int] = {}
     for r in records:
         if r["head"] != head or float(r["focal_mm"]) != focal_mm or r["converged"]:
             continue
         if "p_W_reference_start" in r and not distance_m[0] < start_distance_m(r) <= distance_m[1]:
             continue
-        name = r["reason"].split("(")[0].split(":")[0].strip()
+        name = failure_code(r)
         counts[name] = counts.get(name, 0) + 1
     return dict(sorted(counts.items(), key=lambda kv: -kv[1]))
 

@@ -103,7 +103,8 @@ def test_a_camera_that_stops_delivering_mid_servo_is_named(trial):
 
     record = run_trial(trial, 0, during=unplug_during_approach)
     assert not record["converged"]
-    assert record["reason"] == f"{LOST_TRACK}: no new observation (left_camera)"
+    assert record["reason"] == f"{LOST_TRACK} (no new observation from left_camera)"
+    assert record["failure"] == dict(code=LOST_TRACK, detail="no new observation from left_camera")
 
 
 @pytest.mark.parametrize("camera", ["left_camera", "right_camera"])

@@ -163,3 +163,12 @@ def test_a_sweep_page_counts_refused_looks_and_recoveries_per_value(tmp_path):
     # refusals): mean 1.0; one trial at 0.4 searched again.
     assert "| uncalibrated | 0 | 30 | 1.0 | 0 of 3 |" in text
     assert "| uncalibrated | 0.4 | 30 | 1.0 | 1 of 3 |" in text
+
+
+def test_a_failure_is_counted_by_its_code_whether_structured_or_older_text():
+    from activeeye_drake.analysis.statistics import failure_code
+    assert failure_code({"failure": {"code": "lost_track", "detail": "a (b): c"},
+                         "reason": "lost_track (a (b): c)"}) == "lost_track"
+    # Records made before failures were structured.
+    assert failure_code({"reason": "timeout: more than 150 looks"}) == "timeout"
+    assert failure_code({"reason": "contact (reference_disk with target_disk)"}) == "contact"

@@ -24,7 +24,7 @@ from activeeye_drake.servo.look_validation import (OFF_PREDICTION, TARGET_MOVED,
 from activeeye_drake.servo.protocol import (CONTACT, DONE, FAILED, JOINT_LIMIT, LENS_SHORT,
                                             LOST_TRACK, NO_FRAMES, NON_FINITE, OUT_OF_REACH,
                                             TIMEOUT, Action, Controller, Done, Fail,
-                                            JacobianModel, Learn, LearningRequest, Look,
+                                            Failure, JacobianModel, Learn, LearningRequest, Look,
                                             LookAgain, MoveArm, Situation, TurnHead, Zoom)
 from activeeye_drake.servo_math import zoom_factor
 from activeeye_drake.values import CopiesContainers
@@ -40,7 +40,7 @@ class Memory(CopiesContainers):
     initial_focal_mm: float
     controller: Any                     # the controller's own state dataclass
     stage: str = "search"
-    reason: str = ""
+    failure: Failure | None = None      # why the trial failed, once it has
     stage_started_s: float = 0.0
     pending: str = "look"               # "look", "move", "model" or ""
     pending_since_s: float = 0.0
@@ -58,6 +58,11 @@ class Memory(CopiesContainers):
     # Records for the trial's report.
     zooms: list = dc.field(default_factory=list)       # dicts: from/to mm, k_measured, times
     stage_log: list = dc.field(default_factory=list)   # (stage, start time s)
+
+    @property
+    def reason(self) -> str:
+        """Why the trial failed, for people ('' while it has not)."""
+        return "" if self.failure is None else str(self.failure)
 
     @property
     def finished(self) -> bool:
@@ -105,9 +110,9 @@ class LookAndMoveExecutor:
         if m.finished:
             return
         if contact:
-            return self._fail(m, t, f"{CONTACT} ({contact})")
+            return self._fail(m, t, CONTACT, contact)
         if t - m.stage_started_s > self.c.stage_timeout_s:
-            return self._fail(m, t, f"{TIMEOUT} in stage {m.stage}")
+            return self._fail(m, t, TIMEOUT, f"in stage {m.stage}")
         if m.pending == "move":
             short_m = float(np.linalg.norm(p_WE_measured - m.p_WE_command))
             if not self._settled(m, t, v, short_m):
@@ -121,8 +126,8 @@ class LookAndMoveExecutor:
         if m.pending == "model":
             if model is None or model.learned < m.learning.number:
                 if t - m.pending_since_s > self.c.look_timeout_s:
-                    return self._fail(m, t, f"{TIMEOUT}: the Jacobian estimator did not "
-                                            f"answer learning step {m.learning.number}")
+                    return self._fail(m, t, TIMEOUT, "the Jacobian estimator did not answer "
+                                                     f"learning step {m.learning.number}")
                 return
             look, m.held_look, m.pending = m.held_look, None, ""
             situation = Situation(time_s=t, flange_command_m=m.p_WE_command,
@@ -132,12 +137,12 @@ class LookAndMoveExecutor:
         if m.pending == "look":
             if look is None or not look.time_s >= m.pending_since_s:
                 if t - m.pending_since_s > self.c.look_timeout_s:
-                    return self._fail(m, t, self._why_no_look(m, look))
+                    return self._fail(m, t, *self._why_no_look(m, look))
                 return
             m.pending = ""
             m.looks += 1
             if m.looks > self.c.max_looks:
-                return self._fail(m, t, f"{TIMEOUT}: more than {self.c.max_looks} looks")
+                return self._fail(m, t, TIMEOUT, f"more than {self.c.max_looks} looks")
             corrupted = look.non_finite()
             if corrupted:
                 return self._apply(m, t, look, LookAgain(m.stage, unusable=corrupted),
@@ -152,8 +157,8 @@ class LookAndMoveExecutor:
                     if agreed is None:
                         m.rejected_looks += 1
                         if m.rejected_looks >= self.c.rejected_looks_limit:
-                            return self._fail(m, t, f"{LOST_TRACK} ({m.rejected_looks} looks "
-                                                    "in a row without a consensus)")
+                            return self._fail(m, t, LOST_TRACK, f"{m.rejected_looks} looks "
+                                                                "in a row without a consensus")
                         self._request_look(m, t)
                         return
                     look = agreed
@@ -163,15 +168,15 @@ class LookAndMoveExecutor:
                 if rejected:
                     m.rejected_looks += 1
                     if m.rejected_looks >= self.c.rejected_looks_limit:
-                        return self._fail(m, t, f"{LOST_TRACK} ({m.rejected_looks} looks in a "
-                                                f"row rejected, the last: {rejected})")
+                        return self._fail(m, t, LOST_TRACK, f"{m.rejected_looks} looks in a "
+                                                            f"row rejected, the last: {rejected}")
                     self._request_look(m, t)
                     return
                 m.rejected_looks = 0
                 m.consensus = []
             short = self._log_zoom_end(m, look)
             if short:
-                return self._fail(m, t, f"{LENS_SHORT} ({short})")
+                return self._fail(m, t, LENS_SHORT, short)
             disturbed, refuted = self._disturbance(m.validation.confirmed)
             m.validation.confirmed = None
             situation = Situation(time_s=t, flange_command_m=m.p_WE_command,
@@ -195,25 +200,25 @@ class LookAndMoveExecutor:
         return "", confirmed.reason == OFF_PREDICTION
 
     # ---- actions --------------------------------------------------------
-    def _why_no_look(self, m: Memory, look: Look | None) -> str:
+    def _why_no_look(self, m: Memory, look: Look | None) -> tuple[str, str]:
         """The look timed out: which camera gave nothing new, and whether it
         ever delivered a frame."""
         times = look.camera_time_s if look is not None else {}
         never = [c for c, time_s in times.items() if np.isnan(time_s)]
         if never:
-            return f"{NO_FRAMES} ({', '.join(never)})"
+            return NO_FRAMES, ", ".join(never)
         stale = [c for c, time_s in times.items() if not time_s >= m.pending_since_s]
-        return f"{LOST_TRACK}: no new observation" + (f" ({', '.join(stale)})" if stale else "")
+        return LOST_TRACK, "no new observation" + (f" from {', '.join(stale)}" if stale else "")
 
     def _apply(self, m: Memory, t: float, look: Look, action: Action,
                lost_track: str = LOST_TRACK) -> None:
         if isinstance(action, Fail):
-            return self._fail(m, t, action.reason)
+            return self._fail(m, t, action.code, action.detail)
         self._set_stage(m, t, action.stage)
         if isinstance(action, LookAgain) and action.unusable:
             m.unusable_looks += 1
             if m.unusable_looks >= self.c.lost_track_looks:
-                return self._fail(m, t, f"{lost_track} ({action.unusable})")
+                return self._fail(m, t, lost_track, action.unusable)
         else:
             m.unusable_looks = 0
         if isinstance(action, Done):
@@ -297,8 +302,8 @@ class LookAndMoveExecutor:
         return (position_error_m < self.c.settle_position_m
                 or t - m.pending_since_s >= self.c.settle_wait_s)
 
-    def _fail(self, m: Memory, t: float, reason: str) -> None:
-        m.reason = reason
+    def _fail(self, m: Memory, t: float, code: str, detail: str = "") -> None:
+        m.failure = Failure(code, detail)
         m.stage, m.stage_started_s = FAILED, t
         m.stage_log.append((FAILED, t))
         m.pending = ""

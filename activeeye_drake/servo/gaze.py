@@ -32,7 +32,7 @@ def target_out_of_view(look: Look) -> Fail:
     """The search's failure when the target is missing from an image, with why."""
     reasons = ", ".join(sorted({look.target_reason[c] for c in CAMERAS
                                 if look.target_uv[c] is None}))
-    return Fail(f"{OUT_OF_VIEW} ({reasons})")
+    return Fail(OUT_OF_VIEW, reasons)
 
 
 def target_point(look: Look, camera: str) -> np.ndarray:

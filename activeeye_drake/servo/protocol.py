@@ -193,11 +193,28 @@ class Done:
 
 
 @dc.dataclass(frozen=True)
-class Fail:
-    """The trial fails with a named reason."""
+class Failure:
+    """Why a trial failed: one of the failure codes above, and what happened,
+    for people (``str`` gives ``code (detail)``)."""
 
-    reason: str
+    code: str
+    detail: str = ""
+
+    def __str__(self) -> str:
+        return f"{self.code} ({self.detail})" if self.detail else self.code
+
+
+@dc.dataclass(frozen=True)
+class Fail:
+    """The trial fails: a failure code and its detail, for people."""
+
+    code: str
+    detail: str = ""
     stage: str = FAILED
+
+    @property
+    def failure(self) -> Failure:
+        return Failure(self.code, self.detail)
 
 
 Action = MoveArm | TurnHead | Zoom | LookAgain | Learn | Done | Fail

@@ -264,7 +264,7 @@ class UncalibratedController:
     def _reference_out_of_view(look: Look) -> Fail:
         reasons = ", ".join(f"{c}: {look.reference_reason.get(c) or 'not found'}"
                             for c in CAMERAS if look.reference_uv.get(c) is None)
-        return Fail(f"{REFERENCE_OUT_OF_VIEW} ({reasons})")
+        return Fail(REFERENCE_OUT_OF_VIEW, reasons)
 
     def _widen(self, s, look) -> Action:
         """Zoom out to the widest focal length and search again from there.
@@ -419,7 +419,7 @@ class UncalibratedController:
     def _check_condition(self, s) -> Fail | None:
         s.jacobian_condition = condition_number(s.estimate.J)
         if not s.jacobian_condition <= self.c.max_condition:
-            return Fail(f"{ILL_CONDITIONED} (condition {s.jacobian_condition:.0f})")
+            return Fail(ILL_CONDITIONED, f"condition {s.jacobian_condition:.0f}")
         return None
 
     def _servo(self, s, look) -> Action:
