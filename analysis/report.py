@@ -232,10 +232,10 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
         lines += _methods_findings(shown, comparison, read_manifest(results_dir))
     if kind == "estimators":
         lines += _estimator_pairs(shown)
-    if traced:
-        lines += _jacobian_trace_markdown(shown, traced)
     text = "\n".join(lines) + "\n" + _markdown(shown, cells, comparison if kind != "sweep"
                                                else None, estimators, kind)
+    if traced:
+        text += "\n## J over a trial\n\n" + "\n".join(_jacobian_trace_markdown(shown, traced))
     if compared is not None:
         text += _level_comparison(results_dir, records, compare_dir, compared)
     text += _sweep_markdown(sweeps) + _validation_markdown(swept)
