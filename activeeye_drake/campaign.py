@@ -25,6 +25,7 @@ from activeeye_drake.provenance import (campaign_scenario_yaml, check_same_scena
                                         scenarios_in, write_manifest)
 from activeeye_drake.scenario import (ControlLaw, Scenario, ScenarioError, SweepConfig,
                                       load_scenario, set_scenario_number, validate_scenario)
+from activeeye_drake.servo.protocol import CRASHED, Failure
 
 RESULTS_FILE = "trials.jsonl"
 # How long a campaign waits for a Dask scheduler to answer, s.
@@ -184,8 +185,7 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
         record["status"] = "finished"
     except Exception as e:  # a crashed trial is recorded, the campaign goes on
         record = dict(seed=task.seed, focal_mm=task.focal_mm, fixate=task.head == "fixating",
-                      converged=False, reason=f"crashed ({type(e).__name__}: {e})",
-                      failure=dict(code="crashed", detail=f"{type(e).__name__}: {e}"),
+                      converged=False, **Failure(CRASHED, f"{type(e).__name__}: {e}").record(),
                       status="crashed", traceback=traceback.format_exc(limit=5))
     record.update(head=task.head, method=task.method, estimator_config=task.estimator,
                   sweep_parameter=task.sweep_parameter or None, sweep_value=task.sweep_value,

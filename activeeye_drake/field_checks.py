@@ -59,7 +59,8 @@ def each_of(default_factory: Callable[[], list], choices: tuple[str, ...]) -> An
         lambda v: all(x in choices for x in v), "", message=message))
 
 
-def _finite(value) -> bool:
+def is_finite(value) -> bool:
+    """A number (not a boolean) that is neither NaN nor infinite."""
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
@@ -73,16 +74,16 @@ def _number(x: float) -> str:
 
 def positive(default: float, requirement: str = "must be a positive number",
              also: tuple[Check, ...] = ()) -> Any:
-    return checked(default, check=Check(lambda v: _finite(v) and v > 0, requirement), also=also)
+    return checked(default, check=Check(lambda v: is_finite(v) and v > 0, requirement), also=also)
 
 
 def at_least(default: float, low: float, requirement: str | None = None) -> Any:
-    return checked(default, check=Check(lambda v: _finite(v) and v >= low,
+    return checked(default, check=Check(lambda v: is_finite(v) and v >= low,
                                         requirement or f"must be a number >= {_number(low)}"))
 
 
 def finite(default: float) -> Any:
-    return checked(default, check=Check(_finite, "must be a finite number"))
+    return checked(default, check=Check(is_finite, "must be a finite number"))
 
 
 def positive_integer(default: int) -> Any:
@@ -99,7 +100,7 @@ def within(default: float, low: float, high: float, *, open_low: bool = False,
            open_high: bool = False, integer: bool = False, unit: str = "") -> Any:
     """``low <= value <= high`` (or strictly, on an open side)."""
     def allows(v) -> bool:
-        if not (_integer(v) if integer else _finite(v)):
+        if not (_integer(v) if integer else is_finite(v)):
             return False
         return (low < v if open_low else low <= v) and (v < high if open_high else v <= high)
     interval = (f"{'(' if open_low else '['}{_number(low)}, {_number(high)}"
@@ -121,7 +122,7 @@ def numbers(default_factory: Callable[[], list], count: int, *, non_negative: bo
             requirement: str | None = None) -> Any:
     """A list of ``count`` finite numbers (non-negative ones)."""
     def allows(v) -> bool:
-        return len(v) == count and all(_finite(x) and (x >= 0 or not non_negative) for x in v)
+        return len(v) == count and all(is_finite(x) and (x >= 0 or not non_negative) for x in v)
     requirement = requirement or (f"must be {count} non-negative numbers" if non_negative
                                   else f"must be {count} numbers")
     return checked(default_factory=default_factory, check=Check(allows, requirement))
@@ -133,7 +134,7 @@ def number_range(default_factory: Callable[[], list], low: float, high: float, *
     def allows(v) -> bool:
         if may_be_empty and len(v) == 0:
             return True
-        return (len(v) == 2 and all(_finite(x) for x in v) and low <= v[0] <= v[1] <= high)
+        return (len(v) == 2 and all(is_finite(x) for x in v) and low <= v[0] <= v[1] <= high)
     return checked(default_factory=default_factory, check=Check(
         allows, f"must be a range [low, high] within [{_number(low)}, {_number(high)}]"))
 

@@ -21,6 +21,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from activeeye_drake.field_checks import (Check, at_least, checked, each_of, field_problems,
+                                          is_finite as _finite,
                                           finite, integer_at_least, number_range, numbers,
                                           one_of, positive, positive_integer, within)
 
@@ -807,10 +808,6 @@ def _parses(value, kind) -> bool:
 def _require(condition: bool, message: str) -> None:
     if not condition:
         raise ScenarioError(message)
-
-
-def _finite(value: float) -> bool:
-    return isinstance(value, (int, float)) and math.isfinite(value)
 
 
 def _parse_key(key: str) -> list:

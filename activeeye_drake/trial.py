@@ -529,8 +529,7 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         estimator=summary.estimator,
         converged=converged,
         # Why it failed: for people, and as its code and detail.
-        reason="" if failure is None else str(failure),
-        failure=None if failure is None else dict(code=failure.code, detail=failure.detail),
+        **(dict(reason="", failure=None) if failure is None else failure.record()),
         iterations=summary.iterations,
         looks=memory.looks, sim_time_s=context.get_time(),
         # Looks validation refused, by reason (confirmed: a refused look's

@@ -5,9 +5,9 @@ It commands a move (arm, pan-tilt or zoom), waits until the arm has settled
 cameras for one stereo pair, and hands the look to its controller, which says
 what to do next. A controller that learns (``Learn``) has its learning step
 put on ``Memory.learning`` for the Jacobian estimator, and is given the same
-look again once the estimator's answer (``tick``'s ``model``) covers it. It owns the stage and look time-outs, the count of unusable
-looks, and the trial's log; any controller (``servo.protocol.Controller``)
-plugs in.
+look again once the estimator's answer (``tick``'s ``model``) covers it. It
+owns the stage and look time-outs, the count of unusable looks, and the
+trial's log; any controller (``servo.protocol.Controller``) plugs in.
 """
 
 from __future__ import annotations
@@ -130,10 +130,8 @@ class LookAndMoveExecutor:
                                                      f"learning step {m.learning.number}")
                 return
             look, m.held_look, m.pending = m.held_look, None, ""
-            situation = Situation(time_s=t, flange_command_m=m.p_WE_command,
-                                  focal_command_mm=m.focal_command_mm,
-                                  initial_focal_mm=m.initial_focal_mm, estimate=model.estimate)
-            return self._apply(m, t, look, self.controller.act(m.controller, look, situation))
+            return self._apply(m, t, look, self.controller.act(
+                m.controller, look, self._situation(m, t, model)))
         if m.pending == "look":
             if look is None or not look.time_s >= m.pending_since_s:
                 if t - m.pending_since_s > self.c.look_timeout_s:
@@ -179,12 +177,17 @@ class LookAndMoveExecutor:
                 return self._fail(m, t, LENS_SHORT, short)
             disturbed, refuted = self._disturbance(m.validation.confirmed)
             m.validation.confirmed = None
-            situation = Situation(time_s=t, flange_command_m=m.p_WE_command,
-                                  focal_command_mm=m.focal_command_mm,
-                                  initial_focal_mm=m.initial_focal_mm, disturbed=disturbed,
-                                  model_refuted=refuted,
-                                  estimate=None if model is None else model.estimate)
-            self._apply(m, t, look, self.controller.act(m.controller, look, situation))
+            self._apply(m, t, look, self.controller.act(
+                m.controller, look, self._situation(m, t, model, disturbed, refuted)))
+
+    @staticmethod
+    def _situation(m: Memory, t: float, model: JacobianModel | None, disturbed: str = "",
+                   refuted: bool = False) -> Situation:
+        return Situation(time_s=t, flange_command_m=m.p_WE_command,
+                         focal_command_mm=m.focal_command_mm,
+                         initial_focal_mm=m.initial_focal_mm, disturbed=disturbed,
+                         model_refuted=refuted,
+                         estimate=None if model is None else model.estimate)
 
     def _disturbance(self, confirmed: Refusal | None) -> tuple[str, bool]:
         """What a change look validation saw twice tells the controller: why

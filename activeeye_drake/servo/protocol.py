@@ -33,6 +33,8 @@ NO_FRAMES = "no_frames"
 NON_FINITE = "non_finite_observation"
 LENS_SHORT = "lens_short_of_command"
 CONTACT = "contact"
+# A campaign trial that raised (the campaign records it and goes on).
+CRASHED = "crashed"
 
 
 @dc.dataclass(frozen=True)
@@ -202,6 +204,10 @@ class Failure:
 
     def __str__(self) -> str:
         return f"{self.code} ({self.detail})" if self.detail else self.code
+
+    def record(self) -> dict:
+        """The record's fields for it: ``reason`` for people, ``failure`` as data."""
+        return dict(reason=str(self), failure=dc.asdict(self))
 
 
 @dc.dataclass(frozen=True)
