@@ -73,6 +73,17 @@ def _start_meshcat(scenario):
     return meshcat
 
 
+def _refuse_at_the_kinematic_level(scenario, flags: dict) -> None:
+    """What the kinematic level cannot give (it renders nothing and poses
+    the rig from event to event): a clear error naming the flag."""
+    if scenario.sensor.fidelity != "kinematic":
+        return
+    for flag, value in flags.items():
+        if value:
+            raise ScenarioError(f"{flag} needs sensor.fidelity rendered or projected: the "
+                                "kinematic level renders nothing and has no physics to show")
+
+
 def _view(args: argparse.Namespace) -> int:
     import numpy as np
     from pydrake.systems.analysis import Simulator
@@ -80,6 +91,7 @@ def _view(args: argparse.Namespace) -> int:
     from activeeye_drake.diagram import build_rig
 
     scenario = load_scenario(args.scenario, args.scenario_text)
+    _refuse_at_the_kinematic_level(scenario, {"activeeye view": True})
     duration = scenario.simulation_duration_s if args.duration is None else args.duration
     if not duration >= 0:
         raise ScenarioError(f"--duration = {duration} must be >= 0")
@@ -132,6 +144,8 @@ def _trial(args: argparse.Namespace) -> int:
         overrides.append("{servo: {fixate: true}}")
     scenario = load_scenario(args.scenario, *overrides)
     check_seed(args.seed)
+    _refuse_at_the_kinematic_level(scenario, {"--video": args.video, "--images": args.images,
+                                              "--meshcat": args.meshcat, "--record": args.record})
     if args.video is not None and args.video.suffix.lower() not in VIDEO_SUFFIXES:
         raise ScenarioError(f"--video {args.video}: a video is .mp4 or .gif")
     for flag, path in (("--json", args.json), ("--video", args.video),

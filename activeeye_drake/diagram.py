@@ -5,8 +5,8 @@ Exported ports (``<name>`` is ``left_camera`` or ``right_camera``):
 =================================  ======  ==================================
 port                               size    meaning
 =================================  ======  ==================================
-``iiwa.position_command``          in 7    commanded joint angles, rad
-``<name>.pan_tilt_command``        in 2    commanded pan, tilt, rad
+``iiwa.position_command``          in 7    commanded joint angles, rad (*)
+``<name>.pan_tilt_command``        in 2    commanded pan, tilt, rad (*)
 ``<name>.focal_length_command_mm`` in 1    commanded focal length, mm
 ``cameras.capture_request``        in 1    optional: capture only when it changes
 ``iiwa.state``                     out 14  joint angles (rad) and rates (rad/s)
@@ -16,6 +16,9 @@ port                               size    meaning
 ``pseudo_image``                   out     PseudoImage: [u_t-u_f, v_t-v_f, rsd]
 ``contact``                        out     str: what touches the disks ('' if none)
 =================================  ======  ==================================
+
+(*) Not at the kinematic fidelity level, whose arm and head are posed
+directly (:mod:`activeeye_drake.kinematic`); its rig has no renderer either.
 """
 
 from __future__ import annotations
@@ -92,7 +95,9 @@ class Rig:
             commands[f"{name}.pan_tilt_command"] = self.plant.GetPositions(plant_context, unit)
             commands[f"{name}.focal_length_command_mm"] = np.array(
                 [self.scenario.lens.initial_focal_length_mm])
-        return commands
+        # The kinematic level's rig has no arm or pan-tilt command ports.
+        return {port: value for port, value in commands.items()
+                if self.diagram.HasInputPort(port)}
 
     def hold_commands(self, root_context: Context, **overrides: np.ndarray) -> None:
         """Fixes every exported command port: to ``overrides[port]`` (dots in the
@@ -147,8 +152,12 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
     timing = timing if timing is not None else TimeAccount()
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
-    scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams(
-        default_clear_color=list(CLEAR_COLOUR), lights=list(LIGHTS))))
+    # The kinematic level poses the plant itself and renders nothing
+    # (activeeye_drake.kinematic): no renderer, no servos.
+    kinematic = scenario.sensor.fidelity == "kinematic"
+    if not kinematic:
+        scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams(
+            default_clear_color=list(CLEAR_COLOUR), lights=list(LIGHTS))))
     models = add_rig_models(plant, scenario)
     if scenario.collision_geometry:
         add_disk_collision_geometry(plant, scene_graph)
@@ -158,22 +167,22 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
     time_step = scenario.plant_config.time_step
     _add_contact_monitor(builder, plant, scene_graph, physical=scenario.collision_geometry)
 
-    # Exact gravity compensation of every body (the IIWA's own controller does
-    # this); the plant's PD servos then hold the commanded positions.
-    gravity = builder.AddNamedSystem(
-        "gravity_compensation",
-        InverseDynamics(plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
-    builder.Connect(plant.get_state_output_port(), gravity.get_input_port_estimated_state())
-    builder.Connect(gravity.get_output_port_generalized_force(),
-                    plant.get_applied_generalized_force_input_port())
-
-    iiwa_command = builder.AddNamedSystem(
-        "iiwa.command_to_desired_state",
-        StateInterpolatorWithDiscreteDerivative(len(IIWA_JOINTS), time_step,
-                                                suppress_initial_transient=True))
-    builder.Connect(iiwa_command.get_output_port(),
-                    plant.get_desired_state_input_port(models.iiwa))
-    builder.ExportInput(iiwa_command.get_input_port(), "iiwa.position_command")
+    if not kinematic:
+        # Exact gravity compensation of every body (the IIWA's own controller
+        # does this); the plant's PD servos then hold the commanded positions.
+        gravity = builder.AddNamedSystem(
+            "gravity_compensation",
+            InverseDynamics(plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
+        builder.Connect(plant.get_state_output_port(), gravity.get_input_port_estimated_state())
+        builder.Connect(gravity.get_output_port_generalized_force(),
+                        plant.get_applied_generalized_force_input_port())
+        iiwa_command = builder.AddNamedSystem(
+            "iiwa.command_to_desired_state",
+            StateInterpolatorWithDiscreteDerivative(len(IIWA_JOINTS), time_step,
+                                                    suppress_initial_transient=True))
+        builder.Connect(iiwa_command.get_output_port(),
+                        plant.get_desired_state_input_port(models.iiwa))
+        builder.ExportInput(iiwa_command.get_input_port(), "iiwa.position_command")
     builder.ExportOutput(plant.get_state_output_port(models.iiwa), "iiwa.state")
 
     X_T_shift, X_C_turn = imperfection_transform(scenario.head.imperfections)
@@ -188,12 +197,13 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
          tracked_disk_face(plant, body, corner)) for body, corner in TRACKED_CORNERS)
     for name in CAMERA_NAMES:
         unit = models.pan_tilt[name]
-        pan_tilt = builder.AddNamedSystem(
-            f"{name}.pan_tilt_command_to_desired_state",
-            StateInterpolatorWithDiscreteDerivative(2, time_step,
-                                                    suppress_initial_transient=True))
-        builder.Connect(pan_tilt.get_output_port(), plant.get_desired_state_input_port(unit))
-        builder.ExportInput(pan_tilt.get_input_port(), f"{name}.pan_tilt_command")
+        if not kinematic:
+            pan_tilt = builder.AddNamedSystem(
+                f"{name}.pan_tilt_command_to_desired_state",
+                StateInterpolatorWithDiscreteDerivative(2, time_step,
+                                                        suppress_initial_transient=True))
+            builder.Connect(pan_tilt.get_output_port(), plant.get_desired_state_input_port(unit))
+            builder.ExportInput(pan_tilt.get_input_port(), f"{name}.pan_tilt_command")
         builder.ExportOutput(plant.get_state_output_port(unit), f"{name}.pan_tilt_state")
 
         is_right = name == "right_camera"
@@ -229,8 +239,7 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
         tracker = builder.AddNamedSystem(f"{name}.tracker", CornerTracker(
             tracker_config, scenario.sensor.frame_period_s, perception.tracker_delay_s,
             camera.principal_point(), timing=timing,
-            error_model=(perception.error_model if scenario.sensor.fidelity == "projected"
-                         else None),
+            error_model=None if scenario.sensor.renders else perception.error_model,
             image_size_px=(scenario.sensor.width_px, scenario.sensor.height_px),
             stream=CAMERA_NAMES.index(name), latency_frames=perception.latency_frames,
             outliers=(perception.outlier_fraction, perception.outlier_px),

@@ -60,11 +60,23 @@ def true_pseudo_image(rig: Rig, root_context: Context, p_W_target: np.ndarray,
                       p_W_reference: np.ndarray) -> np.ndarray:
     """The pseudo-image u (eq. 1) of two world points through the cameras'
     true projections at the current state and focal lengths, px."""
-    sensor = rig.scenario.sensor
+    return _pseudo_image_seen(_camera_views(rig, root_context), rig.scenario.sensor,
+                              p_W_target, p_W_reference)
+
+
+def _camera_views(rig: Rig, root_context: Context) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each camera's K and X_WC now."""
+    return {camera: (camera_intrinsics(rig, root_context, camera),
+                     camera_pose_in_world(rig, root_context, camera))
+            for camera in ("left_camera", "right_camera")}
+
+
+def _pseudo_image_seen(views: dict, sensor, p_W_target: np.ndarray,
+                       p_W_reference: np.ndarray) -> np.ndarray:
     centred = {}
-    for camera in ("left_camera", "right_camera"):
+    for camera, (K, X_WC) in views.items():
         for name, p in (("target", p_W_target), ("reference", p_W_reference)):
-            uv = project_world_point(rig, root_context, camera, np.asarray(p, float))
+            uv = project_points(K, X_WC, np.asarray(p, float))
             centred[camera, name] = centred_from_pixel(uv, sensor.width_px, sensor.height_px)
     rsd = relative_stereo_disparity(
         centred["left_camera", "target"], centred["left_camera", "reference"],
@@ -80,9 +92,10 @@ def true_jacobian(rig: Rig, root_context: Context, step_m: float = 1e-3) -> np.n
     A diagnostic for records and tests; the method never sees it."""
     T = frame_position_in_world(rig, root_context, "target_corner")
     F = frame_position_in_world(rig, root_context, "reference_corner")
+    views, sensor = _camera_views(rig, root_context), rig.scenario.sensor
     columns = []
     for axis in np.eye(3):
-        du = (true_pseudo_image(rig, root_context, T, F + step_m * axis)
-              - true_pseudo_image(rig, root_context, T, F - step_m * axis))
+        du = (_pseudo_image_seen(views, sensor, T, F + step_m * axis)
+              - _pseudo_image_seen(views, sensor, T, F - step_m * axis))
         columns.append(-du / (2.0 * step_m))
     return np.column_stack(columns)

@@ -31,7 +31,7 @@ from activeeye_drake.field_checks import (Check, at_least, checked, each_of, fie
 # Campaign head modes.
 HEADS = ("static", "fixating", "turned", "passive")
 # The fidelity levels (sensor.fidelity).
-FIDELITY_LEVELS = ("rendered", "projected")
+FIDELITY_LEVELS = ("rendered", "projected", "kinematic")
 
 
 class ScenarioError(ValueError):
@@ -95,7 +95,11 @@ class SensorConfig:
     # "rendered": cameras render images and the trackers measure them; or
     # "projected": nothing is rendered, each tracker's observation is the true
     # projection of the corners plus perception.error_model (much faster,
-    # for large studies; the same servo, plant and differential IK).
+    # for large studies; the same servo, plant and differential IK); or
+    # "kinematic": projected observations and an ideal arm, head and lenses
+    # (each move exact, along a joint-space profile at the joints' limits; no
+    # dynamics), simulated from one event to the next (for studies of
+    # thousands of trials; see activeeye_drake/kinematic.py).
     fidelity: str = one_of("rendered", FIDELITY_LEVELS)
     # Which pixels a frame renders: "tracked" (the rectangles holding the
     # tracked disks, the only pixels the trackers read, the rest left at the
@@ -104,6 +108,12 @@ class SensorConfig:
     # Depth range the renderer draws, m; near clips the camera's own lens.
     near_clip_m: float = positive(0.1)
     far_clip_m: float = positive(10.0)
+
+    @property
+    def renders(self) -> bool:
+        """Whether cameras render pixels for the trackers (else each
+        observation is projected from the truth)."""
+        return self.fidelity == "rendered"
 
 
 @dc.dataclass
@@ -919,6 +929,9 @@ def validate_scenario(s: Scenario) -> None:
         f"uncalibrated one; not {servo.controller.method_name()}), no "
         f"fixation and servo.final_focal_length_mm = lens.initial_focal_length_mm "
         f"({servo.final_focal_length_mm} vs {s.lens.initial_focal_length_mm})")
+    _require(sensor.fidelity != "kinematic" or not any(s.trial.head_turn.turn_deg),
+             f"trial.head_turn.turn_deg = {s.trial.head_turn.turn_deg} needs sensor.fidelity "
+             "rendered or projected: the kinematic level's head follows its commands only")
     campaign = s.campaign
     sweep = campaign.sweep
     if sweep.parameter:

@@ -19,6 +19,8 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventSta
 
 from activeeye_drake.diagram import Rig, build_rig
 from activeeye_drake.ground_truth import frame_position_in_world, true_jacobian
+from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE
+from activeeye_drake.kinematic import KinematicRunner
 from activeeye_drake.overlay import write_camera_images
 from activeeye_drake.video import write_video
 from activeeye_drake.scenario import MountingImperfections, Scenario, ServoConfig
@@ -77,6 +79,8 @@ class Trial:
     look_recorder: LookRecorder | None = None
     # Learns J from what the supervisor sends it.
     jacobian_estimator: JacobianEstimatorSystem | None = None
+    # The joint bounds the servo keeps the arm inside (servo_joint_limits).
+    q_limits: tuple[np.ndarray, np.ndarray] | None = None
 
 
 @dc.dataclass(frozen=True)
@@ -111,10 +115,14 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
                                                          control_plant.num_velocities())
     q_limits = servo_joint_limits(control_plant, scenario.servo)
     parameters.set_joint_position_limits(q_limits)
-    parameters.set_joint_velocity_limits((0.5 * control_plant.GetVelocityLowerLimits(),
-                                          0.5 * control_plant.GetVelocityUpperLimits()))
-    diff_ik = builder.AddNamedSystem("diff_ik", DifferentialInverseKinematicsIntegrator(
-        control_plant, control_plant.world_frame(), flange, DIFF_IK_TIME_STEP_S, parameters))
+    share = ARM_LIMIT_SHARE
+    parameters.set_joint_velocity_limits((share * control_plant.GetVelocityLowerLimits(),
+                                          share * control_plant.GetVelocityUpperLimits()))
+    # The kinematic level's arm goes to its command itself (kinematic.py).
+    kinematic = scenario.sensor.fidelity == "kinematic"
+    diff_ik = None if kinematic else builder.AddNamedSystem(
+        "diff_ik", DifferentialInverseKinematicsIntegrator(
+            control_plant, control_plant.world_frame(), flange, DIFF_IK_TIME_STEP_S, parameters))
     q0 = np.radians(scenario.iiwa.q0_deg)
     parameters.set_nominal_joint_position(q0)
     parameters.set_joint_centering_gain(scenario.iiwa.joint_centering_gain_per_s * np.eye(7))
@@ -132,9 +140,10 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
         scenario.sensor.frame_period_s, scenario.perception.tracker_delay_s))
 
     d, s = rig.diagram, supervisor
-    builder.Connect(s.GetOutputPort("X_WE_desired"), diff_ik.GetInputPort("X_AE_desired"))
-    builder.Connect(diff_ik.GetOutputPort("joint_positions"),
-                    d.GetInputPort("iiwa.position_command"))
+    if diff_ik is not None:
+        builder.Connect(s.GetOutputPort("X_WE_desired"), diff_ik.GetInputPort("X_AE_desired"))
+        builder.Connect(diff_ik.GetOutputPort("joint_positions"),
+                        d.GetInputPort("iiwa.position_command"))
     head_turn = None
     turn = scenario.trial.head_turn
     if any(turn.turn_deg):
@@ -146,7 +155,8 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
         if head_turn is not None and camera == turn.camera:
             builder.Connect(command, head_turn.GetInputPort("pan_tilt_command"))
             command = head_turn.GetOutputPort("pan_tilt_command")
-        builder.Connect(command, d.GetInputPort(f"{camera}.pan_tilt_command"))
+        if not kinematic:
+            builder.Connect(command, d.GetInputPort(f"{camera}.pan_tilt_command"))
         builder.Connect(s.GetOutputPort("focal_length_command_mm"),
                         d.GetInputPort(f"{camera}.focal_length_command_mm"))
         builder.Connect(d.GetOutputPort(f"{camera}.observation"),
@@ -176,7 +186,7 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
     return Trial(diagram=diagram, rig=rig, supervisor=supervisor, diff_ik=diff_ik,
                  control_plant=control_plant, capture_log=capture_log, scenario=scenario,
                  timing=timing, controller=controller, head_turn=head_turn,
-                 look_recorder=look_recorder, jacobian_estimator=estimator)
+                 look_recorder=look_recorder, jacobian_estimator=estimator, q_limits=q_limits)
 
 
 def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:
@@ -351,7 +361,8 @@ def set_up_context(trial: Trial, context: Context, setup: TrialSetup) -> None:
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("target_disk"), setup.X_W_target)
     plant.SetPositions(plant_context, rig.models.iiwa, setup.q0)
-    trial.diff_ik.SetPositions(trial.diff_ik.GetMyMutableContextFromRoot(context), setup.q0)
+    if trial.diff_ik is not None:
+        trial.diff_ik.SetPositions(trial.diff_ik.GetMyMutableContextFromRoot(context), setup.q0)
     X_T_shift, X_C_turn = imperfection_transform(setup.imperfections)
     right = rig.cameras["right_camera"]
     right_context = right.GetMyMutableContextFromRoot(context)
@@ -392,29 +403,38 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     set_up_context(trial, context, setup)
     if on_context is not None:
         on_context(trial, context)
-    simulator = Simulator(trial.diagram, context)
     jacobian_trace = []
-    simulator.set_monitor(lambda root: _trace_jacobian(trial, root, jacobian_trace))
-    if trial.look_recorder is not None:
-        trial.look_recorder.reset(context)
-    setup_s = time.perf_counter() - wall_start
-    advance_start = time.perf_counter()
-    simulator.Initialize()
     end = scenario.trial.max_sim_time_s
     rest_resets = 0
-    if during is None:
-        _, rest_resets = advance_to(simulator, trial.rig.plant, end)
+    if trial.diff_ik is None:
+        # The kinematic level: from one event to the next (kinematic.py).
+        if during is not None:
+            raise ValueError("run_trial's during needs a Simulator: not at the kinematic level")
+        setup_s = time.perf_counter() - wall_start
+        advance_start = time.perf_counter()
+        KinematicRunner(trial).run(
+            context, end, after_learning=lambda root: _trace_jacobian(trial, root, jacobian_trace))
     else:
-        while context.get_time() < end:
-            status, resets = advance_to(simulator, trial.rig.plant,
-                                        min(end, context.get_time() + 0.1))
-            rest_resets += resets
-            during(trial, context)
-            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-                break
-    if trial.rig.meshcat_visualizer is not None:
-        # The trial's last instant, so that a replay's timeline reaches its end.
-        trial.diagram.ForcedPublish(context)
+        simulator = Simulator(trial.diagram, context)
+        simulator.set_monitor(lambda root: _trace_jacobian(trial, root, jacobian_trace))
+        if trial.look_recorder is not None:
+            trial.look_recorder.reset(context)
+        setup_s = time.perf_counter() - wall_start
+        advance_start = time.perf_counter()
+        simulator.Initialize()
+        if during is None:
+            _, rest_resets = advance_to(simulator, trial.rig.plant, end)
+        else:
+            while context.get_time() < end:
+                status, resets = advance_to(simulator, trial.rig.plant,
+                                            min(end, context.get_time() + 0.1))
+                rest_resets += resets
+                during(trial, context)
+                if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                    break
+        if trial.rig.meshcat_visualizer is not None:
+            # The trial's last instant, so that a replay's timeline reaches its end.
+            trial.diagram.ForcedPublish(context)
     advance_s = time.perf_counter() - advance_start
     memory = supervisor_memory(trial, context)
     if images_dir is not None:

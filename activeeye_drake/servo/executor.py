@@ -180,6 +180,33 @@ class LookAndMoveExecutor:
             self._apply(m, t, look, self.controller.act(
                 m.controller, look, self._situation(m, t, model, disturbed, refuted)))
 
+    def waits_until_s(self, m: Memory, motion_end_s: float, stopped_short_m: float,
+                      look_delivered_s: float, model_answered_s: float) -> float:
+        """The time until which :meth:`tick` leaves ``m`` as it is, for a
+        runner that simulates only the instants where something happens (the
+        kinematic level): a tick strictly after it may act, none before it
+        would. Given: when the arm, head and lenses come to rest
+        (``motion_end_s``) and how far short of its command the arm then
+        stands (``stopped_short_m``), when both cameras' observations taken
+        after the pending request arrived (``look_delivered_s``) and when the
+        estimator answered the pending learning step (``model_answered_s``),
+        inf until they have. Contact is the runner's to find. For an ended
+        trial: when the supervisor stops the simulation."""
+        c = self.c
+        if m.finished:
+            return m.stage_started_s + c.rest_s - 1e-9
+        until = m.stage_started_s + c.stage_timeout_s
+        if m.pending == "move":
+            ready = max(m.pending_since_s + c.min_settle_s, m.zoom_ready_s, motion_end_s)
+            if stopped_short_m >= c.settle_position_m:
+                ready = max(ready, m.pending_since_s + c.settle_wait_s)
+            until = min(until, ready - 1e-9)
+        elif m.pending == "look":
+            until = min(until, look_delivered_s, m.pending_since_s + c.look_timeout_s)
+        elif m.pending == "model":
+            until = min(until, model_answered_s, m.pending_since_s + c.look_timeout_s)
+        return until
+
     @staticmethod
     def _situation(m: Memory, t: float, model: JacobianModel | None, disturbed: str = "",
                    refuted: bool = False) -> Situation:

@@ -126,6 +126,8 @@ class ZoomCamera(LeafSystem):
         self.DeclareStateOutputPort("frame", self._frame)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=sensor.frame_period_s, offset_sec=0.0, update=self._capture)
+        # The same capture on demand, for the kinematic level's runner.
+        self.DeclareForcedUnrestrictedUpdateEvent(self._capture)
 
     def SetSeed(self, context, seed: int) -> None:
         """The trial's seed: frame n's sensor noise is drawn from (seed, camera, n)."""
@@ -185,7 +187,7 @@ class ZoomCamera(LeafSystem):
                  if self._distorted else seen)
         truth = CameraTruth(K=K, X_WC=X_WC, focal_length_mm=float(self._focal.Eval(context)[0]),
                             tracked=shown)
-        if s.fidelity == "projected" and not full_frame:
+        if not s.renders and not full_frame:
             return CameraFrame(rgb=frozen_array(np.zeros((0, 0, 3), np.uint8)),
                                time_s=context.get_time(),
                                principal_point_px=self.principal_point(), truth=truth)

@@ -34,6 +34,8 @@ class CaptureLog(LeafSystem):
         self.DeclareStateOutputPort("log", self._log)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=frame_period_s, offset_sec=delay_s, update=self._update)
+        # The same update on demand, for the kinematic level's runner.
+        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
 
     def _update(self, context, state):
         frame = self._frame.Eval(context)

@@ -46,6 +46,8 @@ class JacobianEstimatorSystem(LeafSystem):
                                      prerequisites_of_calc=ticket)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=period_s, offset_sec=0.5 * period_s, update=self._update)
+        # The same update on demand, for the kinematic level's runner.
+        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
 
     @property
     def estimator(self) -> JacobianEstimator:

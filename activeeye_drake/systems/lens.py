@@ -39,6 +39,26 @@ class ZoomLens(LeafSystem):
         """From now on (in this context) the lens goes no longer than ``focal_mm``."""
         context.get_mutable_numeric_parameter(self._travel_end).SetAtIndex(0, focal_mm)
 
+    def Advance(self, context, dt_s: float) -> float:
+        """Moves the lens (in ``context``) to where it is ``dt_s`` s later,
+        its command held meanwhile: the kinematic level's ideal lens, which
+        travels at its rate exactly (no steps). Returns how long it still
+        travels after that (0 at its command or a travel limit), s."""
+        focal = self._after(context, dt_s)
+        context.SetDiscreteState(self._focal, [focal])
+        goal = self._after(context, float("inf"))
+        return abs(goal - focal) / self._config.zoom_rate_mm_per_s
+
+    def _after(self, context, dt_s: float) -> float:
+        c = self._config
+        scale = context.get_numeric_parameter(self._scale).GetAtIndex(0)
+        current = context.get_discrete_state(self._focal).GetAtIndex(0)
+        command = scale * self._command.Eval(context)[0]
+        travel_end = context.get_numeric_parameter(self._travel_end).GetAtIndex(0)
+        return step_focal_length(current, command, c.zoom_rate_mm_per_s, dt_s,
+                                 scale * c.min_focal_length_mm,
+                                 min(scale * c.max_focal_length_mm, travel_end))
+
     def _step(self, context, discrete_state):
         c = self._config
         scale = context.get_numeric_parameter(self._scale).GetAtIndex(0)

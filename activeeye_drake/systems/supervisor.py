@@ -75,6 +75,16 @@ class ServoSupervisor(LeafSystem):
         self.DeclareStateOutputPort("memory", self._memory)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=config.tick_s, offset_sec=config.tick_s, update=self._tick)
+        # The same tick on demand, for the kinematic level's event-to-event runner.
+        self.DeclareForcedUnrestrictedUpdateEvent(self._tick)
+
+    @property
+    def executor(self) -> LookAndMoveExecutor:
+        return self._logic
+
+    def memory(self, context) -> Memory:
+        """The Memory in this system's context."""
+        return self._m(context)
 
     def _m(self, context) -> Memory:
         return context.get_abstract_state(int(self._memory)).get_value()

@@ -83,6 +83,8 @@ class CornerTracker(LeafSystem):
         self.DeclareStateOutputPort("observation", self._observation)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=frame_period_s, offset_sec=delay_s, update=self._track)
+        # The same update on demand, for the kinematic level's runner.
+        self.DeclareForcedUnrestrictedUpdateEvent(self._track)
 
     def Freeze(self, context) -> None:
         context.get_mutable_numeric_parameter(self._active).SetAtIndex(0, 0.0)

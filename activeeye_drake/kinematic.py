@@ -1,0 +1,311 @@
+"""The kinematic fidelity level (``sensor.fidelity: kinematic``): the trial
+Diagram's servo, estimator, cameras and trackers (projected observations,
+the same error model), with an ideal arm, head and lenses, simulated from
+one event to the next.
+
+Nothing is integrated. The rig's MultibodyPlant is used for kinematics only:
+:class:`KinematicRunner` writes the ideal motion into its state (joint
+angles and rates along ``ideal_motion``'s profiles, the lenses along their
+rate) at each instant where a system has work, and the plant's pose outputs
+give SceneGraph, the cameras and the contact check their geometry. The
+systems' own update handlers run there as forced events, in the order the
+periodic schedule of the other levels would run them (the cameras before
+the trackers before the supervisor), on the same time grids (a capture at
+a frame time, a tracker's observation its delay later, the supervisor at its
+ticks, the estimator half a tick after them): what the runner leaves out is
+every instant at which none of them would change anything. The supervisor's
+:meth:`~activeeye_drake.servo.executor.LookAndMoveExecutor.waits_until_s`
+says how long it waits; the cameras, trackers and estimator have work when
+their input has news.
+
+Against the projected level, what differs is the arm: it stands exactly at
+its command when its move ends (no PD servo ringing, no creep inside the
+settle rule, no gravity sag), its move starts at the tick that commands it
+and lasts the profile's time, and it goes straight to the joint angles
+nearest its start that reach the command (differential IK's nullspace drift
+towards the nominal posture is absent). Contact is checked at every tick of
+a move, as the supervisor checks it at the other levels. Not at this level:
+``trial.head_turn``, video, images and Meshcat.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from activeeye_drake.ideal_motion import arm_move, pan_tilt_move, solve_flange_pose
+from activeeye_drake.joint_profile import JointProfile
+from activeeye_drake.scene import CAMERA_NAMES
+
+# Times closer than this are one instant, s.
+SAME_INSTANT_S = 1e-9
+
+
+def next_on_grid(after_s: float, period_s: float, offset_s: float) -> float:
+    """The first instant ``offset + k period`` (k = 0, 1, ...) strictly after
+    ``after_s`` (inf after inf)."""
+    if not after_s < math.inf:
+        return math.inf
+    if after_s < offset_s:
+        return offset_s
+    k = math.ceil((after_s - offset_s) / period_s)
+    t = offset_s + k * period_s
+    return t if t > after_s + SAME_INSTANT_S else offset_s + (k + 1) * period_s
+
+
+class _Move:
+    """A joint-space move of some joints of the plant, from ``start_s``."""
+
+    def __init__(self, profile: JointProfile, start_s: float):
+        self.profile, self.start_s = profile, start_s
+
+    @property
+    def end_s(self) -> float:
+        return self.start_s + self.profile.duration_s
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        return self.profile.at(t - self.start_s)
+
+
+class KinematicRunner:
+    """Runs one trial built at the kinematic level (see the module's
+    docstring) to its end. Build one per trial run."""
+
+    def __init__(self, trial):
+        rig, scenario = trial.rig, trial.scenario
+        self.trial = trial
+        self.plant, self.models = rig.plant, rig.models
+        self.supervisor, self.estimator = trial.supervisor, trial.jacobian_estimator
+        self.cameras, self.trackers, self.lenses = rig.cameras, rig.trackers, rig.lenses
+        self.capture_log = trial.capture_log
+        self.tick_s = scenario.servo.tick_s
+        self.frame_s = scenario.sensor.frame_period_s
+        self.delay_s = scenario.perception.tracker_delay_s
+        self.latency_s = scenario.perception.latency_frames * self.frame_s
+        control = trial.control_plant
+        self.control_plant, self.control_context = control, control.CreateDefaultContext()
+        self.flange = control.GetFrameByName("iiwa_link_ee")
+        self.q_limits = trial.q_limits
+        self.arm_v_max = control.GetVelocityUpperLimits()
+        self.arm_a_max = control.GetAccelerationUpperLimits()
+        self.pan_tilt_limits = {}
+        for camera in CAMERA_NAMES:
+            joints = [self.plant.GetJointByName(name, self.models.pan_tilt[camera])
+                      for name in ("pan", "tilt")]
+            self.pan_tilt_limits[camera] = tuple(
+                np.array([getattr(j, limit)()[0] for j in joints])
+                for limit in ("position_lower_limits", "position_upper_limits",
+                              "velocity_upper_limits"))
+        self.timing = trial.timing
+
+    # ---- the run --------------------------------------------------------
+    def run(self, root, end_s: float, after_learning=None) -> float:
+        """Advances ``root`` (the trial's Context, set up) until the
+        supervisor ends the trial (``servo.rest_s`` after its end) or
+        ``end_s``; returns the time reached. ``after_learning(root)`` is
+        called after each update of the Jacobian estimator."""
+        self._contexts(root)
+        m = self._memory()
+        plant_context = self.plant_context
+        self.arm = _Move(JointProfile(*(2 * [self.plant.GetPositions(
+            plant_context, self.models.iiwa)]), 0.0, 0.0, 0.0, 0.0), 0.0)
+        self.heads = {c: _Move(JointProfile(*(2 * [self.plant.GetPositions(
+            plant_context, self.models.pan_tilt[c])]), 0.0, 0.0, 0.0, 0.0), 0.0)
+            for c in CAMERA_NAMES}
+        self.lens_end_s = 0.0
+        self.stopped_short_m = 0.0
+        self.contact_s = math.inf
+        self.look_id, self.request_s = m.look_id, -math.inf
+        self.learning, self.learning_s = m.learning.number, -math.inf
+        self.captured = {c: None for c in CAMERA_NAMES}   # the request each camera tried
+        self.tracked = {c: None for c in CAMERA_NAMES}    # the frame time each tracker tried
+        self.delivered_s = {c: -math.inf for c in CAMERA_NAMES}  # when each tracker last ran
+        self.answered_s = -math.inf
+        self.last_supervisor_s = 0.0
+        self.commands = self._commands()
+        t = 0.0
+        first = True
+        while True:
+            due = self._due(t, first)
+            first = False
+            t_next = min(due.values())
+            if self._memory().finished and due["end"] <= t_next:
+                return self._move_world(root, min(due["end"], end_s))
+            if t_next > end_s:
+                return self._move_world(root, end_s)
+            self._move_world(root, t_next)
+            t = t_next
+            for camera in CAMERA_NAMES:
+                if due[camera] == t:
+                    self.captured[camera] = self.look_id
+                    self.cameras[camera].ExecuteForcedEvents(self.camera_contexts[camera],
+                                                             publish=False)
+            for camera in CAMERA_NAMES:
+                if due[camera + ".tracker"] == t:
+                    self.tracked[camera], self.delivered_s[camera] = self._frame(camera).time_s, t
+                    self.trackers[camera].ExecuteForcedEvents(self.tracker_contexts[camera],
+                                                              publish=False)
+                    if camera == CAMERA_NAMES[0]:
+                        self.capture_log.ExecuteForcedEvents(self.capture_log_context,
+                                                             publish=False)
+            if due["supervisor"] == t:
+                self.supervisor.ExecuteForcedEvents(self.supervisor_context, publish=False)
+                self.last_supervisor_s = t
+                self._after_supervisor(root, t)
+            if due["estimator"] == t:
+                self.estimator.ExecuteForcedEvents(self.estimator_context, publish=False)
+                self.answered_s = t
+                if after_learning is not None:
+                    after_learning(root)
+
+    def _contexts(self, root) -> None:
+        mine = lambda system: system.GetMyMutableContextFromRoot(root)  # noqa: E731
+        self.plant_context = mine(self.plant)
+        self.camera_contexts = {c: mine(s) for c, s in self.cameras.items()}
+        self.tracker_contexts = {c: mine(s) for c, s in self.trackers.items()}
+        self.lens_contexts = {c: mine(s) for c, s in self.lenses.items()}
+        self.supervisor_context = mine(self.supervisor)
+        self.estimator_context = mine(self.estimator)
+        self.capture_log_context = mine(self.capture_log)
+        self.root = root
+
+    def _memory(self):
+        return self.supervisor.memory(self.supervisor_context)
+
+    def _frame(self, camera: str):
+        return self.cameras[camera].GetOutputPort("frame").Eval(self.camera_contexts[camera])
+
+    def _observation(self, camera: str):
+        return self.trackers[camera].GetOutputPort("observation").Eval(
+            self.tracker_contexts[camera])
+
+    # ---- when each system next has work ----------------------------------
+    def _due(self, t: float, first: bool) -> dict[str, float]:
+        """The next instant each system has work (inf: none in view), all
+        after ``t`` (at ``t`` too on the first call, where the cameras'
+        first capture falls)."""
+        m = self._memory()
+        after = t - 1e3 * SAME_INSTANT_S if first else t
+        due = {}
+        for camera in CAMERA_NAMES:
+            frame = self._frame(camera)
+            news = m.look_id != frame.request and self.captured[camera] != m.look_id
+            due[camera] = (next_on_grid(max(self.request_s, after), self.frame_s, 0.0)
+                           if news else math.inf)
+            tracker_due = math.inf
+            if frame.captured and self.tracked[camera] != frame.time_s:
+                tracker_due = next_on_grid(
+                    max(frame.time_s + self.latency_s - SAME_INSTANT_S, after),
+                    self.frame_s, self.delay_s)
+            due[camera + ".tracker"] = tracker_due
+        model = self.estimator.model(self.estimator_context)
+        due["estimator"] = (next_on_grid(max(self.learning_s, t), self.tick_s, 0.5 * self.tick_s)
+                            if m.learning.number > model.learned else math.inf)
+        if m.finished:
+            due["supervisor"] = math.inf
+            due["end"] = next_on_grid(
+                self.supervisor.executor.waits_until_s(m, 0, 0, 0, 0), self.tick_s, self.tick_s)
+            return due
+        due["end"] = math.inf
+        motion_end = max(self.arm.end_s, self.lens_end_s,
+                         *(move.end_s for move in self.heads.values()))
+        until = self.supervisor.executor.waits_until_s(
+            m, motion_end, self.stopped_short_m, self._look_delivered_s(m),
+            self.answered_s if model.learned >= m.learning.number else math.inf)
+        until = min(until, self.contact_s - SAME_INSTANT_S)
+        due["supervisor"] = next_on_grid(max(until, self.last_supervisor_s, after),
+                                         self.tick_s, self.tick_s)
+        return due
+
+    def _look_delivered_s(self, m) -> float:
+        """When both trackers delivered an observation of a frame taken
+        after the pending look's request (inf while one has not)."""
+        times = []
+        for camera in CAMERA_NAMES:
+            observation = self._observation(camera)
+            if not observation.time_s >= m.pending_since_s:
+                return math.inf
+            times.append(self.delivered_s[camera])
+        return max(times)
+
+    # ---- the ideal world -------------------------------------------------
+    def _move_world(self, root, t: float) -> float:
+        """Puts the arm, the pan-tilt units and the lenses where their
+        motions have them at ``t`` and sets the time."""
+        with self.timing.part("physics"):
+            dt = t - root.get_time()
+            q, v = self.arm.at(t)
+            self.plant.SetPositions(self.plant_context, self.models.iiwa, q)
+            self.plant.SetVelocities(self.plant_context, self.models.iiwa, v)
+            for camera, move in self.heads.items():
+                q, v = move.at(t)
+                unit = self.models.pan_tilt[camera]
+                self.plant.SetPositions(self.plant_context, unit, q)
+                self.plant.SetVelocities(self.plant_context, unit, v)
+            if dt > 0 and root.get_time() < self.lens_end_s:
+                left = [lens.Advance(self.lens_contexts[c], dt) for c, lens in self.lenses.items()]
+                self.lens_end_s = t + max(left)
+            root.SetTime(t)
+        return t
+
+    def _commands(self):
+        s, c = self.supervisor, self.supervisor_context
+        return (s.GetOutputPort("X_WE_desired").Eval(c).translation().copy(),
+                {camera: s.GetOutputPort(f"{camera}.pan_tilt_command").Eval(c).copy()
+                 for camera in CAMERA_NAMES},
+                float(s.GetOutputPort("focal_length_command_mm").Eval(c)[0]))
+
+    def _after_supervisor(self, root, t: float) -> None:
+        """Takes up what the supervisor's tick at ``t`` changed: a new look
+        request, learning step, arm or head command (the lenses read theirs
+        from their input port)."""
+        m = self._memory()
+        if m.look_id != self.look_id:
+            self.look_id, self.request_s = m.look_id, t
+        if m.learning.number != self.learning:
+            self.learning, self.learning_s = m.learning.number, t
+        p_WE, pan_tilt, focal = self._commands()
+        old_p, old_pan_tilt, old_focal = self.commands
+        self.commands = (p_WE, pan_tilt, focal)
+        with self.timing.part("physics"):
+            if not np.array_equal(p_WE, old_p):
+                self._start_arm_move(root, t)
+            for camera in CAMERA_NAMES:
+                if not np.array_equal(pan_tilt[camera], old_pan_tilt[camera]):
+                    q_now, _ = self.heads[camera].at(t)
+                    lower, upper, v_max = self.pan_tilt_limits[camera]
+                    self.heads[camera] = _Move(
+                        pan_tilt_move(q_now, pan_tilt[camera], lower, upper, v_max), t)
+            if focal != old_focal:
+                self.lens_end_s = t + max(lens.Advance(self.lens_contexts[c], 0.0)
+                                          for c, lens in self.lenses.items())
+
+    def _start_arm_move(self, root, t: float) -> None:
+        """The arm's move to the supervisor's flange command, from where it
+        is at ``t``; and the first tick of it at which the disks touch."""
+        X_WE = self.supervisor.GetOutputPort("X_WE_desired").Eval(self.supervisor_context)
+        q_now, _ = self.arm.at(t)
+        q_goal = solve_flange_pose(self.control_plant, self.control_context, self.flange,
+                                   X_WE, q_now, *self.q_limits)
+        reached = self.flange.CalcPoseInWorld(self.control_context).translation()
+        self.stopped_short_m = float(np.linalg.norm(reached - X_WE.translation()))
+        self.arm = _Move(arm_move(q_now, q_goal, self.arm_v_max, self.arm_a_max), t)
+        self.contact_s = self._first_contact_s(root, t)
+
+    def _first_contact_s(self, root, t: float) -> float:
+        """The first tick of the arm's move (after ``t``) at which the task's
+        bodies touch (inf if none); the plant is left as it was at ``t``."""
+        contact = self.trial.rig.diagram.GetOutputPort("contact")
+        rig_context = self.trial.rig.diagram.GetMyContextFromRoot(root)
+        found, tick = math.inf, next_on_grid(t, self.tick_s, self.tick_s)
+        while tick <= self.arm.end_s + self.tick_s:
+            q, _ = self.arm.at(tick)
+            self.plant.SetPositions(self.plant_context, self.models.iiwa, q)
+            if contact.Eval(rig_context):
+                found = tick
+                break
+            tick += self.tick_s
+        q, v = self.arm.at(t)
+        self.plant.SetPositions(self.plant_context, self.models.iiwa, q)
+        return found
