@@ -98,6 +98,8 @@ class KinematicRunner:
                 for limit in ("position_lower_limits", "position_upper_limits",
                               "velocity_upper_limits"))
         self.timing = trial.timing
+        # Each arm move of the run: (start s, the flange command, the move).
+        self.arm_moves: list[tuple[float, np.ndarray, JointProfile]] = []
 
     # ---- the run --------------------------------------------------------
     def run(self, root, end_s: float, after_learning=None) -> float:
@@ -291,6 +293,7 @@ class KinematicRunner:
         reached = self.flange.CalcPoseInWorld(self.control_context).translation()
         self.stopped_short_m = float(np.linalg.norm(reached - X_WE.translation()))
         self.arm = _Move(arm_move(q_now, q_goal, self.arm_v_max, self.arm_a_max), t)
+        self.arm_moves.append((t, X_WE.translation().copy(), self.arm.profile))
         self.contact_s = self._first_contact_s(root, t)
 
     def _first_contact_s(self, root, t: float) -> float:

@@ -1,0 +1,155 @@
+"""The kinematic fidelity level: an ideal arm that ends each move exactly at
+its command, in the time its joints' limits allow, and the failures the
+other levels name."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+
+from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE, solve_flange_pose
+from activeeye_drake.kinematic import KinematicRunner, next_on_grid
+from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.scenario import load_scenario
+from activeeye_drake.servo import JOINT_LIMIT
+from activeeye_drake.trial import (build_trial, draw_setup, run_trial, servo_joint_limits,
+                                   set_up_context, supervisor_memory)
+
+KINEMATIC = "{sensor: {fidelity: kinematic}}"
+
+
+@pytest.fixture(scope="module")
+def trial():
+    return build_trial(load_scenario(None, KINEMATIC))
+
+
+def test_next_on_grid_is_strictly_after():
+    assert next_on_grid(-np.inf, 0.02, 0.0) == 0.0
+    assert next_on_grid(0.0, 0.02, 0.0) == pytest.approx(0.02)
+    assert next_on_grid(0.04, 0.02, 0.005) == pytest.approx(0.045)
+    assert next_on_grid(0.045, 0.02, 0.005) == pytest.approx(0.065)
+    # 3 * 0.02 is 0.06000000000000001 in floating point: still one instant.
+    assert next_on_grid(3 * 0.02, 0.02, 0.0) == pytest.approx(0.08)
+    assert next_on_grid(np.inf, 0.02, 0.0) == np.inf
+
+
+def flange_position(trial, q):
+    plant = trial.control_plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    return plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
+
+
+def test_the_flange_goes_exactly_to_a_reachable_command(trial):
+    plant = trial.control_plant
+    q_start = np.radians(trial.scenario.iiwa.q0_deg)
+    X_start = flange_position(trial, q_start)
+    goal = RigidTransform(X_start.rotation(), X_start.translation() + [0.03, -0.05, 0.02])
+    lower, upper = servo_joint_limits(plant, trial.scenario.servo)
+    q = solve_flange_pose(plant, plant.CreateDefaultContext(), plant.GetFrameByName(
+        "iiwa_link_ee"), goal, q_start, lower, upper)
+    X = flange_position(trial, q)
+    assert np.linalg.norm(X.translation() - goal.translation()) < 1e-9
+    np.testing.assert_allclose(X.rotation().matrix(), goal.rotation().matrix(), atol=1e-9)
+    assert np.all(q >= lower) and np.all(q <= upper)
+    # The nearest solution: a 6 cm move turns no joint by more than ~10 degrees.
+    assert np.abs(q - q_start).max() < np.radians(10.0)
+
+
+def test_an_unreachable_command_leaves_a_joint_at_its_bound(trial):
+    plant = trial.control_plant
+    q_start = np.radians(trial.scenario.iiwa.q0_deg)
+    X_start = flange_position(trial, q_start)
+    goal = RigidTransform(X_start.rotation(), X_start.translation() + [1.0, 0.0, 0.0])
+    lower, upper = servo_joint_limits(plant, trial.scenario.servo)
+    q = solve_flange_pose(plant, plant.CreateDefaultContext(), plant.GetFrameByName(
+        "iiwa_link_ee"), goal, q_start, lower, upper)
+    assert np.linalg.norm(flange_position(trial, q).translation() - goal.translation()) > 0.1
+    assert np.any(np.isclose(q, lower, atol=1e-12) | np.isclose(q, upper, atol=1e-12))
+
+
+def single_joint_time_s(distance: float, v: float, a: float) -> float:
+    """The time-optimal rest-to-rest move of one joint (bang-coast-bang)."""
+    if distance <= v * v / a:
+        return 2.0 * np.sqrt(distance / a)
+    return distance / v + v / a
+
+
+def test_each_move_ends_exactly_at_its_command_in_the_time_its_limits_allow(trial):
+    context = trial.diagram.CreateDefaultContext()
+    set_up_context(trial, context, draw_setup(trial, 0))
+    runner = KinematicRunner(trial)
+    plant, iiwa = trial.rig.plant, trial.rig.models.iiwa
+    samples = []
+    move_world = runner._move_world
+
+    def sampled(root, t):
+        result = move_world(root, t)
+        samples.append((t, plant.GetPositions(plant.GetMyContextFromRoot(root), iiwa).copy()))
+        return result
+
+    runner._move_world = sampled
+    runner.run(context, trial.scenario.trial.max_sim_time_s)
+    assert supervisor_memory(trial, context).stage == "done"
+    moves = runner.arm_moves
+    assert len(moves) >= 8  # three probes and their returns, servo steps, the final move
+    v_max = ARM_LIMIT_SHARE * trial.control_plant.GetVelocityUpperLimits()
+    a_max = ARM_LIMIT_SHARE * trial.control_plant.GetAccelerationUpperLimits()
+    ends = [start + profile.duration_s for start, _, profile in moves]
+    for i, (start, command, profile) in enumerate(moves):
+        d = np.abs(profile.q_end - profile.q_start)
+        # No faster than the slowest joint alone could go, at the joints' limits.
+        slowest = max(single_joint_time_s(di, vi, ai) for di, vi, ai in zip(d, v_max, a_max)
+                      if di > 0)
+        assert profile.duration_s >= slowest - 1e-12
+        assert profile.duration_s <= 2.0 * slowest + 1e-12
+        # At its command from the move's end until the next move, exactly.
+        following = moves[i + 1][0] if i + 1 < len(moves) else np.inf
+        at_rest = [q for t, q in samples if ends[i] <= t <= following]
+        assert at_rest, "no event while the arm stood at its command"
+        for q in at_rest:
+            np.testing.assert_array_equal(q, profile.q_end)
+        X = flange_position(trial, profile.q_end)
+        assert np.linalg.norm(X.translation() - command) < 1e-9
+        # ... and not before: the supervisor's look came after the move ended.
+        moving = [q for t, q in samples if start < t < ends[i] - 1e-9]
+        for q in moving:
+            assert not np.array_equal(q, profile.q_end)
+
+
+def test_a_seeded_trial_ends_inside_the_one_pixel_bound(trial):
+    record = run_trial(trial, 1)
+    assert record["converged"], record["reason"]
+    assert np.all(np.abs(record["error_mm"]) <= one_pixel_error_mm(25.0))
+    assert record["render_calls"] == 0
+    # The trial's end, servo.rest_s after the servo's, on the supervisor's ticks.
+    stage_s = record["stage_time_s"]
+    assert stage_s["done"] == pytest.approx(trial.scenario.servo.rest_s, abs=0.021)
+
+
+def move_target(trial, context, shift):
+    plant = trial.rig.plant
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    body = plant.GetBodyByName("target_disk")
+    X = plant.GetFreeBodyPose(plant_context, body)
+    plant.SetFreeBodyPose(plant_context, body,
+                          RigidTransform(X.rotation(), X.translation() + shift))
+
+
+@pytest.mark.parametrize("shift_m, elbow_deg", [
+    # 0.3 m nearer the base: the elbow stops at differential IK's bound
+    # (servo.joint_margin_deg inside its 120 degree limit) ...
+    (-0.3, -(120.0 - 8.0)),
+    # ... 0.3 m further out: at the bend the servo keeps (servo.elbow_bend_deg).
+    (0.3, -20.0)])
+def test_a_target_the_arm_cannot_follow_is_a_joint_limit(trial, shift_m, elbow_deg):
+    assert trial.scenario.servo.joint_margin_deg == 8.0
+    assert trial.scenario.servo.elbow_bend_deg == 20.0
+    record = run_trial(trial, 0, on_context=lambda t, c: move_target(t, c, [shift_m, 0, 0]))
+    assert not record["converged"]
+    assert record["reason"] == JOINT_LIMIT
+    assert np.degrees(record["q_iiwa"][3]) == pytest.approx(elbow_deg, abs=1e-6)
+
+
+def test_what_the_kinematic_level_cannot_do_is_refused(trial):
+    with pytest.raises(ValueError, match="kinematic"):
+        run_trial(trial, 0, during=lambda t, c: None)
