@@ -24,8 +24,9 @@ settle rule, no gravity sag), its move starts at the tick that commands it
 and lasts the profile's time, and it goes straight to the joint angles
 nearest its start that reach the command (differential IK's nullspace drift
 towards the nominal posture is absent). Contact is checked at every tick of
-a move, as the supervisor checks it at the other levels. Not at this level:
-``trial.head_turn``, video, images and Meshcat.
+a move, as the supervisor checks it at the other levels. ``trial.head_turn``
+turns its unit at the tick it would at the other levels. Not at this level:
+video, images and Meshcat (nothing is rendered) and ``run_trial``'s ``during``.
 """
 
 from __future__ import annotations
@@ -97,6 +98,7 @@ class KinematicRunner:
                 np.array([getattr(j, limit)()[0] for j in joints])
                 for limit in ("position_lower_limits", "position_upper_limits",
                               "velocity_upper_limits"))
+        self.head_turn = trial.head_turn
         self.timing = trial.timing
         # Each arm move of the run: (start s, the flange command, the move).
         self.arm_moves: list[tuple[float, np.ndarray, JointProfile]] = []
@@ -151,10 +153,15 @@ class KinematicRunner:
                     if camera == CAMERA_NAMES[0]:
                         self.capture_log.ExecuteForcedEvents(self.capture_log_context,
                                                              publish=False)
+            if due["head_turn"] == t:
+                # Before the supervisor's tick, as at the other levels: both
+                # tick together and the turn reads the memory from before it.
+                self.head_turn.ExecuteForcedEvents(self.head_turn_context, publish=False)
+                self._take_commands(root, t)
             if due["supervisor"] == t:
                 self.supervisor.ExecuteForcedEvents(self.supervisor_context, publish=False)
                 self.last_supervisor_s = t
-                self._after_supervisor(root, t)
+                self._take_commands(root, t)
             if due["estimator"] == t:
                 self.estimator.ExecuteForcedEvents(self.estimator_context, publish=False)
                 self.answered_s = t
@@ -170,6 +177,7 @@ class KinematicRunner:
         self.supervisor_context = mine(self.supervisor)
         self.estimator_context = mine(self.estimator)
         self.capture_log_context = mine(self.capture_log)
+        self.head_turn_context = None if self.head_turn is None else mine(self.head_turn)
         self.root = root
 
     def _memory(self):
@@ -201,6 +209,7 @@ class KinematicRunner:
                     max(frame.time_s + self.latency_s - SAME_INSTANT_S, after),
                     self.frame_s, self.delay_s)
             due[camera + ".tracker"] = tracker_due
+        due["head_turn"] = self._head_turn_due(m, t)
         model = self.estimator.model(self.estimator_context)
         due["estimator"] = (next_on_grid(max(self.learning_s, t), self.tick_s, 0.5 * self.tick_s)
                             if m.learning.number > model.learned else math.inf)
@@ -219,6 +228,16 @@ class KinematicRunner:
         due["supervisor"] = next_on_grid(max(until, self.last_supervisor_s, after),
                                          self.tick_s, self.tick_s)
         return due
+
+    def _head_turn_due(self, m, t: float) -> float:
+        """The tick at which trial.head_turn turns its unit (inf if it has,
+        or the servo is not in one of its stages)."""
+        turn = self.head_turn
+        if (turn is None or np.isfinite(turn.turned_at_s(self.head_turn_context))
+                or m.stage not in turn.config.stages):
+            return math.inf
+        return next_on_grid(max(m.stage_started_s + turn.config.after_s - SAME_INSTANT_S,
+                                m.stage_started_s, t), self.tick_s, self.tick_s)
 
     def _look_delivered_s(self, m) -> float:
         """When both trackers delivered an observation of a frame taken
@@ -252,16 +271,21 @@ class KinematicRunner:
         return t
 
     def _commands(self):
+        """The flange position, pan-tilt and focal length commands (a turned
+        unit's through trial.head_turn)."""
         s, c = self.supervisor, self.supervisor_context
-        return (s.GetOutputPort("X_WE_desired").Eval(c).translation().copy(),
-                {camera: s.GetOutputPort(f"{camera}.pan_tilt_command").Eval(c).copy()
-                 for camera in CAMERA_NAMES},
+        pan_tilt = {camera: s.GetOutputPort(f"{camera}.pan_tilt_command").Eval(c).copy()
+                    for camera in CAMERA_NAMES}
+        if self.head_turn is not None:
+            pan_tilt[self.head_turn.config.camera] = self.head_turn.GetOutputPort(
+                "pan_tilt_command").Eval(self.head_turn_context).copy()
+        return (s.GetOutputPort("X_WE_desired").Eval(c).translation().copy(), pan_tilt,
                 float(s.GetOutputPort("focal_length_command_mm").Eval(c)[0]))
 
-    def _after_supervisor(self, root, t: float) -> None:
-        """Takes up what the supervisor's tick at ``t`` changed: a new look
-        request, learning step, arm or head command (the lenses read theirs
-        from their input port)."""
+    def _take_commands(self, root, t: float) -> None:
+        """Takes up what an update at ``t`` changed: a new look request,
+        learning step, arm or head command (the lenses read theirs from
+        their input port)."""
         m = self._memory()
         if m.look_id != self.look_id:
             self.look_id, self.request_s = m.look_id, t

@@ -929,9 +929,6 @@ def validate_scenario(s: Scenario) -> None:
         f"uncalibrated one; not {servo.controller.method_name()}), no "
         f"fixation and servo.final_focal_length_mm = lens.initial_focal_length_mm "
         f"({servo.final_focal_length_mm} vs {s.lens.initial_focal_length_mm})")
-    _require(sensor.fidelity != "kinematic" or not any(s.trial.head_turn.turn_deg),
-             f"trial.head_turn.turn_deg = {s.trial.head_turn.turn_deg} needs sensor.fidelity "
-             "rendered or projected: the kinematic level's head follows its commands only")
     campaign = s.campaign
     sweep = campaign.sweep
     if sweep.parameter:

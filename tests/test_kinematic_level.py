@@ -123,7 +123,7 @@ def test_a_seeded_trial_ends_inside_the_one_pixel_bound(trial):
     assert record["render_calls"] == 0
     # The trial's end, servo.rest_s after the servo's, on the supervisor's ticks.
     stage_s = record["stage_time_s"]
-    assert stage_s["done"] == pytest.approx(trial.scenario.servo.rest_s, abs=0.021)
+    assert stage_s["done"] == pytest.approx(trial.scenario.servo.rest_s, abs=1e-9)
 
 
 def move_target(trial, context, shift):
@@ -153,3 +153,25 @@ def test_a_target_the_arm_cannot_follow_is_a_joint_limit(trial, shift_m, elbow_d
 def test_what_the_kinematic_level_cannot_do_is_refused(trial):
     with pytest.raises(ValueError, match="kinematic"):
         run_trial(trial, 0, during=lambda t, c: None)
+
+
+def test_a_head_turn_behind_the_servos_back_turns_the_unit_by_exactly_that():
+    trial = build_trial(load_scenario(None, "{sensor: {fidelity: kinematic}, trial: "
+                                            "{head_turn: {turn_deg: [1.0, 0.0]}}}"))
+    context = trial.diagram.CreateDefaultContext()
+    set_up_context(trial, context, draw_setup(trial, 0))
+    KinematicRunner(trial).run(context, trial.scenario.trial.max_sim_time_s)
+    memory = supervisor_memory(trial, context)
+    turned_at = trial.head_turn.turned_at_s(trial.head_turn.GetMyContextFromRoot(context))
+    # In approach (head_turn's default stage), after_s into it, on a tick.
+    approach_s = next(t for stage, t in memory.stage_log if stage == "approach")
+    due = approach_s + trial.scenario.trial.head_turn.after_s
+    assert due - 1e-9 <= turned_at < due + trial.scenario.servo.tick_s + 1e-9
+    assert turned_at / trial.scenario.servo.tick_s == pytest.approx(
+        round(turned_at / trial.scenario.servo.tick_s), abs=1e-6)
+    plant = trial.rig.plant
+    pan = plant.GetPositions(plant.GetMyContextFromRoot(context),
+                             trial.rig.models.pan_tilt["right_camera"])[0]
+    command = memory.pan_tilt_command["right_camera"][0]
+    assert np.degrees(pan - command) == pytest.approx(1.0, abs=1e-9)
+    assert memory.stage == "done", memory.reason

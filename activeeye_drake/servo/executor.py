@@ -193,14 +193,16 @@ class LookAndMoveExecutor:
         inf until they have. Contact is the runner's to find. For an ended
         trial: when the supervisor stops the simulation."""
         c = self.c
+        # Where a tick at a time or after it acts, a hair before it.
+        early = 1e-6
         if m.finished:
-            return m.stage_started_s + c.rest_s - 1e-9
+            return m.stage_started_s + c.rest_s - early
         until = m.stage_started_s + c.stage_timeout_s
         if m.pending == "move":
             ready = max(m.pending_since_s + c.min_settle_s, m.zoom_ready_s, motion_end_s)
             if stopped_short_m >= c.settle_position_m:
                 ready = max(ready, m.pending_since_s + c.settle_wait_s)
-            until = min(until, ready - 1e-9)
+            until = min(until, ready - early)
         elif m.pending == "look":
             until = min(until, look_delivered_s, m.pending_since_s + c.look_timeout_s)
         elif m.pending == "model":

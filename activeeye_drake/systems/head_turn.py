@@ -29,6 +29,12 @@ class HeadTurn(LeafSystem):
         self.DeclareStateOutputPort("turned_at_s", self._turned_at)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period_s, offset_sec=period_s,
                                                 update=self._update)
+        # The same check on demand, for the kinematic level's runner.
+        self.DeclareForcedDiscreteUpdateEvent(self._update)
+
+    @property
+    def config(self) -> HeadTurnConfig:
+        return self._config
 
     def turned_at_s(self, context) -> float:
         return float(context.get_discrete_state(self._turned_at).GetAtIndex(0))
