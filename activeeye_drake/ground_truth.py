@@ -92,10 +92,14 @@ def true_jacobian(rig: Rig, root_context: Context, step_m: float = 1e-3) -> np.n
     A diagnostic for records and tests; the method never sees it."""
     T = frame_position_in_world(rig, root_context, "target_corner")
     F = frame_position_in_world(rig, root_context, "reference_corner")
-    views, sensor = _camera_views(rig, root_context), rig.scenario.sensor
-    columns = []
-    for axis in np.eye(3):
-        du = (_pseudo_image_seen(views, sensor, T, F + step_m * axis)
-              - _pseudo_image_seen(views, sensor, T, F - step_m * axis))
-        columns.append(-du / (2.0 * step_m))
-    return np.column_stack(columns)
+    sensor = rig.scenario.sensor
+    # F moved +step along X, Y, Z, then -step: each camera projects T and
+    # the six at once.
+    points = np.vstack([T, F + step_m * np.eye(3), F - step_m * np.eye(3)])
+    seen = {camera: centred_from_pixel(project_points(K, X_WC, points), sensor.width_px,
+                                       sensor.height_px)
+            for camera, (K, X_WC) in _camera_views(rig, root_context).items()}
+    left, right = seen["left_camera"], seen["right_camera"]
+    u = [pseudo_image_vector(left[0], left[i], relative_stereo_disparity(
+        left[0], left[i], right[0], right[i], 0.0)) for i in range(1, 7)]
+    return np.column_stack([-(u[i] - u[i + 3]) / (2.0 * step_m) for i in range(3)])

@@ -41,6 +41,11 @@ from activeeye_drake.scene import CAMERA_NAMES
 
 # Times closer than this are one instant, s.
 SAME_INSTANT_S = 1e-9
+# No point of the reference disk lies further than this from any of the
+# arm's joint axes, m (the IIWA reaches 1.3 m from its shoulder, the disk
+# and its holder add under 0.2): a move that turns the joints by dq moves no
+# point of the disk further than this times sum |dq|.
+ARM_LEVER_BOUND_M = 1.6
 
 
 def next_on_grid(after_s: float, period_s: float, offset_s: float) -> float:
@@ -60,6 +65,7 @@ class _Move:
 
     def __init__(self, profile: JointProfile, start_s: float):
         self.profile, self.start_s = profile, start_s
+        self.posed_at_end = False   # the plant holds its end pose
 
     @property
     def end_s(self) -> float:
@@ -99,6 +105,20 @@ class KinematicRunner:
                 for limit in ("position_lower_limits", "position_upper_limits",
                               "velocity_upper_limits"))
         self.head_turn = trial.head_turn
+        # The task bodies' own proximity world (diagram._add_contact_monitor),
+        # when contact is detected rather than felt.
+        self.contact_world = (None if scenario.collision_geometry
+                              else rig.diagram.GetSubsystemByName("contact_world"))
+        self.ports = dict(
+            frame={c: s.GetOutputPort("frame") for c, s in self.cameras.items()},
+            observation={c: s.GetOutputPort("observation") for c, s in self.trackers.items()},
+            pan_tilt={c: self.supervisor.GetOutputPort(f"{c}.pan_tilt_command")
+                      for c in CAMERA_NAMES},
+            flange=self.supervisor.GetOutputPort("X_WE_desired"),
+            focal=self.supervisor.GetOutputPort("focal_length_command_mm"),
+            contact=rig.diagram.GetOutputPort("contact"),
+            turned=None if trial.head_turn is None
+            else trial.head_turn.GetOutputPort("pan_tilt_command"))
         self.timing = trial.timing
         # Each arm move of the run: (start s, the flange command, the move).
         self.arm_moves: list[tuple[float, np.ndarray, JointProfile]] = []
@@ -159,7 +179,7 @@ class KinematicRunner:
                 self.head_turn.ExecuteForcedEvents(self.head_turn_context, publish=False)
                 self._take_commands(root, t)
             if due["supervisor"] == t:
-                self.supervisor.ExecuteForcedEvents(self.supervisor_context, publish=False)
+                self.supervisor.TickInPlace(self.supervisor_context)
                 self.last_supervisor_s = t
                 self._take_commands(root, t)
             if due["estimator"] == t:
@@ -184,11 +204,10 @@ class KinematicRunner:
         return self.supervisor.memory(self.supervisor_context)
 
     def _frame(self, camera: str):
-        return self.cameras[camera].GetOutputPort("frame").Eval(self.camera_contexts[camera])
+        return self.ports["frame"][camera].Eval(self.camera_contexts[camera])
 
     def _observation(self, camera: str):
-        return self.trackers[camera].GetOutputPort("observation").Eval(
-            self.tracker_contexts[camera])
+        return self.ports["observation"][camera].Eval(self.tracker_contexts[camera])
 
     # ---- when each system next has work ----------------------------------
     def _due(self, t: float, first: bool) -> dict[str, float]:
@@ -256,14 +275,16 @@ class KinematicRunner:
         motions have them at ``t`` and sets the time."""
         with self.timing.part("physics"):
             dt = t - root.get_time()
-            q, v = self.arm.at(t)
-            self.plant.SetPositions(self.plant_context, self.models.iiwa, q)
-            self.plant.SetVelocities(self.plant_context, self.models.iiwa, v)
-            for camera, move in self.heads.items():
+            for move, instance in ((self.arm, self.models.iiwa),
+                                   *((self.heads[c], self.models.pan_tilt[c])
+                                     for c in CAMERA_NAMES)):
+                # A move already written at its end stands there.
+                if move.posed_at_end:
+                    continue
                 q, v = move.at(t)
-                unit = self.models.pan_tilt[camera]
-                self.plant.SetPositions(self.plant_context, unit, q)
-                self.plant.SetVelocities(self.plant_context, unit, v)
+                self.plant.SetPositions(self.plant_context, instance, q)
+                self.plant.SetVelocities(self.plant_context, instance, v)
+                move.posed_at_end = t >= move.end_s
             if dt > 0 and root.get_time() < self.lens_end_s:
                 left = [lens.Advance(self.lens_contexts[c], dt) for c, lens in self.lenses.items()]
                 self.lens_end_s = t + max(left)
@@ -273,14 +294,13 @@ class KinematicRunner:
     def _commands(self):
         """The flange position, pan-tilt and focal length commands (a turned
         unit's through trial.head_turn)."""
-        s, c = self.supervisor, self.supervisor_context
-        pan_tilt = {camera: s.GetOutputPort(f"{camera}.pan_tilt_command").Eval(c).copy()
-                    for camera in CAMERA_NAMES}
+        ports, c = self.ports, self.supervisor_context
+        pan_tilt = {camera: ports["pan_tilt"][camera].Eval(c).copy() for camera in CAMERA_NAMES}
         if self.head_turn is not None:
-            pan_tilt[self.head_turn.config.camera] = self.head_turn.GetOutputPort(
-                "pan_tilt_command").Eval(self.head_turn_context).copy()
-        return (s.GetOutputPort("X_WE_desired").Eval(c).translation().copy(), pan_tilt,
-                float(s.GetOutputPort("focal_length_command_mm").Eval(c)[0]))
+            pan_tilt[self.head_turn.config.camera] = ports["turned"].Eval(
+                self.head_turn_context).copy()
+        return (ports["flange"].Eval(c).translation().copy(), pan_tilt,
+                float(ports["focal"].Eval(c)[0]))
 
     def _take_commands(self, root, t: float) -> None:
         """Takes up what an update at ``t`` changed: a new look request,
@@ -310,7 +330,7 @@ class KinematicRunner:
     def _start_arm_move(self, root, t: float) -> None:
         """The arm's move to the supervisor's flange command, from where it
         is at ``t``; and the first tick of it at which the disks touch."""
-        X_WE = self.supervisor.GetOutputPort("X_WE_desired").Eval(self.supervisor_context)
+        X_WE = self.ports["flange"].Eval(self.supervisor_context)
         q_now, _ = self.arm.at(t)
         q_goal = solve_flange_pose(self.control_plant, self.control_context, self.flange,
                                    X_WE, q_now, *self.q_limits)
@@ -320,11 +340,27 @@ class KinematicRunner:
         self.arm_moves.append((t, X_WE.translation().copy(), self.arm.profile))
         self.contact_s = self._first_contact_s(root, t)
 
+    def _may_touch(self, root) -> bool:
+        """Whether the arm's move can bring the task's bodies together: no
+        point of the reference disk goes further than ARM_LEVER_BOUND_M
+        times the joints' total turn, so bodies further apart than that at
+        its start cannot touch on the way (one distance query saves a
+        contact query at every tick of the move)."""
+        if self.contact_world is None:
+            return True
+        profile = self.arm.profile
+        sweep_m = ARM_LEVER_BOUND_M * float(np.abs(profile.q_end - profile.q_start).sum())
+        query = self.contact_world.get_query_output_port().Eval(
+            self.contact_world.GetMyContextFromRoot(root))
+        return bool(query.ComputeSignedDistancePairwiseClosestPoints(max_distance=sweep_m))
+
     def _first_contact_s(self, root, t: float) -> float:
         """The first tick of the arm's move (after ``t``) at which the task's
         bodies touch (inf if none); the plant is left as it was at ``t``."""
-        contact = self.trial.rig.diagram.GetOutputPort("contact")
+        contact = self.ports["contact"]
         rig_context = self.trial.rig.diagram.GetMyContextFromRoot(root)
+        if not self._may_touch(root):
+            return math.inf
         found, tick = math.inf, next_on_grid(t, self.tick_s, self.tick_s)
         while tick <= self.arm.end_s + self.tick_s:
             q, _ = self.arm.at(tick)

@@ -9,8 +9,6 @@ never written after construction can be shared instead of copied: the
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 
 
@@ -41,8 +39,10 @@ class CopiesContainers:
     arrays."""
 
     def __deepcopy__(self, memo):
-        new = copy.copy(self)
+        cls = type(self)
+        new = cls.__new__(cls)
         fields = new.__dict__
+        fields.update(self.__dict__)
         for name, value in self.__dict__.items():
             if type(value) is list:
                 fields[name] = [dict(x) if type(x) is dict else x for x in value]

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
-from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE, solve_flange_pose
-from activeeye_drake.kinematic import KinematicRunner, next_on_grid
+from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE, arm_move, solve_flange_pose
+from activeeye_drake.kinematic import KinematicRunner, _Move, next_on_grid
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.servo import JOINT_LIMIT
@@ -175,3 +175,43 @@ def test_a_head_turn_behind_the_servos_back_turns_the_unit_by_exactly_that():
     command = memory.pan_tilt_command["right_camera"][0]
     assert np.degrees(pan - command) == pytest.approx(1.0, abs=1e-9)
     assert memory.stage == "done", memory.reason
+
+
+@pytest.mark.parametrize("gap_m, move_m, touches", [
+    (0.03, 0.06, True),     # 30 mm beside it, moving 60 mm towards it
+    (0.03, -0.06, False),   # ... moving away
+    (0.5, 0.06, False),     # far beyond what the move can sweep
+])
+def test_a_move_into_the_target_is_found_at_the_tick_it_touches(trial, gap_m, move_m, touches):
+    context = trial.diagram.CreateDefaultContext()
+    setup = draw_setup(trial, 0)
+    set_up_context(trial, context, setup)
+    plant = trial.rig.plant
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    X_reference = plant.EvalBodyPoseInWorld(plant_context, plant.GetBodyByName("reference_disk"))
+    # The target disk in the reference disk's plane, its near edge gap_m away
+    # along world +Y (both disks 90 mm wide along Y).
+    width_m = 0.090
+    plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("target_disk"), RigidTransform(
+        X_reference.rotation(), X_reference.translation() + [0.0, width_m + gap_m, 0.0]))
+    runner = KinematicRunner(trial)
+    runner._contexts(context)
+    X_WE = flange_position(trial, setup.q0)
+    goal = RigidTransform(X_WE.rotation(), X_WE.translation() + [0.0, move_m, 0.0])
+    q_goal = solve_flange_pose(trial.control_plant, trial.control_plant.CreateDefaultContext(),
+                               trial.control_plant.GetFrameByName("iiwa_link_ee"), goal,
+                               setup.q0, *trial.q_limits)
+    runner.arm = _Move(arm_move(setup.q0, q_goal, runner.arm_v_max, runner.arm_a_max), 0.0)
+    found = runner._first_contact_s(context, 0.0)
+    if not touches:
+        assert found == np.inf
+        return
+    # The profile is symmetric: half the move (the gap) is covered at half
+    # its time; contact comes at the first tick after (the path is nearly
+    # straight for a 60 mm move).
+    half = 0.5 * runner.arm.profile.duration_s
+    tick = trial.scenario.servo.tick_s
+    assert half - tick < found <= half + 2 * tick
+    # The plant is back where the move starts.
+    np.testing.assert_array_equal(plant.GetPositions(plant_context, trial.rig.models.iiwa),
+                                  setup.q0)

@@ -92,6 +92,13 @@ class ServoSupervisor(LeafSystem):
     def set_memory(self, context, memory: Memory) -> None:
         context.get_mutable_abstract_state(int(self._memory)).set_value(memory)
 
+    def TickInPlace(self, context) -> EventStatus:
+        """The periodic tick, applied to ``context``'s own state rather than
+        to a copy that then replaces it (two copies of the Memory saved):
+        for a runner that owns the context and updates nothing else from it
+        meanwhile (the kinematic level's)."""
+        return self._tick(context, context.get_mutable_state())
+
     def _calc_pose(self, context, output):
         output.set_value(RigidTransform(self._R_WE, self._m(context).p_WE_command))
 
