@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import time
+from collections import OrderedDict
 
 import numpy as np
 from pydrake.geometry import Meshcat
@@ -322,15 +323,46 @@ def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
 
 
+# A seed draws the same start in every cell of a campaign (the draws depend
+# on neither the head nor the focal length), so a worker meets the same IK
+# problems again: their answers are kept (SNOPT gives the same answer to the
+# same program, so nothing else changes), up to this many.
+_STARTS_KEPT = 4096
+_starts: OrderedDict = OrderedDict()
+
+
 def _solve_reference_start(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray:
     """Joint angles that put the reference corner at ``p_W_corner`` with the
     reference disk facing the head (its frame aligned with the world)."""
+    X_E_corner, X_E_disk = _reference_in_flange(trial)
+    lower, upper = servo_joint_limits(trial.control_plant, trial.scenario.servo)
+    key = tuple(np.asarray(a, float).tobytes() for a in (
+        p_W_corner, trial.scenario.iiwa.q0_deg, lower, upper, X_E_corner.GetAsMatrix34(),
+        X_E_disk.GetAsMatrix34()))
+    if key not in _starts:
+        try:
+            _starts[key] = _solved_reference_start(trial, p_W_corner, X_E_corner, X_E_disk)
+        except RuntimeError as error:
+            _starts[key] = error
+        if len(_starts) > _STARTS_KEPT:
+            _starts.popitem(last=False)
+    answer = _starts[key]
+    if isinstance(answer, RuntimeError):
+        raise answer
+    return answer.copy()
+
+
+def _reference_in_flange(trial: Trial) -> tuple[RigidTransform, RigidTransform]:
+    """The poses of the reference corner and disk in the flange frame."""
     rig_plant = trial.rig.plant
     context = rig_plant.CreateDefaultContext()
-    X_E_corner = rig_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context).inverse() \
-        @ rig_plant.GetFrameByName("reference_corner").CalcPoseInWorld(context)
-    X_E_disk = rig_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context).inverse() \
-        @ rig_plant.GetFrameByName("reference_disk").CalcPoseInWorld(context)
+    X_WE = rig_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
+    return (X_WE.inverse() @ rig_plant.GetFrameByName("reference_corner").CalcPoseInWorld(context),
+            X_WE.inverse() @ rig_plant.GetFrameByName("reference_disk").CalcPoseInWorld(context))
+
+
+def _solved_reference_start(trial: Trial, p_W_corner: np.ndarray, X_E_corner: RigidTransform,
+                            X_E_disk: RigidTransform) -> np.ndarray:
     plant = trial.control_plant
     flange = plant.GetFrameByName("iiwa_link_ee")
     ik = InverseKinematics(plant)
