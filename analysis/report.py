@@ -14,7 +14,7 @@ from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace
                                               workspace_markdown, write_workspace_figures)
 from activeeye_drake.campaign import RESULTS_FILE, read_results
 from activeeye_drake.analysis.pages import records_provenance, written_by
-from activeeye_drake.analysis.statistics import paired_rms_difference
+from activeeye_drake.analysis.statistics import holm_adjusted, paired_rms_difference, paired_rms_test
 from activeeye_drake.provenance import read_manifest, scenarios_in
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import HEADS, ScenarioError, TagsAsKeys, method_names
@@ -417,10 +417,11 @@ def _methods_findings(records: list[dict], comparison: dict, manifest: dict | No
     return lines + [""]
 
 
-def _estimator_pairs(records: list[dict], resamples: int = 2000) -> list[str]:
-    """Every estimator against the first, paired by seed: the depth RMS
-    difference with its 95 % bootstrap interval, how often its final J error
-    is the lower, and the mean looks."""
+def _estimator_pairs(records: list[dict], resamples: int = 10000) -> list[str]:
+    """Every estimator against the first, paired by seed: the RMS difference
+    per axis with its 95 % bootstrap interval and Holm's correction for the
+    number of comparisons on the page, how often its final J error is the
+    lower, and the mean looks."""
     records = [r for r in records if record_method(r) == "uncalibrated"]
     estimators = estimators_in(records)
     names = short_names(estimators)
@@ -428,21 +429,9 @@ def _estimator_pairs(records: list[dict], resamples: int = 2000) -> list[str]:
     for r in records:
         by.setdefault((record_estimator(r), r["head"], float(r["focal_mm"])), {})[r["seed"]] = r
     first = estimators[0]
-    lines = ["## Paired by seed", "",
-             f"Every estimator against {names[first]}, on the seeds both converged: the "
-             "difference of the RMS error per axis (this minus first; negative: this one "
-             "ends closer) with its 95 % bootstrap interval over seeds, how often this "
-             "estimator's final Jacobian error is the lower, and the mean looks. A "
-             "difference whose interval excludes zero is in bold. No correction for the "
-             "number of comparisons is made: with 5 % intervals, about one in twenty "
-             "excludes zero by chance.", "",
-             "| head | focal | estimator | seeds | X: this - first (mm) | Y | Z | "
-             "J error lower (% of seeds) | looks, first / this |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    excluding = 0
-    compared = 0
     cells = sorted({(h, f) for _, h, f in by}, key=lambda c: (HEADS.index(c[0])
                                                             if c[0] in HEADS else 9, c[1]))
+    rows, tests = [], []
     for head, focal in cells:
         a = by.get((first, head, focal), {})
         for other in estimators[1:]:
@@ -450,24 +439,43 @@ def _estimator_pairs(records: list[dict], resamples: int = 2000) -> list[str]:
             seeds = sorted(s for s in set(a) & set(b) if a[s]["converged"] and b[s]["converged"])
             if not seeds:
                 continue
-            parts = []
-            for i in range(3):
-                d, lo, hi = paired_rms_difference([a[s]["error_mm"][i] for s in seeds],
-                                                  [b[s]["error_mm"][i] for s in seeds],
-                                                  resamples)
-                real = lo > 0 or hi < 0
-                excluding += real
-                compared += 1
-                text = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}]"
-                parts.append(f"**{text}**" if real else text)
+            axes = [paired_rms_test([a[s]["error_mm"][i] for s in seeds],
+                                    [b[s]["error_mm"][i] for s in seeds], resamples)
+                    for i in range(3)]
+            tests += [test[3] for test in axes]
             with_j = [s for s in seeds if a[s].get("jacobian_error") is not None
                       and b[s].get("jacobian_error") is not None]
             lower = (f"{100 * np.mean([b[s]['jacobian_error'] < a[s]['jacobian_error'] for s in with_j]):.0f}"
                      if with_j else "n/a")
             looks = (np.mean([a[s]["looks"] for s in seeds]), np.mean([b[s]["looks"] for s in seeds]))
-            lines.append(f"| {head} | {focal:g} mm | {names[other]} | {len(seeds)} | "
-                         + " | ".join(parts) + f" | {lower} | {looks[0]:.1f} / {looks[1]:.1f} |")
-    lines += ["", f"{excluding} of {compared} differences have an interval that excludes zero.", ""]
+            rows.append((head, focal, other, len(seeds), axes, lower, looks))
+    adjusted = iter(holm_adjusted(tests)) if tests else iter(())
+    plain = sum(1 for row in rows for d, lo, hi, p in row[4] if lo > 0 or hi < 0)
+    lines = ["## Paired by seed", "",
+             f"Every estimator against {names[first]}, on the seeds both converged: the "
+             "difference of the RMS error per axis (this minus first; negative: this one "
+             "ends closer) with its 95 % bootstrap interval over seeds and, in brackets "
+             f"after it, its p-value adjusted by Holm's method for the {len(tests)} "
+             "comparisons in this table; how often this estimator's final Jacobian error "
+             "is the lower, and the mean looks. A difference is in bold where the adjusted "
+             "p-value is under 0.05: the chance that any bold entry is a fluke is then "
+             "under 5 %, where an interval that merely excludes zero is a fluke one time in "
+             "twenty.", "",
+             "| head | focal | estimator | seeds | X: this - first (mm) | Y | Z | "
+             "J error lower (% of seeds) | looks, first / this |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    real = 0
+    for head, focal, other, n, axes, lower, looks in rows:
+        parts = []
+        for d, lo, hi, _ in axes:
+            p_adjusted = next(adjusted)
+            text = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}] (p {p_adjusted:.2g})"
+            real += p_adjusted < 0.05
+            parts.append(f"**{text}**" if p_adjusted < 0.05 else text)
+        lines.append(f"| {head} | {focal:g} mm | {names[other]} | {n} | " + " | ".join(parts)
+                     + f" | {lower} | {looks[0]:.1f} / {looks[1]:.1f} |")
+    lines += ["", f"{real} of {len(tests)} differences hold after the correction ({plain} "
+              "have a plain 95 % interval that excludes zero).", ""]
     return lines
 
 
@@ -531,7 +539,41 @@ def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) ->
                      + " | ".join(diffs) + f" | {in_a} / {in_b} |")
     lines += ["", f"{excluding} of {compared} per-axis differences have an interval that "
               "excludes zero.", ""]
+    if "kinematic" in (level_a, level_b):
+        lines += _kinematic_differences(name_a, a, name_b, b)
     return "\n".join(lines) + "\n"
+
+
+def _kinematic_differences(name_a: str, a: list[dict], name_b: str, b: list[dict]) -> list[str]:
+    """What the kinematic level leaves out, and how much simulated time it
+    takes per trial and per stage beside the other level (medians)."""
+    def median(records, value) -> float:
+        values = [value(r) for r in records if r.get("converged")]
+        values = [v for v in values if v is not None]
+        return float(np.median(values)) if values else float("nan")
+
+    stages = [s for s in ("search", "probe", "approach", "zoom", "fixate", "refine", "final")
+              if any(s in r.get("stage_time_s", {}) for r in a + b)]
+    rows = [("simulated time a trial, s", lambda r: r.get("sim_time_s")),
+            ("looks a trial", lambda r: r.get("looks")),
+            ("servo steps a trial", lambda r: r.get("iterations"))]
+    rows += [(f"time in {stage}, s", lambda r, s=stage: r.get("stage_time_s", {}).get(s))
+             for stage in stages]
+    lines = ["### Where the kinematic level differs", "",
+             "Its arm stands exactly at each command once its move's profile ends: no PD "
+             "servo ringing, no creep inside the settle rule, no sag; a move starts at the "
+             "tick that commands it and lasts the profile's time at half the joints' speed "
+             "and acceleration limits; the arm goes to the joint angles nearest its start "
+             "that reach the command (differential IK's drift towards the nominal posture is "
+             "absent), and the pan-tilt units and lenses follow their commands at their "
+             "rates exactly. The observations come from the same error model on the same "
+             "frame grid, but a frame is drawn at another frame number wherever the time a "
+             "trial takes differs, so errors of single trials differ by a noise draw. The "
+             "medians over converged trials:", "",
+             f"| median | {name_a} | {name_b} |", "|---|---|---|"]
+    lines += [f"| {label} | {median(a, value):.2f} | {median(b, value):.2f} |"
+              for label, value in rows]
+    return lines + [""]
 
 
 def sweep_figure_name(parameter: str, focal_mm: float) -> str:

@@ -109,6 +109,45 @@ def rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
 
 
+def paired_rms_test(a: np.ndarray, b: np.ndarray, resamples: int = 10000,
+                    seed: int = 0) -> tuple[float, float, float, float]:
+    """:func:`paired_rms_difference` and its two-sided bootstrap p-value: twice
+    the smaller share of resampled differences on either side of zero (at
+    least one resample's worth), for a correction over many comparisons
+    (:func:`holm_adjusted`)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if len(a) != len(b):
+        raise ValueError(f"paired samples differ in length: {len(a)} and {len(b)}")
+    if len(a) == 0:
+        return float("nan"), float("nan"), float("nan"), float("nan")
+    diffs = _resampled_rms_differences(a, b, resamples, seed)
+    lo, hi = np.percentile(diffs, [2.5, 97.5])
+    side = min(np.mean(diffs <= 0.0), np.mean(diffs >= 0.0))
+    p = float(min(1.0, 2.0 * max(side, 1.0 / resamples)))
+    return rms(b) - rms(a), float(lo), float(hi), p
+
+
+def holm_adjusted(p_values) -> np.ndarray:
+    """Holm's step-down adjustment of p-values for the number of comparisons
+    (family-wise error): the i-th smallest is multiplied by ``m - i`` (i from
+    0), and the adjusted values kept non-decreasing in that order."""
+    p = np.asarray(p_values, float)
+    order = np.argsort(p)
+    m = len(p)
+    adjusted = np.empty(m)
+    running = 0.0
+    for rank, index in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[index]))
+        adjusted[index] = running
+    return adjusted
+
+
+def _resampled_rms_differences(a: np.ndarray, b: np.ndarray, resamples: int,
+                               seed: int) -> np.ndarray:
+    picks = np.random.default_rng(seed).integers(0, len(a), (resamples, len(a)))
+    return np.sqrt(np.mean(b[picks] ** 2, axis=1)) - np.sqrt(np.mean(a[picks] ** 2, axis=1))
+
+
 def paired_rms_difference(a: np.ndarray, b: np.ndarray, resamples: int = 2000,
                           seed: int = 0) -> tuple[float, float, float]:
     """``RMS(b) - RMS(a)`` of errors paired by trial (the same seed in both),
@@ -119,7 +158,6 @@ def paired_rms_difference(a: np.ndarray, b: np.ndarray, resamples: int = 2000,
         raise ValueError(f"paired samples differ in length: {len(a)} and {len(b)}")
     if len(a) == 0:
         return float("nan"), float("nan"), float("nan")
-    picks = np.random.default_rng(seed).integers(0, len(a), (resamples, len(a)))
-    diffs = np.sqrt(np.mean(b[picks] ** 2, axis=1)) - np.sqrt(np.mean(a[picks] ** 2, axis=1))
+    diffs = _resampled_rms_differences(a, b, resamples, seed)
     lo, hi = np.percentile(diffs, [2.5, 97.5])
     return rms(b) - rms(a), float(lo), float(hi)

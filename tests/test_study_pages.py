@@ -11,7 +11,7 @@ import pytest
 
 from activeeye_drake.analysis.faults import COMMAND_FAULTS, TRIAL_FAULTS, missing_tests
 from activeeye_drake.analysis.report import write_report
-from activeeye_drake.analysis.statistics import paired_rms_difference
+from activeeye_drake.analysis.statistics import holm_adjusted, paired_rms_difference, paired_rms_test
 from activeeye_drake.campaign import RESULTS_FILE
 from activeeye_drake.provenance import campaign_scenario_yaml, new_manifest, write_manifest
 from activeeye_drake.scenario import load_scenario
@@ -52,6 +52,26 @@ def test_a_paired_rms_difference_is_exact_when_every_pair_differs_alike():
     assert 0.1 - 1e-12 <= lo <= difference <= hi <= 0.3 + 1e-12
     with pytest.raises(ValueError, match="differ in length"):
         paired_rms_difference(a, a[:3])
+
+
+def test_holm_multiplies_the_smallest_p_by_the_number_of_comparisons():
+    # Holm (1979): sorted 0.01, 0.02, 0.03, 0.5 -> 4*0.01, 3*0.02, 2*0.03 kept
+    # non-decreasing, 1*0.5.
+    adjusted = holm_adjusted([0.03, 0.5, 0.01, 0.02])
+    np.testing.assert_allclose(adjusted, [0.06, 0.5, 0.04, 0.06])
+    assert holm_adjusted([0.9, 0.9]).tolist() == [1.0, 1.0]
+
+
+def test_a_paired_test_tells_a_real_difference_from_none():
+    rng = np.random.default_rng(1)
+    a = rng.normal(0.0, 0.1, 300)
+    # Every pair 50 % larger: the RMS differs with no resample to the contrary.
+    d, lo, hi, p = paired_rms_test(a, 1.5 * a, resamples=2000)
+    assert d == pytest.approx(0.5 * np.sqrt(np.mean(a ** 2)))
+    assert lo > 0 and p == pytest.approx(1.0 / 1000)
+    # The same errors, their pairing shuffled: no difference in RMS at all.
+    d, lo, hi, p = paired_rms_test(a, rng.permutation(a), resamples=2000)
+    assert d == pytest.approx(0.0, abs=1e-12) and lo < 0 < hi and p > 0.5
 
 
 def test_a_page_names_its_command_and_says_when_its_records_have_no_manifest(tmp_path):
