@@ -1,4 +1,4 @@
-"""Where a trial's time goes, rendered and projected, on the same seeds.
+"""Where a trial's time goes, rendered, projected and kinematic, on the same seeds.
 
 Runs seeds 0..N-1 of the default scenario at each final focal length, static
 and fixating, once at each fidelity level, and prints the median of each part
@@ -9,7 +9,8 @@ this scene, one simulated second of the rig with the cameras idle, with
 and without the arm's and the room's collision geometry, and the physics
 floor: a simulated second of the trial's plant and differential IK with no
 Python events, which bounds how much faster than rendered any projected
-trial on this plant can be (printed last, as a ceiling on the ratio).
+trial on this plant can be (printed last, as a ceiling on the ratio; the
+kinematic level has no plant to step).
 
     python analysis/benchmarks/trial_timing.py [--seeds 10] [--focals 25,45] [--page docs/speed.md]
     LP_NUM_THREADS=1 python analysis/benchmarks/trial_timing.py   # one render thread,
@@ -32,6 +33,7 @@ from activeeye_drake.resources import scenario_path
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.sensor import render_camera_info
 from activeeye_drake.timing import PARTS
+from activeeye_drake import trial as trial_module
 from activeeye_drake.trial import build_trial, draw_setup, run_trial, set_up_context
 
 
@@ -103,6 +105,9 @@ def physics_floor_s(seconds: float = 4.0) -> float:
 
 
 def run_level(fidelity: str, seeds: int, focals: list[float]) -> list[dict]:
+    # Each level solves its own starts (the first cell of a seed pays; the
+    # cells after it reuse them, as a campaign worker's do).
+    trial_module._starts.clear()
     records = []
     for fixate in (False, True):
         for focal in focals:
@@ -163,22 +168,23 @@ def machine() -> str:
     return f"{os.cpu_count()} cores ({model or platform.processor() or 'CPU unknown'})"
 
 
-def speed_page(command: str, args, limits: dict, levels: dict, ratios, ceilings,
+LEVELS = ("rendered", "projected", "kinematic")
+
+
+def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, ceilings,
                load: tuple[float, float]) -> str:
     from activeeye_drake.analysis.pages import written_by
-    rendered, projected = levels["rendered"], levels["projected"]
-    rows = [("wall time", f"**{rendered['wall']:.2f} s** ({rendered['wall_min']:.2f}-"
-             f"{rendered['wall_max']:.2f})", f"{projected['wall']:.2f} s "
-             f"({projected['wall_min']:.2f}-{projected['wall_max']:.2f})")]
-    rows += [(PART_NAMES[p], f"{rendered['parts'][p]:.3f} s", f"{projected['parts'][p]:.3f} s")
-             for p in PARTS]
-    rows += [("render calls / pixels rendered",
-              f"{rendered['render_calls']:.0f} / {rendered['pixels_m']:.2f} M",
-              f"{projected['render_calls']:.0f} / {projected['pixels_m']:.2f} M"),
-             ("looks / simulated time", f"{rendered['looks']:.0f} / {rendered['sim_time']:.2f} s",
-              f"{projected['looks']:.0f} / {projected['sim_time']:.2f} s"),
-             ("converged", f"{rendered['converged']} of {rendered['trials']}",
-              f"{projected['converged']} of {projected['trials']}")]
+
+    def row(name, cell):
+        return (name, *(cell(levels[level]) for level in LEVELS))
+
+    rows = [row("wall time", lambda s: f"**{s['wall']:.2f} s** ({s['wall_min']:.2f}-"
+                                       f"{s['wall_max']:.2f})")]
+    rows += [row(PART_NAMES[p], lambda s, p=p: f"{s['parts'][p]:.3f} s") for p in PARTS]
+    rows += [row("render calls / pixels rendered",
+                 lambda s: f"{s['render_calls']:.0f} / {s['pixels_m']:.2f} M"),
+             row("looks / simulated time", lambda s: f"{s['looks']:.0f} / {s['sim_time']:.2f} s"),
+             row("converged", lambda s: f"{s['converged']} of {s['trials']}")]
     lines = ["# Speed", "", written_by(command), "",
              f"Measured on {machine()}, `LP_NUM_THREADS` {os.environ.get('LP_NUM_THREADS', 'unset')}"
              f" (the renderer's threads); the 1-minute load average was {load[0]:.2f} before "
@@ -188,10 +194,16 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios, ceilings,
              f"{', '.join(args.focals.split(','))} mm, static and fixating, once at each "
              "fidelity level. Each record's `timing_s` splits its wall time into parts "
              "that add up to it; the table gives each part's median.", "",
-             "| median per trial | rendered | projected |", "|---|---|---|"]
-    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
-    lines += ["", f"Rendered against projected on the same trials: **{np.median(ratios):.1f}x** "
-              f"(median of the per-trial ratios; {min(ratios):.1f}-{max(ratios):.1f}x).", "",
+             "| median per trial | rendered | projected | kinematic |", "|---|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    lines += [""] + [f"Rendered against {level} on the same trials: **{np.median(r):.1f}x** "
+                     f"(median of the per-trial ratios; {min(r):.1f}-{max(r):.1f}x)."
+                     for level, r in ratios.items()]
+    lines += ["", "At the kinematic level *physics* is the ideal arm's and head's motion "
+              "(the flange IK of each command, the contact check along a move), the event "
+              "runner and the framework; its *setup* is small where a seed's start IK was "
+              "solved for an earlier cell in the same process (four cells share each seed "
+              "here, as the cells of a campaign do).", "",
               "## The limits, measured in the same run", "",
               f"- one raw 640 x 480 render of this scene through the QueryObject: "
               f"{limits['render_ms']:.1f} ms; of background only (the camera turned to the "
@@ -201,7 +213,7 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios, ceilings,
               "the arm's and the room's collision geometry in the plant);",
               f"- the physics floor: one simulated second of the trial's plant, servos and "
               f"differential IK with every Python event pushed out of reach: "
-              f"{limits['floor_s']:.4f} s. Both fidelity levels run it; a rendered trial's "
+              f"{limits['floor_s']:.4f} s. The rendered and projected levels run it; a rendered trial's "
               f"wall time is {np.median(ceilings):.1f}x the floor over its simulated time "
               "(median), which bounds how much faster than rendered any level on this plant "
               "can be.", "",
@@ -218,7 +230,12 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios, ceilings,
               "trackers once a capture on the physics step's grid, and the supervisor stops "
               "the simulator itself when the trial ends.",
               "- The contact check queries a SceneGraph of the disks' twins alone: a query on "
-              "the rig's SceneGraph also poses every visual in the renderer.", "",
+              "the rig's SceneGraph also poses every visual in the renderer.",
+              "- The kinematic level (`activeeye_drake/kinematic.py`) steps nothing: it runs the "
+              "systems' updates only at the instants where one of them has work (a capture, an "
+              "observation, a tick that can act, a learning step), poses the arm and head "
+              "along their profiles there, and checks contact at a move's ticks only where "
+              "one distance query says the disks can meet.", "",
               "`python analysis/benchmarks/campaign_scaling.py` measures campaigns on 1 and 2 "
               "workers and on a Dask cluster, and `--limits` prints this page's limits alone."]
     return "\n".join(lines) + "\n"
@@ -245,16 +262,17 @@ def main():
           f"(no Python events): {limits['floor_s']:.4f} s wall")
     if args.limits:
         return
-    records = {f: run_level(f, args.seeds, focals) for f in ("rendered", "projected")}
+    records = {f: run_level(f, args.seeds, focals) for f in LEVELS}
     levels = {f: level_summary(r) for f, r in records.items()}
     for fidelity, summary in levels.items():
         print_level(fidelity, summary)
     rendered = {(r["seed"], r["focal_mm"], r["fixate"]): r["wall_time_s"]
                 for r in records["rendered"]}
-    ratios = [rendered[(r["seed"], r["focal_mm"], r["fixate"])] / r["wall_time_s"]
-              for r in records["projected"]]
-    print(f"rendered / projected wall time on the same trials: median {np.median(ratios):.1f}x "
-          f"(min {min(ratios):.1f}x, max {max(ratios):.1f}x)")
+    ratios = {level: [rendered[(r["seed"], r["focal_mm"], r["fixate"])] / r["wall_time_s"]
+                      for r in records[level]] for level in LEVELS[1:]}
+    for level, r in ratios.items():
+        print(f"rendered / {level} wall time on the same trials: median {np.median(r):.1f}x "
+              f"(min {min(r):.1f}x, max {max(r):.1f}x)")
     # No projected trial can cost less than its share of the floor: the
     # largest ratio any projected level on this plant could reach.
     ceilings = [rendered[(r["seed"], r["focal_mm"], r["fixate"])] / (limits["floor_s"]
