@@ -488,7 +488,8 @@ def _cell_key(r: dict, several_methods: bool, several_estimators: bool) -> tuple
 def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) -> str:
     """The same campaign's cells from two directories (two fidelity levels,
     or a subset of seeds), on the seeds both ran: convergence, RMS per axis
-    with the paired difference and its 95 % bootstrap interval, inside the
+    with the paired difference, its 95 % bootstrap interval and its p-value
+    adjusted by Holm's method for the comparisons on the page, inside the
     bound."""
     level_a, level_b = _fidelity(dir_a, a), _fidelity(dir_b, b)
     name_a = level_a if level_a != level_b else Path(dir_a).as_posix()
@@ -502,14 +503,7 @@ def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) ->
     for records, groups in ((a, group_a), (b, group_b)):
         for r in records:
             groups.setdefault(_cell_key(r, several_m, several_e), {})[r["seed"]] = r
-    lines = ["", f"## {name_a.capitalize()} against {name_b}, cell by cell", "",
-             f"On the seeds both ran. RMS X / Y / Z in mm over the trials converged in both; "
-             f"the difference is {name_b} minus {name_a}, paired by seed, with its 95 % "
-             "bootstrap interval; bold where the interval excludes zero.", "",
-             f"| cell | seeds | converged {name_a} / {name_b} | RMS {name_a} | RMS {name_b} | "
-             f"{name_b} - {name_a}: X | Y | Z | inside bound {name_a} / {name_b} |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    excluding, compared = 0, 0
+    rows, tests = [], []
     for key in sorted(set(group_a) & set(group_b), key=lambda k: (k[0], k[1], HEADS.index(k[2])
                                                                  if k[2] in HEADS else 9, k[3])):
         ra, rb = group_a[key], group_b[key]
@@ -517,15 +511,30 @@ def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) ->
         both = [s for s in seeds if ra[s].get("converged") and rb[s].get("converged")]
         ea = np.array([ra[s]["error_mm"] for s in both]).reshape(-1, 3)
         eb = np.array([rb[s]["error_mm"] for s in both]).reshape(-1, 3)
+        axes = [paired_rms_test(ea[:, i], eb[:, i]) for i in range(3)] if both else []
+        tests += [test[3] for test in axes]
+        rows.append((key, ra, rb, seeds, ea, eb, axes))
+    adjusted = iter(holm_adjusted(tests)) if tests else iter(())
+    lines = ["", f"## {name_a.capitalize()} against {name_b}, cell by cell", "",
+             f"On the seeds both ran. RMS X / Y / Z in mm over the trials converged in both; "
+             f"the difference is {name_b} minus {name_a}, paired by seed, with its 95 % "
+             "bootstrap interval and, in brackets, its p-value adjusted by Holm's method for "
+             f"the {len(tests)} comparisons in this table; bold where the adjusted p-value is "
+             "under 0.05.", "",
+             f"| cell | seeds | converged {name_a} / {name_b} | RMS {name_a} | RMS {name_b} | "
+             f"{name_b} - {name_a}: X | Y | Z | inside bound {name_a} / {name_b} |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    plain = held = 0
+    for key, ra, rb, seeds, ea, eb, axes in rows:
         bound = one_pixel_error_mm(key[3])
         diffs = []
-        for i in range(3):
-            d, lo, hi = paired_rms_difference(ea[:, i], eb[:, i])
-            real = bool(lo > 0 or hi < 0)
-            excluding += real
-            compared += bool(len(both))
-            text = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}]"
-            diffs.append(f"**{text}**" if real else text)
+        for d, lo, hi, _ in axes:
+            p_adjusted = next(adjusted)
+            plain += bool(lo > 0 or hi < 0)
+            held += p_adjusted < 0.05
+            text = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}] (p {p_adjusted:.2g})"
+            diffs.append(f"**{text}**" if p_adjusted < 0.05 else text)
+        diffs += ["n/a"] * (3 - len(diffs))
         inside = [int(np.all(np.abs(np.array(g[s]["error_mm"])) <= bound))
                   for g in (ra, rb) for s in seeds if g[s].get("converged")]
         n_a = sum(1 for s in seeds if ra[s].get("converged"))
@@ -537,8 +546,9 @@ def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) ->
         rms_b = " / ".join(f"{np.sqrt(np.mean(eb[:, i] ** 2)):.3f}" for i in range(3))
         lines.append(f"| {label} | {len(seeds)} | {n_a} / {n_b} | {rms_a} | {rms_b} | "
                      + " | ".join(diffs) + f" | {in_a} / {in_b} |")
-    lines += ["", f"{excluding} of {compared} per-axis differences have an interval that "
-              "excludes zero.", ""]
+    lines += ["", f"{held} of {len(tests)} per-axis differences hold after the correction "
+              f"({plain} have a plain 95 % interval that excludes zero, where about "
+              f"{0.05 * len(tests):.1f} would by chance alone).", ""]
     if "kinematic" in (level_a, level_b):
         lines += _kinematic_differences(name_a, a, name_b, b)
     return "\n".join(lines) + "\n"

@@ -109,6 +109,29 @@ def rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
 
 
+def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson's score interval (95 % at z = 1.96) for a success rate: unlike
+    the normal approximation it stays inside [0, 1] and is not empty at 0 or
+    n successes."""
+    if trials <= 0:
+        return float("nan"), float("nan")
+    p = successes / trials
+    denominator = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denominator
+    half = z * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    return float(max(0.0, centre - half)), float(min(1.0, centre + half))
+
+
+def rms_interval(values, resamples: int = 2000, seed: int = 0) -> tuple[float, float]:
+    """The 95 % percentile bootstrap interval of the RMS of ``values``."""
+    values = np.asarray(values, float)
+    if len(values) == 0:
+        return float("nan"), float("nan")
+    picks = np.random.default_rng(seed).integers(0, len(values), (resamples, len(values)))
+    lo, hi = np.percentile(np.sqrt(np.mean(values[picks] ** 2, axis=1)), [2.5, 97.5])
+    return float(lo), float(hi)
+
+
 def paired_rms_test(a: np.ndarray, b: np.ndarray, resamples: int = 10000,
                     seed: int = 0) -> tuple[float, float, float, float]:
     """:func:`paired_rms_difference` and its two-sided bootstrap p-value: twice

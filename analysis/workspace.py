@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from activeeye_drake.analysis.statistics import failure_code
+from activeeye_drake.analysis.statistics import failure_code, rms_interval, wilson_interval
 from activeeye_drake.paper import one_pixel_error_mm
 
 DISTANCE_BINS_M = (0.1, 0.2, 0.3, 0.4, 0.5)
@@ -57,10 +57,18 @@ class WorkspaceBin:
     rms_mm: np.ndarray
     worst_mm: np.ndarray
     inside_bound: int
+    # 95 % intervals: of the RMS per axis (bootstrap over the bin's converged
+    # trials), (3, 2) mm.
+    rms_interval_mm: np.ndarray = dc.field(default_factory=lambda: np.full((3, 2), np.nan))
 
     @property
     def success_rate(self) -> float:
         return self.converged / self.trials if self.trials else float("nan")
+
+    @property
+    def success_interval(self) -> tuple[float, float]:
+        """Wilson's 95 % interval of the success rate."""
+        return wilson_interval(self.converged, self.trials)
 
 
 def _cells(records: list[dict]) -> list[tuple[str, float]]:
@@ -83,8 +91,9 @@ def workspace_bins(records: list[dict], edges=DISTANCE_BINS_M) -> list[Workspace
             rms = np.sqrt(np.mean(errors ** 2, axis=0)) if len(errors) else np.full(3, np.nan)
             worst = np.abs(errors).max(axis=0) if len(errors) else np.full(3, np.nan)
             inside = int(np.sum(np.all(np.abs(errors) <= bound, axis=1))) if len(errors) else 0
+            interval = np.array([rms_interval(errors[:, i]) for i in range(3)])
             out.append(WorkspaceBin(head, focal, low, high, len(group), len(errors), rms, worst,
-                                    inside))
+                                    inside, interval))
     return out
 
 
@@ -148,12 +157,15 @@ def write_workspace_figures(bins: list[WorkspaceBin], out_dir: Path) -> list[str
         cell = [b for b in bins if (b.head, b.focal_mm) == (head, focal)]
         # Cells that coincide stay visible: each is shifted a little along x.
         x = [0.5 * (b.low_m + b.high_m) + 0.004 * (i - 0.5 * (len(cells) - 1)) for b in cell]
-        ax.plot(x, [100 * b.success_rate for b in cell], "-", marker=markers[i % len(markers)],
-                label=f"{head} {focal:g} mm")
+        rate = np.array([100 * b.success_rate for b in cell])
+        interval = np.array([[100 * x for x in b.success_interval] for b in cell]).reshape(-1, 2)
+        ax.errorbar(x, rate, yerr=[rate - interval[:, 0], interval[:, 1] - rate], fmt="-",
+                    marker=markers[i % len(markers)], capsize=2, label=f"{head} {focal:g} mm")
     ax.axhline(98, color="grey", ls=":", lw=1,
                label="goal: 98 % converged\n(active head, out to 0.4 m)")
     ax.set(xlabel="reference start distance from the target corner, m (bin centres)",
-           ylabel="converged, %", ylim=(-5, 105), title="Workspace: success against distance")
+           ylabel="converged, % (bars: 95 % interval)", ylim=(-5, 105),
+           title="Workspace: success against distance")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(out_dir / "fig_workspace_success.png", dpi=110)
@@ -191,13 +203,19 @@ def workspace_markdown(records: list[dict], bins: list[WorkspaceBin]) -> str:
              "corner (bins), per head and final focal length; `passive` is a fixed head at "
              "that focal length (no search, no zoom).", "",
              "![success](fig_workspace_success.png)", "", "![error](fig_workspace_error.png)", "",
-             "| head | focal | start distance | converged | inside bound | RMS X / Y / Z | "
-             "worst X / Y / Z |", "|---|---|---|---|---|---|---|"]
+             "The success rate's interval is Wilson's (95 %), the RMS's a bootstrap over the "
+             "bin's converged trials (95 %).", "",
+             "| head | focal | start distance | converged | success, 95 % | inside bound | "
+             "RMS X [95 %] | RMS Y [95 %] | RMS Z [95 %] | worst X / Y / Z |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for b in bins:
+        lo, hi = b.success_interval
+        success = f"{100 * lo:.0f}-{100 * hi:.0f} %" if np.isfinite(lo) else "n/a"
         lines.append(
             f"| {b.head} | {b.focal_mm:g} mm | {b.low_m:.1f}-{b.high_m:.1f} m | "
-            f"{b.converged}/{b.trials} | {b.inside_bound}/{b.converged} | "
-            + " / ".join(f"{x:.3f}" for x in b.rms_mm) + " | "
+            f"{b.converged}/{b.trials} | {success} | {b.inside_bound}/{b.converged} | "
+            + " | ".join(f"{x:.3f} [{i[0]:.3f}, {i[1]:.3f}]"
+                         for x, i in zip(b.rms_mm, b.rms_interval_mm)) + " | "
             + " / ".join(f"{x:.3f}" for x in b.worst_mm) + " |")
     lines += ["", "Out to 0.4 m, by the start's horizontal direction (converged / trials), "
               "and the failures by name, out to 0.4 m and beyond:", "",

@@ -11,7 +11,8 @@ import pytest
 
 from activeeye_drake.analysis.faults import COMMAND_FAULTS, TRIAL_FAULTS, missing_tests
 from activeeye_drake.analysis.report import write_report
-from activeeye_drake.analysis.statistics import holm_adjusted, paired_rms_difference, paired_rms_test
+from activeeye_drake.analysis.statistics import (holm_adjusted, paired_rms_difference,
+                                                 paired_rms_test, rms_interval, wilson_interval)
 from activeeye_drake.campaign import RESULTS_FILE
 from activeeye_drake.provenance import campaign_scenario_yaml, new_manifest, write_manifest
 from activeeye_drake.scenario import load_scenario
@@ -52,6 +53,18 @@ def test_a_paired_rms_difference_is_exact_when_every_pair_differs_alike():
     assert 0.1 - 1e-12 <= lo <= difference <= hi <= 0.3 + 1e-12
     with pytest.raises(ValueError, match="differ in length"):
         paired_rms_difference(a, a[:3])
+
+
+def test_wilson_intervals_match_the_published_values():
+    # Newcombe (1998), Table I: 0 of 10 -> 0-0.2775; and the symmetric 5 of 10.
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    assert wilson_interval(5, 10) == pytest.approx((0.2366, 0.7634), abs=1e-4)
+    assert wilson_interval(10, 10)[1] == 1.0
+
+
+def test_an_rms_interval_holds_the_rms_of_equal_magnitudes_exactly():
+    # Every value +-0.2: every resample's RMS is 0.2.
+    assert rms_interval([0.2, -0.2, 0.2, -0.2]) == pytest.approx((0.2, 0.2))
 
 
 def test_holm_multiplies_the_smallest_p_by_the_number_of_comparisons():
