@@ -220,6 +220,9 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
         title = f"Robustness sweep: {parameter_label(parameter).split(',')[0]}"
     else:
         title = STUDY_TITLES[kind]
+    level = _fidelity(results_dir, records)
+    if level in ("projected", "kinematic"):
+        title += f", at the {level} level"
     lines = [f"# {title}", "", written_by(command), "",
              records_provenance(results_dir, records), ""]
     compared = load_campaign(compare_dir) if compare_dir is not None else None

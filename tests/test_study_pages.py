@@ -141,8 +141,10 @@ def test_two_levels_are_compared_cell_by_cell_on_the_seeds_both_ran(tmp_path):
     text = write_report(tmp_path / "a", tmp_path / "r", tmp_path / "b").read_text()
     assert "## Rendered against projected, cell by cell" in text
     row = next(line for line in text.splitlines() if line.startswith("| static, 45 mm | 5 |"))
+    # Every resample differs alike: the smallest p a 10000-resample bootstrap
+    # gives (2 / 10000), times the 3 comparisons by Holm's method.
     assert "| 5 / 5 | 0.100 / 0.000 / 0.000 | 0.200 / 0.000 / 0.000 | " \
-           "**+0.100 [+0.100, +0.100]** |" in row
+           "**+0.100 [+0.100, +0.100] (p 0.0006)** |" in row
 
 
 def test_a_directory_of_sweeps_gets_a_page_each_and_an_index(tmp_path):
