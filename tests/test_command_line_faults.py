@@ -52,6 +52,10 @@ def a_file(tmp_path):
     (["campaign", "--out", "{file}"], "--out {file} is a file"),
     (["campaign", "--out", "/proc/no_such_dir/c"], "--out /proc/no_such_dir/c"),
     (["report", "{tmp}", "--out", "{file}"], "--out {file} is a file"),
+    (["trial", "--scenario_text", "{sensor: {fidelity: kinematic}}", "--video", "{tmp}/t.gif"],
+     "--video needs sensor.fidelity rendered or projected"),
+    (["view", "--scenario_text", "{sensor: {fidelity: kinematic}}"],
+     "activeeye view needs sensor.fidelity rendered or projected"),
 ])
 def test_a_bad_argument_is_one_line_before_any_work(args, named, tmp_path, a_file):
     def place(text):
