@@ -3,6 +3,8 @@ summary that says which of the paper's findings this run reproduces."""
 
 from __future__ import annotations
 
+import dataclasses as dc
+
 from pathlib import Path
 
 import numpy as np
@@ -241,6 +243,8 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
         text += "\n## J over a trial\n\n" + "\n".join(_jacobian_trace_markdown(shown, traced))
     if compared is not None:
         text += _level_comparison(results_dir, records, compare_dir, compared)
+        text += "\n".join(_estimator_findings_compared(results_dir, records, compare_dir,
+                                                       compared))
     text += _sweep_markdown(sweeps) + _validation_markdown(swept)
     if kind == "workspace":
         bins = workspace_bins(records)
@@ -420,21 +424,38 @@ def _methods_findings(records: list[dict], comparison: dict, manifest: dict | No
     return lines + [""]
 
 
-def _estimator_pairs(records: list[dict], resamples: int = 10000) -> list[str]:
-    """Every estimator against the first, paired by seed: the RMS difference
-    per axis with its 95 % bootstrap interval and Holm's correction for the
-    number of comparisons on the page, how often its final J error is the
-    lower, and the mean looks."""
+@dc.dataclass(frozen=True)
+class EstimatorPair:
+    """One estimator against the first on one cell, paired by seed."""
+
+    head: str
+    focal_mm: float
+    estimator: str
+    seeds: int
+    # Per axis: (RMS difference this - first mm, 95 % interval low, high,
+    # Holm-adjusted p over every pair of the campaign).
+    axes: tuple
+    j_error_lower: str
+    looks: tuple
+
+    def holds(self, axis: int) -> bool:
+        return self.axes[axis][3] < 0.05
+
+
+def estimator_pairs(records: list[dict], resamples: int = 10000) -> list[EstimatorPair]:
+    """Every estimator against the first, on each (head, focal) cell: the
+    paired RMS difference per axis on the seeds both converged, its 95 %
+    bootstrap interval and its p-value adjusted by Holm's method over every
+    comparison of the campaign."""
     records = [r for r in records if record_method(r) == "uncalibrated"]
     estimators = estimators_in(records)
-    names = short_names(estimators)
     by: dict = {}
     for r in records:
         by.setdefault((record_estimator(r), r["head"], float(r["focal_mm"])), {})[r["seed"]] = r
     first = estimators[0]
     cells = sorted({(h, f) for _, h, f in by}, key=lambda c: (HEADS.index(c[0])
                                                             if c[0] in HEADS else 9, c[1]))
-    rows, tests = [], []
+    rows = []
     for head, focal in cells:
         a = by.get((first, head, focal), {})
         for other in estimators[1:]:
@@ -445,20 +466,31 @@ def _estimator_pairs(records: list[dict], resamples: int = 10000) -> list[str]:
             axes = [paired_rms_test([a[s]["error_mm"][i] for s in seeds],
                                     [b[s]["error_mm"][i] for s in seeds], resamples)
                     for i in range(3)]
-            tests += [test[3] for test in axes]
             with_j = [s for s in seeds if a[s].get("jacobian_error") is not None
                       and b[s].get("jacobian_error") is not None]
             lower = (f"{100 * np.mean([b[s]['jacobian_error'] < a[s]['jacobian_error'] for s in with_j]):.0f}"
                      if with_j else "n/a")
             looks = (np.mean([a[s]["looks"] for s in seeds]), np.mean([b[s]["looks"] for s in seeds]))
             rows.append((head, focal, other, len(seeds), axes, lower, looks))
-    adjusted = iter(holm_adjusted(tests)) if tests else iter(())
-    plain = sum(1 for row in rows for d, lo, hi, p in row[4] if lo > 0 or hi < 0)
+    adjusted = iter(holm_adjusted([test[3] for row in rows for test in row[4]]))
+    return [EstimatorPair(head, focal, other, n,
+                          tuple((d, lo, hi, float(next(adjusted))) for d, lo, hi, _ in axes),
+                          lower, looks)
+            for head, focal, other, n, axes, lower, looks in rows]
+
+
+def _estimator_pairs(records: list[dict], resamples: int = 10000) -> list[str]:
+    """:func:`estimator_pairs` as the page's table, with how often each
+    estimator's final J error is the lower and the mean looks."""
+    pairs = estimator_pairs(records, resamples)
+    estimators = estimators_in([r for r in records if record_method(r) == "uncalibrated"])
+    names = short_names(estimators)
+    tests = 3 * len(pairs)
     lines = ["## Paired by seed", "",
-             f"Every estimator against {names[first]}, on the seeds both converged: the "
-             "difference of the RMS error per axis (this minus first; negative: this one "
+             f"Every estimator against {names[estimators[0]]}, on the seeds both converged: "
+             "the difference of the RMS error per axis (this minus first; negative: this one "
              "ends closer) with its 95 % bootstrap interval over seeds and, in brackets "
-             f"after it, its p-value adjusted by Holm's method for the {len(tests)} "
+             f"after it, its p-value adjusted by Holm's method for the {tests} "
              "comparisons in this table; how often this estimator's final Jacobian error "
              "is the lower, and the mean looks. A difference is in bold where the adjusted "
              "p-value is under 0.05: the chance that any bold entry is a fluke is then "
@@ -467,19 +499,55 @@ def _estimator_pairs(records: list[dict], resamples: int = 10000) -> list[str]:
              "| head | focal | estimator | seeds | X: this - first (mm) | Y | Z | "
              "J error lower (% of seeds) | looks, first / this |",
              "|---|---|---|---|---|---|---|---|---|"]
-    real = 0
-    for head, focal, other, n, axes, lower, looks in rows:
+    for pair in pairs:
         parts = []
-        for d, lo, hi, _ in axes:
-            p_adjusted = next(adjusted)
-            text = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}] (p {p_adjusted:.2g})"
-            real += p_adjusted < 0.05
-            parts.append(f"**{text}**" if p_adjusted < 0.05 else text)
-        lines.append(f"| {head} | {focal:g} mm | {names[other]} | {n} | " + " | ".join(parts)
-                     + f" | {lower} | {looks[0]:.1f} / {looks[1]:.1f} |")
-    lines += ["", f"{real} of {len(tests)} differences hold after the correction ({plain} "
+        for axis, (d, lo, hi, p) in enumerate(pair.axes):
+            text = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}] (p {p:.2g})"
+            parts.append(f"**{text}**" if pair.holds(axis) else text)
+        lines.append(f"| {pair.head} | {pair.focal_mm:g} mm | {names[pair.estimator]} | "
+                     f"{pair.seeds} | " + " | ".join(parts)
+                     + f" | {pair.j_error_lower} | {pair.looks[0]:.1f} / {pair.looks[1]:.1f} |")
+    real = sum(pair.holds(axis) for pair in pairs for axis in range(3))
+    plain = sum(1 for pair in pairs for d, lo, hi, p in pair.axes if lo > 0 or hi < 0)
+    lines += ["", f"{real} of {tests} differences hold after the correction ({plain} "
               "have a plain 95 % interval that excludes zero).", ""]
     return lines
+
+
+def _estimator_findings_compared(dir_a: Path, a: list[dict], dir_b: Path,
+                                 b: list[dict]) -> list[str]:
+    """Which of the compared campaign's estimator differences these records
+    confirm: each difference that holds after the correction in either,
+    with its verdict in both (the same cells, estimators and axes)."""
+    if len(estimators_in(a)) < 2 or len(estimators_in(b)) < 2:
+        return []
+    pairs_a = {(p.head, p.focal_mm, p.estimator): p for p in estimator_pairs(a)}
+    pairs_b = {(p.head, p.focal_mm, p.estimator): p for p in estimator_pairs(b)}
+    names = short_names(estimators_in(a + b))
+    level_a, level_b = _fidelity(dir_a, a), _fidelity(dir_b, b)
+    rows = []
+    for key in [k for k in pairs_a if k in pairs_b]:
+        pa, pb = pairs_a[key], pairs_b[key]
+        for axis in range(3):
+            if pa.holds(axis) or pb.holds(axis):
+                rows.append((key, axis, pa, pb))
+    lines = ["", f"## The estimator differences, here ({level_a}) and in `{Path(dir_b).as_posix()}` "
+             f"({level_b})", "",
+             "Every difference from the first estimator that holds after Holm's correction in "
+             "either campaign, with its verdict in both (RMS difference this - first, mm; "
+             "seeds; adjusted p).", "",
+             f"| head | focal | estimator | axis | {level_a} | {level_b} | verdict |",
+             "|---|---|---|---|---|---|---|"]
+    for (head, focal, estimator), axis, pa, pb in rows:
+        da, db = pa.axes[axis], pb.axes[axis]
+        verdict = ("holds in both" if pa.holds(axis) and pb.holds(axis)
+                   else "holds here only" if pa.holds(axis) else "does not hold here")
+        lines.append(f"| {head} | {focal:g} mm | {names[estimator]} | {AXES[axis]} | "
+                     f"{da[0]:+.3f} ({pa.seeds}; p {da[3]:.2g}) | "
+                     f"{db[0]:+.3f} ({pb.seeds}; p {db[3]:.2g}) | {verdict} |")
+    if not rows:
+        lines.append("| (none) | | | | | | |")
+    return lines + [""]
 
 
 def _cell_key(r: dict, several_methods: bool, several_estimators: bool) -> tuple:

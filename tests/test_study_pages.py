@@ -207,3 +207,25 @@ def test_a_failure_is_counted_by_its_code_whether_structured_or_older_text():
     # Records made before failures were structured.
     assert failure_code({"reason": "timeout: more than 150 looks"}) == "timeout"
     assert failure_code({"reason": "contact (reference_disk with target_disk)"}) == "contact"
+
+
+def test_a_larger_campaign_says_which_estimator_differences_of_a_smaller_one_hold(tmp_path):
+    rls = "Rls(forgetting=0.9, min_step_m=0.0015)"
+
+    def campaign(seeds, rls_x, render_calls):
+        return [record(seed=s, error=(0.1 * (1 + 0.1 * (s % 3)), 0.0, 0.0),
+                       render_calls=render_calls) for s in range(seeds)] + \
+            [{**record(seed=s, error=(rls_x * (1 + 0.1 * (s % 3)), 0.0, 0.0),
+                       render_calls=render_calls),
+              "estimator_config": rls,
+              "campaign_key": ["uncalibrated", rls, "static", 45.0, s, None]}
+             for s in range(seeds)]
+
+    # Every Rls error twice Broyden's in the small campaign; equal in the large one.
+    write_records(tmp_path / "large", campaign(40, 0.1, 0))
+    write_records(tmp_path / "small", campaign(10, 0.2, 100))
+    text = write_report(tmp_path / "large", tmp_path / "r", tmp_path / "small").read_text()
+    section = text.split("## The estimator differences, here (projected)")[1]
+    row = next(line for line in section.splitlines() if line.startswith("| static | 45 mm | Rls | X"))
+    assert row.endswith("| does not hold here |")
+    assert "+0.000 (40;" in row and "(10;" in row
