@@ -67,6 +67,11 @@ class _Move:
         self.profile, self.start_s = profile, start_s
         self.posed_at_end = False   # the plant holds its end pose
 
+    @classmethod
+    def standing(cls, q: np.ndarray) -> "_Move":
+        """Joints held at ``q`` (a move of no length)."""
+        return cls(JointProfile(q, q, 0.0, 0.0, 0.0, 0.0), 0.0)
+
     @property
     def end_s(self) -> float:
         return self.start_s + self.profile.duration_s
@@ -131,12 +136,13 @@ class KinematicRunner:
         called after each update of the Jacobian estimator."""
         self._contexts(root)
         m = self._memory()
-        plant_context = self.plant_context
-        self.arm = _Move(JointProfile(*(2 * [self.plant.GetPositions(
-            plant_context, self.models.iiwa)]), 0.0, 0.0, 0.0, 0.0), 0.0)
-        self.heads = {c: _Move(JointProfile(*(2 * [self.plant.GetPositions(
-            plant_context, self.models.pan_tilt[c])]), 0.0, 0.0, 0.0, 0.0), 0.0)
-            for c in CAMERA_NAMES}
+        # The run's own state: the motions under way, and what each system
+        # last saw, so that none is woken twice for the same news.
+        positions = lambda instance: self.plant.GetPositions(  # noqa: E731
+            self.plant_context, instance)
+        self.arm = _Move.standing(positions(self.models.iiwa))
+        self.heads = {c: _Move.standing(positions(self.models.pan_tilt[c]))
+                      for c in CAMERA_NAMES}
         self.lens_end_s = 0.0
         self.stopped_short_m = 0.0
         self.contact_s = math.inf
