@@ -117,10 +117,12 @@ def study_kind(records: list[dict]) -> str:
     several focal lengths) or ``campaign``."""
     if any(r.get("sweep_value") is not None for r in records):
         return "sweep"
-    if is_workspace_campaign(records):
-        return "workspace"
+    # Several estimators make an estimator study, whatever a trial's start
+    # (one of thousands may search wide).
     if len(estimators_in(records)) > 1:
         return "estimators"
+    if is_workspace_campaign(records):
+        return "workspace"
     if len({record_method(r) for r in records}) > 1:
         return "methods"
     heads = {r["head"] for r in records}

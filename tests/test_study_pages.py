@@ -169,7 +169,8 @@ def test_every_test_the_faults_page_names_exists():
 
 GENERATED = ["report/report.md", "baseline_report/report.md", "workspace/report/report.md",
              "robustness_report/report.md", "estimators/report/report.md", "error_budget.md",
-             "tracking.md", "speed.md", "faults.md", "kinematic_report/report.md"]
+             "tracking.md", "speed.md", "faults.md", "kinematic_report/report.md",
+             "estimators_kinematic/report/report.md"]
 
 
 @pytest.mark.parametrize("page", GENERATED)
@@ -229,3 +230,15 @@ def test_a_larger_campaign_says_which_estimator_differences_of_a_smaller_one_hol
     row = next(line for line in section.splitlines() if line.startswith("| static | 45 mm | Rls | X"))
     assert row.endswith("| does not hold here |")
     assert "+0.000 (40;" in row and "(10;" in row
+
+
+def test_an_estimator_campaign_with_a_wide_search_is_still_an_estimator_study(tmp_path):
+    rls = "Rls(forgetting=0.9, min_step_m=0.0015)"
+    records = [record(seed=s, error=(0.1, 0.0, 0.0), wide_search=(s == 0)) for s in range(4)]
+    records += [{**record(seed=s, error=(0.1, 0.0, 0.0)), "estimator_config": rls,
+                 "campaign_key": ["uncalibrated", rls, "static", 45.0, s, None]}
+                for s in range(4)]
+    write_records(tmp_path / "e", records)
+    text = write_report(tmp_path / "e", tmp_path / "r").read_text()
+    assert text.startswith("# Jacobian estimators compared")
+    assert "## Paired by seed" in text and "## Workspace" not in text
