@@ -30,6 +30,16 @@ def set_iiwa(rig: Rig, root_context, q: np.ndarray) -> None:
     rig.plant.SetPositions(plant_context, rig.models.iiwa, q)
 
 
+def move_target(trial, context, shift) -> None:
+    """Moves the target disk by ``shift`` (m, world frame) in a trial context."""
+    plant = trial.rig.plant
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    body = plant.GetBodyByName("target_disk")
+    X = plant.GetFreeBodyPose(plant_context, body)
+    plant.SetFreeBodyPose(plant_context, body,
+                          RigidTransform(X.rotation(), X.translation() + shift))
+
+
 def render(rig: Rig, root_context, camera: str):
     system = rig.cameras[camera]
     return system.render(system.GetMyContextFromRoot(root_context))

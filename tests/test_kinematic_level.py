@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
+from rig_helpers import move_target
+
 from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE, arm_move, solve_flange_pose
 from activeeye_drake.kinematic import KinematicRunner, _Move, next_on_grid
 from activeeye_drake.paper import one_pixel_error_mm
@@ -124,15 +126,6 @@ def test_a_seeded_trial_ends_inside_the_one_pixel_bound(trial):
     # The trial's end, servo.rest_s after the servo's, on the supervisor's ticks.
     stage_s = record["stage_time_s"]
     assert stage_s["done"] == pytest.approx(trial.scenario.servo.rest_s, abs=1e-9)
-
-
-def move_target(trial, context, shift):
-    plant = trial.rig.plant
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    body = plant.GetBodyByName("target_disk")
-    X = plant.GetFreeBodyPose(plant_context, body)
-    plant.SetFreeBodyPose(plant_context, body,
-                          RigidTransform(X.rotation(), X.translation() + shift))
 
 
 @pytest.mark.parametrize("shift_m, elbow_deg", [

@@ -4,7 +4,8 @@ import copy
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform
+
+from rig_helpers import move_target
 
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.servo import (ILL_CONDITIONED, JOINT_LIMIT, LOST_TRACK, NO_PROGRESS,
@@ -19,15 +20,6 @@ def trial_for(text: str = "{}"):
 @pytest.fixture(scope="module")
 def trial():
     return trial_for()
-
-
-def move_target(trial, context, shift):
-    plant = trial.rig.plant
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    body = plant.GetBodyByName("target_disk")
-    X = plant.GetFreeBodyPose(plant_context, body)
-    plant.SetFreeBodyPose(plant_context, body,
-                          RigidTransform(X.rotation(), X.translation() + shift))
 
 
 def test_hidden_target_is_out_of_view(trial):
