@@ -16,7 +16,7 @@ from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace
                                               workspace_markdown, write_workspace_figures)
 from activeeye_drake.campaign import RESULTS_FILE, read_results
 from activeeye_drake.analysis.pages import records_provenance, written_by
-from activeeye_drake.analysis.statistics import holm_adjusted, paired_rms_difference, paired_rms_test
+from activeeye_drake.analysis.statistics import holm_adjusted, paired_rms_test
 from activeeye_drake.provenance import read_manifest, scenarios_in
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import HEADS, ScenarioError, TagsAsKeys, method_names
