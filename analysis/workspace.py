@@ -214,9 +214,9 @@ def workspace_markdown(records: list[dict], bins: list[WorkspaceBin]) -> str:
         lines.append(
             f"| {b.head} | {b.focal_mm:g} mm | {b.low_m:.1f}-{b.high_m:.1f} m | "
             f"{b.converged}/{b.trials} | {success} | {b.inside_bound}/{b.converged} | "
-            + " | ".join(f"{x:.3f} [{i[0]:.3f}, {i[1]:.3f}]"
+            + " | ".join(f"{x:.3f} [{i[0]:.3f}, {i[1]:.3f}]" if np.isfinite(x) else "-"
                          for x, i in zip(b.rms_mm, b.rms_interval_mm)) + " | "
-            + " / ".join(f"{x:.3f}" for x in b.worst_mm) + " |")
+            + (" / ".join(f"{x:.3f}" for x in b.worst_mm) if b.converged else "-") + " |")
     lines += ["", "Out to 0.4 m, by the start's horizontal direction (converged / trials), "
               "and the failures by name, out to 0.4 m and beyond:", "",
               "| head | focal | " + " | ".join(DIRECTIONS) + " | failures out to 0.4 m | "
