@@ -321,6 +321,19 @@ class Robust:
 JacobianEstimatorConfig = typing.Union[Broyden, Rls, Kalman, ReprobeOnly, Robust]
 
 
+def estimator_name(config: JacobianEstimatorConfig) -> str:
+    """What records and pages call an estimator: its YAML tag, and the fields
+    set away from their defaults, e.g. ``Rls`` or ``Rls(forgetting=0.8)``."""
+    changed = []
+    for field in dc.fields(config):
+        default = (field.default if field.default is not dc.MISSING
+                   else field.default_factory())
+        value = getattr(config, field.name)
+        if value != default:
+            changed.append(f"{field.name}={value!r}")
+    return type(config).__name__ + (f"({', '.join(changed)})" if changed else "")
+
+
 class ControlLaw:
     """The YAML config of a control law (``servo.controller``, each of
     ``campaign.methods``): a dataclass subclass registered with

@@ -24,7 +24,8 @@ from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE
 from activeeye_drake.kinematic import KinematicRunner
 from activeeye_drake.overlay import write_camera_images
 from activeeye_drake.video import write_video
-from activeeye_drake.scenario import MountingImperfections, Scenario, ServoConfig
+from activeeye_drake.scenario import (MountingImperfections, Scenario, ServoConfig,
+                                      estimator_name)
 from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
 from activeeye_drake.servo import (DONE, FAILED, TIMEOUT, Controller, Memory, make_controller,
                                    new_memory)
@@ -579,6 +580,8 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         # The control law, as campaigns and reports name it.
         method=servo.controller.method_name(),
         estimator=summary.estimator,
+        # What pages call it: its tag, and the fields set away from their defaults.
+        estimator_name=estimator_name(trial.scenario.servo.estimator),
         converged=converged,
         # Why it failed: for people, and as its code and detail.
         **(dict(reason="", failure=None) if failure is None else failure.record()),

@@ -16,7 +16,8 @@ from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace
                                               workspace_markdown, write_workspace_figures)
 from activeeye_drake.campaign import RESULTS_FILE, read_results
 from activeeye_drake.analysis.pages import records_provenance, written_by
-from activeeye_drake.analysis.statistics import holm_adjusted, paired_rms_test
+from activeeye_drake.analysis.statistics import (holm_adjusted, paired_rms_test,
+                                                 record_estimator_name)
 from activeeye_drake.provenance import read_manifest, scenarios_in
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import HEADS, ScenarioError, TagsAsKeys, method_names
@@ -212,7 +213,7 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
         _method_figure(comparison, out_dir / "fig_methods_rms.png")
     estimators = estimator_comparison(shown)
     if len(estimators) > 1:
-        _estimator_figure(estimators, out_dir / "fig_estimators.png")
+        _estimator_figure(estimators, out_dir / "fig_estimators.png", shown)
     traced = _jacobian_traces(shown)
     if traced:
         _jacobian_trace_figure(traced, out_dir / JACOBIAN_TRACE_FIGURE)
@@ -486,7 +487,7 @@ def _estimator_pairs(records: list[dict], resamples: int = 10000) -> list[str]:
     estimator's final J error is the lower and the mean looks."""
     pairs = estimator_pairs(records, resamples)
     estimators = estimators_in([r for r in records if record_method(r) == "uncalibrated"])
-    names = short_names(estimators)
+    names = short_names(estimators, records)
     tests = 3 * len(pairs)
     lines = ["## Paired by seed", "",
              f"Every estimator against {names[estimators[0]]}, on the seeds both converged: "
@@ -525,7 +526,7 @@ def _estimator_findings_compared(dir_a: Path, a: list[dict], dir_b: Path,
         return []
     pairs_a = {(p.head, p.focal_mm, p.estimator): p for p in estimator_pairs(a)}
     pairs_b = {(p.head, p.focal_mm, p.estimator): p for p in estimator_pairs(b)}
-    names = short_names(estimators_in(a + b))
+    names = short_names(estimators_in(a + b), a + b)
     level_a, level_b = _fidelity(dir_a, a), _fidelity(dir_b, b)
     rows = []
     for key in [k for k in pairs_a if k in pairs_b]:
@@ -554,8 +555,8 @@ def _estimator_findings_compared(dir_a: Path, a: list[dict], dir_b: Path,
 
 def _cell_key(r: dict, several_methods: bool, several_estimators: bool) -> tuple:
     return ((record_method(r) if several_methods else ""),
-            (short_names([record_estimator(r)])[record_estimator(r)].split("(")[0]
-             if several_estimators else ""), r["head"], float(r["focal_mm"]))
+            (record_estimator_name(r) if several_estimators else ""), r["head"],
+            float(r["focal_mm"]))
 
 
 def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) -> str:
@@ -796,7 +797,7 @@ def _jacobian_traces(records: list[dict]) -> dict[str, list[dict]]:
 
 def _jacobian_trace_figure(traced: dict[str, list[dict]], path: Path) -> None:
     import matplotlib.pyplot as plt
-    names = short_names(list(traced))
+    names = short_names(list(traced), [r for group in traced.values() for r in group])
     fig, axes = plt.subplots(1, len(traced), figsize=(4.2 * len(traced) + 1.0, 3.8),
                              sharey=True, squeeze=False)
     for ax, (estimator, records) in zip(axes[0], traced.items()):
@@ -823,7 +824,7 @@ def _jacobian_trace_markdown(records: list[dict], traced: dict[str, list[dict]])
     error after the first probes and after the last learning step."""
     rows = ["| estimator | trials | learning steps per trial (median) | error after the "
             "first probes (median) | after the last step (median) |", "|---|---|---|---|---|"]
-    names = short_names(list(traced))
+    names = short_names(list(traced), records)
     for estimator in traced:
         traces = [r["jacobian_trace"] for r in records if record_method(r) == "uncalibrated"
                   and record_estimator(r) == estimator and r.get("jacobian_trace")]
@@ -839,15 +840,20 @@ def _jacobian_trace_markdown(records: list[dict], traced: dict[str, list[dict]])
             "counts every trial.", "", *rows, ""]
 
 
-def short_names(labels: list[str]) -> dict[str, str]:
-    """``Rls(forgetting=0.9, ...)`` -> ``Rls``, unless two labels share a class."""
-    classes = [label.split("(")[0] for label in labels]
-    return {label: (c if classes.count(c) == 1 else label) for label, c in zip(labels, classes)}
+def short_names(labels: list[str], records=()) -> dict[str, str]:
+    """Each estimator label (a record's ``estimator_config``) with the name
+    pages give it (:func:`record_estimator_name` of its records), or the
+    label itself where two labels would share a name."""
+    recorded: dict = {}
+    for r in records:
+        recorded.setdefault(record_estimator(r), record_estimator_name(r))
+    names = [recorded.get(label) or label.split("(")[0] for label in labels]
+    return {label: (n if names.count(n) == 1 else label) for label, n in zip(labels, names)}
 
 
-def _estimator_figure(estimators: dict, path: Path) -> None:
+def _estimator_figure(estimators: dict, path: Path, records=()) -> None:
     import matplotlib.pyplot as plt
-    names = short_names(list(estimators))
+    names = short_names(list(estimators), records)
     cells = [(c.head, c.focal_mm) for c in next(iter(estimators.values()))]
     panels = [("trials converged (%)", lambda c: 100 * c.convergence_rate),
               ("mean looks", lambda c: c.mean_looks),
@@ -1079,7 +1085,7 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
                 lines.append(f"| {method} | {c.focal_mm:g} mm | {c.converged}/{c.trials} | "
                              f"{_rms_and_inside(c)} |")
     if estimators and len(estimators) > 1:
-        names = short_names(list(estimators))
+        names = short_names(list(estimators), records)
         lines += ["", "## The estimators cell by cell", "",
                   f"Figures 3-6 above are of the first estimator, {names[next(iter(estimators))]}.",
                   "", "![estimators](fig_estimators.png)", "",

@@ -61,6 +61,13 @@ def record_estimator(record: dict) -> str:
     return record.get("estimator_config") or record.get("estimator") or ""
 
 
+def record_estimator_name(record: dict) -> str:
+    """What pages call a record's estimator: the name its trial recorded
+    (``scenario.estimator_name``); for records made before trials recorded
+    it, the config's class, the start of its label."""
+    return record.get("estimator_name") or record_estimator(record).split("(")[0]
+
+
 def failure_code(record: dict) -> str:
     """A failed record's failure code (``lost_track``, ``timeout``, ...).
     Records made before failures were structured carry only the text, whose

@@ -123,6 +123,7 @@ def test_a_seeded_trial_ends_inside_the_one_pixel_bound(trial):
     assert record["converged"], record["reason"]
     assert np.all(np.abs(record["error_mm"]) <= one_pixel_error_mm(25.0))
     assert record["render_calls"] == 0
+    assert record["estimator_name"] == "Broyden"  # the default, by its tag
     # The trial's end, servo.rest_s after the servo's, on the supervisor's ticks.
     stage_s = record["stage_time_s"]
     assert stage_s["done"] == pytest.approx(trial.scenario.servo.rest_s, abs=1e-9)
