@@ -464,7 +464,7 @@ def estimator_pairs(records: list[dict], resamples: int = 10000) -> list[Estimat
         for other in estimators[1:]:
             b = by.get((other, head, focal), {})
             seeds = sorted(s for s in set(a) & set(b) if a[s]["converged"] and b[s]["converged"])
-            if not seeds:
+            if len(seeds) < MIN_PAIRED_SEEDS:
                 continue
             axes = [paired_rms_test([a[s]["error_mm"][i] for s in seeds],
                                     [b[s]["error_mm"][i] for s in seeds], resamples)
@@ -553,6 +553,11 @@ def _estimator_findings_compared(dir_a: Path, a: list[dict], dir_b: Path,
     return lines + [""]
 
 
+# Fewer pairs than this are not tested (a bootstrap of one or two pairs has
+# no spread and would call any difference real).
+MIN_PAIRED_SEEDS = 5
+
+
 def _cell_key(r: dict, several_methods: bool, several_estimators: bool) -> tuple:
     return ((record_method(r) if several_methods else ""),
             (record_estimator_name(r) if several_estimators else ""), r["head"],
@@ -585,7 +590,8 @@ def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) ->
         both = [s for s in seeds if ra[s].get("converged") and rb[s].get("converged")]
         ea = np.array([ra[s]["error_mm"] for s in both]).reshape(-1, 3)
         eb = np.array([rb[s]["error_mm"] for s in both]).reshape(-1, 3)
-        axes = [paired_rms_test(ea[:, i], eb[:, i]) for i in range(3)] if both else []
+        axes = ([paired_rms_test(ea[:, i], eb[:, i]) for i in range(3)]
+                if len(both) >= MIN_PAIRED_SEEDS else [])
         tests += [test[3] for test in axes]
         rows.append((key, ra, rb, seeds, ea, eb, axes))
     adjusted = iter(holm_adjusted(tests)) if tests else iter(())
@@ -608,7 +614,7 @@ def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) ->
             held += p_adjusted < 0.05
             text = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}] (p {p_adjusted:.2g})"
             diffs.append(f"**{text}**" if p_adjusted < 0.05 else text)
-        diffs += ["n/a"] * (3 - len(diffs))
+        diffs += [f"n/a ({len(both)} pairs)"] * (3 - len(diffs))
         inside = [int(np.all(np.abs(np.array(g[s]["error_mm"])) <= bound))
                   for g in (ra, rb) for s in seeds if g[s].get("converged")]
         n_a = sum(1 for s in seeds if ra[s].get("converged"))
@@ -616,8 +622,8 @@ def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) ->
         in_a = sum(inside[:n_a])
         in_b = sum(inside[n_a:])
         label = ", ".join(str(k) for k in (key[0], key[1], key[2]) if k) + f", {key[3]:g} mm"
-        rms_a = " / ".join(f"{np.sqrt(np.mean(ea[:, i] ** 2)):.3f}" for i in range(3))
-        rms_b = " / ".join(f"{np.sqrt(np.mean(eb[:, i] ** 2)):.3f}" for i in range(3))
+        rms_a = " / ".join(f"{np.sqrt(np.mean(ea[:, i] ** 2)):.3f}" for i in range(3)) if both else "-"
+        rms_b = " / ".join(f"{np.sqrt(np.mean(eb[:, i] ** 2)):.3f}" for i in range(3)) if both else "-"
         lines.append(f"| {label} | {len(seeds)} | {n_a} / {n_b} | {rms_a} | {rms_b} | "
                      + " | ".join(diffs) + f" | {in_a} / {in_b} |")
     lines += ["", f"{held} of {len(tests)} per-axis differences hold after the correction "

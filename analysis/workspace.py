@@ -159,7 +159,9 @@ def write_workspace_figures(bins: list[WorkspaceBin], out_dir: Path) -> list[str
         x = [0.5 * (b.low_m + b.high_m) + 0.004 * (i - 0.5 * (len(cells) - 1)) for b in cell]
         rate = np.array([100 * b.success_rate for b in cell])
         interval = np.array([[100 * x for x in b.success_interval] for b in cell]).reshape(-1, 2)
-        ax.errorbar(x, rate, yerr=[rate - interval[:, 0], interval[:, 1] - rate], fmt="-",
+        # (Wilson's bounds meet the rate at 0 and at n successes, to round-off.)
+        yerr = np.maximum([rate - interval[:, 0], interval[:, 1] - rate], 0.0)
+        ax.errorbar(x, rate, yerr=yerr, fmt="-",
                     marker=markers[i % len(markers)], capsize=2, label=f"{head} {focal:g} mm")
     ax.axhline(98, color="grey", ls=":", lw=1,
                label="goal: 98 % converged\n(active head, out to 0.4 m)")

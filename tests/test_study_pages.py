@@ -253,11 +253,11 @@ def test_an_estimator_is_named_by_its_tag_and_the_fields_set_away_from_their_def
 
 def test_a_page_names_estimators_as_their_records_do(tmp_path):
     label = "Rls(forgetting=0.8, min_step_m=0.0015)"
-    records = [record(seed=s, error=(0.1, 0.0, 0.0), estimator_name="Broyden") for s in range(3)]
+    records = [record(seed=s, error=(0.1, 0.0, 0.0), estimator_name="Broyden") for s in range(5)]
     records += [{**record(seed=s, error=(0.1, 0.0, 0.0)), "estimator_config": label,
                  "estimator_name": "Rls(forgetting=0.8)",
                  "campaign_key": ["uncalibrated", label, "static", 45.0, s, None]}
-                for s in range(3)]
+                for s in range(5)]
     write_records(tmp_path / "e", records)
     text = write_report(tmp_path / "e", tmp_path / "r").read_text()
-    assert "| static | 45 mm | Rls(forgetting=0.8) | 3 |" in text
+    assert "| static | 45 mm | Rls(forgetting=0.8) | 5 |" in text
