@@ -76,7 +76,7 @@ def _start_meshcat(scenario):
 def _refuse_at_the_kinematic_level(scenario, flags: dict) -> None:
     """What the kinematic level cannot give (it renders nothing and poses
     the rig from event to event): a clear error naming the flag."""
-    if scenario.sensor.fidelity != "kinematic":
+    if not scenario.sensor.kinematic:
         return
     for flag, value in flags.items():
         if value:

@@ -154,7 +154,7 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     # The kinematic level poses the plant itself and renders nothing
     # (activeeye_drake.kinematic): no renderer, no servos.
-    kinematic = scenario.sensor.fidelity == "kinematic"
+    kinematic = scenario.sensor.kinematic
     if not kinematic:
         scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams(
             default_clear_color=list(CLEAR_COLOUR), lights=list(LIGHTS))))

@@ -115,6 +115,12 @@ class SensorConfig:
         observation is projected from the truth)."""
         return self.fidelity == "rendered"
 
+    @property
+    def kinematic(self) -> bool:
+        """Whether the arm, head and lenses are ideal and the trial runs from
+        event to event (``activeeye_drake.kinematic``)."""
+        return self.fidelity == "kinematic"
+
 
 @dc.dataclass
 class MountingImperfections:

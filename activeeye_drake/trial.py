@@ -83,6 +83,9 @@ class Trial:
     jacobian_estimator: JacobianEstimatorSystem | None = None
     # The joint bounds the servo keeps the arm inside (servo_joint_limits).
     q_limits: tuple[np.ndarray, np.ndarray] | None = None
+    # The reference corner's and disk's poses in the flange frame (fixed by
+    # the models; the start's IK needs them).
+    reference_in_flange: tuple[RigidTransform, RigidTransform] | None = None
 
 
 @dc.dataclass(frozen=True)
@@ -117,11 +120,10 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
                                                          control_plant.num_velocities())
     q_limits = servo_joint_limits(control_plant, scenario.servo)
     parameters.set_joint_position_limits(q_limits)
-    share = ARM_LIMIT_SHARE
-    parameters.set_joint_velocity_limits((share * control_plant.GetVelocityLowerLimits(),
-                                          share * control_plant.GetVelocityUpperLimits()))
+    parameters.set_joint_velocity_limits((ARM_LIMIT_SHARE * control_plant.GetVelocityLowerLimits(),
+                                          ARM_LIMIT_SHARE * control_plant.GetVelocityUpperLimits()))
     # The kinematic level's arm goes to its command itself (kinematic.py).
-    kinematic = scenario.sensor.fidelity == "kinematic"
+    kinematic = scenario.sensor.kinematic
     diff_ik = None if kinematic else builder.AddNamedSystem(
         "diff_ik", DifferentialInverseKinematicsIntegrator(
             control_plant, control_plant.world_frame(), flange, DIFF_IK_TIME_STEP_S, parameters))
@@ -188,7 +190,8 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
     return Trial(diagram=diagram, rig=rig, supervisor=supervisor, diff_ik=diff_ik,
                  control_plant=control_plant, capture_log=capture_log, scenario=scenario,
                  timing=timing, controller=controller, head_turn=head_turn,
-                 look_recorder=look_recorder, jacobian_estimator=estimator, q_limits=q_limits)
+                 look_recorder=look_recorder, jacobian_estimator=estimator, q_limits=q_limits,
+                 reference_in_flange=_reference_in_flange(rig))
 
 
 def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:
@@ -335,7 +338,7 @@ _starts: OrderedDict = OrderedDict()
 def _solve_reference_start(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray:
     """Joint angles that put the reference corner at ``p_W_corner`` with the
     reference disk facing the head (its frame aligned with the world)."""
-    X_E_corner, X_E_disk = _reference_in_flange(trial)
+    X_E_corner, X_E_disk = trial.reference_in_flange
     lower, upper = servo_joint_limits(trial.control_plant, trial.scenario.servo)
     key = tuple(np.asarray(a, float).tobytes() for a in (
         p_W_corner, trial.scenario.iiwa.q0_deg, lower, upper, X_E_corner.GetAsMatrix34(),
@@ -353,9 +356,9 @@ def _solve_reference_start(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray:
     return answer.copy()
 
 
-def _reference_in_flange(trial: Trial) -> tuple[RigidTransform, RigidTransform]:
+def _reference_in_flange(rig: Rig) -> tuple[RigidTransform, RigidTransform]:
     """The poses of the reference corner and disk in the flange frame."""
-    rig_plant = trial.rig.plant
+    rig_plant = rig.plant
     context = rig_plant.CreateDefaultContext()
     X_WE = rig_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
     return (X_WE.inverse() @ rig_plant.GetFrameByName("reference_corner").CalcPoseInWorld(context),
