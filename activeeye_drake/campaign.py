@@ -81,6 +81,7 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
                   else [(-1, scenario.servo.estimator)])
     tasks = []
     for law in c.methods:
+        count = n if trials is not None else c.trials_per_law.get(type(law).__name__, n)
         if law.learns_jacobian:
             variants = [(i, estimator_label(e)) for i, e in estimators]
             heads = c.heads
@@ -94,7 +95,7 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
         tasks += [TrialTask(head, float(focal), c.first_seed + i, law.method_name(), law, index,
                             label, value, c.sweep.parameter if value is not None else "")
                   for value in values for index, label in variants for head in heads
-                  for focal in c.focal_lengths_mm for i in range(n)]
+                  for focal in c.focal_lengths_mm for i in range(count)]
     return tasks
 
 

@@ -35,7 +35,7 @@ def campaign_scenario_yaml(scenario: Scenario) -> str:
 
 def scenario_hash(scenario_yaml: str) -> str:
     """What names a campaign's scenario: the SHA-256 of its YAML with
-    ``campaign.trials_per_cell`` left out (the number of seeds a campaign
+    ``campaign.trials_per_cell`` and ``trials_per_law`` left out (the number of seeds a campaign
     runs does not change any one trial, so adding seeds stays the same
     campaign)."""
     text = json.dumps(_campaign_tree(scenario_yaml), sort_keys=True, separators=(",", ":"))
@@ -80,7 +80,8 @@ def _campaign_tree(scenario_yaml: str) -> dict:
     """The scenario as plain data, less what does not change a trial (the
     number of seeds a campaign runs)."""
     tree = yaml.load(scenario_yaml, Loader=TagsAsKeys) or {}
-    tree.get("campaign", {}).pop("trials_per_cell", None)
+    for key in ("trials_per_cell", "trials_per_law"):
+        tree.get("campaign", {}).pop(key, None)
     return tree
 
 

@@ -648,6 +648,10 @@ class CampaignConfig:
     # Trials per cell; trial i of every cell uses seed first_seed + i, so each
     # target placement is run in every cell, as the paper did.
     trials_per_cell: int = positive_integer(50)
+    # Fewer (or more) trials per cell for some laws, by tag: {Ibvs: 10} runs
+    # seeds first_seed .. first_seed + 9 in each of that law's cells, the
+    # same seeds as the others' first ten (a costly level's extra law).
+    trials_per_law: dict[str, int] = dc.field(default_factory=dict)
     first_seed: int = integer_at_least(0, 0)
 
 
@@ -794,6 +798,14 @@ def _type_problem(value, schema, key: str) -> str | None:
             return f"{shown} must be a list of {_type_name(args[0])}"
         for i, item in enumerate(value):
             problem = _type_problem(item, args[0], f"{key}[{i}]")
+            if problem is not None:
+                return problem
+        return None
+    if origin is dict:
+        if not isinstance(value, dict):
+            return f"{shown} must be a mapping of {_type_name(args[0])} to {_type_name(args[1])}"
+        for name, item in value.items():
+            problem = _type_problem(item, args[1], f"{key}.{name}")
             if problem is not None:
                 return problem
         return None
@@ -958,6 +970,12 @@ def validate_scenario(s: Scenario) -> None:
                  f"campaign.sweep.values = {sweep.values} must be finite numbers")
     else:
         _require(not sweep.values, f"campaign.sweep.values = {sweep.values} needs a parameter")
+    tags = [type(law).__name__ for law in campaign.methods]
+    for tag, count in campaign.trials_per_law.items():
+        _require(tag in tags, f"campaign.trials_per_law names {tag!r}, not a law of "
+                 f"campaign.methods ({', '.join(dict.fromkeys(tags))})")
+        _require(isinstance(count, int) and count >= 1,
+                 f"campaign.trials_per_law.{tag} = {count} must be a whole number >= 1")
     for focal in campaign.focal_lengths_mm:
         _require(_finite(focal) and s.lens.min_focal_length_mm <= focal
                  <= s.lens.max_focal_length_mm,
