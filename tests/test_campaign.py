@@ -1,6 +1,7 @@
 """Campaigns: resumable, crash-proof, the same on a Dask cluster; the report."""
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -11,7 +12,7 @@ import pytest
 
 from activeeye_drake.campaign import RESULTS_FILE, campaign_tasks, cell_scenario, run_campaign
 from activeeye_drake.analysis.report import findings, campaign_statistics, write_report
-from activeeye_drake.scenario import load_scenario
+from activeeye_drake.scenario import ScenarioError, load_scenario
 
 # One cell (static head, 25 mm): the cheapest real trials.
 ONE_CELL = "{campaign: {heads: [static], focal_lengths_mm: [25.0], trials_per_cell: 3}}"
@@ -51,6 +52,28 @@ def test_every_estimator_and_method_gets_its_cells_with_one_key_shape():
     static = next(t for t in tasks if t.head == "static" and t.method == "uncalibrated")
     assert not any(cell_scenario(scenario, static).trial.head_turn.turn_deg)
     assert any(cell_scenario(scenario, rls).trial.head_turn.turn_deg) == (rls.head == "turned")
+
+
+def test_a_law_given_fewer_trials_runs_the_first_seeds_of_the_others():
+    scenario = load_scenario(scenario_text=(
+        "{campaign: {methods: [!Uncalibrated {}, !Ibvs {condition: after_zoom}],"
+        " heads: [static], focal_lengths_mm: [25.0, 45.0], trials_per_cell: 5,"
+        " first_seed: 3, trials_per_law: {Ibvs: 2}}}"))
+    tasks = campaign_tasks(scenario)
+    seeds = {(m, f): sorted(t.seed for t in tasks if (t.method, t.focal_mm) == (m, f))
+             for m in ("uncalibrated", "ibvs:after_zoom") for f in (25.0, 45.0)}
+    assert seeds[("uncalibrated", 25.0)] == seeds[("uncalibrated", 45.0)] == [3, 4, 5, 6, 7]
+    assert seeds[("ibvs:after_zoom", 25.0)] == seeds[("ibvs:after_zoom", 45.0)] == [3, 4]
+
+
+@pytest.mark.parametrize("value, named", [
+    ("{Ibvs: 2}", "names 'Ibvs', not a law of campaign.methods (Uncalibrated)"),
+    ("{Uncalibrated: 0}", "campaign.trials_per_law.Uncalibrated = 0 must be a whole number"),
+    ("[2]", "campaign.trials_per_law = [2] must be a mapping of strings to integers"),
+])
+def test_trials_per_law_names_a_bad_value(value, named):
+    with pytest.raises(ScenarioError, match=re.escape(named)):
+        load_scenario(scenario_text=f"{{campaign: {{trials_per_law: {value}}}}}")
 
 
 def test_killed_campaign_resumes_losing_nothing_and_repeating_nothing(tmp_path):

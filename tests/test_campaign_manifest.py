@@ -116,3 +116,13 @@ def test_first_difference_is_in_the_scenarios_order():
                                                     "servo: {gain: 0.5}}"))
     assert first_difference(a, b) == "lens.zoom_rate_mm_per_s: 20.0 -> 10.0"
     assert first_difference(a, a) is None
+
+
+def test_the_number_of_seeds_is_not_part_of_the_scenarios_name():
+    def named(text):
+        return scenario_hash(yaml_dump_typed(load_scenario(scenario_text=text)))
+
+    plain = named("{campaign: {trials_per_cell: 5}}")
+    assert named("{campaign: {trials_per_cell: 50}}") == plain
+    assert named("{campaign: {trials_per_cell: 50, trials_per_law: {Uncalibrated: 3}}}") == plain
+    assert named("{campaign: {first_seed: 1}}") != plain
