@@ -4,6 +4,7 @@ target disk, the stereo head (mount and two pan-tilt units) and the room."""
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 import re
 
 import numpy as np
@@ -67,14 +68,23 @@ def imperfection_transform(imp: MountingImperfections) -> tuple[RigidTransform, 
     return X_T_shift, RigidTransform(R_turn, [0.0, 0.0, 0.0])
 
 
-def _add_model(parser: Parser, filename: str, collision_geometry: bool) -> ModelInstanceIndex:
-    """Parses one model of models/, without its collision elements unless
-    ``collision_geometry``."""
-    path = model_path(filename)
-    if collision_geometry:
-        return parser.AddModels(str(path))[0]
-    text = re.sub(r"<collision\b.*?</collision>", "", path.read_text(), flags=re.S)
-    return parser.AddModelsFromString(text, "sdf")[0]
+@functools.lru_cache(maxsize=None)
+def model_text(filename: str, collision_geometry: bool = True) -> str:
+    """The SDFormat text of one model of models/, without its collision
+    elements unless ``collision_geometry``. The models use no files but
+    their own, so they parse from this text alone: Drake parses a model
+    from a string in about 2 ms, from its file in about 130 ms (measured
+    for models/reference_disk.sdf), and a rig parses six."""
+    text = model_path(filename).read_text()
+    if not collision_geometry:
+        text = re.sub(r"<collision\b.*?</collision>", "", text, flags=re.S)
+    return text
+
+
+def _add_model(parser: Parser, filename: str,
+               collision_geometry: bool = True) -> ModelInstanceIndex:
+    """Parses one model of models/ (see model_text)."""
+    return parser.AddModelsFromString(model_text(filename, collision_geometry), "sdf")[0]
 
 
 def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
@@ -86,10 +96,10 @@ def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("room", lab))
     iiwa = _add_model(parser, "iiwa14.sdf", scenario.collision_geometry)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", iiwa))
-    reference = parser.AddModels(str(model_path("reference_disk.sdf")))[0]
+    reference = _add_model(parser, "reference_disk.sdf")
     plant.WeldFrames(plant.GetFrameByName("iiwa_link_ee", iiwa),
                      plant.GetFrameByName("holder_mount", reference))
-    target = parser.AddModels(str(model_path("target_disk.sdf")))[0]
+    target = _add_model(parser, "target_disk.sdf")
     # The target stands still on its stand: a free body with gravity off, so
     # its pose is context state that a trial can re-draw. Both disks get
     # collision twins (add_disk_collision_geometry, or the contact world of
@@ -102,12 +112,12 @@ def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
 
     head = scenario.head
     X_WH = X_W_head_mount(scenario)
-    mount = parser.AddModels(str(model_path("stereo_head_mount.sdf")))[0]
+    mount = _add_model(parser, "stereo_head_mount.sdf")
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("mount", mount), X_WH)
     pan_tilt = {}
     for camera in CAMERA_NAMES:
         parser.SetAutoRenaming(True)
-        unit = parser.AddModels(str(model_path("pan_tilt_unit.sdf")))[0]
+        unit = _add_model(parser, "pan_tilt_unit.sdf")
         parser.SetAutoRenaming(False)
         plant.RenameModelInstance(unit, f"{camera}_pan_tilt")
         X_WU = X_WH @ X_H_pan_tilt_base(camera, head.baseline_m)
@@ -217,7 +227,7 @@ def make_arm_control_plant() -> MultibodyPlant:
     """The robot's own model, as its controller knows it: the IIWA alone,
     welded at the world origin (for forward and differential kinematics)."""
     plant = MultibodyPlant(time_step=0.0)
-    iiwa = Parser(plant).AddModels(str(model_path("iiwa14.sdf")))[0]
+    iiwa = _add_model(Parser(plant), "iiwa14.sdf")
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", iiwa))
     plant.Finalize()
     return plant
