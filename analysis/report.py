@@ -279,7 +279,7 @@ def _write_collection(directory: Path, out_dir: Path, command: str) -> Path:
         outcome = {}
         for (_, _focal), curves in sweeps.items():
             for (label, head), curve in curves.items():
-                outcome[label] = _curve_outcome(curve)
+                outcome[label] = _curve_outcome(curve, len({r["seed"] for r in records}))
                 if label not in methods:
                     methods.append(label)
         parameter = swept[0]["sweep_parameter"] if swept else ""
@@ -320,12 +320,20 @@ def _method_order(label: str) -> tuple:
     return (len(names), label)
 
 
-def _curve_outcome(curve) -> str:
+def _curve_outcome(curve, seeds: int | None = None) -> str:
     """``20, 20, 19 (0.4: 2)``: converged at each value, then how many
-    converged trials ended outside the bound, by value."""
+    converged trials ended outside the bound, by value. A method that ran
+    fewer trials a value than the sweep's ``seeds`` says of how many
+    (``10 of 10 at every value``, ``9, 10 (of 10 each)``)."""
     counts = ", ".join(str(c.converged) for _, c in curve)
+    trials = sorted({c.trials for _, c in curve})
+    fewer = seeds is not None and trials != [seeds]
+    of = "/".join(map(str, trials))
     if len({c.converged for _, c in curve}) == 1:
-        counts = f"{curve[0][1].converged} at every value"
+        counts = (f"{curve[0][1].converged} of {of} at every value" if fewer
+                  else f"{curve[0][1].converged} at every value")
+    elif fewer:
+        counts += f" (of {of} each)"
     outside = [(v, c.outside_bound) for v, c in curve if c.outside_bound]
     if any(c.converged for _, c in curve) and all(c.outside_bound == c.converged
                                                   for _, c in curve):
@@ -376,10 +384,12 @@ def _sweep_findings(sweeps: dict) -> list[str]:
              "Trials converged of each value's seeds, in the order of the values; in "
              "parentheses, the converged trials that ended outside the one-pixel bound on "
              "some axis (value: count), or `none inside` where none ended inside.", "", "| method | head | converged |", "|---|---|---|"]
+    seeds = max((c.trials for curves in sweeps.values() for curve in curves.values()
+                 for _, c in curve), default=None)
     for (_, _focal), curves in sweeps.items():
         for (label, head), curve in sorted(curves.items(),
                                            key=lambda kv: _method_order(kv[0][0])):
-            lines.append(f"| {label} | {head} | {_curve_outcome(curve)} |")
+            lines.append(f"| {label} | {head} | {_curve_outcome(curve, seeds)} |")
     return lines + [""]
 
 

@@ -118,6 +118,19 @@ def test_a_sweep_page_counts_convergence_and_the_bound_per_value(tmp_path):
     assert "| uncalibrated | Broyden | static | 45 mm | 0.4 | 0 | lost_track" in text
 
 
+def test_a_method_run_on_fewer_seeds_says_of_how_many(tmp_path):
+    records = [record(value=v, seed=s, error=(0.1, 0.1, 0.1)) for v in (0.0, 0.4)
+               for s in range(4)]
+    records += [record("ibvs:after_zoom", value=v, seed=s, error=(0.1, 0.1, 0.1),
+                       converged=(v, s) != (0.4, 1)) for v in (0.0, 0.4) for s in range(2)]
+    write_records(tmp_path / "sweeps" / "outliers", records, "{}")
+    index = write_report(tmp_path / "sweeps", tmp_path / "pages").read_text()
+    page = (tmp_path / "pages" / "outliers" / "report.md").read_text()
+    assert "| 4 at every value | 2, 1 (of 2 each) |" in index
+    assert "| uncalibrated | static | 4 at every value |" in page
+    assert "| ibvs:after_zoom | static | 2, 1 (of 2 each) |" in page
+
+
 def test_the_after_zoom_prediction_is_the_offset_times_one_minus_f0_over_f(tmp_path):
     records = [record(m, seed=s, focal=f, error=(0.0, 0.0, z))
                for s in range(3) for f in (25.0, 45.0)
