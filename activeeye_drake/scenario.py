@@ -86,7 +86,9 @@ class SensorConfig:
     # function of this sigma, px; read noise (standard deviation, grey levels)
     # and shot noise (its standard deviation at full scale, 255, growing as
     # the square root of the signal), grey levels. Blur and noise need pixels:
-    # the projected level ignores them. Any of them renders whole frames.
+    # the projected level ignores them. Distortion renders whole frames (it
+    # moves pixels across the image); blur the tracked rectangles grown by
+    # its kernel's reach; noise is drawn for every pixel.
     distortion_k1: float = within(0.0, -1, 1)
     distortion_k2: float = within(0.0, -1, 1)
     blur_sigma_px: float = within(0.0, 0, 50)

@@ -64,6 +64,11 @@ class PixelWindow(SharedOnCopy):
     width: int
     height: int
 
+    def grown(self, margin_px: int) -> "PixelWindow":
+        """The window with ``margin_px`` more whole pixels on every side."""
+        m = int(margin_px)
+        return PixelWindow(self.x0 - m, self.y0 - m, self.width + 2 * m, self.height + 2 * m)
+
     def clipped(self, width_px: int, height_px: int) -> "PixelWindow | None":
         """This window cut to a ``width_px x height_px`` image (None if empty)."""
         x0, y0 = max(self.x0, 0), max(self.y0, 0)

@@ -55,6 +55,16 @@ def apply_psf(rgb: np.ndarray, sigma_px: float) -> np.ndarray:
                             borderType=cv2.BORDER_REPLICATE)
 
 
+def psf_reach_px(sigma_px: float) -> int:
+    """How far, in whole pixels, apply_psf moves light: OpenCV's 8-bit
+    Gaussian kernel for a sigma spans 3 sigma either side (its size is
+    round(6 sigma + 1), made odd); 0 without blur."""
+    if sigma_px <= 0:
+        return 0
+    size = int(round(6.0 * sigma_px + 1.0)) | 1
+    return size // 2
+
+
 def add_sensor_noise(rgb: np.ndarray, read_grey: float, shot_grey: float,
                      rng: np.random.Generator) -> np.ndarray:
     """Gaussian read noise of standard deviation ``read_grey`` plus shot noise

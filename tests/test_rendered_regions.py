@@ -108,3 +108,46 @@ def test_tracked_regions_frame_measures_what_a_whole_frame_does(rig, seed):
                 assert a.size_px == pytest.approx(b.size_px, rel=1e-3)
         truth = frame_pixel(rig, context, camera, "target_corner")
         assert np.abs(regions.target_uv - truth).max() < 0.5
+
+
+@pytest.mark.parametrize("effects", ["{sensor: {blur_sigma_px: 3.0}}",
+                                     "{sensor: {read_noise_grey: 8.0, shot_noise_grey: 2.0}}"])
+def test_a_blurred_or_noisy_frame_renders_only_the_tracked_rectangles_and_measures_alike(effects):
+    """Blur and noise need no whole frame: the rectangles are grown by the
+    blur's reach, so the trackers see what a blurred whole frame shows (the
+    same noise draws: frame n of a seeded camera), and the frame renders a
+    fraction of the pixels. Around each face the two frames' pixels agree
+    but for a few that point sampling puts differently when the principal
+    point shifts (with the rectangles not grown, about 10 % of them differ
+    at 3 px of blur)."""
+    from activeeye_drake.diagram import build_rig
+    from activeeye_drake.resources import scenario_path
+    from activeeye_drake.scenario import load_scenario
+    rig = build_rig(load_scenario(scenario_path("default.yaml"), effects))
+    context = rig.diagram.CreateDefaultContext()
+    random_tracking_view(rig, context, np.random.default_rng(301))
+    perception = rig.scenario.perception
+    config = tracker_config_for(perception.min_area_px, perception.window_half_size_px)
+    for camera in CAMERA_NAMES:
+        system = rig.cameras[camera]
+        camera_context = system.GetMyContextFromRoot(context)
+        system.SetSeed(camera_context, 5)
+        observations, frames = [], []
+        for full in (False, True):
+            frame = system.render(camera_context, full_frame=full)
+            first = observe_image(frame.rgb, 0.0, frame.principal_point_px, config)
+            observations.append(observe_image(frame.rgb, 0.0, frame.principal_point_px,
+                                              config, first))
+            frames.append(frame.rgb.astype(int))
+            if not full:
+                assert sum(r.width * r.height for r in frame.regions) < 0.75 * 640 * 480
+        for face in frame.truth.tracked:
+            box = bounding_window(face.outline_px, 2.0)
+            rows, columns = slice(box.y0, box.y0 + box.height), slice(box.x0, box.x0 + box.width)
+            differ = np.abs(frames[0][rows, columns] - frames[1][rows, columns]).max(axis=2)
+            assert (differ > 0).mean() < 0.01
+        regions, whole = observations
+        assert regions.valid and whole.valid
+        for a, b in ((regions.target, whole.target), (regions.reference, whole.reference)):
+            np.testing.assert_allclose(a.corner_px, b.corner_px, atol=0.01)
+            assert a.size_px == pytest.approx(b.size_px, rel=1e-3)

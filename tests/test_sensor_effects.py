@@ -9,6 +9,7 @@ import pytest
 from activeeye_drake.optics import intrinsics_matrix
 from activeeye_drake.scenario import ScenarioError, load_scenario
 from activeeye_drake.sensor_effects import (add_sensor_noise, apply_psf, distort_image,
+                                            psf_reach_px,
                                             distort_pixels)
 
 K25 = intrinsics_matrix(25.0, 0.010, 640, 480)
@@ -36,6 +37,25 @@ def test_blur_spreads_an_edge_as_a_gaussian():
     expected = [200 * 0.5 * (1 + math.erf((x - 39.5) / (1.5 * math.sqrt(2))))
                 for x in range(80)]
     assert np.max(np.abs(row - expected)) < 2.5
+
+
+@pytest.mark.parametrize("sigma", [0.5, 1.0, 2.0, 3.0, 7.3])
+def test_blur_moves_no_light_further_than_its_reach(sigma):
+    """A frame rendered in rectangles is blurred as a whole frame would be
+    inside them, if what lies beyond a rectangle by more than the reach
+    cannot reach it: change every pixel further than that from a box and
+    the blurred box does not change. The reach spans 3 sigma at least."""
+    rng = np.random.default_rng(3)
+    image = rng.integers(0, 256, (120, 140, 3), dtype=np.uint8)
+    reach = psf_reach_px(sigma)
+    y0, y1, x0, x1 = 50, 70, 60, 80
+    far = image.copy()
+    outside = np.ones(image.shape[:2], bool)
+    outside[y0 - reach:y1 + reach, x0 - reach:x1 + reach] = False
+    far[outside] = 255 - far[outside]
+    np.testing.assert_array_equal(apply_psf(image, sigma)[y0:y1, x0:x1],
+                                  apply_psf(far, sigma)[y0:y1, x0:x1])
+    assert reach >= 3.0 * sigma - 0.5
 
 
 def test_a_point_lands_where_the_distortion_formula_puts_it():

@@ -14,7 +14,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from activeeye_drake.optics import intrinsics_matrix, principal_point_px
 from activeeye_drake.scenario import SensorConfig
 from activeeye_drake.sensor_effects import (add_sensor_noise, apply_psf, distort_face,
-                                            distortion_maps, remap)
+                                            distortion_maps, psf_reach_px, remap)
 from activeeye_drake.sensor import (PixelWindow, ProjectedFace, TrackedFace, bounding_window,
                                     edge_windows, integrate_pixels, integrate_window,
                                     project_tracked_face, render_camera_info, render_regions,
@@ -191,16 +191,6 @@ class ZoomCamera(LeafSystem):
             return CameraFrame(rgb=frozen_array(np.zeros((0, 0, 3), np.uint8)),
                                time_s=context.get_time(),
                                principal_point_px=self.principal_point(), truth=truth)
-        if full_frame or s.render_region == "full" or self._effects:
-            regions = [PixelWindow(0, 0, s.width_px, s.height_px)]
-        else:
-            regions = render_regions([bounding_window(face.outline_px, 2.0) for face in seen],
-                                     self.principal_point(), s.width_px, s.height_px)
-        with self._timing.part("sensor"):
-            rgb = self._blank.copy()
-        for region in regions:
-            rgb[region.y0:region.y0 + region.height, region.x0:region.x0 + region.width] = \
-                self._render_region(query_object, K, X_PC, region)
         if windows is not None:
             requested = windows
         elif self._windows.HasValue(context):
@@ -211,6 +201,24 @@ class ZoomCamera(LeafSystem):
                                                     self._window_start_fraction,
                                                     self._window_reach_px,
                                                     self._window_margin_px)]
+        if full_frame or s.render_region == "full" or self._distorted:
+            # The lens's distortion moves pixels across the whole image.
+            regions = [PixelWindow(0, 0, s.width_px, s.height_px)]
+        else:
+            # Blur spreads each pixel's light as far as its kernel reaches:
+            # the rectangles hold every pixel that reaches a fine window or a
+            # tracked face and the blurred halo around it, so those come out
+            # as in a whole frame (sensor noise is drawn for every pixel).
+            reach = psf_reach_px(s.blur_sigma_px)
+            boxes = [bounding_window(face.outline_px, 2.0 + 2 * reach) for face in seen]
+            if reach:
+                boxes += [w.grown(reach) for w in requested if w is not None]
+            regions = render_regions(boxes, self.principal_point(), s.width_px, s.height_px)
+        with self._timing.part("sensor"):
+            rgb = self._blank.copy()
+        for region in regions:
+            rgb[region.y0:region.y0 + region.height, region.x0:region.x0 + region.width] = \
+                self._render_region(query_object, K, X_PC, region)
         windows = []
         for window in requested:
             window = None if window is None else window.clipped(s.width_px, s.height_px)
