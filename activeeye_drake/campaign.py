@@ -120,7 +120,7 @@ def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:
     # The cell's own one-cell grid.
     cell.campaign.methods, cell.campaign.heads = [copy.deepcopy(servo.controller)], [task.head]
     cell.campaign.focal_lengths_mm, cell.campaign.estimators = [task.focal_mm], []
-    cell.campaign.sweep = SweepConfig()
+    cell.campaign.sweep, cell.campaign.trials_per_law = SweepConfig(), {}
     validate_scenario(cell)
     return cell
 

@@ -64,6 +64,21 @@ def test_a_law_given_fewer_trials_runs_the_first_seeds_of_the_others():
              for m in ("uncalibrated", "ibvs:after_zoom") for f in (25.0, 45.0)}
     assert seeds[("uncalibrated", 25.0)] == seeds[("uncalibrated", 45.0)] == [3, 4, 5, 6, 7]
     assert seeds[("ibvs:after_zoom", 25.0)] == seeds[("ibvs:after_zoom", 45.0)] == [3, 4]
+    # Every cell's own one-cell scenario is a valid scenario.
+    for task in tasks:
+        assert type(cell_scenario(scenario, task).servo.controller).__name__ == \
+            type(task.law).__name__
+
+
+def test_a_campaign_with_fewer_trials_for_a_law_runs_them(tmp_path):
+    scenario = load_scenario(scenario_text=(
+        "{sensor: {fidelity: kinematic}, campaign: {methods: [!Uncalibrated {},"
+        " !Ibvs {condition: as_calibrated}], heads: [static], focal_lengths_mm: [25.0],"
+        " trials_per_cell: 2, trials_per_law: {Ibvs: 1}}}"))
+    records = run_campaign(scenario, tmp_path, workers=1, progress=False)
+    assert sorted((r["method"], r["seed"], r["status"]) for r in records) == [
+        ("ibvs:as_calibrated", 0, "finished"), ("uncalibrated", 0, "finished"),
+        ("uncalibrated", 1, "finished")]
 
 
 @pytest.mark.parametrize("value, named", [
