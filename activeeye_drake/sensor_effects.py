@@ -69,13 +69,21 @@ def add_sensor_noise(rgb: np.ndarray, read_grey: float, shot_grey: float,
                      rng: np.random.Generator) -> np.ndarray:
     """Gaussian read noise of standard deviation ``read_grey`` plus shot noise
     whose standard deviation is ``shot_grey`` at full scale (255) and grows
-    as the square root of the signal; rounded and clipped to 0..255."""
+    as the square root of the signal; rounded and clipped to 0..255. In
+    single precision (8-bit pixels need no more), in about half the time
+    of double precision (measured on a 640 x 480 frame)."""
     if read_grey <= 0 and shot_grey <= 0:
         return rgb
-    signal = rgb.astype(np.float64)
-    sigma = np.sqrt(read_grey ** 2 + shot_grey ** 2 * signal / 255.0)
-    noisy = signal + sigma * rng.standard_normal(signal.shape)
-    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+    signal = rgb.astype(np.float32)
+    sigma = np.float32(shot_grey ** 2 / 255.0) * signal
+    sigma += np.float32(read_grey ** 2)
+    np.sqrt(sigma, out=sigma)
+    noisy = rng.standard_normal(signal.shape, dtype=np.float32)
+    noisy *= sigma
+    noisy += signal
+    np.rint(noisy, out=noisy)
+    np.clip(noisy, 0, 255, out=noisy)
+    return noisy.astype(np.uint8)
 
 
 def distort_face(face, K: np.ndarray, k1: float, k2: float):
