@@ -38,6 +38,7 @@ import numpy as np
 from activeeye_drake.ideal_motion import arm_move, pan_tilt_move, solve_flange_pose
 from activeeye_drake.joint_profile import JointProfile
 from activeeye_drake.scene import CAMERA_NAMES
+from activeeye_drake.task_contact import displacement_bound_m
 
 # Times closer than this are one instant, s.
 SAME_INSTANT_S = 1e-9
@@ -114,6 +115,11 @@ class KinematicRunner:
         # when contact is detected rather than felt.
         self.contact_world = (None if scenario.collision_geometry
                               else rig.diagram.GetSubsystemByName("contact_world"))
+        self.reference_disk = self.plant.GetBodyByName("reference_disk")
+        # How far from its origin the reference disk's geometry reaches, m.
+        self.reference_radius_m = (
+            None if self.contact_world is None
+            else rig.diagram.GetSubsystemByName("task_body_twins").radius_m["reference_disk"])
         self.ports = dict(
             frame={c: s.GetOutputPort("frame") for c, s in self.cameras.items()},
             observation={c: s.GetOutputPort("observation") for c, s in self.trackers.items()},
@@ -346,35 +352,52 @@ class KinematicRunner:
         self.arm_moves.append((t, X_WE.translation().copy(), self.arm.profile))
         self.contact_s = self._first_contact_s(root, t)
 
-    def _may_touch(self, root) -> bool:
-        """Whether the arm's move can bring the task's bodies together: no
-        point of the reference disk goes further than ARM_LEVER_BOUND_M
-        times the joints' total turn, so bodies further apart than that at
-        its start cannot touch on the way (one distance query saves a
-        contact query at every tick of the move)."""
+    def _closest_m(self, root) -> float:
+        """How near the reference disk comes to the other task bodies now,
+        where the arm's move could bring them together: inf where they are
+        further apart than it can sweep them, 0 where the rig's own
+        SceneGraph is the contact world (every tick is queried). No point of
+        the disk goes further than ARM_LEVER_BOUND_M times the joints' total
+        turn."""
         if self.contact_world is None:
-            return True
+            return 0.0
         profile = self.arm.profile
         sweep_m = ARM_LEVER_BOUND_M * float(np.abs(profile.q_end - profile.q_start).sum())
         query = self.contact_world.get_query_output_port().Eval(
             self.contact_world.GetMyContextFromRoot(root))
-        return bool(query.ComputeSignedDistancePairwiseClosestPoints(max_distance=sweep_m))
+        pairs = query.ComputeSignedDistancePairwiseClosestPoints(max_distance=sweep_m)
+        return min((pair.distance for pair in pairs), default=math.inf)
 
     def _first_contact_s(self, root, t: float) -> float:
         """The first tick of the arm's move (after ``t``) at which the task's
-        bodies touch (inf if none); the plant is left as it was at ``t``."""
+        bodies touch (inf if none); the plant is left as it was at ``t``.
+
+        Conservative advancement: a tick at which the reference disk has
+        moved less than the disks' distance where it was last measured
+        (``task_contact.displacement_bound_m`` of its pose, from the forward
+        kinematics) cannot touch and is not queried; at the others the
+        distance is measured again, and where it is not positive the contact
+        is queried as at the other levels."""
         contact = self.ports["contact"]
         rig_context = self.trial.rig.diagram.GetMyContextFromRoot(root)
-        if not self._may_touch(root):
-            return math.inf
+        closest_m = self._closest_m(root)
+        X_W_measured = self.plant.EvalBodyPoseInWorld(self.plant_context, self.reference_disk)
         found, tick = math.inf, next_on_grid(t, self.tick_s, self.tick_s)
-        while tick <= self.arm.end_s + self.tick_s:
+        while closest_m < math.inf and tick <= self.arm.end_s + self.tick_s:
             q, _ = self.arm.at(tick)
             self.plant.SetPositions(self.plant_context, self.models.iiwa, q)
-            if contact.Eval(rig_context):
-                found = tick
-                break
             tick += self.tick_s
+            if closest_m > 0.0:
+                X_W_now = self.plant.EvalBodyPoseInWorld(self.plant_context, self.reference_disk)
+                if displacement_bound_m(X_W_measured, X_W_now,
+                                        self.reference_radius_m) < closest_m:
+                    continue
+                closest_m, X_W_measured = self._closest_m(root), X_W_now
+                if closest_m > 0.0:
+                    continue
+            if contact.Eval(rig_context):
+                found = tick - self.tick_s
+                break
         q, v = self.arm.at(t)
         self.plant.SetPositions(self.plant_context, self.models.iiwa, q)
         return found

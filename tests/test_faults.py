@@ -6,12 +6,13 @@ import dataclasses as dc
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform
+from pydrake.geometry import Box, Capsule, Cylinder, Sphere
+from pydrake.math import RigidTransform, RollPitchYaw
 
 import activeeye_drake.systems.tracker as tracker_module
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.servo import (CONTACT, LENS_SHORT, LOST_TRACK, NO_FRAMES, NON_FINITE, Look)
-from activeeye_drake.task_contact import name_task_contact
+from activeeye_drake.task_contact import bounding_radius_m, displacement_bound_m, name_task_contact
 from activeeye_drake.trial import build_trial, run_trial, supervisor_memory
 
 PROJECTED = "{sensor: {fidelity: projected}}"
@@ -199,3 +200,30 @@ def test_contact_begins_where_the_disks_faces_meet(trial, gap_mm, touching):
     rig = trial.rig
     contact = rig.diagram.GetOutputPort("contact").Eval(rig.diagram.GetMyContextFromRoot(context))
     assert bool(contact) == touching, contact
+
+
+def test_a_shape_s_bounding_radius_holds_its_corners():
+    shift = RigidTransform([0.03, 0.0, -0.04])         # 50 mm from the origin
+    assert bounding_radius_m(Box(0.02, 0.06, 0.03), shift) == pytest.approx(0.05 + 0.035)
+    assert bounding_radius_m(Cylinder(0.03, 0.08), shift) == pytest.approx(0.05 + 0.05)
+    assert bounding_radius_m(Sphere(0.01), RigidTransform()) == pytest.approx(0.01)
+    with pytest.raises(TypeError, match="Capsule"):
+        bounding_radius_m(Capsule(0.01, 0.02), shift)
+
+
+def test_a_rigid_move_s_displacement_bound_is_never_exceeded_and_tight_for_a_shift():
+    rng = np.random.default_rng(3)
+    radius_m = 0.1
+    for _ in range(50):
+        X_start = RigidTransform(RollPitchYaw(rng.uniform(-np.pi, np.pi, 3)),
+                                 rng.uniform(-1, 1, 3))
+        X_now = RigidTransform(RollPitchYaw(rng.uniform(-0.3, 0.3, 3)),
+                               rng.uniform(-0.01, 0.01, 3)) @ X_start
+        bound = displacement_bound_m(X_start, X_now, radius_m)
+        p_B = rng.normal(size=(200, 3))
+        p_B *= radius_m * rng.uniform(0, 1, (200, 1)) / np.linalg.norm(p_B, axis=1, keepdims=True)
+        moved = np.linalg.norm((X_now.GetAsMatrix4() - X_start.GetAsMatrix4())[:3, :3] @ p_B.T
+                               + (X_now.translation() - X_start.translation())[:, None], axis=0)
+        assert moved.max() <= bound + 1e-12
+    shifted = RigidTransform([0.003, -0.004, 0.0]) @ X_start
+    assert displacement_bound_m(X_start, shifted, radius_m) == pytest.approx(0.005)

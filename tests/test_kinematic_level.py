@@ -171,31 +171,37 @@ def test_a_head_turn_behind_the_servos_back_turns_the_unit_by_exactly_that():
     assert memory.stage == "done", memory.reason
 
 
-@pytest.mark.parametrize("gap_m, move_m, touches", [
-    (0.03, 0.06, True),     # 30 mm beside it, moving 60 mm towards it
-    (0.03, -0.06, False),   # ... moving away
-    (0.5, 0.06, False),     # far beyond what the move can sweep
-])
-def test_a_move_into_the_target_is_found_at_the_tick_it_touches(trial, gap_m, move_m, touches):
+def _move_beside_target(trial, gap_m: float, move_m):
+    """A runner whose arm starts a move of ``move_m`` (world, m) from seed
+    0's start, the target disk in the reference disk's plane with its near
+    edge ``gap_m`` away along world +Y (both disks 90 mm wide along Y)."""
     context = trial.diagram.CreateDefaultContext()
     setup = draw_setup(trial, 0)
     set_up_context(trial, context, setup)
     plant = trial.rig.plant
     plant_context = plant.GetMyMutableContextFromRoot(context)
     X_reference = plant.EvalBodyPoseInWorld(plant_context, plant.GetBodyByName("reference_disk"))
-    # The target disk in the reference disk's plane, its near edge gap_m away
-    # along world +Y (both disks 90 mm wide along Y).
     width_m = 0.090
     plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("target_disk"), RigidTransform(
         X_reference.rotation(), X_reference.translation() + [0.0, width_m + gap_m, 0.0]))
     runner = KinematicRunner(trial)
     runner._contexts(context)
     X_WE = flange_position(trial, setup.q0)
-    goal = RigidTransform(X_WE.rotation(), X_WE.translation() + [0.0, move_m, 0.0])
+    goal = RigidTransform(X_WE.rotation(), X_WE.translation() + move_m)
     q_goal = solve_flange_pose(trial.control_plant, trial.control_plant.CreateDefaultContext(),
                                trial.control_plant.GetFrameByName("iiwa_link_ee"), goal,
                                setup.q0, *trial.q_limits)
     runner.arm = _Move(arm_move(setup.q0, q_goal, runner.arm_v_max, runner.arm_a_max), 0.0)
+    return runner, context, setup
+
+
+@pytest.mark.parametrize("gap_m, move_m, touches", [
+    (0.03, 0.06, True),     # 30 mm beside it, moving 60 mm towards it
+    (0.03, -0.06, False),   # ... moving away
+    (0.5, 0.06, False),     # far beyond what the move can sweep
+])
+def test_a_move_into_the_target_is_found_at_the_tick_it_touches(trial, gap_m, move_m, touches):
+    runner, context, setup = _move_beside_target(trial, gap_m, [0.0, move_m, 0.0])
     found = runner._first_contact_s(context, 0.0)
     if not touches:
         assert found == np.inf
@@ -207,5 +213,30 @@ def test_a_move_into_the_target_is_found_at_the_tick_it_touches(trial, gap_m, mo
     tick = trial.scenario.servo.tick_s
     assert half - tick < found <= half + 2 * tick
     # The plant is back where the move starts.
-    np.testing.assert_array_equal(plant.GetPositions(plant_context, trial.rig.models.iiwa),
-                                  setup.q0)
+    plant = trial.rig.plant
+    np.testing.assert_array_equal(
+        plant.GetPositions(plant.GetMyContextFromRoot(context), trial.rig.models.iiwa), setup.q0)
+
+
+@pytest.mark.parametrize("gap_m, move_m, touches", [
+    (0.004, [0.0, 0.006, 0.0], True),      # a short move just reaching it
+    (0.004, [0.0, 0.0045, 0.0], True),     # ... ending half a millimetre inside
+    (0.004, [0.0, 0.0035, 0.0], False),    # ... stopping half a millimetre short
+    (0.002, [0.0, 0.003, 0.08], True),     # rising past its edge, 1 mm inside it
+    (0.010, [-0.05, 0.02, 0.0], False),    # towards the head, 10 mm short of it
+])
+def test_the_ticks_left_unqueried_are_ticks_without_contact(trial, gap_m, move_m, touches):
+    """The first tick found is the one a query at every tick finds."""
+    runner, context, setup = _move_beside_target(trial, gap_m, move_m)
+    found = runner._first_contact_s(context, 0.0)
+    plant, rig_context = trial.rig.plant, trial.rig.diagram.GetMyContextFromRoot(context)
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    tick_s = trial.scenario.servo.tick_s
+    every_tick = np.inf
+    for k in range(1, int(runner.arm.end_s / tick_s) + 3):
+        plant.SetPositions(plant_context, trial.rig.models.iiwa, runner.arm.at(k * tick_s)[0])
+        if trial.rig.diagram.GetOutputPort("contact").Eval(rig_context):
+            every_tick = k * tick_s
+            break
+    assert (every_tick < np.inf) == touches
+    assert found == pytest.approx(every_tick)

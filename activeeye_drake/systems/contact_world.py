@@ -19,6 +19,8 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem
 
+from activeeye_drake.task_contact import bounding_radius_m
+
 
 class TaskBodyTwins(LeafSystem):
     """A geometry source for ``contact_world``: one frame per body of
@@ -27,7 +29,8 @@ class TaskBodyTwins(LeafSystem):
     plant's, a list of RigidTransform); output ``geometry_pose``
     (FramePoseVector for ``contact_world``'s source port ``source_id``).
     ``labels`` names each twin for contact reports: the body's name, with
-    ``: post`` for the target's stand post."""
+    ``: post`` for the target's stand post. ``radius_m`` gives, for each
+    body, the radius about its origin of a ball holding all its twins."""
 
     def __init__(self, plant: MultibodyPlant, scene_graph: SceneGraph,
                  contact_world: SceneGraph, bodies: frozenset[str]):
@@ -35,6 +38,7 @@ class TaskBodyTwins(LeafSystem):
         inspector = scene_graph.model_inspector()
         self.source_id = contact_world.RegisterSource("task_body_twins")
         self.labels: dict = {}
+        self.radius_m: dict[str, float] = {}
         self._frames = []           # (FrameId in contact_world, plant body index)
         for name in sorted(bodies):
             body = plant.GetBodyByName(name)
@@ -43,11 +47,13 @@ class TaskBodyTwins(LeafSystem):
             for geometry in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(body.index()),
                                                     Role.kIllustration):
                 geometry_name = inspector.GetName(geometry).split("::")[-1]
-                twin = GeometryInstance(inspector.GetPoseInFrame(geometry),
-                                        inspector.GetShape(geometry), geometry_name)
+                X_BG, shape = inspector.GetPoseInFrame(geometry), inspector.GetShape(geometry)
+                twin = GeometryInstance(X_BG, shape, geometry_name)
                 twin.set_proximity_properties(ProximityProperties())
                 twin_id = contact_world.RegisterGeometry(self.source_id, frame_id, twin)
                 self.labels[twin_id] = name + (": post" if "post" in geometry_name else "")
+                self.radius_m[name] = max(self.radius_m.get(name, 0.0),
+                                          bounding_radius_m(shape, X_BG))
         self._body_poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
         self.DeclareAbstractOutputPort("geometry_pose",
