@@ -17,6 +17,7 @@ import multiprocessing
 import os
 import signal
 import traceback
+from collections import deque
 from pathlib import Path
 
 from activeeye_drake.provenance import (campaign_scenario_yaml, check_same_scenario,
@@ -299,25 +300,56 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client):
             yield run_task(scenario_yaml, task)
         return
     # Spawned (not forked) workers: each starts a clean interpreter and builds
-    # its own Diagrams, and renders on its share of the cores.
+    # its own Diagrams, and renders on its share of the cores. Each has a
+    # queue of its own (deal_by_seed), and one whose queue is empty takes
+    # the last tasks of the longest other.
     context = multiprocessing.get_context("spawn")
     threads = render_threads_per_worker(workers)
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                  initializer=_start_worker, initargs=(threads,))
+    pools = [cf.ProcessPoolExecutor(max_workers=1, mp_context=context,
+                                    initializer=_start_worker, initargs=(threads,))
+             for _ in range(workers)]
+    queues = deal_by_seed(tasks, workers)
+    in_flight: dict = {}
+
+    def submit(worker: int) -> None:
+        own = queues[worker]
+        task = own.popleft() if own else max(queues, key=len).pop() if any(queues) else None
+        if task is not None:
+            in_flight[pools[worker].submit(run_task, scenario_yaml, task)] = worker
+
     try:
-        futures = [pool.submit(run_task, scenario_yaml, task) for task in tasks]
-        for future in cf.as_completed(futures):
-            yield future.result()
+        # Two tasks in flight a worker: the next is there when one ends.
+        for worker in (*range(workers), *range(workers)):
+            submit(worker)
+        while in_flight:
+            finished, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
+            for future in finished:
+                submit(in_flight.pop(future))
+                yield future.result()
     finally:
         # Python before 3.14 has no public way to stop a pool's running
         # workers: on an early exit (Ctrl-C) they are terminated here.
-        processes = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
+        processes = [process for pool in pools
+                     for process in (getattr(pool, "_processes", None) or {}).values()]
+        for pool in pools:
+            pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             if process.is_alive():
                 process.terminate()
         for process in processes:
             process.join(timeout=10)
+
+
+def deal_by_seed(tasks: list[TrialTask], workers: int) -> list[deque]:
+    """The tasks in ``workers`` queues, every task of a seed in one (in the
+    tasks' order), the seeds dealt in turn: a seed's cells share its drawn
+    start, whose IK a worker solves once and keeps."""
+    seeds = sorted({task.seed for task in tasks})
+    owner = {seed: i % workers for i, seed in enumerate(seeds)}
+    queues = [deque() for _ in range(workers)]
+    for task in tasks:
+        queues[owner[task.seed]].append(task)
+    return queues
 
 
 def render_threads_per_worker(workers: int) -> int:

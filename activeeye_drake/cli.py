@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -338,6 +339,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.command_line = ["activeeye", *(sys.argv[1:] if argv is None else argv)]
     from activeeye_drake.campaign import CampaignInterrupted
+    # `kill` stops a run as Ctrl-C does: a campaign stops its workers and
+    # keeps its finished trials.
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         return args.run(args)
     except ScenarioError as e:
@@ -355,6 +359,10 @@ def main(argv: list[str] | None = None) -> int:
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         print(f"activeeye: error: the simulation failed: {first}", file=sys.stderr)
         return 1
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":

@@ -10,7 +10,8 @@ import time
 import numpy as np
 import pytest
 
-from activeeye_drake.campaign import RESULTS_FILE, campaign_tasks, cell_scenario, run_campaign
+from activeeye_drake.campaign import (RESULTS_FILE, campaign_tasks, cell_scenario,
+                                      deal_by_seed, run_campaign)
 from activeeye_drake.analysis.report import findings, campaign_statistics, write_report
 from activeeye_drake.scenario import ScenarioError, load_scenario
 
@@ -52,6 +53,17 @@ def test_every_estimator_and_method_gets_its_cells_with_one_key_shape():
     static = next(t for t in tasks if t.head == "static" and t.method == "uncalibrated")
     assert not any(cell_scenario(scenario, static).trial.head_turn.turn_deg)
     assert any(cell_scenario(scenario, rls).trial.head_turn.turn_deg) == (rls.head == "turned")
+
+
+def test_workers_are_dealt_whole_seeds_in_turn():
+    tasks = campaign_tasks(load_scenario("sims/paper_experiment.yaml"))
+    queues = deal_by_seed(tasks, 2)
+    assert sorted((t.key for q in queues for t in q)) == sorted(t.key for t in tasks)
+    seeds = [{t.seed for t in q} for q in queues]
+    assert seeds[0].isdisjoint(seeds[1])
+    assert [len(q) for q in queues] == [150, 150]          # 25 seeds x 6 cells each
+    # Each queue keeps the grid's order (cell by cell).
+    assert list(queues[0]) == [t for t in tasks if t.seed in seeds[0]]
 
 
 def test_a_law_given_fewer_trials_runs_the_first_seeds_of_the_others():

@@ -87,7 +87,8 @@ def test_a_corrupt_results_line_says_which_and_what_to_do(tmp_path):
     assert_one_line(result, "line 1 is not a JSON record; delete that line")
 
 
-def test_ctrl_c_stops_a_campaign_in_one_line_keeping_its_trials(tmp_path):
+@pytest.mark.parametrize("stop", ["ctrl_c", "kill"])
+def test_ctrl_c_or_kill_stops_a_campaign_in_one_line_keeping_its_trials(tmp_path, stop):
     command = [*CLI, "campaign", "--out", str(tmp_path), "--workers", "2",
                "--scenario_text", PROJECTED_CELL % 8]
     # A session of its own: Ctrl-C reaches the whole process group, workers too.
@@ -100,7 +101,10 @@ def test_ctrl_c_stops_a_campaign_in_one_line_keeping_its_trials(tmp_path):
     deadline = time.time() + 300
     while time.time() < deadline and not (results.exists() and results.read_text().count("\n")):
         time.sleep(0.1)
-    os.killpg(process.pid, signal.SIGINT)
+    if stop == "ctrl_c":
+        os.killpg(process.pid, signal.SIGINT)     # the terminal's whole group
+    else:
+        process.terminate()                       # SIGTERM to the command alone
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
     assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr
