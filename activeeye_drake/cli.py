@@ -221,8 +221,17 @@ def _report(args: argparse.Namespace) -> int:
     if args.compare is not None and not (args.compare / "trials.jsonl").is_file():
         raise ScenarioError(f"--compare {args.compare}: no campaign results there "
                             "(no trials.jsonl)")
+    if args.recheck is not None:
+        if args.compare is None:
+            raise ScenarioError("--recheck needs --compare: it tests again the differences "
+                                "--compare's table holds")
+        for directory in args.recheck:
+            if not (directory / "trials.jsonl").is_file():
+                raise ScenarioError(f"--recheck {directory}: no campaign results there "
+                                    "(no trials.jsonl)")
     report = write_report(args.results, args.out, args.compare,
-                          command=command_line("activeeye"))
+                          command=command_line("activeeye"),
+                          recheck=tuple(args.recheck) if args.recheck else None)
     print(f"wrote {report} and its figures")
     return 0
 
@@ -335,6 +344,9 @@ def main(argv: list[str] | None = None) -> int:
     report.add_argument("--compare", type=Path, metavar="DIR",
                         help="the same campaign at another fidelity level (or a subset of "
                              "its seeds): compared cell by cell on the seeds both ran")
+    report.add_argument("--recheck", type=Path, nargs=2, metavar=("DIR", "COMPARE_DIR"),
+                        help="the same two campaigns on other seeds: each difference that "
+                             "holds in --compare's table is tested again on them")
     report.set_defaults(run=_report)
     args = parser.parse_args(argv)
     args.command_line = ["activeeye", *(sys.argv[1:] if argv is None else argv)]

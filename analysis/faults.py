@@ -172,11 +172,11 @@ TRIAL_FAULTS = (
     TrialFault("kill -9 in the middle of a campaign",
                "the rerun resumes, nothing lost or repeated",
                ("test_campaign.py::test_killed_campaign_resumes_losing_nothing_and_repeating_nothing",)),
-    TrialFault("Ctrl-C in a campaign",
+    TrialFault("Ctrl-C or kill (SIGTERM) in a campaign",
                "`interrupted after N of M trials; the same command resumes`, exit 130, no "
                "worker left running",
                ("test_command_line_faults.py::"
-                "test_ctrl_c_stops_a_campaign_in_one_line_keeping_its_trials",)),
+                "test_ctrl_c_or_kill_stops_a_campaign_in_one_line_keeping_its_trials",)),
     TrialFault("a damaged results file", "one line naming the line and what to do, exit 2",
                ("test_campaign.py::test_bad_results_files_give_one_line_errors",
                 "test_command_line_faults.py::test_a_corrupt_results_line_says_which_and_what_to_do")),

@@ -180,11 +180,13 @@ STUDY_INTROS = {
 
 
 def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = None,
-                 command: str = "activeeye report") -> Path:
+                 command: str = "activeeye report",
+                 recheck: tuple[Path, Path] | None = None) -> Path:
     """Writes the study's page (``report.md``) and its figures (PNG) into
     ``out_dir``; returns the page's path. ``compare_dir``: the same campaign
     at another fidelity level (or a subset of its seeds), compared cell by
-    cell on the seeds both ran. A directory of campaigns (each a
+    cell on the seeds both ran; ``recheck``, the same two campaigns on other
+    seeds, on which the differences that held are tested again. A directory of campaigns (each a
     subdirectory with ``trials.jsonl``) gets a page each and an index."""
     import matplotlib
     matplotlib.use("Agg")
@@ -245,7 +247,11 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
     if traced:
         text += "\n## J over a trial\n\n" + "\n".join(_jacobian_trace_markdown(shown, traced))
     if compared is not None:
-        text += _level_comparison(results_dir, records, compare_dir, compared)
+        comparison_text, held = _level_comparison(results_dir, records, compare_dir, compared)
+        text += comparison_text
+        if recheck is not None:
+            text += _recheck(held, recheck[0], load_campaign(recheck[0]), recheck[1],
+                             load_campaign(recheck[1]))
         text += "\n".join(_estimator_findings_compared(results_dir, records, compare_dir,
                                                        compared))
     text += _sweep_markdown(sweeps) + _validation_markdown(swept)
@@ -574,15 +580,17 @@ def _cell_key(r: dict, several_methods: bool, several_estimators: bool) -> tuple
             float(r["focal_mm"]))
 
 
-def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) -> str:
-    """The same campaign's cells from two directories (two fidelity levels,
-    or a subset of seeds), on the seeds both ran: convergence, RMS per axis
-    with the paired difference, its 95 % bootstrap interval and its p-value
-    adjusted by Holm's method for the comparisons on the page, inside the
-    bound."""
+def _level_names(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) -> tuple[str, str]:
     level_a, level_b = _fidelity(dir_a, a), _fidelity(dir_b, b)
-    name_a = level_a if level_a != level_b else Path(dir_a).as_posix()
-    name_b = level_b if level_a != level_b else Path(dir_b).as_posix()
+    if level_a != level_b:
+        return level_a, level_b
+    return Path(dir_a).as_posix(), Path(dir_b).as_posix()
+
+
+def _paired_cells(a: list[dict], b: list[dict]) -> list[tuple]:
+    """The cells two directories share (their sweeps left out), in the
+    page's order: (key, records of a and of b by seed, the seeds both ran,
+    the errors of the seeds converged in both, the paired test per axis)."""
     a = [r for r in a if r.get("sweep_value") is None]
     b = [r for r in b if r.get("sweep_value") is None]
     several_m = len({record_method(r) for r in a + b}) > 1
@@ -592,7 +600,7 @@ def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) ->
     for records, groups in ((a, group_a), (b, group_b)):
         for r in records:
             groups.setdefault(_cell_key(r, several_m, several_e), {})[r["seed"]] = r
-    rows, tests = [], []
+    rows = []
     for key in sorted(set(group_a) & set(group_b), key=lambda k: (k[0], k[1], HEADS.index(k[2])
                                                                  if k[2] in HEADS else 9, k[3])):
         ra, rb = group_a[key], group_b[key]
@@ -602,8 +610,25 @@ def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) ->
         eb = np.array([rb[s]["error_mm"] for s in both]).reshape(-1, 3)
         axes = ([paired_rms_test(ea[:, i], eb[:, i]) for i in range(3)]
                 if len(both) >= MIN_PAIRED_SEEDS else [])
-        tests += [test[3] for test in axes]
         rows.append((key, ra, rb, seeds, ea, eb, axes))
+    return rows
+
+
+def _cell_label(key: tuple) -> str:
+    return ", ".join(str(k) for k in (key[0], key[1], key[2]) if k) + f", {key[3]:g} mm"
+
+
+def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path,
+                      b: list[dict]) -> tuple[str, list[tuple]]:
+    """The same campaign's cells from two directories (two fidelity levels,
+    or a subset of seeds), on the seeds both ran: convergence, RMS per axis
+    with the paired difference, its 95 % bootstrap interval and its p-value
+    adjusted by Holm's method for the comparisons on the page, inside the
+    bound. Also the differences that hold after the correction, as
+    ``(cell key, axis, difference, interval low, high)``."""
+    name_a, name_b = _level_names(dir_a, a, dir_b, b)
+    rows = _paired_cells(a, b)
+    tests = [test[3] for *_, axes in rows for test in axes]
     adjusted = iter(holm_adjusted(tests)) if tests else iter(())
     lines = ["", f"## {name_a.capitalize()} against {name_b}, cell by cell", "",
              f"On the seeds both ran. RMS X / Y / Z in mm over the trials converged in both; "
@@ -614,33 +639,72 @@ def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) ->
              f"| cell | seeds | converged {name_a} / {name_b} | RMS {name_a} | RMS {name_b} | "
              f"{name_b} - {name_a}: X | Y | Z | inside bound {name_a} / {name_b} |",
              "|---|---|---|---|---|---|---|---|---|"]
-    plain = held = 0
+    plain, held = 0, []
     for key, ra, rb, seeds, ea, eb, axes in rows:
         bound = one_pixel_error_mm(key[3])
         diffs = []
-        for d, lo, hi, _ in axes:
+        for axis, (d, lo, hi, _) in enumerate(axes):
             p_adjusted = next(adjusted)
             plain += bool(lo > 0 or hi < 0)
-            held += p_adjusted < 0.05
+            if p_adjusted < 0.05:
+                held.append((key, axis, d, lo, hi))
             text = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}] (p {p_adjusted:.2g})"
             diffs.append(f"**{text}**" if p_adjusted < 0.05 else text)
-        diffs += [f"n/a ({len(both)} pairs)"] * (3 - len(diffs))
+        diffs += [f"n/a ({len(ea)} pairs)"] * (3 - len(diffs))
         inside = [int(np.all(np.abs(np.array(g[s]["error_mm"])) <= bound))
                   for g in (ra, rb) for s in seeds if g[s].get("converged")]
         n_a = sum(1 for s in seeds if ra[s].get("converged"))
         n_b = sum(1 for s in seeds if rb[s].get("converged"))
         in_a = sum(inside[:n_a])
         in_b = sum(inside[n_a:])
-        label = ", ".join(str(k) for k in (key[0], key[1], key[2]) if k) + f", {key[3]:g} mm"
-        rms_a = " / ".join(f"{np.sqrt(np.mean(ea[:, i] ** 2)):.3f}" for i in range(3)) if both else "-"
-        rms_b = " / ".join(f"{np.sqrt(np.mean(eb[:, i] ** 2)):.3f}" for i in range(3)) if both else "-"
+        label = _cell_label(key)
+        rms_a, rms_b = (" / ".join(f"{np.sqrt(np.mean(e[:, i] ** 2)):.3f}" for i in range(3))
+                        if len(e) else "-" for e in (ea, eb))
         lines.append(f"| {label} | {len(seeds)} | {n_a} / {n_b} | {rms_a} | {rms_b} | "
                      + " | ".join(diffs) + f" | {in_a} / {in_b} |")
-    lines += ["", f"{held} of {len(tests)} per-axis differences hold after the correction "
-              f"({plain} have a plain 95 % interval that excludes zero, where about "
+    lines += ["", f"{len(held)} of {len(tests)} per-axis differences hold after the "
+              f"correction ({plain} have a plain 95 % interval that excludes zero, where about "
               f"{0.05 * len(tests):.1f} would by chance alone).", ""]
-    if "kinematic" in (level_a, level_b):
-        lines += _kinematic_differences(name_a, a, name_b, b)
+    if "kinematic" in (_fidelity(dir_a, a), _fidelity(dir_b, b)):
+        lines += _kinematic_differences(name_a, [r for r in a if r.get("sweep_value") is None],
+                                        name_b, [r for r in b if r.get("sweep_value") is None])
+    return "\n".join(lines) + "\n", held
+
+
+def _recheck(held: list[tuple], dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) -> str:
+    """The differences that held, tested again on the same two campaigns'
+    other seeds (``dir_a`` and ``dir_b``): each its paired difference and
+    interval there, with Holm's correction for the number tested again."""
+    seeds = sorted({r["seed"] for r in a} & {r["seed"] for r in b})
+    span = f"seeds {seeds[0]}-{seeds[-1]}" if seeds else "no seeds"
+    lines = ["", f"### The differences that held, on other seeds ({span})", "",
+             f"Records: `{Path(dir_a).as_posix()}` and `{Path(dir_b).as_posix()}`, the same "
+             "campaigns on other seeds: each difference that held above is tested again there "
+             "alone, with Holm's correction for the number tested again."]
+    if not held:
+        return "\n".join(lines + ["", "No difference held, so none is tested again.", ""]) + "\n"
+    fresh = {key: axes for key, *_, axes in _paired_cells(a, b)}
+    tests = [fresh[key][axis] for key, axis, *_ in held if fresh.get(key)]
+    adjusted = iter(holm_adjusted([t[3] for t in tests])) if tests else iter(())
+    lines += ["", "| cell | axis | difference, first seeds | on the other seeds | holds again |",
+              "|---|---|---|---|---|"]
+    again = 0
+    for key, axis, d, lo, hi in held:
+        first = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}]"
+        if not fresh.get(key):
+            lines.append(f"| {_cell_label(key)} | {'XYZ'[axis]} | {first} | not run | - |")
+            continue
+        d2, lo2, hi2, _ = fresh[key][axis]
+        p_adjusted = next(adjusted)
+        holds = p_adjusted < 0.05 and np.sign(d2) == np.sign(d)
+        again += holds
+        lines.append(f"| {_cell_label(key)} | {'XYZ'[axis]} | {first} | {d2:+.3f} [{lo2:+.3f}, "
+                     f"{hi2:+.3f}] (p {p_adjusted:.2g}) | {'yes' if holds else 'no'} |")
+    verdict = ("so it is a difference of the levels" if again == len(held) else
+               "a difference that does not hold again on fresh seeds was one of these seeds' "
+               "draws, not of the levels")
+    lines += ["", f"{again} of {len(held)} held again (the same sign, adjusted p under 0.05): "
+              f"{verdict}.", ""]
     return "\n".join(lines) + "\n"
 
 

@@ -274,3 +274,33 @@ def test_a_page_names_estimators_as_their_records_do(tmp_path):
     write_records(tmp_path / "e", records)
     text = write_report(tmp_path / "e", tmp_path / "r").read_text()
     assert "| static | 45 mm | Rls(forgetting=0.8) | 5 |" in text
+
+
+def _paired_campaigns(directory: Path, seeds, scale_static: float):
+    """Two campaigns of two cells on ``seeds``: the second's static errors
+    ``scale_static`` times the first's, its fixating errors the same."""
+    rng = np.random.default_rng(seeds[0])
+    a, b = [], []
+    for head, scale in (("static", scale_static), ("fixating", 1.0)):
+        for seed in seeds:
+            error = rng.normal(0.0, 0.1, 3)
+            a.append(record(head=head, seed=seed, error=error))
+            b.append(record(head=head, seed=seed, error=scale * error))
+    write_records(directory / "a", a)
+    write_records(directory / "b", b)
+    return directory / "a", directory / "b"
+
+
+@pytest.mark.parametrize("again", [True, False])
+def test_a_held_difference_is_tested_again_on_other_seeds(tmp_path, again):
+    a, b = _paired_campaigns(tmp_path / "first", range(40), 1.5)
+    a2, b2 = _paired_campaigns(tmp_path / "other", range(100, 140), 1.5 if again else 1.0)
+    text = write_report(a, tmp_path / "r", compare_dir=b, recheck=(a2, b2)).read_text()
+    # Static: 50 % larger on every pair (held on all three axes); fixating: none.
+    assert "3 of 6 per-axis differences hold after the correction" in text
+    assert "### The differences that held, on other seeds (seeds 100-139)" in text
+    rows = [line for line in text.splitlines() if line.startswith("| static, 45 mm | ")]
+    assert [row.split(" | ")[1] for row in rows[-3:]] == ["X", "Y", "Z"]
+    assert all(row.endswith("| yes |" if again else "| no |") for row in rows[-3:])
+    assert not any(line.startswith("| fixating, 45 mm | X |") for line in text.splitlines())
+    assert f"{3 if again else 0} of 3 held again" in text
