@@ -31,6 +31,9 @@ from activeeye_drake.servo.protocol import CRASHED, Failure
 RESULTS_FILE = "trials.jsonl"
 # How long a campaign waits for a Dask scheduler to answer, s.
 SCHEDULER_TIMEOUT_S = 5
+# A run whose first this many trials all crash stops (its records kept):
+# the rest would crash alike.
+FIRST_CRASHES_STOP = 8
 
 
 class CampaignInterrupted(Exception):
@@ -246,6 +249,7 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
         bar = _progress_bar(len(tasks), len(done), progress)
         failures = sum(1 for r in records if not r.get("converged"))
         finished = _execute(scenario_yaml, tasks, workers, client)
+        crashed_from_start = 0
         try:
             for record in finished:
                 record["scenario_hash"] = this_hash
@@ -256,6 +260,19 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
                 if bar is not None:
                     bar.set_postfix(failures=failures)
                     bar.update(1)
+                if crashed_from_start >= 0 and record.get("status") == "crashed":
+                    crashed_from_start += 1
+                    if crashed_from_start == min(FIRST_CRASHES_STOP, len(tasks)) < len(tasks):
+                        finished.close()
+                        if bar is not None:
+                            bar.close()
+                        reason = str(record.get("reason", "")).splitlines()[0][:200]
+                        raise ScenarioError(
+                            f"the first {crashed_from_start} trials of this run all crashed "
+                            f"(the last: {reason}); stopped: their records and tracebacks "
+                            f"are in {path}")
+                else:
+                    crashed_from_start = -1     # a trial ran: the campaign goes on
         except KeyboardInterrupt:
             finished.close()
             if bar is not None:

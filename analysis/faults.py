@@ -169,6 +169,10 @@ TRIAL_FAULTS = (
                ("test_trial_end_to_end.py::test_a_simulation_that_fails_exits_1_with_one_line",)),
     TrialFault("a trial that crashes in a campaign", "recorded `crashed (…)`, the campaign goes on",
                ("test_campaign.py::test_a_crashed_trial_is_recorded_and_the_campaign_goes_on",)),
+    TrialFault("a campaign whose first 8 trials all crash",
+               "`the first 8 trials of this run all crashed (the last: …); stopped: …`, exit 2, "
+               "their records kept",
+               ("test_campaign.py::test_a_run_whose_first_trials_all_crash_stops_keeping_them",)),
     TrialFault("kill -9 in the middle of a campaign",
                "the rerun resumes, nothing lost or repeated",
                ("test_campaign.py::test_killed_campaign_resumes_losing_nothing_and_repeating_nothing",)),

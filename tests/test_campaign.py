@@ -158,6 +158,17 @@ def test_a_crashed_trial_is_recorded_and_the_campaign_goes_on(tmp_path):
     assert keys(tmp_path / RESULTS_FILE) == [("uncalibrated", BROYDEN, "static", 25.0, 0, None)]
 
 
+def test_a_run_whose_first_trials_all_crash_stops_keeping_them(tmp_path):
+    scenario = load_scenario(scenario_text=(
+        "{sensor: {fidelity: kinematic}, campaign: {heads: [static], focal_lengths_mm: [25.0],"
+        " trials_per_cell: 12}, trial: {randomization: {reference_distance_m: [2.0, 2.0]}}}"))
+    with pytest.raises(ScenarioError, match=r"^the first 8 trials of this run all crashed "
+                       r"\(the last: crashed \(RuntimeError: no arm pose.*stopped: their "
+                       r"records and tracebacks are in .*trials.jsonl$"):
+        run_campaign(scenario, tmp_path, workers=1, progress=False)
+    assert len(keys(tmp_path / RESULTS_FILE)) == 8
+
+
 def test_a_sweep_runs_every_cell_at_each_value_and_each_cell_gets_its_value():
     scenario = load_scenario(scenario_text=(
         "{campaign: {methods: [!Uncalibrated {}, !Calibrated {condition: as_calibrated}],"
