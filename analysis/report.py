@@ -650,7 +650,7 @@ def _level_comparison(dir_a: Path, a: list[dict], dir_b: Path,
                 held.append((key, axis, d, lo, hi))
             text = f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}] (p {p_adjusted:.2g})"
             diffs.append(f"**{text}**" if p_adjusted < 0.05 else text)
-        diffs += [f"n/a ({len(ea)} pairs)"] * (3 - len(diffs))
+        diffs += [f"n/a ({len(ea)} pair{'' if len(ea) == 1 else 's'})"] * (3 - len(diffs))
         inside = [int(np.all(np.abs(np.array(g[s]["error_mm"])) <= bound))
                   for g in (ra, rb) for s in seeds if g[s].get("converged")]
         n_a = sum(1 for s in seeds if ra[s].get("converged"))
