@@ -700,9 +700,9 @@ def _recheck(held: list[tuple], dir_a: Path, a: list[dict], dir_b: Path, b: list
         again += holds
         lines.append(f"| {_cell_label(key)} | {'XYZ'[axis]} | {first} | {d2:+.3f} [{lo2:+.3f}, "
                      f"{hi2:+.3f}] (p {p_adjusted:.2g}) | {'yes' if holds else 'no'} |")
-    verdict = ("so it is a difference of the levels" if again == len(held) else
-               "a difference that does not hold again on fresh seeds was one of these seeds' "
-               "draws, not of the levels")
+    verdict = ("each is read as a difference of the two campaigns, not of their seeds"
+               if again == len(held) else "what does not hold again on fresh seeds is read as "
+               "the first seeds' draws, not a difference of the two campaigns")
     lines += ["", f"{again} of {len(held)} held again (the same sign, adjusted p under 0.05): "
               f"{verdict}.", ""]
     return "\n".join(lines) + "\n"
