@@ -102,7 +102,7 @@ def order_quad(points: np.ndarray) -> np.ndarray:
     """Four points as (TL, TR, BR, BL) of a roughly upright quadrilateral."""
     p = np.asarray(points, float).reshape(-1, 2)
     s, d = p.sum(axis=1), p[:, 0] - p[:, 1]
-    return np.array([p[np.argmin(s)], p[np.argmax(d)], p[np.argmax(s)], p[np.argmin(d)]])
+    return p[[s.argmin(), d.argmax(), s.argmax(), d.argmin()]]
 
 
 @dc.dataclass(frozen=True)

@@ -15,6 +15,8 @@ than the rendered tracker tolerates of its face).
 
 from __future__ import annotations
 
+import functools
+
 import cv2
 import numpy as np
 
@@ -23,6 +25,7 @@ from activeeye_drake.corner_tracking import (BOTTOM_RIGHT, REFERENCE, TARGET, TO
                                              order_quad)
 from activeeye_drake.scenario import DiskErrorModel, TrackerErrorModel
 from activeeye_drake.sensor import ProjectedFace
+from activeeye_drake.values import frozen_array
 
 # The rendered tracker calls a face occluded when its outline covers less
 # than this fraction of its convex outline (corner_tracking.detect_face).
@@ -39,10 +42,20 @@ def _overlap_area(a: np.ndarray, b: np.ndarray) -> float:
     return float(area)
 
 
+@functools.lru_cache(maxsize=8)
 def _image_rectangle(width_px: int, height_px: int) -> np.ndarray:
     # Pixel-centre coordinates: the image covers -0.5 .. W - 0.5.
-    return np.array([[-0.5, -0.5], [width_px - 0.5, -0.5], [width_px - 0.5, height_px - 0.5],
-                     [-0.5, height_px - 0.5]])
+    return frozen_array(np.array([[-0.5, -0.5], [width_px - 0.5, -0.5],
+                                  [width_px - 0.5, height_px - 0.5], [-0.5, height_px - 0.5]],
+                                 np.float32))
+
+
+def _apart(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two point sets' bounding boxes are disjoint (so their convex
+    hulls share no point)."""
+    a_min, a_max, b_min, b_max = a.min(axis=0), a.max(axis=0), b.min(axis=0), b.max(axis=0)
+    return bool(a_max[0] < b_min[0] or b_max[0] < a_min[0]
+                or a_max[1] < b_min[1] or b_max[1] < a_min[1])
 
 
 def project_disk(face: ProjectedFace, other: ProjectedFace | None, width_px: int,
@@ -51,30 +64,34 @@ def project_disk(face: ProjectedFace, other: ProjectedFace | None, width_px: int
     """One disk in one image as the rendered tracker would report it, with
     its error drawn from ``model``."""
     face_px = np.asarray(face.face_px, float)
-    if not np.all(np.isfinite(face_px)):
+    if not np.isfinite(face_px).all():
         return DiskObservation(found=False, reason="not_found")
-    rectangle = _image_rectangle(width_px, height_px)
     visible = cv2.convexHull(face_px.astype(np.float32)).reshape(-1, 2)
-    visible_area = _overlap_area(visible, rectangle)
+    visible_area = _overlap_area(visible, _image_rectangle(width_px, height_px))
     if visible_area <= 0.0:
         return DiskObservation(found=False, reason="not_found")
     corner = np.asarray(face.corner_px, float)
     margin = config.profile_half_width_px + 2
-    if not (margin <= corner[0] <= width_px - 1 - margin
-            and margin <= corner[1] <= height_px - 1 - margin):
+    u, v = float(corner[0]), float(corner[1])
+    if not (margin <= u <= width_px - 1 - margin and margin <= v <= height_px - 1 - margin):
         return DiskObservation(found=False, reason="out_of_view")
     if visible_area < config.min_area_px:
         return DiskObservation(found=False, reason="too_small")
     if other is not None and other.depth_m < face.depth_m:
         outline = np.asarray(other.outline_px, float)
-        if np.all(np.isfinite(outline)):
-            hull = cv2.convexHull(outline.astype(np.float32))
-            hidden = _overlap_area(visible, hull.reshape(-1, 2))
-            corner_hidden = cv2.pointPolygonTest(hull, tuple(map(float, corner)), False) >= 0
-            if corner_hidden or hidden > (1.0 - VISIBLE_FRACTION) * _area(visible):
-                return DiskObservation(found=False, reason="occluded")
+        if np.isfinite(outline).all():
+            outline = outline.astype(np.float32)
+            # A nearer disk whose outline lies clear of this face hides nothing.
+            if not _apart(visible, outline):
+                hull = cv2.convexHull(outline)
+                hidden = _overlap_area(visible, hull.reshape(-1, 2))
+                corner_hidden = cv2.pointPolygonTest(hull, (u, v), False) >= 0
+                if corner_hidden or hidden > (1.0 - VISIBLE_FRACTION) * _area(visible):
+                    return DiskObservation(found=False, reason="occluded")
     quad = order_quad(face_px)
-    inside = bool(np.all((face_px >= 0) & (face_px <= [width_px - 1, height_px - 1])))
+    low, high = face_px.min(axis=0), face_px.max(axis=0)
+    inside = bool(low[0] >= 0 and low[1] >= 0 and high[0] <= width_px - 1
+                  and high[1] <= height_px - 1)
     x0, y0 = np.floor(visible.min(axis=0)).astype(int)
     x1, y1 = np.ceil(visible.max(axis=0)).astype(int)
     noise = np.asarray(model.bias_px, float) + np.asarray(model.sigma_px, float) * \

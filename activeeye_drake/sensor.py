@@ -14,6 +14,7 @@ optical axis lands at ``CameraInfo.center - 0.5`` in pixel-centre coordinates.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 
 import cv2
 import numpy as np
@@ -168,6 +169,14 @@ class TrackedFace(SharedOnCopy):
     p_B_neighbours: np.ndarray   # (2, 3) the face's vertices next to it, along its two edges
     p_B_outline: np.ndarray      # (N, 3) points whose projections bound the body as seen
 
+    @functools.cached_property
+    def p_B_face_and_outline(self) -> np.ndarray:
+        """(4 + N, 3): the face's vertices (corner, neighbour, opposite,
+        neighbour), then the outline."""
+        a, b = self.p_B_neighbours
+        return frozen_array(np.vstack([self.p_B_corner, a, a + b - self.p_B_corner, b,
+                                       self.p_B_outline]))
+
 
 @dc.dataclass(frozen=True)
 class ProjectedFace(SharedOnCopy):
@@ -188,16 +197,14 @@ def project_tracked_face(K: np.ndarray, X_WC: np.ndarray, X_WB: np.ndarray,
     its four vertices (the fourth opposite the corner, the face being a
     parallelogram), its body's outline, and the face's mean depth (m).
     ``K`` the intrinsics, ``X_WC`` and ``X_WB`` 4x4 poses in the world."""
-    a, b = face.p_B_neighbours
-    p_B_face = np.array([face.p_B_corner, a, a + b - face.p_B_corner, b])
-    R_WB, p_WB = X_WB[:3, :3], X_WB[:3, 3]
-    p_W_face = p_B_face @ R_WB.T + p_WB
-    face_px = project_points(K, X_WC, p_W_face)
-    depth = (p_W_face - X_WC[:3, 3]) @ X_WC[:3, 2]
-    return ProjectedFace(corner_px=frozen_array(face_px[0]), face_px=frozen_array(face_px),
-                         outline_px=frozen_array(project_points(
-                             K, X_WC, face.p_B_outline @ R_WB.T + p_WB)),
-                         depth_m=float(depth.mean()))
+    # The face's four vertices and the outline in one projection (a call per
+    # camera, body and frame).
+    p_W = face.p_B_face_and_outline @ X_WB[:3, :3].T + X_WB[:3, 3]
+    px = project_points(K, X_WC, p_W)
+    depth = (p_W[:4] - X_WC[:3, 3]) @ X_WC[:3, 2]
+    return ProjectedFace(corner_px=frozen_array(px[0]), face_px=frozen_array(px[:4]),
+                         outline_px=frozen_array(px[4:]),
+                         depth_m=float(depth.sum() / 4.0))
 
 
 # ---- which pixels a frame renders -------------------------------------------

@@ -240,3 +240,28 @@ def test_the_ticks_left_unqueried_are_ticks_without_contact(trial, gap_m, move_m
             break
     assert (every_tick < np.inf) == touches
     assert found == pytest.approx(every_tick)
+
+
+def test_what_depends_on_poses_alone_is_computed_again_only_when_a_body_moves(trial):
+    """The contact world's poses and the pseudo-image are functions of the
+    body poses and of the two observations: a new time leaves them as they
+    were, a moved arm poses the contact world again, and the contact it
+    answers follows the arm."""
+    runner, context, setup = _move_beside_target(trial, 0.004, [0.0, 0.006, 0.0])
+    diagram = trial.rig.diagram
+    twins = diagram.GetSubsystemByName("task_body_twins")
+    pseudo = diagram.GetSubsystemByName("pseudo_image")
+    ports = [twins.GetOutputPort("geometry_pose"), pseudo.GetOutputPort("pseudo_image")]
+    contexts = [system.GetMyContextFromRoot(context) for system in (twins, pseudo)]
+    contact, rig_context = diagram.GetOutputPort("contact"), diagram.GetMyContextFromRoot(context)
+    assert contact.Eval(rig_context) == ""
+    for port, port_context in zip(ports, contexts):
+        port.Eval(port_context)
+    context.SetTime(context.get_time() + 1.0)
+    assert not any(port.cache_entry().is_out_of_date(port_context)
+                   for port, port_context in zip(ports, contexts))
+    plant = trial.rig.plant
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), trial.rig.models.iiwa,
+                       runner.arm.profile.q_end)
+    assert ports[0].cache_entry().is_out_of_date(contexts[0])
+    assert contact.Eval(rig_context).startswith("reference_disk")

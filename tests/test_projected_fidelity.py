@@ -84,6 +84,21 @@ def test_a_nearer_disk_hides_the_corner_or_enough_of_the_face():
     assert observation.valid
 
 
+@pytest.mark.parametrize("overlap_px, occluded", [(12.0, True), (5.0, False), (-1.0, False)])
+def test_a_nearer_disk_over_the_far_side_of_the_face_hides_it_past_seven_percent(
+        overlap_px, occluded):
+    # The target spans x 200..300; a nearer disk over its far (left) side,
+    # clear of its corner, covers overlap_px of its 100 px width: 12 % is
+    # more than the 7 % the rendered tracker tolerates, 5 % is not, and a
+    # disk 1 px clear of it hides nothing.
+    rng = np.random.default_rng(3)
+    target = face([300.0, 200.0], depth=2.0)
+    nearer = face([200.0 + overlap_px, 190.0], width=30.0, height=130.0, depth=1.9)
+    disk = project_disk(target, nearer, 640, 480, CONFIG, MODEL, rng)
+    assert (disk.reason == "occluded") == occluded
+    assert disk.found != occluded
+
+
 @pytest.fixture(scope="module")
 def projected_trial():
     return build_trial(load_scenario(scenario_text=(

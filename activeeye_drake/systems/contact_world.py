@@ -56,9 +56,11 @@ class TaskBodyTwins(LeafSystem):
                                           bounding_radius_m(shape, X_BG))
         self._body_poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
-        self.DeclareAbstractOutputPort("geometry_pose",
-                                       lambda: AbstractValue.Make(FramePoseVector()),
-                                       self._calc_poses)
+        # A function of the body poses alone (not of time): the contact
+        # world's geometry is posed again only when a body has moved.
+        self.DeclareAbstractOutputPort(
+            "geometry_pose", lambda: AbstractValue.Make(FramePoseVector()), self._calc_poses,
+            prerequisites_of_calc={self.input_port_ticket(self._body_poses.get_index())})
 
     def _calc_poses(self, context, output):
         poses = self._body_poses.Eval(context)

@@ -23,9 +23,11 @@ class PseudoImageSystem(LeafSystem):
                                                    AbstractValue.Make(object()))
         self._right = self.DeclareAbstractInputPort("right_observation",
                                                     AbstractValue.Make(object()))
-        self.DeclareAbstractOutputPort("pseudo_image",
-                                       lambda: AbstractValue.Make(PseudoImage(valid=False)),
-                                       self._calc)
+        # A function of the two observations alone (not of time).
+        self.DeclareAbstractOutputPort(
+            "pseudo_image", lambda: AbstractValue.Make(PseudoImage(valid=False)), self._calc,
+            prerequisites_of_calc={self.input_port_ticket(port.get_index())
+                                   for port in (self._left, self._right)})
 
     def _calc(self, context, output):
         left, right = self._left.Eval(context), self._right.Eval(context)
