@@ -50,6 +50,15 @@ def test_trial_converges_inside_the_one_pixel_bound(focal, fixate, seed):
     assert parts["render"] > 0 and record["render_calls"] > 0
     # At most two tracked rectangles and two edge windows a corner, a camera a look.
     assert record["render_calls"] <= 2 * (2 + 2 * 2) * record["looks"]
+    # The render's split between the tracked rectangles and the edge windows
+    # (the trial's counters) accounts for every call, pixel and second of it.
+    counters = trial.timing.counters
+    kinds = ("region", "window")
+    assert sum(counters[f"{k}_render_calls"] for k in kinds) == record["render_calls"]
+    assert sum(counters[f"{k}_pixels_rendered"] for k in kinds) == record["pixels_rendered"]
+    assert sum(counters[f"{k}_render_s"] for k in kinds) == pytest.approx(parts["render"])
+    assert counters["region_render_calls"] <= 2 * 2 * record["looks"]
+    assert counters["window_render_calls"] <= 2 * 2 * 2 * record["looks"]
 
 
 def test_a_trial_is_a_pure_function_of_scenario_and_seed(tmp_path):

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses as dc
+import math
+import time
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -59,7 +61,7 @@ class CameraFrame(SharedOnCopy):
     def captured(self) -> bool:
         """Whether the camera has captured (a projected-fidelity frame holds
         no pixels, only its time and truth)."""
-        return bool(np.isfinite(self.time_s))
+        return math.isfinite(self.time_s)
 
 
 class ZoomCamera(LeafSystem):
@@ -252,17 +254,22 @@ class ZoomCamera(LeafSystem):
             return add_sensor_noise(rgb, s.read_noise_grey, s.shot_noise_grey, rng)
 
     def _rendered(self, query_object, K_render: np.ndarray, width_px: int, height_px: int,
-                  oversampling: int, X_PV: RigidTransform) -> np.ndarray:
+                  oversampling: int, X_PV: RigidTransform, kind: str) -> np.ndarray:
         """One render of the scene through camera V (pose X_PV in the parent
-        frame) whose sensor pixels obey ``K_render``; (s*h, s*w, 3) uint8."""
+        frame) whose sensor pixels obey ``K_render``; (s*h, s*w, 3) uint8.
+        ``kind`` (``region`` or ``window``) names the counters it adds to."""
         core = RenderCameraCore(self._renderer,
                                 render_camera_info(K_render, width_px, height_px, oversampling),
                                 self._clipping, RigidTransform())
-        with self._timing.part("render"):
-            image = query_object.RenderColorImage(
-                ColorRenderCamera(core, show_window=False), self._parent, X_PV).data
-        self._timing.count("render_calls")
-        self._timing.count("pixels_rendered", image.shape[0] * image.shape[1])
+        start = time.perf_counter()
+        image = query_object.RenderColorImage(
+            ColorRenderCamera(core, show_window=False), self._parent, X_PV).data
+        seconds, pixels = time.perf_counter() - start, image.shape[0] * image.shape[1]
+        self._timing.add("render", seconds)
+        self._timing.count(f"{kind}_render_s", seconds)
+        for prefix in ("", f"{kind}_"):
+            self._timing.count(f"{prefix}render_calls")
+            self._timing.count(f"{prefix}pixels_rendered", pixels)
         return image[:, :, :3]
 
     def _render_region(self, query_object, K, X_PC, region: PixelWindow) -> np.ndarray:
@@ -272,7 +279,8 @@ class ZoomCamera(LeafSystem):
         K_region = K.copy()
         K_region[0, 2] -= region.x0
         K_region[1, 2] -= region.y0
-        fine = self._rendered(query_object, K_region, region.width, region.height, s, X_PC)
+        fine = self._rendered(query_object, K_region, region.width, region.height, s, X_PC,
+                              "region")
         with self._timing.part("sensor"):
             return integrate_pixels(fine, s)
 
@@ -284,7 +292,7 @@ class ZoomCamera(LeafSystem):
         camera_V = window_camera(K, window, s)
         X_PV = X_PC @ RigidTransform(RotationMatrix(camera_V.R_CV), [0.0, 0.0, 0.0])
         rendered = self._rendered(query_object, camera_V.K, camera_V.width_px,
-                                  camera_V.height_px, 1, X_PV)
+                                  camera_V.height_px, 1, X_PV, "window")
         with self._timing.part("sensor"):
             return integrate_window(rendered, window_homography(K, camera_V, window, s),
                                     window, s)

@@ -116,8 +116,24 @@ def run_level(fidelity: str, seeds: int, focals: list[float]) -> list[dict]:
             scenario.servo.final_focal_length_mm = focal
             scenario.servo.fixate = fixate
             trial = build_trial(scenario)
-            records += [run_trial(trial, seed) for seed in range(seeds)]
+            for seed in range(seeds):
+                record = run_trial(trial, seed)
+                # The render's split between the tracked rectangles and the
+                # fine windows (the trial's own counters, not in its record).
+                counters = trial.timing.counters
+                record["render_by_kind"] = {
+                    kind: (counters.get(f"{kind}_render_calls", 0.0),
+                           counters.get(f"{kind}_pixels_rendered", 0.0),
+                           counters.get(f"{kind}_render_s", 0.0))
+                    for kind in RENDER_KINDS}
+                records.append(record)
     return records
+
+
+# What a frame renders: the rectangles holding the tracked disks at
+# sensor.oversampling, and the windows along their edges at
+# sensor.window_oversampling.
+RENDER_KINDS = {"region": "the tracked rectangles", "window": "the fine edge windows"}
 
 
 def level_summary(records: list[dict]) -> dict:
@@ -132,7 +148,10 @@ def level_summary(records: list[dict]) -> dict:
                 parts={p: float(np.median([r["timing_s"][p] for r in records])) for p in PARTS},
                 render_calls=median("render_calls"), pixels_m=median("pixels_rendered") / 1e6,
                 looks=median("looks"), sim_time=median("sim_time_s"),
-                parts_sum=(min(sums), max(sums)))
+                parts_sum=(min(sums), max(sums)),
+                by_kind={kind: tuple(float(np.median([r["render_by_kind"][kind][i]
+                                                      for r in records])) for i in range(3))
+                         for kind in RENDER_KINDS})
 
 
 def print_level(fidelity: str, s: dict) -> None:
@@ -143,6 +162,9 @@ def print_level(fidelity: str, s: dict) -> None:
     print(f"  render calls {s['render_calls']:.0f}, pixels rendered {s['pixels_m']:.2f} M per "
           f"trial (medians); parts sum to {s['parts_sum'][0]:.3f}-{s['parts_sum'][1]:.3f} of "
           "the wall time")
+    for kind, (calls, pixels, seconds) in s["by_kind"].items():
+        print(f"  {RENDER_KINDS[kind]}: {calls:.0f} render calls, {pixels / 1e6:.2f} M pixels, "
+              f"{seconds:.3f} s (medians)")
 
 
 PART_NAMES = {
@@ -178,11 +200,18 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
     def row(name, cell):
         return (name, *(cell(levels[level]) for level in LEVELS))
 
+    regions, windows = (levels["rendered"]["by_kind"][kind] for kind in ("region", "window"))
+
     rows = [row("wall time", lambda s: f"**{s['wall']:.2f} s** ({s['wall_min']:.2f}-"
                                        f"{s['wall_max']:.2f})")]
     rows += [row(PART_NAMES[p], lambda s, p=p: f"{s['parts'][p]:.3f} s") for p in PARTS]
     rows += [row("render calls / pixels rendered",
-                 lambda s: f"{s['render_calls']:.0f} / {s['pixels_m']:.2f} M"),
+                 lambda s: f"{s['render_calls']:.0f} / {s['pixels_m']:.2f} M")]
+    rows += [row(f"of which {name}: calls / pixels / render time",
+                 lambda s, kind=kind: "{:.0f} / {:.2f} M / {:.3f} s".format(
+                     s["by_kind"][kind][0], s["by_kind"][kind][1] / 1e6, s["by_kind"][kind][2]))
+             for kind, name in RENDER_KINDS.items()]
+    rows += [
              row("looks / simulated time", lambda s: f"{s['looks']:.0f} / {s['sim_time']:.2f} s"),
              row("converged", lambda s: f"{s['converged']} of {s['trials']}")]
     lines = ["# Speed", "", written_by(command), "",
@@ -221,6 +250,12 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
               "- A frame renders only the rectangles that hold the two disks, and the fine "
               "windows are thin strips along the edges the tracker fits "
               "(`sensor.render_region: tracked`); `render_region: full` renders every pixel.",
+              "- Of a rendered trial's render time, the fine edge windows take {:.2f} s in {:.0f} "
+              "calls of {:.1f} k pixels each and the tracked rectangles {:.2f} s in {:.0f} calls "
+              "(medians): a window renders `sensor.window_oversampling` squared pixels for each "
+              "of the sensor's.".format(
+                  windows[2], windows[0], windows[1] / max(windows[0], 1.0) / 1e3,
+                  regions[2], regions[0]),
               "- The plant steps at 5 ms without collision geometry: no contact queries and "
               "no renderer pose updates at each step.",
               "- Frames, observations and pseudo-images are frozen values shared on copy "
