@@ -34,6 +34,9 @@ def main():
     parser.add_argument("--views", type=int, default=100)
     parser.add_argument("--scenario_text", default="{sensor: {oversampling: 1}}")
     parser.add_argument("--page", type=Path, help="also write the tracking page here")
+    parser.add_argument("--in_trials", type=int, default=0, metavar="SEEDS",
+                        help="also measure the errors in rendered trials' own looks: seeds "
+                             "0..SEEDS-1 of sims/default.yaml at 25 and 45 mm, static")
     parser.add_argument("--correlation", action="store_true",
                         help="instead: how alike the reference corner's errors are in two "
                              "views with the arm moved about a millimetre between them")
@@ -99,6 +102,7 @@ def main():
                     f"{model.bias_px[1]:+.3f}, {model.sigma_px[0]:.3f} / {model.sigma_px[1]:.3f}, "
                     f"{model.size_sigma_fraction:.4f} |")
     print(f"  not tracked: {len(failures)} {failures[:5]}")
+    in_trials = errors_in_trials(args.in_trials) if args.in_trials else []
     if args.page is not None:
         from activeeye_drake.analysis.pages import command_line, written_by
         lines = ["# Corner tracking", "",
@@ -122,12 +126,84 @@ def main():
                  f"windows {1e3 * np.median(render_s):.1f} ms, tracking in the windows "
                  f"{1e3 * np.median(track_s):.1f} ms, a full-image detection "
                  f"{1e3 * np.median(detect_s):.1f} ms."]
+        if in_trials:
+            lines += ["", "## In the trials' own looks", "",
+                      f"Seeds 0-{args.in_trials - 1} of `sims/default.yaml`, rendered, static "
+                      "head, at each final focal length: every look's tracked corners against "
+                      "the ground truth of the frame they were measured in. *Near* looks are "
+                      "those whose two corners lie within 5 px of each other in both axes, "
+                      "where the servo ends. The servo drives the corners' difference to zero, "
+                      "so what its error comes from is the spread of the difference T - F: "
+                      "the columns give it beside what independent errors of the two corners "
+                      "would give and the correlation of the two corners' errors (pooled over "
+                      "the seeds' looks, so a trial's own bias counts).", "",
+                      "| focal length | looks | sigma u / v, target | sigma u / v, reference | "
+                      "correlation of T and F u / v | sigma of T - F u / v | independent u / v "
+                      "| the error model's T - F u / v |", "|---|---|---|---|---|---|---|---|",
+                      *in_trials, "",
+                      "The error model's column is the spread of T - F the projected level "
+                      "draws (its two corners' sigmas, independent), from the random views "
+                      "above."]
         args.page.write_text("\n".join(lines) + "\n")
         print(f"wrote {args.page}")
     print(f"  per stereo pair: render (tracked regions + edge windows) "
           f"{1e3 * np.median(render_s):.1f} ms, track in windows "
           f"{1e3 * np.median(track_s):.1f} ms, full-image detection "
           f"{1e3 * np.median(detect_s):.1f} ms (medians)")
+
+
+def errors_in_trials(seeds: int) -> list[str]:
+    """The tracked corners' errors in rendered trials' own looks (sampled
+    between simulator advances: a look is the two trackers' observations of
+    the frames each camera holds, both taken at one time), printed and as the
+    tracking page's table rows."""
+    from activeeye_drake.resources import scenario_path
+    from activeeye_drake.trial import build_trial, run_trial
+    rows = []
+    for focal in (25.0, 45.0):
+        scenario = load_scenario(scenario_path("default.yaml"),
+                                 f"{{servo: {{final_focal_length_mm: {focal}, fixate: false}}}}")
+        trial = build_trial(scenario)
+        looks = {}  # (seed, camera, time) -> (target error, reference error, T - F true)
+
+        def during(trial, context, seed=None):
+            for camera in CAMERA_NAMES:
+                tracker, system = trial.rig.trackers[camera], trial.rig.cameras[camera]
+                observation = tracker.GetOutputPort("observation").Eval(
+                    tracker.GetMyContextFromRoot(context))
+                frame = system.GetOutputPort("frame").Eval(system.GetMyContextFromRoot(context))
+                if not (observation.valid and observation.time_s == frame.time_s):
+                    continue
+                target, reference = frame.truth.tracked
+                looks[(during.seed, camera, frame.time_s)] = (
+                    observation.target_uv - target.corner_px,
+                    observation.reference_uv - reference.corner_px,
+                    target.corner_px - reference.corner_px)
+
+        for seed in range(seeds):
+            during.seed = seed
+            run_trial(trial, seed, during=during)
+        e = np.array(list(looks.values()))  # (looks, 3, 2)
+        near = np.all(np.abs(e[:, 2]) < 5.0, axis=1)
+        model = scenario.perception.error_model
+        model_spread = np.hypot(model.target.sigma_px, model.reference.sigma_px)
+        for which, chosen in (("all", np.ones(len(e), bool)), ("near", near)):
+            t, f = e[chosen, 0], e[chosen, 1]
+            rho = [np.corrcoef(t[:, i], f[:, i])[0, 1] for i in (0, 1)]
+            spread, independent = (t - f).std(axis=0), np.sqrt(t.var(axis=0) + f.var(axis=0))
+            sigma_t, sigma_f = t.std(axis=0), f.std(axis=0)
+            print(f"  in trials, {focal:.0f} mm, {which} looks ({len(t)}): sigma target u "
+                  f"{sigma_t[0]:.3f} v {sigma_t[1]:.3f}, reference u {sigma_f[0]:.3f} v "
+                  f"{sigma_f[1]:.3f} px; correlation u {rho[0]:+.2f} v {rho[1]:+.2f}; sigma of "
+                  f"T - F u {spread[0]:.3f} v {spread[1]:.3f} px (independent "
+                  f"{independent[0]:.3f} / {independent[1]:.3f}, the error model "
+                  f"{model_spread[0]:.3f} / {model_spread[1]:.3f})")
+            rows.append(f"| {focal:.0f} mm | {which} ({len(t)}) | {sigma_t[0]:.3f} / "
+                        f"{sigma_t[1]:.3f} | {sigma_f[0]:.3f} / {sigma_f[1]:.3f} | "
+                        f"{rho[0]:+.2f} / {rho[1]:+.2f} | {spread[0]:.3f} / {spread[1]:.3f} | "
+                        f"{independent[0]:.3f} / {independent[1]:.3f} | {model_spread[0]:.3f} / "
+                        f"{model_spread[1]:.3f} |")
+    return rows
 
 
 def error_correlation(rig, views: int) -> None:
