@@ -1190,10 +1190,14 @@ def _percent(fraction: float) -> str:
 
 
 def _failures_markdown(records: list[dict]) -> str:
-    failures = [r for r in records if not r.get("converged")]
+    """The failed trials, in the grid's order (method, estimator, head, focal
+    length, swept value, seed), whatever order the workers finished them in."""
+    swept = any(r.get("sweep_value") is not None for r in records)
+    failures = sorted((r for r in records if not r.get("converged")), key=lambda r: (
+        record_method(r), record_estimator(r), r["head"], float(r["focal_mm"]),
+        r["sweep_value"] if swept else 0.0, r.get("seed", -1)))
     if not failures:
         return ""
-    swept = any(r.get("sweep_value") is not None for r in records)
     lines = ["", "## Failed trials", "",
              "| method | estimator | head | focal |" + (" value |" if swept else "")
              + " seed | reason |",

@@ -118,6 +118,17 @@ def test_a_sweep_page_counts_convergence_and_the_bound_per_value(tmp_path):
     assert "| uncalibrated | Broyden | static | 45 mm | 0.4 | 0 | lost_track" in text
 
 
+def test_failed_trials_are_listed_in_the_grids_order_whatever_order_they_finished_in(tmp_path):
+    # Written as two workers would finish them: seeds and values interleaved.
+    finished = [(0.4, 3), (0.0, 2), (0.4, 1), (0.0, 5), (0.4, 0), (0.0, 1)]
+    records = [record(value=value, seed=seed, converged=False, reason="lost_track (x)")
+               for value, seed in finished]
+    write_records(tmp_path / "s", records, "{}")
+    text = write_report(tmp_path / "s", tmp_path / "r").read_text()
+    listed = re.findall(r"\| 45 mm \| ([0-9.]+) \| (\d+) \| lost_track", text)
+    assert [(float(v), int(s)) for v, s in listed] == sorted(finished)
+
+
 def test_a_method_run_on_fewer_seeds_says_of_how_many(tmp_path):
     records = [record(value=v, seed=s, error=(0.1, 0.1, 0.1)) for v in (0.0, 0.4)
                for s in range(4)]
