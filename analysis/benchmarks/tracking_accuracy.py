@@ -166,7 +166,7 @@ def errors_in_trials(seeds: int) -> list[str]:
         trial = build_trial(scenario)
         looks = {}  # (seed, camera, time) -> (target error, reference error, T - F true)
 
-        def during(trial, context, seed=None):
+        def record_looks(trial, context, seed: int) -> None:
             for camera in CAMERA_NAMES:
                 tracker, system = trial.rig.trackers[camera], trial.rig.cameras[camera]
                 observation = tracker.GetOutputPort("observation").Eval(
@@ -175,14 +175,14 @@ def errors_in_trials(seeds: int) -> list[str]:
                 if not (observation.valid and observation.time_s == frame.time_s):
                     continue
                 target, reference = frame.truth.tracked
-                looks[(during.seed, camera, frame.time_s)] = (
+                looks[(seed, camera, frame.time_s)] = (
                     observation.target_uv - target.corner_px,
                     observation.reference_uv - reference.corner_px,
                     target.corner_px - reference.corner_px)
 
         for seed in range(seeds):
-            during.seed = seed
-            run_trial(trial, seed, during=during)
+            run_trial(trial, seed, during=lambda trial, context, seed=seed: record_looks(
+                trial, context, seed))
         e = np.array(list(looks.values()))  # (looks, 3, 2)
         near = np.all(np.abs(e[:, 2]) < 5.0, axis=1)
         model = scenario.perception.error_model

@@ -122,9 +122,7 @@ def run_level(fidelity: str, seeds: int, focals: list[float]) -> list[dict]:
                 # fine windows (the trial's own counters, not in its record).
                 counters = trial.timing.counters
                 record["render_by_kind"] = {
-                    kind: (counters.get(f"{kind}_render_calls", 0.0),
-                           counters.get(f"{kind}_pixels_rendered", 0.0),
-                           counters.get(f"{kind}_render_s", 0.0))
+                    kind: {what: counters.get(f"{kind}_{what}", 0.0) for what in RENDER_COUNTERS}
                     for kind in RENDER_KINDS}
                 records.append(record)
     return records
@@ -134,6 +132,7 @@ def run_level(fidelity: str, seeds: int, focals: list[float]) -> list[dict]:
 # sensor.oversampling, and the windows along their edges at
 # sensor.window_oversampling.
 RENDER_KINDS = {"region": "the tracked rectangles", "window": "the fine edge windows"}
+RENDER_COUNTERS = ("render_calls", "pixels_rendered", "render_s")
 
 
 def level_summary(records: list[dict]) -> dict:
@@ -149,8 +148,9 @@ def level_summary(records: list[dict]) -> dict:
                 render_calls=median("render_calls"), pixels_m=median("pixels_rendered") / 1e6,
                 looks=median("looks"), sim_time=median("sim_time_s"),
                 parts_sum=(min(sums), max(sums)),
-                by_kind={kind: tuple(float(np.median([r["render_by_kind"][kind][i]
-                                                      for r in records])) for i in range(3))
+                by_kind={kind: {what: float(np.median([r["render_by_kind"][kind][what]
+                                                       for r in records]))
+                                for what in RENDER_COUNTERS}
                          for kind in RENDER_KINDS})
 
 
@@ -162,9 +162,9 @@ def print_level(fidelity: str, s: dict) -> None:
     print(f"  render calls {s['render_calls']:.0f}, pixels rendered {s['pixels_m']:.2f} M per "
           f"trial (medians); parts sum to {s['parts_sum'][0]:.3f}-{s['parts_sum'][1]:.3f} of "
           "the wall time")
-    for kind, (calls, pixels, seconds) in s["by_kind"].items():
-        print(f"  {RENDER_KINDS[kind]}: {calls:.0f} render calls, {pixels / 1e6:.2f} M pixels, "
-              f"{seconds:.3f} s (medians)")
+    for kind, c in s["by_kind"].items():
+        print(f"  {RENDER_KINDS[kind]}: {c['render_calls']:.0f} render calls, "
+              f"{c['pixels_rendered'] / 1e6:.2f} M pixels, {c['render_s']:.3f} s (medians)")
 
 
 PART_NAMES = {
@@ -205,14 +205,13 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
     rows = [row("wall time", lambda s: f"**{s['wall']:.2f} s** ({s['wall_min']:.2f}-"
                                        f"{s['wall_max']:.2f})")]
     rows += [row(PART_NAMES[p], lambda s, p=p: f"{s['parts'][p]:.3f} s") for p in PARTS]
-    rows += [row("render calls / pixels rendered",
-                 lambda s: f"{s['render_calls']:.0f} / {s['pixels_m']:.2f} M")]
+    rows.append(row("render calls / pixels rendered",
+                    lambda s: f"{s['render_calls']:.0f} / {s['pixels_m']:.2f} M"))
     rows += [row(f"of which {name}: calls / pixels / render time",
-                 lambda s, kind=kind: "{:.0f} / {:.2f} M / {:.3f} s".format(
-                     s["by_kind"][kind][0], s["by_kind"][kind][1] / 1e6, s["by_kind"][kind][2]))
+                 lambda s, kind=kind: "{render_calls:.0f} / {m:.2f} M / {render_s:.3f} s".format(
+                     m=s["by_kind"][kind]["pixels_rendered"] / 1e6, **s["by_kind"][kind]))
              for kind, name in RENDER_KINDS.items()]
-    rows += [
-             row("looks / simulated time", lambda s: f"{s['looks']:.0f} / {s['sim_time']:.2f} s"),
+    rows += [row("looks / simulated time", lambda s: f"{s['looks']:.0f} / {s['sim_time']:.2f} s"),
              row("converged", lambda s: f"{s['converged']} of {s['trials']}")]
     lines = ["# Speed", "", written_by(command), "",
              f"Measured on {machine()}, `LP_NUM_THREADS` {os.environ.get('LP_NUM_THREADS', 'unset')}"
@@ -254,8 +253,9 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
               "calls of {:.1f} k pixels each and the tracked rectangles {:.2f} s in {:.0f} calls "
               "(medians): a window renders `sensor.window_oversampling` squared pixels for each "
               "of the sensor's.".format(
-                  windows[2], windows[0], windows[1] / max(windows[0], 1.0) / 1e3,
-                  regions[2], regions[0]),
+                  windows["render_s"], windows["render_calls"],
+                  windows["pixels_rendered"] / max(windows["render_calls"], 1.0) / 1e3,
+                  regions["render_s"], regions["render_calls"]),
               "- The plant steps at 5 ms without collision geometry: no contact queries and "
               "no renderer pose updates at each step.",
               "- Frames, observations and pseudo-images are frozen values shared on copy "
