@@ -76,6 +76,14 @@ class SensorConfig:
     # follows) are integrated this many times finer per axis, at a fraction of
     # the cost of oversampling the whole frame.
     window_oversampling: int = positive_integer(6)
+    # Along the straight edge a tracked corner's window is placed on, the
+    # picture barely changes: along the pixel axis nearest the edge such a
+    # window takes this many samples a pixel (more where the edge is tilted
+    # from that axis: sensor.window_sampling), window_oversampling across it.
+    # Where windows overlap, each pixel is taken from the one finest across
+    # the edge nearest it. Equal to window_oversampling: every window fine on
+    # both axes; 1 renders the edge windows in about half the time.
+    window_along_edge_oversampling: int = positive_integer(6)
     # Time between frames, s: the camera renders once per period (and, when
     # its capture_request input is connected, only if a new look was asked for).
     frame_period_s: float = positive(0.02)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import functools
+import math
 
 import cv2
 import numpy as np
@@ -56,6 +57,20 @@ def integrate_pixels(fine_image: np.ndarray, oversampling: int) -> np.ndarray:
 
 
 @dc.dataclass(frozen=True)
+class ImageLine:
+    """A straight line in an image: a point on it and its unit direction, px
+    (pixel-centre coordinates)."""
+
+    point_px: tuple[float, float]
+    direction: tuple[float, float]
+
+    def distance_px(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """How far the points (u, v) lie from the line, px."""
+        (a, b), (du, dv) = self.point_px, self.direction
+        return np.abs((np.asarray(u) - a) * dv - (np.asarray(v) - b) * du)
+
+
+@dc.dataclass(frozen=True)
 class PixelWindow(SharedOnCopy):
     """A rectangle of sensor pixels: columns x0 .. x0 + width - 1, rows
     y0 .. y0 + height - 1 (pixel indices)."""
@@ -64,20 +79,31 @@ class PixelWindow(SharedOnCopy):
     y0: int
     width: int
     height: int
+    # The straight edge a fine window is placed on (None: no one edge).
+    edge: ImageLine | None = None
 
     def grown(self, margin_px: int) -> "PixelWindow":
         """The window with ``margin_px`` more whole pixels on every side."""
         m = int(margin_px)
-        return PixelWindow(self.x0 - m, self.y0 - m, self.width + 2 * m, self.height + 2 * m)
+        return dc.replace(self, x0=self.x0 - m, y0=self.y0 - m, width=self.width + 2 * m,
+                          height=self.height + 2 * m)
 
     def clipped(self, width_px: int, height_px: int) -> "PixelWindow | None":
-        """This window cut to a ``width_px x height_px`` image (None if empty)."""
+        """This window cut to a ``width_px x height_px`` image (None if empty;
+        a window cut short keeps no edge: its centre leaves the edge)."""
         x0, y0 = max(self.x0, 0), max(self.y0, 0)
         x1 = min(self.x0 + self.width, width_px)
         y1 = min(self.y0 + self.height, height_px)
         if x1 <= x0 or y1 <= y0:
             return None
+        if (x0, y0, x1 - x0, y1 - y0) == (self.x0, self.y0, self.width, self.height):
+            return self
         return PixelWindow(x0, y0, x1 - x0, y1 - y0)
+
+    def overlaps(self, other: "PixelWindow") -> bool:
+        """Whether the two windows share a pixel."""
+        return (self.x0 < other.x0 + other.width and other.x0 < self.x0 + self.width
+                and self.y0 < other.y0 + other.height and other.y0 < self.y0 + self.height)
 
 
 @dc.dataclass(frozen=True)
@@ -93,10 +119,31 @@ class WindowCamera:
     R_CV: np.ndarray     # V's axes in C (columns)
 
 
-def window_camera(K: np.ndarray, window: PixelWindow, oversampling: int,
-                  margin_px: float = 1.0) -> WindowCamera:
-    """The turned, finer camera whose image covers ``window`` of C's image."""
+def window_sampling(window: "PixelWindow", oversampling: int,
+                    along_edge_oversampling: int | None) -> tuple[int, int]:
+    """Samples per sensor pixel along x and y for a window's fine render.
+
+    ``oversampling`` on both axes, except where the window is placed on an
+    edge (``window.edge``) and ``along_edge_oversampling`` is less: along the
+    pixel axis nearest the edge's direction the picture barely changes, and
+    that axis takes ``max(along_edge_oversampling, ceil(oversampling |t|))``
+    samples, t the tangent of the edge's angle to it. Between two samples
+    along that axis the edge then moves across it by no more than the
+    spacing of the samples across it."""
     s = int(oversampling)
+    if window.edge is None or along_edge_oversampling is None or along_edge_oversampling >= s:
+        return s, s
+    du, dv = (abs(c) for c in window.edge.direction)
+    tangent = min(du, dv) / max(du, dv)
+    along = min(s, max(int(along_edge_oversampling), math.ceil(s * tangent - 1e-9)))
+    return (along, s) if du >= dv else (s, along)
+
+
+def window_camera(K: np.ndarray, window: PixelWindow, oversampling: int,
+                  along_edge_oversampling: int | None = None,
+                  margin_px: float = 1.0) -> WindowCamera:
+    """The turned, finer camera whose image covers ``window`` of C's image,
+    as many times finer on each axis as :func:`window_sampling` says."""
     centre = np.array([window.x0 + (window.width - 1) / 2.0,
                        window.y0 + (window.height - 1) / 2.0, 1.0])
     z = np.linalg.solve(K, centre)
@@ -104,18 +151,42 @@ def window_camera(K: np.ndarray, window: PixelWindow, oversampling: int,
     x = np.cross([0.0, 1.0, 0.0], z)
     x /= np.linalg.norm(x)
     R_CV = np.column_stack([x, np.cross(z, x), z])
-    f = s * K[0, 0]
+    sampling = np.array(window_sampling(window, oversampling, along_edge_oversampling))
+    f = sampling * np.array([K[0, 0], K[1, 1]])
     # Where the window's outline lands in V (principal point at 0 for now).
     outline = np.array([[window.x0 - 0.5, window.y0 - 0.5],
                         [window.x0 + window.width - 0.5, window.y0 - 0.5],
                         [window.x0 - 0.5, window.y0 + window.height - 0.5],
                         [window.x0 + window.width - 0.5, window.y0 + window.height - 0.5]])
     rays_V = np.linalg.solve(K, np.column_stack([outline, np.ones(4)]).T).T @ R_CV
-    extent = np.abs(f * rays_V[:, :2] / rays_V[:, 2:3]).max(axis=0) + s * margin_px
+    extent = np.abs(f * rays_V[:, :2] / rays_V[:, 2:3]).max(axis=0) + sampling * margin_px
     width, height = (2 * np.ceil(extent)).astype(int)
-    K_V = np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0],
+    K_V = np.array([[f[0], 0.0, (width - 1) / 2.0], [0.0, f[1], (height - 1) / 2.0],
                     [0.0, 0.0, 1.0]])
     return WindowCamera(K=K_V, width_px=int(width), height_px=int(height), R_CV=R_CV)
+
+
+def composite_windows(image: np.ndarray, windows: list["PixelWindow"],
+                      pixels: list[np.ndarray], coarse: list[bool]) -> None:
+    """Writes each window's integrated pixels into ``image`` (in place).
+    Where windows overlap, a pixel takes its value from the window that
+    integrates it finest across the edge nearest it: a window sampled as
+    finely on both axes counts as at distance 0, one sampled coarsely along
+    its edge (``coarse``, :func:`window_sampling`) at the pixel's distance
+    from that edge (it is coarse across any other); ties go to the later."""
+    nearest = np.full(image.shape[:2], np.inf)
+    for window, values, coarse_along in zip(windows, pixels, coarse):
+        at = (slice(window.y0, window.y0 + window.height),
+              slice(window.x0, window.x0 + window.width))
+        if coarse_along:
+            u, v = np.meshgrid(np.arange(window.x0, window.x0 + window.width),
+                               np.arange(window.y0, window.y0 + window.height))
+            d = window.edge.distance_px(u, v)
+        else:
+            d = np.zeros((window.height, window.width))
+        taken = d <= nearest[at]
+        image[at][taken] = values[taken]
+        nearest[at][taken] = d[taken]
 
 
 def window_homography(K: np.ndarray, camera: WindowCamera, window: PixelWindow,
@@ -243,7 +314,9 @@ def edge_windows(corner_px: np.ndarray, neighbours_px: np.ndarray, start_fractio
         window = bounding_window(np.array([corner + start * direction,
                                            corner + max(end, start) * direction]), margin_px)
         if window is not None:
-            windows.append(window)
+            windows.append(dc.replace(window, edge=ImageLine(
+                (float(corner[0]), float(corner[1])),
+                (float(direction[0]), float(direction[1])))))
     return windows
 
 

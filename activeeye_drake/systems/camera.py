@@ -18,9 +18,10 @@ from activeeye_drake.scenario import SensorConfig
 from activeeye_drake.sensor_effects import (add_sensor_noise, apply_psf, distort_face,
                                             distortion_maps, psf_reach_px, remap)
 from activeeye_drake.sensor import (PixelWindow, ProjectedFace, TrackedFace, bounding_window,
-                                    edge_windows, integrate_pixels, integrate_window,
-                                    project_tracked_face, render_camera_info, render_regions,
-                                    window_camera, window_homography)
+                                    composite_windows, edge_windows, integrate_pixels,
+                                    integrate_window, project_tracked_face,
+                                    render_camera_info, render_regions, window_camera,
+                                    window_homography, window_sampling)
 from activeeye_drake.timing import TimeAccount
 from activeeye_drake.values import SharedOnCopy, frozen_array
 
@@ -221,14 +222,14 @@ class ZoomCamera(LeafSystem):
         for region in regions:
             rgb[region.y0:region.y0 + region.height, region.x0:region.x0 + region.width] = \
                 self._render_region(query_object, K, X_PC, region)
-        windows = []
-        for window in requested:
-            window = None if window is None else window.clipped(s.width_px, s.height_px)
-            if window is None:
-                continue
-            rgb[window.y0:window.y0 + window.height, window.x0:window.x0 + window.width] = \
-                self._render_window(query_object, K, X_PC, window)
-            windows.append(window)
+        windows = [w for w in (None if w is None else w.clipped(s.width_px, s.height_px)
+                               for w in requested) if w is not None]
+        fine = [self._render_window(query_object, K, X_PC, w) for w in windows]
+        with self._timing.part("sensor"):
+            composite_windows(rgb, windows, fine, [
+                min(window_sampling(w, s.window_oversampling,
+                                    s.window_along_edge_oversampling)) < s.window_oversampling
+                for w in windows])
         if self._effects:
             rgb = self._real_camera(context, rgb, K)
         return CameraFrame(
@@ -289,7 +290,7 @@ class ZoomCamera(LeafSystem):
         towards the window (so CameraInfo accepts its principal point) and
         mapped back by the rotation's homography, exact for a pinhole."""
         s = self._sensor.window_oversampling
-        camera_V = window_camera(K, window, s)
+        camera_V = window_camera(K, window, s, self._sensor.window_along_edge_oversampling)
         X_PV = X_PC @ RigidTransform(RotationMatrix(camera_V.R_CV), [0.0, 0.0, 0.0])
         rendered = self._rendered(query_object, camera_V.K, camera_V.width_px,
                                   camera_V.height_px, 1, X_PV, "window")
