@@ -174,6 +174,7 @@ def _repair_tail(path: Path) -> None:
 
 # ---- the worker side -----------------------------------------------------
 _TRIALS: dict = {}
+_SCENARIOS: dict = {}
 
 
 def run_task(scenario_yaml: str, task: TrialTask) -> dict:
@@ -184,8 +185,10 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
         cell = (scenario_yaml, task.head, task.focal_mm, task.method, task.estimator_index,
                 task.sweep_value)
         if cell not in _TRIALS:
-            scenario = load_scenario(scenario_text=scenario_yaml)
-            _TRIALS[cell] = build_trial(cell_scenario(scenario, task))
+            # Read once a worker; cell_scenario copies it.
+            if scenario_yaml not in _SCENARIOS:
+                _SCENARIOS[scenario_yaml] = load_scenario(scenario_text=scenario_yaml)
+            _TRIALS[cell] = build_trial(cell_scenario(_SCENARIOS[scenario_yaml], task))
         record = run_trial(_TRIALS[cell], task.seed)
         record["status"] = "finished"
     except Exception as e:  # a crashed trial is recorded, the campaign goes on

@@ -731,10 +731,10 @@ def load_scenario(filename: "str | Path | None" = None, scenario_text: str = "{}
     return scenario
 
 
-class TagsAsKeys(yaml.SafeLoader):
+class TagsAsKeys(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
     """Reads Drake's tagged variants (``!Rls {forgetting: 0.9}``) as mappings
     with a ``_tag`` entry (``"!Rls"``): a scenario as plain data, to check and
-    compare key by key."""
+    compare key by key (with libyaml's parser where PyYAML has it)."""
 
 
 def _tagged(loader, tag, node):
