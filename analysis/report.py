@@ -859,19 +859,25 @@ TRACED_TRIALS = 4
 
 
 def _jacobian_traces(records: list[dict]) -> dict[str, list[dict]]:
-    """Per estimator, the first TRACED_TRIALS trials of the campaign's last
-    cell (the longest focal length) whose records carry ``jacobian_trace``."""
+    """Per estimator (in the order the records first name them), the
+    TRACED_TRIALS lowest seeds of the campaign's last cell (the longest focal
+    length; of a sweep, its lowest value) whose records carry
+    ``jacobian_trace``: the same trials whatever order the workers wrote them."""
     traced = [r for r in records if record_method(r) == "uncalibrated"
               and r.get("jacobian_trace")]
     if not traced:
         return {}
     last = max((r["head"] != "static", float(r["focal_mm"])) for r in traced)
+    cell = [r for r in traced if (r["head"] != "static", float(r["focal_mm"])) == last]
+    value = min((r.get("sweep_value") for r in cell if r.get("sweep_value") is not None),
+                default=None)
     out: dict[str, list[dict]] = {}
-    for r in traced:
-        if (r["head"] != "static", float(r["focal_mm"])) == last:
-            out.setdefault(record_estimator(r), [])
-            if len(out[record_estimator(r)]) < TRACED_TRIALS:
-                out[record_estimator(r)].append(r)
+    for r in cell:
+        out.setdefault(record_estimator(r), [])
+    for r in sorted(cell, key=lambda r: r.get("seed", -1)):
+        group = out[record_estimator(r)]
+        if r.get("sweep_value") == value and len(group) < TRACED_TRIALS:
+            group.append(r)
     return out
 
 
@@ -916,8 +922,8 @@ def _jacobian_trace_markdown(records: list[dict], traced: dict[str, list[dict]])
             "J's relative error against the ground truth's Jacobian (central differences of "
             "the true projection where the corners are; the method never sees it) after "
             "every learning step: the probes, each servo step, each zoom's rescale. The "
-            f"figure draws {TRACED_TRIALS} trials of one cell per estimator; the table "
-            "counts every trial.", "", *rows, ""]
+            f"figure draws the {TRACED_TRIALS} lowest seeds of one cell per estimator; the "
+            "table counts every trial.", "", *rows, ""]
 
 
 def short_names(labels: list[str], records=()) -> dict[str, str]:
