@@ -104,27 +104,37 @@ def physics_floor_s(seconds: float = 4.0) -> float:
     return (time.perf_counter() - start) / seconds
 
 
-def run_level(fidelity: str, seeds: int, focals: list[float]) -> list[dict]:
-    # Each level solves its own starts (the first cell of a seed pays; the
-    # cells after it reuse them, as a campaign worker's do).
+def run_levels(levels: dict[str, str], seeds: int, focals: list[float]) -> dict[str, list]:
+    """Each seed of each cell at every one of ``levels`` (name: scenario
+    text), the levels taking turns trial by trial (the first in turn
+    changing with the seed), so that a drift of the host's speed falls on
+    them alike. They solve their starts together (the first cell of a seed
+    pays, whichever level runs it first; the cells after it reuse them, as
+    a campaign worker's do)."""
     trial_module._starts.clear()
-    records = []
+    records = {name: [] for name in levels}
     for fixate in (False, True):
         for focal in focals:
-            scenario = load_scenario(scenario_path("default.yaml"),
-                                     f"{{sensor: {{fidelity: {fidelity}}}}}")
-            scenario.servo.final_focal_length_mm = focal
-            scenario.servo.fixate = fixate
-            trial = build_trial(scenario)
+            trials = {}
+            for name, text in levels.items():
+                scenario = load_scenario(scenario_path("default.yaml"), text)
+                scenario.servo.final_focal_length_mm = focal
+                scenario.servo.fixate = fixate
+                trials[name] = build_trial(scenario)
+            names = list(levels)
             for seed in range(seeds):
-                record = run_trial(trial, seed)
-                # The render's split between the tracked rectangles and the
-                # fine windows (the trial's own counters, not in its record).
-                counters = trial.timing.counters
-                record["render_by_kind"] = {
-                    kind: {what: counters.get(f"{kind}_{what}", 0.0) for what in RENDER_COUNTERS}
-                    for kind in RENDER_KINDS}
-                records.append(record)
+                turn = seed % len(names)
+                for name in names[turn:] + names[:turn]:
+                    trial = trials[name]
+                    record = run_trial(trial, seed)
+                    # The render's split between the tracked rectangles and
+                    # the fine windows (the trial's counters, not in its record).
+                    counters = trial.timing.counters
+                    record["render_by_kind"] = {
+                        kind: {what: counters.get(f"{kind}_{what}", 0.0)
+                               for what in RENDER_COUNTERS}
+                        for kind in RENDER_KINDS}
+                    records[name].append(record)
     return records
 
 
@@ -190,7 +200,16 @@ def machine() -> str:
     return f"{os.cpu_count()} cores ({model or platform.processor() or 'CPU unknown'})"
 
 
-LEVELS = ("rendered", "projected", "kinematic")
+# The levels measured, and the rendered level with its edge windows sampled
+# once a pixel along their edges (sensor.window_along_edge_oversampling).
+ALONG_EDGE = "rendered, windows coarse along edges"
+LEVELS = ("rendered", ALONG_EDGE, "projected", "kinematic")
+LEVEL_SCENARIOS = {
+    "rendered": "{sensor: {fidelity: rendered}}",
+    ALONG_EDGE: "{sensor: {fidelity: rendered, window_along_edge_oversampling: 1}}",
+    "projected": "{sensor: {fidelity: projected}}",
+    "kinematic": "{sensor: {fidelity: kinematic}}",
+}
 
 
 def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, ceilings,
@@ -201,6 +220,7 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
         return (name, *(cell(levels[level]) for level in LEVELS))
 
     regions, windows = (levels["rendered"]["by_kind"][kind] for kind in ("region", "window"))
+    along = levels[ALONG_EDGE]["by_kind"]["window"]
 
     rows = [row("wall time", lambda s: f"**{s['wall']:.2f} s** ({s['wall_min']:.2f}-"
                                        f"{s['wall_max']:.2f})")]
@@ -222,8 +242,13 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
              f"{', '.join(args.focals.split(','))} mm, static and fixating, once at each "
              "fidelity level. Each record's `timing_s` splits its wall time into parts "
              "that add up to it; the table gives each part's median.", "",
-             "| median per trial | rendered | projected | kinematic |", "|---|---|---|---|"]
-    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+             f"The second column is the rendered level with `{{sensor: "
+             "{window_along_edge_oversampling: 1}}`: its edge windows sampled once a pixel "
+             "along the pixel axis nearest their edge (more where the edge is tilted), six "
+             "times across it; the rendered levels take turns trial by trial.", "",
+             "| median per trial | rendered | rendered, windows coarse along edges | projected "
+             "| kinematic |", "|---|---|---|---|---|"]
+    lines += ["| " + " | ".join(cells) + " |" for cells in rows]
     lines += [""] + [f"Rendered against {level} on the same trials: **{np.median(r):.1f}x** "
                      f"(median of the per-trial ratios; {min(r):.1f}-{max(r):.1f}x)."
                      for level, r in ratios.items()]
@@ -256,6 +281,13 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
                   windows["render_s"], windows["render_calls"],
                   windows["pixels_rendered"] / max(windows["render_calls"], 1.0) / 1e3,
                   regions["render_s"], regions["render_calls"]),
+              "- Sampled once a pixel along their edges "
+              "(`sensor.window_along_edge_oversampling: 1`), the edge windows take {:.2f} s "
+              "in {:.0f} calls of {:.1f} k pixels each: a render's fixed cost is then most of "
+              "a window's. What it does to the accuracy: [the paper's campaign so "
+              "rendered](window_along_edge_report/report.md), against the default cell by "
+              "cell.".format(along["render_s"], along["render_calls"],
+                             along["pixels_rendered"] / max(along["render_calls"], 1.0) / 1e3),
               "- The plant steps at 5 ms without collision geometry: no contact queries and "
               "no renderer pose updates at each step.",
               "- Frames, observations and pseudo-images are frozen values shared on copy "
@@ -297,7 +329,12 @@ def main():
           f"(no Python events): {limits['floor_s']:.4f} s wall")
     if args.limits:
         return
-    records = {f: run_level(f, args.seeds, focals) for f in LEVELS}
+    # The two rendered levels take turns; the others run in turn, each
+    # solving its own starts.
+    records = run_levels({name: LEVEL_SCENARIOS[name] for name in LEVELS[:2]}, args.seeds,
+                         focals)
+    for name in LEVELS[2:]:
+        records.update(run_levels({name: LEVEL_SCENARIOS[name]}, args.seeds, focals))
     levels = {f: level_summary(r) for f, r in records.items()}
     for fidelity, summary in levels.items():
         print_level(fidelity, summary)
