@@ -29,28 +29,16 @@ from activeeye_drake.scene import CAMERA_NAMES  # noqa: E402
 from rig_helpers import random_tracking_view  # noqa: E402
 
 
-def main():
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--views", type=int, default=100)
-    parser.add_argument("--scenario_text", default="{sensor: {oversampling: 1}}")
-    parser.add_argument("--page", type=Path, help="also write the tracking page here")
-    parser.add_argument("--in_trials", type=int, default=0, metavar="SEEDS",
-                        help="also measure the errors in rendered trials' own looks: seeds "
-                             "0..SEEDS-1 of sims/default.yaml at 25 and 45 mm, static")
-    parser.add_argument("--correlation", action="store_true",
-                        help="instead: how alike the reference corner's errors are in two "
-                             "views with the arm moved about a millimetre between them")
-    args = parser.parse_args()
-    rig = build_rig(load_scenario(scenario_text=args.scenario_text))
-    if args.correlation:
-        return error_correlation(rig, args.views)
+def random_view_errors(rig, views: int, scenario_text: str):
+    """The two corners' errors over ``views`` random views, printed; the
+    page's table rows, the images not tracked, and the per-pair timings."""
     perception = rig.scenario.perception
     config = tracker_config_for(perception.min_area_px, perception.window_half_size_px)
     errors = {"target": [], "reference": []}
     size_errors = {"target": [], "reference": []}
     failures = []
     render_s, track_s, detect_s = [], [], []
-    for view in range(args.views):
+    for view in range(views):
         context = rig.diagram.CreateDefaultContext()
         random_tracking_view(rig, context, np.random.default_rng(1000 + view))
         pair_render, pair_track, pair_detect = 0.0, 0.0, 0.0
@@ -83,7 +71,7 @@ def main():
         render_s.append(pair_render)
         track_s.append(pair_track)
         detect_s.append(pair_detect)
-    print(f"{args.views} views x 2 cameras, focal length 25-45 mm, scenario {args.scenario_text}")
+    print(f"{views} views x 2 cameras, focal length 25-45 mm, scenario {scenario_text}")
     rows = []
     for name, e in errors.items():
         e = np.array(e)
@@ -102,6 +90,35 @@ def main():
                     f"{model.bias_px[1]:+.3f}, {model.sigma_px[0]:.3f} / {model.sigma_px[1]:.3f}, "
                     f"{model.size_sigma_fraction:.4f} |")
     print(f"  not tracked: {len(failures)} {failures[:5]}")
+    return rows, failures, render_s, track_s, detect_s
+
+
+# The edge windows sampled once a pixel along their edges.
+ALONG_EDGE = "{sensor: {window_along_edge_oversampling: 1}}"
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--views", type=int, default=100)
+    parser.add_argument("--scenario_text", default="{sensor: {oversampling: 1}}")
+    parser.add_argument("--page", type=Path, help="also write the tracking page here")
+    parser.add_argument("--in_trials", type=int, default=0, metavar="SEEDS",
+                        help="also measure the errors in rendered trials' own looks: seeds "
+                             "0..SEEDS-1 of sims/default.yaml at 25 and 45 mm, static")
+    parser.add_argument("--correlation", action="store_true",
+                        help="instead: how alike the reference corner's errors are in two "
+                             "views with the arm moved about a millimetre between them")
+    args = parser.parse_args()
+    rig = build_rig(load_scenario(scenario_text=args.scenario_text))
+    if args.correlation:
+        return error_correlation(rig, args.views)
+    rows, failures, render_s, track_s, detect_s = random_view_errors(
+        rig, args.views, args.scenario_text)
+    # The same views with the edge windows sampled once a pixel along their
+    # edges (sensor.window_along_edge_oversampling).
+    along_rows, along_failures, along_render_s, _, _ = random_view_errors(
+        build_rig(load_scenario(None, args.scenario_text, ALONG_EDGE)), args.views,
+        f"{args.scenario_text} + {ALONG_EDGE}")
     in_trials = errors_in_trials(args.in_trials) if args.in_trials else []
     if args.page is not None:
         from activeeye_drake.analysis.pages import command_line, written_by
@@ -125,7 +142,18 @@ def main():
                  f"Per stereo pair (medians): rendering the tracked regions and the edge "
                  f"windows {1e3 * np.median(render_s):.1f} ms, tracking in the windows "
                  f"{1e3 * np.median(track_s):.1f} ms, a full-image detection "
-                 f"{1e3 * np.median(detect_s):.1f} ms."]
+                 f"{1e3 * np.median(detect_s):.1f} ms.", "",
+                 "## The edge windows coarse along their edges", "",
+                 f"The same views with `{ALONG_EDGE}`: each edge window sampled once a pixel "
+                 "along the pixel axis nearest its edge (more where the edge is tilted from "
+                 "it), six times across it. The error model's column is the same model, "
+                 "measured with the default windows.", "",
+                 "| corner | images | RMS u / v | worst u / v | mean u / v | sigma u / v | "
+                 "size sigma (relative) | error model: bias, sigma, size sigma |",
+                 "|---|---|---|---|---|---|---|---|", *along_rows, "",
+                 f"Not tracked: {len(along_failures)} of {2 * args.views} images. Rendering "
+                 f"the tracked regions and the edge windows: "
+                 f"{1e3 * np.median(along_render_s):.1f} ms per stereo pair (median)."]
         if in_trials:
             lines += ["", "## In the trials' own looks", "",
                       f"Seeds 0-{args.in_trials - 1} of `sims/default.yaml`, rendered, static "
