@@ -100,11 +100,6 @@ class PixelWindow(SharedOnCopy):
             return self
         return PixelWindow(x0, y0, x1 - x0, y1 - y0)
 
-    def overlaps(self, other: "PixelWindow") -> bool:
-        """Whether the two windows share a pixel."""
-        return (self.x0 < other.x0 + other.width and other.x0 < self.x0 + self.width
-                and self.y0 < other.y0 + other.height and other.y0 < self.y0 + self.height)
-
 
 @dc.dataclass(frozen=True)
 class WindowCamera:
@@ -119,7 +114,7 @@ class WindowCamera:
     R_CV: np.ndarray     # V's axes in C (columns)
 
 
-def window_sampling(window: "PixelWindow", oversampling: int,
+def window_sampling(window: PixelWindow, oversampling: int,
                     along_edge_oversampling: int | None) -> tuple[int, int]:
     """Samples per sensor pixel along x and y for a window's fine render.
 
@@ -166,19 +161,20 @@ def window_camera(K: np.ndarray, window: PixelWindow, oversampling: int,
     return WindowCamera(K=K_V, width_px=int(width), height_px=int(height), R_CV=R_CV)
 
 
-def composite_windows(image: np.ndarray, windows: list["PixelWindow"],
-                      pixels: list[np.ndarray], coarse: list[bool]) -> None:
+def composite_windows(image: np.ndarray, windows: list[PixelWindow], pixels: list[np.ndarray],
+                      oversampling: int, along_edge_oversampling: int | None) -> None:
     """Writes each window's integrated pixels into ``image`` (in place).
     Where windows overlap, a pixel takes its value from the window that
-    integrates it finest across the edge nearest it: a window sampled as
-    finely on both axes counts as at distance 0, one sampled coarsely along
-    its edge (``coarse``, :func:`window_sampling`) at the pixel's distance
-    from that edge (it is coarse across any other); ties go to the later."""
+    integrates it finest across the edge nearest it: a window sampled
+    ``oversampling`` times on both axes counts as at distance 0, one sampled
+    more coarsely along its edge (:func:`window_sampling`) at the pixel's
+    distance from that edge (it is coarse across any other); ties go to the
+    later window."""
     nearest = np.full(image.shape[:2], np.inf)
-    for window, values, coarse_along in zip(windows, pixels, coarse):
+    for window, values in zip(windows, pixels):
         at = (slice(window.y0, window.y0 + window.height),
               slice(window.x0, window.x0 + window.width))
-        if coarse_along:
+        if min(window_sampling(window, oversampling, along_edge_oversampling)) < oversampling:
             u, v = np.meshgrid(np.arange(window.x0, window.x0 + window.width),
                                np.arange(window.y0, window.y0 + window.height))
             d = window.edge.distance_px(u, v)

@@ -111,23 +111,27 @@ def test_overlapping_windows_give_each_pixel_the_one_finest_across_its_nearest_e
     row = PixelWindow(0, 2, 20, 7, ImageLine((5.0, 5.0), (1.0, 0.0)))
     column = PixelWindow(2, 0, 7, 20, ImageLine((5.0, 5.0), (0.0, 1.0)))
     fill = lambda w, grey: np.full((w.height, w.width, 3), grey, np.uint8)  # noqa: E731
-    composite_windows(image, [row, column], [fill(row, 100), fill(column, 200)], [True, True])
+    composite_windows(image, [row, column], [fill(row, 100), fill(column, 200)], 6, 1)
     assert image[3, 15, 0] == 100        # on the row's strip, clear of the column's
     assert image[5, 8, 0] == 100         # 0 px from the row's edge, 3 from the column's
     assert image[8, 5, 0] == 200         # 3 px from the row's edge, 0 from the column's
     assert image[4, 3, 0] == 100         # 1 from the row's edge, 2 from the column's
     assert image[15, 4, 0] == 200        # the column's strip alone
     assert image[0, 0, 0] == 0           # neither
+    # Sampled as finely on both axes (the default), windows are pasted in turn.
+    pasted = np.zeros_like(image)
+    composite_windows(pasted, [row, column], [fill(row, 100), fill(column, 200)], 6, 6)
+    assert pasted[5, 8, 0] == 200 and pasted[3, 15, 0] == 100
     # A window fine on both axes takes every pixel it covers but those on a
     # later window's own edge (as fine there); between two windows fine on
     # both axes the later one wins, as whole windows pasted in turn.
     corner = PixelWindow(3, 3, 5, 5)
     composite_windows(image, [row, corner, column],
-                      [fill(row, 100), fill(corner, 50), fill(column, 200)], [True, False, True])
+                      [fill(row, 100), fill(corner, 50), fill(column, 200)], 6, 1)
     assert (image[3:8, [3, 4, 6, 7], 0] == 50).all() and (image[3:8, 5, 0] == 200).all()
     assert image[10, 5, 0] == 200 and image[2, 4, 0] == 200 and image[3, 1, 0] == 100
     composite_windows(image, [corner, PixelWindow(5, 5, 5, 5)],
-                      [fill(corner, 10), fill(corner, 20)], [False, False])
+                      [fill(corner, 10), fill(corner, 20)], 6, 1)
     assert image[6, 6, 0] == 20 and image[3, 3, 0] == 10
 
 

@@ -21,7 +21,7 @@ from activeeye_drake.sensor import (PixelWindow, ProjectedFace, TrackedFace, bou
                                     composite_windows, edge_windows, integrate_pixels,
                                     integrate_window, project_tracked_face,
                                     render_camera_info, render_regions, window_camera,
-                                    window_homography, window_sampling)
+                                    window_homography)
 from activeeye_drake.timing import TimeAccount
 from activeeye_drake.values import SharedOnCopy, frozen_array
 
@@ -226,10 +226,8 @@ class ZoomCamera(LeafSystem):
                                for w in requested) if w is not None]
         fine = [self._render_window(query_object, K, X_PC, w) for w in windows]
         with self._timing.part("sensor"):
-            composite_windows(rgb, windows, fine, [
-                min(window_sampling(w, s.window_oversampling,
-                                    s.window_along_edge_oversampling)) < s.window_oversampling
-                for w in windows])
+            composite_windows(rgb, windows, fine, s.window_oversampling,
+                              s.window_along_edge_oversampling)
         if self._effects:
             rgb = self._real_camera(context, rgb, K)
         return CameraFrame(
