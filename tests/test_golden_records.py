@@ -1,10 +1,12 @@
 """The published numbers are the code's: a few records of the paper campaign in
-``docs/`` (rendered and projected) rerun as a campaign worker runs them, with
-the same outcome and the same error to 1e-9 mm.
+``docs/`` (rendered, projected, and rendered with the edge windows coarse along
+their edges) rerun as a campaign worker runs them, with the same outcome and
+the same error to 1e-9 mm.
 
 A change that moves these moves every page that quotes the campaigns:
-regenerate ``docs/campaign`` and ``docs/campaign_projected`` (and what is
-made from them) in the same change.
+regenerate ``docs/campaign``, ``docs/campaign_projected`` or
+``docs/campaign_window_along_edge`` (and what is made from them) in the same
+change.
 """
 
 import json
@@ -34,7 +36,8 @@ def _campaign(name: str):
 
 
 @pytest.mark.parametrize("name, override", [
-    ("campaign", "{}"), ("campaign_projected", "{sensor: {fidelity: projected}}")])
+    ("campaign", "{}"), ("campaign_projected", "{sensor: {fidelity: projected}}"),
+    ("campaign_window_along_edge", "{sensor: {window_along_edge_oversampling: 1}}")])
 def test_the_published_campaigns_are_of_the_shipped_scenario(name, override):
     """The campaign's scenario, read by today's loader (a key added since
     takes its default), is the shipped one."""
@@ -49,7 +52,8 @@ def test_the_published_campaigns_are_of_the_shipped_scenario(name, override):
 
 
 @pytest.mark.parametrize("name, pinned", [("campaign", RENDERED),
-                                          ("campaign_projected", PROJECTED)])
+                                          ("campaign_projected", PROJECTED),
+                                          ("campaign_window_along_edge", [("fixating", 25.0, 2)])])
 def test_pinned_records_are_what_the_code_gives(name, pinned):
     manifest, records = _campaign(name)
     scenario_yaml = manifest["scenario"]
