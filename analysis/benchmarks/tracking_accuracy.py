@@ -72,7 +72,7 @@ def random_view_errors(rig, views: int, scenario_text: str):
         track_s.append(pair_track)
         detect_s.append(pair_detect)
     print(f"{views} views x 2 cameras, focal length 25-45 mm, scenario {scenario_text}")
-    rows = []
+    rows, stats = [], {}
     for name, e in errors.items():
         e = np.array(e)
         rms, worst, mean = np.sqrt(np.mean(e ** 2, axis=0)), np.abs(e).max(axis=0), e.mean(axis=0)
@@ -83,6 +83,7 @@ def random_view_errors(rig, views: int, scenario_text: str):
               f"v {mean[1]:+.3f} px, sigma u {sigma[0]:.3f} v {sigma[1]:.3f} px; "
               f"apparent size ({len(sizes)} whole faces): mean {sizes.mean():+.4f}, "
               f"sigma {sizes.std():.4f} (relative)")
+        stats[name] = dict(rms=rms, mean=mean, sigma=sigma)
         model = getattr(perception.error_model, name)
         rows.append(f"| {name} | {len(e)} | {rms[0]:.3f} / {rms[1]:.3f} | {worst[0]:.3f} / "
                     f"{worst[1]:.3f} | {mean[0]:+.3f} / {mean[1]:+.3f} | {sigma[0]:.3f} / "
@@ -90,11 +91,16 @@ def random_view_errors(rig, views: int, scenario_text: str):
                     f"{model.bias_px[1]:+.3f}, {model.sigma_px[0]:.3f} / {model.sigma_px[1]:.3f}, "
                     f"{model.size_sigma_fraction:.4f} |")
     print(f"  not tracked: {len(failures)} {failures[:5]}")
-    return rows, failures, render_s, track_s, detect_s
+    return rows, failures, render_s, track_s, detect_s, stats
 
 
-# The edge windows sampled once a pixel along their edges.
-ALONG_EDGE = "{sensor: {window_along_edge_oversampling: 1}}"
+# How finely the edge windows integrate, against the default (6 x 6 samples
+# a pixel): finer on both axes, and once a pixel along their edges.
+WINDOW_SAMPLINGS = {
+    "10 x 10": "{sensor: {window_oversampling: 10, window_along_edge_oversampling: 10}}",
+    "12 x 12": "{sensor: {window_oversampling: 12, window_along_edge_oversampling: 12}}",
+    "6 across, 1 along the edge": "{sensor: {window_along_edge_oversampling: 1}}",
+}
 
 
 def main():
@@ -112,13 +118,15 @@ def main():
     rig = build_rig(load_scenario(scenario_text=args.scenario_text))
     if args.correlation:
         return error_correlation(rig, args.views)
-    rows, failures, render_s, track_s, detect_s = random_view_errors(
+    rows, failures, render_s, track_s, detect_s, stats = random_view_errors(
         rig, args.views, args.scenario_text)
-    # The same views with the edge windows sampled once a pixel along their
-    # edges (sensor.window_along_edge_oversampling).
-    along_rows, along_failures, along_render_s, _, _ = random_view_errors(
-        build_rig(load_scenario(None, args.scenario_text, ALONG_EDGE)), args.views,
-        f"{args.scenario_text} + {ALONG_EDGE}")
+    # The same views with the edge windows integrated otherwise.
+    samplings = [("6 x 6 (the default)", stats, failures, render_s)]
+    for label, text in WINDOW_SAMPLINGS.items():
+        _, other_failures, other_render_s, _, _, other = random_view_errors(
+            build_rig(load_scenario(None, args.scenario_text, text)), args.views,
+            f"{args.scenario_text} + {text}")
+        samplings.append((label, other, other_failures, other_render_s))
     in_trials = errors_in_trials(args.in_trials) if args.in_trials else []
     if args.page is not None:
         from activeeye_drake.analysis.pages import command_line, written_by
@@ -143,17 +151,20 @@ def main():
                  f"windows {1e3 * np.median(render_s):.1f} ms, tracking in the windows "
                  f"{1e3 * np.median(track_s):.1f} ms, a full-image detection "
                  f"{1e3 * np.median(detect_s):.1f} ms.", "",
-                 "## The edge windows coarse along their edges", "",
-                 f"The same views with `{ALONG_EDGE}`: each edge window sampled once a pixel "
-                 "along the pixel axis nearest its edge (more where the edge is tilted from "
-                 "it), six times across it. The error model's column is the same model, "
-                 "measured with the default windows.", "",
-                 "| corner | images | RMS u / v | worst u / v | mean u / v | sigma u / v | "
-                 "size sigma (relative) | error model: bias, sigma, size sigma |",
-                 "|---|---|---|---|---|---|---|---|", *along_rows, "",
-                 f"Not tracked: {len(along_failures)} of {2 * args.views} images. Rendering "
-                 f"the tracked regions and the edge windows: "
-                 f"{1e3 * np.median(along_render_s):.1f} ms per stereo pair (median)."]
+                 "## How finely the edge windows integrate", "",
+                 "The same views with the edge windows sampled otherwise: finer on both axes "
+                 "(`sensor.window_oversampling`, with `window_along_edge_oversampling` as "
+                 "large), and once a pixel along the pixel axis nearest each window's edge "
+                 "(more where the edge is tilted from it) and six times across it "
+                 "(`window_along_edge_oversampling: 1`). Where the errors still fall as the "
+                 "windows grow finer, part of them is the sampling's, not the tracker's.", "",
+                 "| window samples a pixel | corner | RMS u / v | mean u / v | sigma u / v "
+                 "| not tracked | render per stereo pair |", "|---|---|---|---|---|---|---|",
+                 *(f"| {label} | {name} | {c['rms'][0]:.3f} / {c['rms'][1]:.3f} | "
+                   f"{c['mean'][0]:+.3f} / {c['mean'][1]:+.3f} | {c['sigma'][0]:.3f} / "
+                   f"{c['sigma'][1]:.3f} | {len(lost)} | {1e3 * np.median(times):.0f} ms |"
+                   for label, corners, lost, times in samplings
+                   for name, c in corners.items())]
         if in_trials:
             lines += ["", "## In the trials' own looks", "",
                       f"Seeds 0-{args.in_trials - 1} of `sims/default.yaml`, rendered, static "
