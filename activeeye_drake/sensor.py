@@ -170,11 +170,17 @@ def composite_windows(image: np.ndarray, windows: list[PixelWindow], pixels: lis
     more coarsely along its edge (:func:`window_sampling`) at the pixel's
     distance from that edge (it is coarse across any other); ties go to the
     later window."""
-    nearest = np.full(image.shape[:2], np.inf)
-    for window, values in zip(windows, pixels):
+    coarse = [min(window_sampling(w, oversampling, along_edge_oversampling)) < oversampling
+              for w in windows]
+    # Every window at distance 0 everywhere: each is pasted over the earlier.
+    nearest = np.full(image.shape[:2], np.inf) if any(coarse) else None
+    for window, values, coarse_along in zip(windows, pixels, coarse):
         at = (slice(window.y0, window.y0 + window.height),
               slice(window.x0, window.x0 + window.width))
-        if min(window_sampling(window, oversampling, along_edge_oversampling)) < oversampling:
+        if nearest is None:
+            image[at] = values
+            continue
+        if coarse_along:
             u, v = np.meshgrid(np.arange(window.x0, window.x0 + window.width),
                                np.arange(window.y0, window.y0 + window.height))
             d = window.edge.distance_px(u, v)
