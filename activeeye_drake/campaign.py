@@ -16,10 +16,14 @@ import json
 import multiprocessing
 import os
 import signal
+import sys
+import threading
+import time
 import traceback
 from collections import deque
 from pathlib import Path
 
+from activeeye_drake.campaign_lock import CampaignLock
 from activeeye_drake.provenance import (campaign_scenario_yaml, check_same_scenario,
                                         new_manifest, new_run, read_manifest,
                                         scenario_hash, source_revision,
@@ -29,6 +33,9 @@ from activeeye_drake.scenario import (ControlLaw, Scenario, ScenarioError, Sweep
 from activeeye_drake.servo.protocol import CRASHED, Failure
 
 RESULTS_FILE = "trials.jsonl"
+# A record's status: the trial ran (converged or failed by name), or it
+# raised (its traceback kept): a crashed trial is run again by the next run.
+FINISHED_STATUS, CRASHED_STATUS = "finished", "crashed"
 # How long a campaign waits for a Dask scheduler to answer, s.
 SCHEDULER_TIMEOUT_S = 5
 # A run whose first this many trials all crash stops (its records kept):
@@ -132,13 +139,38 @@ def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:
 _MENDING = "delete that line, and rerun the campaign's command to run its trial again"
 
 
-def read_results(path: Path) -> list[dict]:
+@dc.dataclass(frozen=True)
+class ResultsFile:
+    """What a results file holds: its records (one per campaign key) and
+    whether its last line was cut short (a run killed while writing it)."""
+
+    records: list[dict]
+    partial_last_line: bool = False
+
+
+PARTIAL_LINE_NOTE = ("1 partial line at the end ignored: a run was killed while writing; "
+                     "rerunning the campaign completes it")
+
+
+def key_text(key) -> str:
+    """A campaign key as a person reads it."""
+    method, estimator, head, focal, seed, value = _key(key)
+    parts = [f"method {method}"] + ([f"estimator {estimator}"] if estimator else [])
+    parts += [f"head {head}", f"{focal:g} mm"] + ([f"value {value:g}"] if value is not None
+                                                  else []) + [f"seed {seed}"]
+    return ", ".join(parts)
+
+
+def read_results_file(path: Path) -> ResultsFile:
     """The records in a results file. A last line cut short by a crash is
-    ignored (it is rerun); any other unreadable line is an error."""
+    set aside (it is rerun) and said; any other unreadable line, or a second
+    record of one campaign key, is an error naming the lines."""
+    path = Path(path)
     if not path.exists():
-        return []
+        return ResultsFile([])
     lines = path.read_text().splitlines()
-    records = []
+    records, line_of = [], {}
+    partial = False
     for number, line in enumerate(lines, start=1):
         if not line.strip():
             continue
@@ -146,14 +178,26 @@ def read_results(path: Path) -> list[dict]:
             record = json.loads(line)
         except json.JSONDecodeError:
             if number == len(lines):
+                partial = True
                 break
             raise ScenarioError(f"{path}: line {number} is not a JSON record; {_MENDING}") \
                 from None
         if not isinstance(record, dict) or "campaign_key" not in record:
             raise ScenarioError(f"{path}: line {number} is not a campaign trial record; "
                                 f"{_MENDING}")
+        key = _key(record["campaign_key"])
+        if key in line_of:
+            raise ScenarioError(f"{path}: lines {line_of[key]} and {number} are both the record "
+                                f"of one trial ({key_text(key)}); a campaign holds one record "
+                                "a trial: delete one of them")
+        line_of[key] = number
         records.append(record)
-    return records
+    return ResultsFile(records, partial)
+
+
+def read_results(path: Path) -> list[dict]:
+    """The records in a results file (see read_results_file)."""
+    return read_results_file(path).records
 
 
 def _append(path: Path, record: dict) -> None:
@@ -164,12 +208,43 @@ def _append(path: Path, record: dict) -> None:
         os.fsync(f.fileno())
 
 
+def _rewrite(path: Path, records: list[dict]) -> None:
+    """Replaces a results file by ``records`` at once: written beside it,
+    synced, then renamed over it, so a crash leaves the old file or the new."""
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with temporary.open("w") as f:
+        f.writelines(json.dumps(r) + "\n" for r in records)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(temporary, path)
+
+
 def _repair_tail(path: Path) -> None:
     """Drops a last line cut short by a crash, so appends start on a new line."""
     if path.exists():
         text = path.read_text()
         if text and not text.endswith("\n"):
             path.write_text(text[: text.rfind("\n") + 1])
+
+
+def check_cells(scenario: Scenario, tasks: list[TrialTask]) -> None:
+    """Validates the scenario of every cell of the grid (each method,
+    estimator, head, focal length and swept value) before any trial runs;
+    the first bad one is a ScenarioError naming the cell and the value."""
+    seen = set()
+    for task in tasks:
+        cell = task.key[:4] + task.key[5:]
+        if cell in seen:
+            continue
+        seen.add(cell)
+        try:
+            cell_scenario(scenario, task)
+        except ScenarioError as e:
+            where = key_text(task.key).rsplit(", seed ", 1)[0]
+            if task.sweep_value is not None:
+                where = where.replace(f"value {task.sweep_value:g}",
+                                      f"{task.sweep_parameter} = {task.sweep_value:g}")
+            raise ScenarioError(f"the campaign's cell ({where}) cannot be run: {e}") from None
 
 
 # ---- the worker side -----------------------------------------------------
@@ -190,11 +265,11 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
                 _SCENARIOS[scenario_yaml] = load_scenario(scenario_text=scenario_yaml)
             _TRIALS[cell] = build_trial(cell_scenario(_SCENARIOS[scenario_yaml], task))
         record = run_trial(_TRIALS[cell], task.seed)
-        record["status"] = "finished"
+        record["status"] = FINISHED_STATUS
     except Exception as e:  # a crashed trial is recorded, the campaign goes on
         record = dict(seed=task.seed, focal_mm=task.focal_mm, fixate=task.head == "fixating",
                       converged=False, **Failure(CRASHED, f"{type(e).__name__}: {e}").record(),
-                      status="crashed", traceback=traceback.format_exc(limit=5))
+                      status=CRASHED_STATUS, traceback=traceback.format_exc(limit=5))
     record.update(head=task.head, method=task.method, estimator_config=task.estimator,
                   sweep_parameter=task.sweep_parameter or None, sweep_value=task.sweep_value,
                   campaign_key=list(task.key))
@@ -204,25 +279,55 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
 # ---- the driver side -----------------------------------------------------
 def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
                  workers: int = 2, scheduler=None, progress: bool = True,
-                 command_line: list[str] | None = None) -> list[dict]:
+                 command_line: list[str] | None = None, say=None) -> list[dict]:
     """Runs the scenario's campaign grid into ``out_dir/trials.jsonl``,
     skipping trials already there; returns every record of the campaign.
 
-    ``out_dir/campaign.json`` (:mod:`activeeye_drake.provenance`) is written
-    before the first trial; a directory started with another scenario is
-    refused (ScenarioError) before any work, and so is a scheduler that does
-    not answer within SCHEDULER_TIMEOUT_S. Ctrl-C stops the workers and
-    raises CampaignInterrupted; every finished trial is kept."""
+    Before any work: every cell of the grid is validated (check_cells), and
+    the directory's lock is taken (campaign_lock: one writer a directory; a
+    campaign already writing it is a ScenarioError naming it). Then
+    ``out_dir/campaign.json`` (:mod:`activeeye_drake.provenance`) is
+    written; a directory started with another scenario is refused
+    (ScenarioError), and so is a scheduler that does not answer within
+    SCHEDULER_TIMEOUT_S. Trials recorded as crashed are run again, their
+    records replaced (their tracebacks kept in the manifest's run log).
+    Ctrl-C stops the workers and raises CampaignInterrupted; every finished
+    trial is kept. ``say`` (default: standard error) hears what the user
+    should know, such as a stale lock taken over."""
     out_dir = Path(out_dir)
-    path = out_dir / RESULTS_FILE
-    scenario_yaml = campaign_scenario_yaml(scenario)
-    this_hash = scenario_hash(scenario_yaml)
+    say = say or (lambda message: print(f"activeeye: {message}", file=sys.stderr, flush=True))
+    grid = campaign_tasks(scenario, trials)
+    check_cells(scenario, grid)
     if out_dir.exists() and not out_dir.is_dir():
         raise ScenarioError(f"--out {out_dir} is a file, not a directory")
+    # Refused before the directory is made or locked: a manifest of another
+    # scenario (read again under the lock).
+    manifest = read_manifest(out_dir)
+    scenario_yaml = campaign_scenario_yaml(scenario)
+    if manifest is not None:
+        check_same_scenario(out_dir, manifest, scenario_yaml)
+    # A scheduler that does not answer leaves nothing behind.
+    client = _connect(scheduler) if scheduler is not None and grid else None
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        with CampaignLock(out_dir) as lock:
+            if lock.took_over is not None:
+                say(f"took over {lock.path} from {lock.took_over}: that process is gone")
+            return _run_locked(scenario_yaml, grid, out_dir, workers, client,
+                               progress, command_line)
+    finally:
+        if client is not None:
+            client.close()
+
+
+def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
+                workers: int, client, progress: bool,
+                command_line: list[str] | None) -> list[dict]:
+    path = out_dir / RESULTS_FILE
+    this_hash = scenario_hash(scenario_yaml)
     manifest = read_manifest(out_dir)
     if manifest is not None:
         check_same_scenario(out_dir, manifest, scenario_yaml)
-    _repair_tail(path)
     previous = read_results(path)
     if previous and manifest is None:
         raise ScenarioError(f"{path} holds trials but {out_dir} has no campaign.json (made "
@@ -231,61 +336,66 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
     if foreign:
         raise ScenarioError(f"{path} holds {sum(foreign.values())} records of other scenarios "
                             f"({', '.join(map(str, foreign))}): give a new --out")
-    done = {_key(r["campaign_key"]): r for r in previous}
-    grid = campaign_tasks(scenario, trials)
+    _repair_tail(path)
+    # A crashed trial is run again: its record leaves the file (its
+    # traceback goes to this run's log) and the new one takes its place.
+    crashed = [r for r in previous if r.get("status") == CRASHED_STATUS]
+    done = {_key(r["campaign_key"]): r for r in previous if r.get("status") != CRASHED_STATUS}
     tasks = [t for t in grid if _key(t.key) not in done]
-    client = _connect(scheduler) if scheduler is not None and tasks else None
+    fresh = manifest is None
+    if fresh:
+        manifest = new_manifest(scenario_yaml, command_line)
+    if tasks:
+        # Every run that adds trials is logged, and its records name the
+        # source revision that made them.
+        run = new_run(command_line, len(done))
+        if crashed:
+            run["retried"] = [dict(campaign_key=r["campaign_key"],
+                                   reason=r.get("reason"), traceback=r.get("traceback"),
+                                   source_revision=r.get("source_revision"))
+                              for r in crashed]
+        manifest.setdefault("runs", []).append(run)
+    if fresh or tasks:
+        write_manifest(out_dir, manifest)
+    if crashed:
+        _rewrite(path, list(done.values()))
+    revision = source_revision()
+    records = list(done.values())
+    total = len(records) + len(tasks)
+    bar = _progress_bar(len(tasks), len(done), progress)
+    failures = sum(1 for r in records if not r.get("converged"))
+    finished = _execute(scenario_yaml, tasks, workers, client)
+    crashed_from_start = 0
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        fresh = manifest is None
-        if fresh:
-            manifest = new_manifest(scenario_yaml, command_line)
-        if tasks:
-            # Every run that adds trials is logged, and its records name the
-            # source revision that made them.
-            manifest.setdefault("runs", []).append(new_run(command_line, len(done)))
-        if fresh or tasks:
-            write_manifest(out_dir, manifest)
-        revision = source_revision()
-        records = list(done.values())
-        total = len(records) + len(tasks)
-        bar = _progress_bar(len(tasks), len(done), progress)
-        failures = sum(1 for r in records if not r.get("converged"))
-        finished = _execute(scenario_yaml, tasks, workers, client)
-        crashed_from_start = 0
-        try:
-            for record in finished:
-                record["scenario_hash"] = this_hash
-                record["source_revision"] = revision
-                _append(path, record)
-                records.append(record)
-                failures += 0 if record.get("converged") else 1
-                if bar is not None:
-                    bar.set_postfix(failures=failures)
-                    bar.update(1)
-                if crashed_from_start >= 0 and record.get("status") == "crashed":
-                    crashed_from_start += 1
-                    if crashed_from_start == min(FIRST_CRASHES_STOP, len(tasks)) < len(tasks):
-                        finished.close()
-                        if bar is not None:
-                            bar.close()
-                        reason = str(record.get("reason", "")).splitlines()[0][:200]
-                        raise ScenarioError(
-                            f"the first {crashed_from_start} trials of this run all crashed "
-                            f"(the last: {reason}); stopped: their records and tracebacks "
-                            f"are in {path}")
-                else:
-                    crashed_from_start = -1     # a trial ran: the campaign goes on
-        except KeyboardInterrupt:
-            finished.close()
+        for record in finished:
+            record["scenario_hash"] = this_hash
+            record["source_revision"] = revision
+            _append(path, record)
+            records.append(record)
+            failures += 0 if record.get("converged") else 1
             if bar is not None:
-                bar.close()
-            raise CampaignInterrupted(len(records), total) from None
+                bar.set_postfix(failures=failures)
+                bar.update(1)
+            if crashed_from_start >= 0 and record.get("status") == CRASHED_STATUS:
+                crashed_from_start += 1
+                if crashed_from_start == min(FIRST_CRASHES_STOP, len(tasks)) < len(tasks):
+                    finished.close()
+                    if bar is not None:
+                        bar.close()
+                    reason = str(record.get("reason", "")).splitlines()[0][:200]
+                    raise ScenarioError(
+                        f"the first {crashed_from_start} trials of this run all crashed "
+                        f"(the last: {reason}); stopped: their records and tracebacks "
+                        f"are in {path}")
+            else:
+                crashed_from_start = -1     # a trial ran: the campaign goes on
+    except KeyboardInterrupt:
+        finished.close()
         if bar is not None:
             bar.close()
-    finally:
-        if client is not None:
-            client.close()
+        raise CampaignInterrupted(len(records), total) from None
+    if bar is not None:
+        bar.close()
     return records
 
 
@@ -379,12 +489,34 @@ def render_threads_per_worker(workers: int) -> int:
     return max(1, (os.cpu_count() or 1) // max(workers, 1))
 
 
+# How often a worker checks that its driver is alive, s.
+DRIVER_CHECK_PERIOD_S = 0.5
+
+
 def _start_worker(threads: int) -> None:
     # Ctrl-C reaches every process of the terminal's group: the driver
     # handles it (and stops the workers), so a worker ignores it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # Read by Mesa when a process first renders; a user's own setting wins.
     os.environ.setdefault("LP_NUM_THREADS", str(threads))
+    exit_with_parent()
+
+
+def exit_with_parent(period_s: float = DRIVER_CHECK_PERIOD_S) -> threading.Thread:
+    """Ends this process once its parent is gone: a driver killed outright
+    (SIGKILL) cannot stop its workers, and a worker busy with a trial would
+    otherwise run on, orphaned. A daemon thread watches the parent's pid
+    (a process whose parent dies is adopted, so its parent pid changes)."""
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(period_s)
+        os._exit(1)
+
+    thread = threading.Thread(target=watch, name="exit_with_parent", daemon=True)
+    thread.start()
+    return thread
 
 
 def _connect(scheduler):

@@ -178,7 +178,9 @@ def _trial(args: argparse.Namespace) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(record, indent=1) + "\n")
         print(f"wrote {args.json}")
-    return 0
+    # A script tells a converged trial (0) from a failed one (1) and from
+    # bad input (2).
+    return 0 if record["converged"] else 1
 
 
 def _campaign(args: argparse.Namespace) -> int:

@@ -144,18 +144,55 @@ def _is_tagged(field_type) -> bool:
     return typing.get_origin(field_type) in (typing.Union, types.UnionType)
 
 
+# The largest magnitude a quantity may have, by the unit its name ends in:
+# far beyond anything this 2 m rig means (a simulated hour; 100 m; a lens of
+# 10 m), and small enough that a typo such as 1e308 is caught before a
+# simulation runs into it.
+UNIT_LIMITS = {"_s": (3600.0, "s", "an hour simulated"), "_m": (100.0, "m", "100 m"),
+               "_mm": (10000.0, "mm", "10 m")}
+
+
+def unit_problem(name: str, value) -> str | None:
+    """What is wrong with a number of a float field (or a list of numbers)
+    whatever its declared rule: NaN, an infinity, or a magnitude beyond its
+    unit's ``UNIT_LIMITS`` (a field ``..._s``, ``..._m``, ``..._mm``)."""
+    items = value if isinstance(value, list) else [value]
+    if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in items):
+        return None
+    for x in items:
+        if not math.isfinite(x):
+            return f"{name} = {value} must be a finite number"
+    bare = name.split(" ")[-1].split(".")[-1]
+    for suffix, (limit, unit, meaning) in UNIT_LIMITS.items():
+        if bare.endswith(suffix) and any(abs(x) > limit for x in items):
+            return (f"{name} = {value} is beyond {limit:g} {unit} ({meaning}), more than "
+                    "a simulation of this rig can mean")
+    return None
+
+
+def _numeric(field_type) -> bool:
+    return field_type in (float, list[float])
+
+
 def field_problems(node, where: str = "", joiner: str = ".") -> Iterator[str]:
     """Every value in a dataclass tree that breaks its field's rule, in
     declaration order, named by its dotted key (a tagged value's fields as
-    ``servo.estimator !Rls forgetting``, a list's items as ``key[i]``)."""
+    ``servo.estimator !Rls forgetting``, a list's items as ``key[i]``).
+    Every float field, declared rule or not, must be finite and within its
+    unit's magnitude (``unit_problem``)."""
     hints = typing.get_type_hints(type(node))
     for field in dc.fields(node):
         value = getattr(node, field.name)
         name = f"{where}{joiner}{field.name}" if where else field.name
+        problem = None
         for check in field.metadata.get(CHECK, ()):
             if problem := check.problem(name, value):
-                yield problem
                 break
+        if problem is None and _numeric(hints.get(field.name)):
+            problem = unit_problem(name, value)
+        if problem:
+            yield problem
+            continue
         tagged = _is_tagged(hints.get(field.name))
         if dc.is_dataclass(value) and not isinstance(value, type):
             yield from _children(value, name, tagged)

@@ -92,9 +92,23 @@ def package_version(name: str) -> str | None:
         return None
 
 
-def source_revision() -> str | None:
-    """The git commit the package was imported from (with ``+dirty`` when its
-    tree has changes), or None outside a git checkout."""
+# What an installed package's source is, for its hash: the code, the models
+# and the scenarios it ships.
+SOURCE_SUFFIXES = (".py", ".sdf", ".yaml")
+SOURCE_HASH_PREFIX = "sha256:"
+
+
+def source_revision() -> str:
+    """What names the code a record came from: the git commit the package was
+    imported from (with ``+dirty`` when its tree has changes), or, installed
+    without git, ``sha256:`` and the SHA-256 of the package's source files
+    (``package_source_hash``)."""
+    return git_revision() or SOURCE_HASH_PREFIX + package_source_hash()
+
+
+def git_revision() -> str | None:
+    """The git commit of the checkout the package was imported from (with
+    ``+dirty``), or None when it is not a git checkout's."""
     root = Path(__file__).resolve().parent.parent
     try:
         def git(*args):
@@ -107,6 +121,19 @@ def source_revision() -> str | None:
                            else "")
     except (OSError, subprocess.SubprocessError):
         return None
+
+
+def package_source_hash(package_dir: Path | None = None) -> str:
+    """The SHA-256 (hex) of an installed package's source files: each file's
+    path relative to the package and its bytes, in path order (compiled
+    caches left out), so two installs of the same source hash alike."""
+    root = Path(__file__).resolve().parent if package_dir is None else Path(package_dir)
+    digest = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.is_file()
+                       and p.suffix in SOURCE_SUFFIXES and "__pycache__" not in p.parts):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 def new_manifest(scenario_yaml: str, command_line: list[str] | None = None) -> dict:

@@ -578,8 +578,8 @@ class TrialRandomization:
 
     # Target disk: position within +- this on each axis of target_disk_pose, m,
     # and turned by up to this much about a random axis, degrees.
-    target_position_range_m: float = 0.05
-    target_tilt_range_deg: float = 10.0
+    target_position_range_m: float = at_least(0.05, 0, "must be >= 0")
+    target_tilt_range_deg: float = at_least(10.0, 0, "must be >= 0")
     # Reference corner's start: this far from the target corner, m, at this
     # elevation above the horizontal, degrees, to a random side (the paper's
     # set-up: to the head's left or right). With reference_azimuth_deg, in a
@@ -591,10 +591,10 @@ class TrialRandomization:
     reference_elevation_deg: list[float] = number_range(lambda: [30.0, 60.0], -90.0, 90.0)
     reference_azimuth_deg: list[float] = number_range(list, -180.0, 180.0, may_be_empty=True)
     # Head mounting imperfections within +- these.
-    cyclotorsion_deg: float = 1.0
-    tilt_difference_deg: float = 0.5
-    vertical_offset_mm: float = 5.0
-    focal_mismatch: float = 0.02
+    cyclotorsion_deg: float = at_least(1.0, 0, "must be >= 0")
+    tilt_difference_deg: float = at_least(0.5, 0, "must be >= 0")
+    vertical_offset_mm: float = at_least(5.0, 0, "must be >= 0")
+    focal_mismatch: float = within(0.02, 0, 1, open_high=True)
 
 
 @dc.dataclass
@@ -623,7 +623,7 @@ class TrialConfig:
     randomization: TrialRandomization = dc.field(default_factory=TrialRandomization)
     head_turn: HeadTurnConfig = dc.field(default_factory=HeadTurnConfig)
     # Simulated time after which a trial that has not ended fails, s.
-    max_sim_time_s: float = 90.0
+    max_sim_time_s: float = positive(90.0)
 
 
 @dc.dataclass
@@ -717,13 +717,20 @@ def load_scenario(filename: "str | Path | None" = None, scenario_text: str = "{}
     _register_built_in_laws()
     scenario = Scenario()
     if filename is not None:
+        if not str(filename).strip():
+            raise ScenarioError("the scenario file's name is empty")
         path = Path(filename)
+        if path.is_dir():
+            raise ScenarioError(f"{path} is a directory, not a scenario file")
         if not path.is_file():
             raise ScenarioError(f"scenario file not found: {path}")
         try:
             text = path.read_text()
         except (OSError, UnicodeDecodeError) as e:
             raise ScenarioError(f"scenario file {path} cannot be read: {e}") from None
+        if _is_empty_yaml(text):
+            raise ScenarioError(f"scenario file {path} is empty (a scenario is a mapping of "
+                                "keys; sims/default.yaml is an example)")
         scenario = _load(text, scenario, str(path))
     for text in (scenario_text, *more_texts):
         scenario = _load(text, scenario, "scenario text")
@@ -735,6 +742,37 @@ class TagsAsKeys(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
     """Reads Drake's tagged variants (``!Rls {forgetting: 0.9}``) as mappings
     with a ``_tag`` entry (``"!Rls"``): a scenario as plain data, to check and
     compare key by key (with libyaml's parser where PyYAML has it)."""
+
+
+class DuplicateKey(yaml.YAMLError):
+    """A mapping that names one key twice (YAML would silently keep the last)."""
+
+    def __init__(self, key, first: tuple[int, int], second: tuple[int, int]):
+        where = (f"line {first[0]}, columns {first[1]} and {second[1]}" if first[0] == second[0]
+                 else f"lines {first[0]} and {second[0]}")
+        super().__init__(f"key {key!r} appears twice, at {where}; keep one")
+
+
+def _construct_mapping_once(loader, node, deep=False):
+    seen: dict = {}
+    for key_node, _ in node.value:
+        if isinstance(key_node, yaml.ScalarNode):
+            key = key_node.value
+            line = (key_node.start_mark.line + 1, key_node.start_mark.column + 1)
+            if key in seen:
+                raise DuplicateKey(key, seen[key], line)
+            seen[key] = line
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+TagsAsKeys.construct_mapping = _construct_mapping_once
+
+
+def _is_empty_yaml(text: str) -> bool:
+    try:
+        return yaml.load(text, Loader=TagsAsKeys) is None
+    except yaml.YAMLError:
+        return False
 
 
 def _tagged(loader, tag, node):
@@ -749,6 +787,8 @@ TagsAsKeys.add_multi_constructor("!", _tagged)
 def _load(text: str, defaults: Scenario, where: str) -> Scenario:
     try:
         data = yaml.load(text, Loader=TagsAsKeys)
+    except DuplicateKey as e:
+        raise ScenarioError(f"{where}: {e}") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
@@ -756,7 +796,9 @@ def _load(text: str, defaults: Scenario, where: str) -> Scenario:
         raise ScenarioError(f"{where}: YAML syntax error{at}: {problem}") from None
     if data is not None and not isinstance(data, dict):
         raise ScenarioError(f"{where}: a scenario is a mapping of keys, not {data!r}")
-    problem = _type_problem(data or {}, Scenario, "")
+    if data is None:
+        return defaults     # empty text, or comments only: nothing to apply
+    problem = _type_problem(data, Scenario, "")
     if problem is not None:
         raise ScenarioError(f"{where}: {problem}")
     try:

@@ -9,6 +9,7 @@ on it is never typed by hand; rerunning that command regenerates it.
 
 from __future__ import annotations
 
+import re
 import shlex
 import sys
 from pathlib import Path
@@ -40,7 +41,7 @@ def records_provenance(results_dir: Path, records: list[dict], what: str = "Reco
         return (f"{counted}. The directory has no manifest (`campaign.json`): the records "
                 "were made before campaigns wrote one, so the scenario hash and the source "
                 "revision that made them are not recorded.")
-    revision = manifest.get("source_revision") or "not a git checkout"
+    revision = manifest.get("source_revision") or "not recorded"
     text = (f"{counted}, made by `{manifest.get('command_line', '?')}` on "
             f"{str(manifest.get('created', '?'))[:10]} (activeeye_drake "
             f"{manifest.get('package_version')}, drake {manifest.get('drake_version')}, "
@@ -66,4 +67,8 @@ def records_provenance(results_dir: Path, records: list[dict], what: str = "Reco
 
 
 def _short(revision: str) -> str:
+    """A git commit by its first 12 digits; a source hash (an install without
+    git) or anything else whole."""
+    if not re.fullmatch(r"[0-9a-f]{13,}(\+dirty)?", revision):
+        return revision
     return f"{revision[:12]}{'+dirty' if revision.endswith('+dirty') else ''}"

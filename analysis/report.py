@@ -4,6 +4,10 @@ summary that says which of the paper's findings this run reproduces."""
 from __future__ import annotations
 
 import dataclasses as dc
+import os
+import shutil
+import sys
+import tempfile
 
 from pathlib import Path
 
@@ -14,11 +18,11 @@ from activeeye_drake.analysis.statistics import (AXES, CellStatistics, cell_stat
                                                  record_method)
 from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace_bins,
                                               workspace_markdown, write_workspace_figures)
-from activeeye_drake.campaign import RESULTS_FILE, read_results
+from activeeye_drake.campaign import PARTIAL_LINE_NOTE, RESULTS_FILE, read_results_file
 from activeeye_drake.analysis.pages import records_provenance, written_by
 from activeeye_drake.analysis.statistics import (holm_adjusted, paired_rms_test,
                                                  record_estimator_name)
-from activeeye_drake.provenance import read_manifest, scenarios_in
+from activeeye_drake.provenance import MANIFEST_FILE, read_manifest, scenarios_in
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import HEADS, ScenarioError, TagsAsKeys, method_names
 
@@ -61,11 +65,16 @@ def parameter_label(key: str) -> str:
     return key
 
 
-def load_campaign(results_dir: Path) -> list[dict]:
+def load_campaign(results_dir: Path, say=None) -> list[dict]:
+    """A campaign's records, checked to be one campaign's; ``say`` hears of
+    a partial last line set aside (a run killed while writing it)."""
     path = Path(results_dir) / RESULTS_FILE
     if not path.is_file():
         raise ScenarioError(f"no campaign results at {path}")
-    records = read_results(path)
+    results = read_results_file(path)
+    records = results.records
+    if results.partial_last_line and say is not None:
+        say(f"{path}: {PARTIAL_LINE_NOTE}")
     if not records:
         raise ScenarioError(f"{path} holds no trial records")
     scenarios = scenarios_in(records)
@@ -181,19 +190,54 @@ STUDY_INTROS = {
 
 def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = None,
                  command: str = "activeeye report",
-                 recheck: tuple[Path, Path] | None = None) -> Path:
+                 recheck: tuple[Path, Path] | None = None, say=None) -> Path:
     """Writes the study's page (``report.md``) and its figures (PNG) into
     ``out_dir``; returns the page's path. ``compare_dir``: the same campaign
     at another fidelity level (or a subset of its seeds), compared cell by
     cell on the seeds both ran; ``recheck``, the same two campaigns on other
     seeds, on which the differences that held are tested again. A directory of campaigns (each a
-    subdirectory with ``trials.jsonl``) gets a page each and an index."""
+    subdirectory with ``trials.jsonl``) gets a page each and an index.
+
+    Everything is written into a temporary directory beside ``out_dir`` and
+    moved into place once whole, so a report that fails leaves nothing. An
+    ``out_dir`` inside a campaign directory is refused (ScenarioError).
+    ``say`` (default: standard error) hears what the records' reading set
+    aside (a partial last line)."""
     import matplotlib
     matplotlib.use("Agg")
-    results_dir = Path(results_dir)
-    if not (results_dir / RESULTS_FILE).is_file() and _campaigns_under(results_dir):
-        return _write_collection(results_dir, Path(out_dir), command)
-    records = load_campaign(results_dir)
+    results_dir, out_dir = Path(results_dir), Path(out_dir)
+    refuse_inside_a_campaign(out_dir)
+    say = say or (lambda message: print(f"activeeye: {message}", file=sys.stderr, flush=True))
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        if not (results_dir / RESULTS_FILE).is_file() and _campaigns_under(results_dir):
+            page = _write_collection(results_dir, staging, command, say)
+        else:
+            page = _write_page(results_dir, staging, compare_dir, command, recheck, say)
+        for staged in sorted(p for p in staging.rglob("*") if p.is_file()):
+            target = out_dir / staged.relative_to(staging)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(staged, target)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return out_dir / page.relative_to(staging)
+
+
+def refuse_inside_a_campaign(out_dir: Path) -> None:
+    """A report written into a campaign directory (or below one) would mix
+    its files with the records: refused, naming the campaign."""
+    here = Path(os.path.abspath(out_dir))
+    for directory in (here, *here.parents):
+        if (directory / RESULTS_FILE).is_file() or (directory / MANIFEST_FILE).is_file():
+            raise ScenarioError(f"--out {out_dir} is inside the campaign directory "
+                                f"{directory}: a report goes beside its records, not among "
+                                "them")
+
+
+def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, command: str,
+                recheck: tuple[Path, Path] | None, say) -> Path:
+    records = load_campaign(results_dir, say)
     kind = study_kind(records)
     swept = [r for r in records if r.get("sweep_value") is not None]
     if kind == "sweep":
@@ -205,8 +249,6 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
     cells = campaign_statistics(shown)
     if not cells:
         raise ScenarioError(f"{results_dir}: no trials of the uncalibrated method to report")
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     for name, field, title, bound_sign in FIGURES:
         _error_figure(cells, field, title, bound_sign, out_dir / f"{name}.png")
     _convergence_figure(cells, out_dir / "fig_convergence_iterations.png")
@@ -232,7 +274,7 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
         title += f", at the {level} level"
     lines = [f"# {title}", "", written_by(command), "",
              records_provenance(results_dir, records), ""]
-    compared = load_campaign(compare_dir) if compare_dir is not None else None
+    compared = load_campaign(compare_dir, say) if compare_dir is not None else None
     if compared is not None:
         lines += [records_provenance(compare_dir, compared, "Compared with"), ""]
     lines += [STUDY_INTROS.get(kind, _sweep_intro(swept)), ""]
@@ -250,8 +292,8 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
         comparison_text, held = _level_comparison(results_dir, records, compare_dir, compared)
         text += comparison_text
         if recheck is not None:
-            text += _recheck(held, recheck[0], load_campaign(recheck[0]), recheck[1],
-                             load_campaign(recheck[1]))
+            text += _recheck(held, recheck[0], load_campaign(recheck[0], say), recheck[1],
+                             load_campaign(recheck[1], say))
         text += "\n".join(_estimator_findings_compared(results_dir, records, compare_dir,
                                                        compared))
     text += _sweep_markdown(sweeps) + _validation_markdown(swept)
@@ -270,7 +312,7 @@ def _campaigns_under(directory: Path) -> list[Path]:
         if Path(directory).is_dir() else []
 
 
-def _write_collection(directory: Path, out_dir: Path, command: str) -> Path:
+def _write_collection(directory: Path, out_dir: Path, command: str, say) -> Path:
     """A page per campaign under ``directory`` (``out_dir/<name>/report.md``)
     and an index (``out_dir/report.md``) with each sweep's convergence and
     bound at every value, method by method."""
@@ -278,8 +320,9 @@ def _write_collection(directory: Path, out_dir: Path, command: str) -> Path:
     rows = []
     methods: list[str] = []
     for sub in _campaigns_under(directory):
-        write_report(sub, out_dir / sub.name, command=command)
-        records = load_campaign(sub)
+        (out_dir / sub.name).mkdir()
+        _write_page(sub, out_dir / sub.name, None, command, None, say)
+        records = load_campaign(sub, lambda message: None)
         swept = [r for r in records if r.get("sweep_value") is not None]
         sweeps = sweep_statistics(swept)
         outcome = {}

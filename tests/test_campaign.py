@@ -251,8 +251,10 @@ def test_report_on_a_small_campaign(tmp_path):
 
 
 @pytest.mark.parametrize("content, named", [
-    ('{"head": "static", "campaign_key": ["static", 25.0, 0]}\nnot json at all\n'
-     '{"head": "static", "campaign_key": ["static", 25.0, 1]}\n', "line 2 is not a JSON record"),
+    ('{"head": "static", "campaign_key": ["uncalibrated", "", "static", 25.0, 0, null]}\n'
+     'not json at all\n'
+     '{"head": "static", "campaign_key": ["uncalibrated", "", "static", 25.0, 1, null]}\n',
+     "line 2 is not a JSON record"),
     ('[1, 2, 3]\n', "line 1 is not a campaign trial record"),
     ('', "holds no trial records"),
 ])
