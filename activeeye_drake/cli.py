@@ -249,8 +249,10 @@ def trial_summary(record: dict) -> str:
     head = ("fixating" if record["fixate"] else "static" if record["active_head"]
             else "fixed (passive)")
     stages = list(record["stage_time_s"])
+    check = record.get("final_check")
     if record["converged"]:
-        outcome = "converged"
+        outcome = ("converged, but seen APART at the final check" if check and check["apart"]
+                   else "converged")
     else:
         last = [s for s in stages if s not in ("failed", "done")]
         outcome = f"FAILED: {record['reason']}" + (f" (in stage {last[-1]})" if last else "")
@@ -267,6 +269,18 @@ def trial_summary(record: dict) -> str:
         f"      X ±{bound[0]:.3f}  Y ±{bound[1]:.3f}  Z ±{bound[2]:.3f}   "
         + ("inside on every axis" if not outside else "OUTSIDE on " + ", ".join(outside)),
     ]
+    if check is not None:
+        if not check["seen"]:
+            lines.append("  final check, the look after the final move: not measured (a corner "
+                         "hidden or out of a view)")
+        else:
+            u = check["image_error_px"]
+            said = (f"APART on {', '.join(check['apart'])}: the corners are seen further apart "
+                    "than the one-pixel bound allows" if check["apart"]
+                    else "within the bound on every axis")
+            lines.append(f"  final check, the look after the final move, px: u {u[0]:+.3f}  "
+                         f"v {u[1]:+.3f}  rsd {u[2]:+.3f} (bound ±{check['limit_px']:g})   "
+                         + said)
     if record["k_measured"]:
         lines.append("  zoom factors k = f'/f, measured from the target's apparent size (true): "
                      + ", ".join(f"{m:.4f} ({t:.4f})" if m is not None and t is not None
@@ -367,6 +381,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("activeeye: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # Output piped into a reader that stopped (`| head`): nothing to say.
+        sys.stderr = open(os.devnull, "w")
+        return 0
     except RuntimeError as e:
         # Drake's own failures (a contact solver that does not converge at
         # too large a plant_config.time_step, say): one line, not a traceback.

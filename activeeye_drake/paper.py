@@ -19,3 +19,23 @@ def one_pixel_error_mm(focal_length_mm: float, pixel_pitch_mm: float = PIXEL_PIT
     lateral = depth_mm * pixel_pitch_mm / focal_length_mm
     depth = depth_mm ** 2 * pixel_pitch_mm / (focal_length_mm * baseline_mm)
     return np.array([depth, lateral, lateral])
+
+
+# The one-pixel bound in the images: after the final move, a pseudo-image
+# component (u, v or the relative stereo disparity) beyond one pixel says the
+# corners are apart by more than the error the bound allows on that axis.
+ONE_PIXEL_PX = 1.0
+PSEUDO_IMAGE_AXES = ("u", "v", "rsd")
+
+
+def final_check(final_u) -> dict:
+    """What the look after a trial's final move says, as records keep it:
+    ``seen`` (both corners found in both views, so a pseudo-image was
+    measured), its ``image_error_px`` ([u_t - u_f, v_t - v_f, rsd], px, or
+    None), ``limit_px`` (one pixel) and ``apart``, the axes beyond it (empty:
+    the look agrees with a trial inside the bound)."""
+    if final_u is None:
+        return dict(seen=False, image_error_px=None, limit_px=ONE_PIXEL_PX, apart=[])
+    u = np.asarray(final_u, float).reshape(3)
+    apart = [axis for axis, x in zip(PSEUDO_IMAGE_AXES, u) if not abs(x) <= ONE_PIXEL_PX]
+    return dict(seen=True, image_error_px=u.tolist(), limit_px=ONE_PIXEL_PX, apart=apart)

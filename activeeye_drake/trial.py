@@ -23,6 +23,7 @@ from activeeye_drake.ground_truth import frame_position_in_world, true_jacobian
 from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE
 from activeeye_drake.kinematic import KinematicRunner
 from activeeye_drake.overlay import write_camera_images
+from activeeye_drake.paper import final_check
 from activeeye_drake.video import write_video
 from activeeye_drake.scenario import (MountingImperfections, Scenario, ServoConfig,
                                       estimator_name)
@@ -613,7 +614,10 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         # When trial.head_turn turned the head behind the method's back, s.
         head_turn_s=(None if trial.head_turn is None else _finite_or_none(
             trial.head_turn.turned_at_s(trial.head_turn.GetMyContextFromRoot(context)))),
-        # The pseudo-image seen after the final move (feedback was off), px.
+        # The pseudo-image seen after the final move (feedback was off), px,
+        # and what it says against the one-pixel bound (paper.final_check):
+        # a trial that converged with its corners seen apart says so.
         final_u=None if summary.final_u is None else summary.final_u.tolist(),
+        final_check=final_check(summary.final_u) if converged else None,
         stage_time_s=stage_times,
         imperfections=dc.asdict(setup.imperfections))

@@ -21,7 +21,8 @@ from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace
 from activeeye_drake.campaign import PARTIAL_LINE_NOTE, RESULTS_FILE, read_results_file
 from activeeye_drake.analysis.pages import records_provenance, written_by
 from activeeye_drake.analysis.statistics import (holm_adjusted, paired_rms_test,
-                                                 record_estimator_name)
+                                                 record_estimator_name, record_final_check,
+                                                 seen_apart)
 from activeeye_drake.provenance import MANIFEST_FILE, read_manifest, scenarios_in
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import HEADS, ScenarioError, TagsAsKeys, method_names
@@ -301,7 +302,7 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
         bins = workspace_bins(records)
         write_workspace_figures(bins, out_dir)
         text += workspace_markdown(records, bins)
-    text += _failures_markdown(records)
+    text += _seen_apart_markdown(records) + _failures_markdown(records)
     report = out_dir / "report.md"
     report.write_text(text)
     return report
@@ -389,6 +390,9 @@ def _curve_outcome(curve, seeds: int | None = None) -> str:
         counts += " (none inside)"
     elif outside:
         counts += " (outside: " + ", ".join(f"{v:g}: {n}" for v, n in outside) + ")"
+    apart = [(v, c.final_check_apart) for v, c in curve if c.final_check_apart]
+    if apart:
+        counts += " (seen apart: " + ", ".join(f"{v:g}: {n}" for v, n in apart) + ")"
     return counts
 
 
@@ -454,8 +458,11 @@ def _methods_findings(records: list[dict], comparison: dict, manifest: dict | No
                      for f, n in outside))
         reasons = sorted({r.get("reason", "").split(" (")[0] for r in records
                           if record_method(r) == method and not r.get("converged")})
+        apart = sum(c.final_check_apart for c in cells)
+        seen = f"; {apart} seen apart at the final check" if apart else ""
         lines.append(f"- `{method}`: {converged} of {trials} converged"
-                     + (f" (failures: {', '.join(reasons)})" if reasons else "") + f"; {where}.")
+                     + (f" (failures: {', '.join(reasons)})" if reasons else "")
+                     + f"; {where}{seen}.")
     offset = _scenario_number(manifest, "servo", "approach_offset_m")
     f0 = _scenario_number(manifest, "lens", "initial_focal_length_mm")
     zoomed = [m for m in comparison if m.endswith(":after_zoom")]
@@ -885,7 +892,7 @@ def _sweep_markdown(sweeps: dict) -> str:
                   "X / Y / Z |", "|---|---|---|---|---|---|---|---|"]
         for (label, head), curve in curves.items():
             for value, c in curve:
-                lines.append(f"| {label} | {head} | {value:g} | {c.converged}/{c.trials} | "
+                lines.append(f"| {label} | {head} | {value:g} | {_converged(c)} | "
                              f"{_rms_and_inside(c)} |")
         lines.append("")
     return "\n".join(lines) + "\n"
@@ -1150,7 +1157,7 @@ def findings(cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
         fractions = [c.inside_bound[i] for c in cells for i in index if c.converged]
         inside = min(fractions) if fractions else float("nan")
         out.append((claim, "yes" if inside == 1.0 else "no",
-                    f"{name}: the worst cell has {100 * inside:.0f} % of converged trials "
+                    f"{name}: the worst cell has {_percent(inside)} of converged trials "
                     "inside the bound"))
     return out
 
@@ -1168,7 +1175,11 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
     crashed = sum(1 for r in records if r.get("status") == "crashed")
     shown = " (Figs. 3-6 and the numbers behind them: the sweep's first value)" \
         if kind == "sweep" else ""
-    lines += [f"{total} trials{shown}, {converged} converged, {crashed} crashed. Errors are "
+    apart = sum(1 for r in records if seen_apart(r))
+    seen = (f" ({apart} of them seen apart at the final check: see below)" if apart else "")
+    lines += [f"{total} trials{shown}, {converged} converged{seen}, {crashed} crashed. "
+              "A trial *seen apart* converged, but the look after its final move measured the "
+              "corners further apart than one pixel on some axis (u, v or rsd). Errors are "
               "the reference corner minus the target corner in the robot frame (X depth "
               "towards the head, Y lateral, Z up), over converged trials, in mm. The "
               "one-pixel bound is the error one pixel of image error causes in the paper's "
@@ -1200,7 +1211,7 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
         bound = one_pixel_error_mm(c.focal_mm)
         for i, axis in enumerate(AXES):
             lines.append(
-                f"| {c.head} | {c.focal_mm:g} mm | {c.trials} | {c.converged} | "
+                f"| {c.head} | {c.focal_mm:g} mm | {c.trials} | {c.converged}{_apart(c)} | "
                 f"{_number(c.mean_iterations)} | {axis} | {_fmt(c.max_positive_mm[i])} | "
                 f"{_fmt(c.max_negative_mm[i])} | {_fmt(c.mean_mm[i])} | {_fmt(c.std_mm[i])} | "
                 f"{_fmt(c.rms_mm[i])} | ±{bound[i]:.3f} | {_percent(c.inside_bound[i])} |")
@@ -1211,7 +1222,7 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
                   "|---|---|---|---|---|---|---|"]
         for method, method_cells in comparison.items():
             for c in method_cells:
-                lines.append(f"| {method} | {c.focal_mm:g} mm | {c.converged}/{c.trials} | "
+                lines.append(f"| {method} | {c.focal_mm:g} mm | {_converged(c)} | "
                              f"{_rms_and_inside(c)} |")
     if estimators and len(estimators) > 1:
         names = short_names(list(estimators), records)
@@ -1224,7 +1235,7 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
         for estimator, stats in estimators.items():
             for c in stats:
                 lines.append(f"| {names[estimator]} | {c.head} | {c.focal_mm:g} mm | "
-                             f"{c.converged}/{c.trials} | {c.mean_looks:.1f} | "
+                             f"{_converged(c)} | {c.mean_looks:.1f} | "
                              f"{_rms_and_inside(c)} | {c.median_jacobian_error:.3f} |")
         lines += ["", "Estimators: " + "; ".join(f"{names[e]} = `{e}`" for e in estimators)]
     return "\n".join(lines) + "\n"
@@ -1235,16 +1246,66 @@ def _number(value: float) -> str:
 
 
 def _percent(fraction: float) -> str:
-    return "n/a" if not np.isfinite(fraction) else f"{100 * fraction:.0f} %"
+    """A rate as a percentage, whole where that is exact enough, never
+    rounded to 100 % or 0 % when it is not (299 of 300: 99.7 %)."""
+    if not np.isfinite(fraction):
+        return "n/a"
+    for decimals in range(0, 6):
+        text = f"{100 * fraction:.{decimals}f}"
+        if not ((0 < fraction and float(text) == 0) or (fraction < 1 and float(text) == 100)):
+            return f"{text} %"
+    return f"{100 * fraction:g} %"
+
+
+def _converged(c: CellStatistics) -> str:
+    """``converged/trials``, and how many of those the final check saw apart."""
+    return f"{c.converged}/{c.trials}" + _apart(c)
+
+
+def _apart(c: CellStatistics) -> str:
+    return f" ({c.final_check_apart} seen apart)" if c.final_check_apart else ""
+
+
+def _grid_order(records: list[dict]):
+    """A sort key: the grid's order (method, estimator, head, focal length,
+    swept value, seed), whatever order the workers finished them in."""
+    swept = any(r.get("sweep_value") is not None for r in records)
+    return lambda r: (record_method(r), record_estimator(r), r["head"], float(r["focal_mm"]),
+                      r["sweep_value"] if swept else 0.0, r.get("seed", -1))
+
+
+def _seen_apart_markdown(records: list[dict]) -> str:
+    """The converged trials whose final check saw the corners apart, each
+    with what the look measured and the error the ground truth gives."""
+    apart = sorted((r for r in records if seen_apart(r)), key=_grid_order(records))
+    if not apart:
+        return ""
+    swept = any(r.get("sweep_value") is not None for r in records)
+    lines = ["", "## Converged, but seen apart at the final check", "",
+             "Each trial's look after its final move (visual feedback off for that move) "
+             "measured the corners further apart than one pixel on the axes named; the error "
+             "is the ground truth's, with the axes outside the one-pixel bound.", "",
+             "| method | estimator | head | focal |" + (" value |" if swept else "")
+             + " seed | seen apart on | u, v, rsd (px) | error X, Y, Z (mm) | outside bound |",
+             "|---|---|---|---|" + ("---|" if swept else "") + "---|---|---|---|---|"]
+    for r in apart:
+        check = record_final_check(r)
+        bound = one_pixel_error_mm(float(r["focal_mm"]))
+        outside = [a for a, e, b in zip(AXES, r["error_mm"], bound) if abs(e) > b]
+        lines.append(
+            f"| {record_method(r)} | {record_estimator_name(r) or '-'} | {r['head']} | "
+            f"{float(r['focal_mm']):g} mm |" + (f" {r['sweep_value']:g} |" if swept else "")
+            + f" {r.get('seed')} | {', '.join(check['apart'])} | "
+            + ", ".join(f"{x:+.2f}" for x in check["image_error_px"]) + " | "
+            + ", ".join(f"{x:+.3f}" for x in r["error_mm"]) + f" | {', '.join(outside) or '-'} |")
+    return "\n".join(lines) + "\n"
 
 
 def _failures_markdown(records: list[dict]) -> str:
     """The failed trials, in the grid's order (method, estimator, head, focal
     length, swept value, seed), whatever order the workers finished them in."""
     swept = any(r.get("sweep_value") is not None for r in records)
-    failures = sorted((r for r in records if not r.get("converged")), key=lambda r: (
-        record_method(r), record_estimator(r), r["head"], float(r["focal_mm"]),
-        r["sweep_value"] if swept else 0.0, r.get("seed", -1)))
+    failures = sorted((r for r in records if not r.get("converged")), key=_grid_order(records))
     if not failures:
         return ""
     lines = ["", "## Failed trials", "",

@@ -6,6 +6,8 @@ import dataclasses as dc
 
 import numpy as np
 
+from activeeye_drake.paper import final_check
+
 AXES = ("X", "Y", "Z")
 
 
@@ -33,6 +35,9 @@ class CellStatistics:
     median_jacobian_error: float = float("nan")
     # Converged trials outside the bound on at least one axis.
     outside_bound: int = 0
+    # Converged trials whose look after the final move saw the corners
+    # apart beyond one pixel (paper.final_check): not clean convergence.
+    final_check_apart: int = 0
 
     @property
     def convergence_rate(self) -> float:
@@ -78,6 +83,20 @@ def failure_code(record: dict) -> str:
     return record.get("reason", "").split("(")[0].split(":")[0].strip()
 
 
+def record_final_check(record: dict) -> dict | None:
+    """A converged record's final check (None for a failed one); records
+    made before trials kept it get it from their ``final_u``, the same look."""
+    if not record.get("converged"):
+        return None
+    return record.get("final_check") or final_check(record.get("final_u"))
+
+
+def seen_apart(record: dict) -> bool:
+    """A converged trial whose final check saw the corners apart."""
+    check = record_final_check(record)
+    return bool(check and check["apart"])
+
+
 def record_method(record: dict) -> str:
     """The controller a campaign record ran ("uncalibrated" unless it says)."""
     return record.get("method") or "uncalibrated"
@@ -105,6 +124,7 @@ def group_statistics(cell: list[dict], head: str, focal_mm: float,
         inside_bound=inside,
         outside_bound=int(np.sum(np.any(np.abs(errors) > bound_mm, axis=1))) if len(errors)
         else 0,
+        final_check_apart=sum(1 for r in ok if seen_apart(r)),
         mean_looks=float(np.mean([r["looks"] for r in ok if "looks" in r]))
         if any("looks" in r for r in ok) else float("nan"),
         median_jacobian_error=float(np.median(jacobian_errors)) if jacobian_errors

@@ -131,15 +131,18 @@ def start_draws_by_direction(records: list[dict]) -> dict[str, dict[str, int]]:
 
 
 def failure_reasons(records: list[dict], head: str, focal_mm: float,
-                    distance_m: tuple[float, float] = (0.0, float("inf"))) -> dict[str, int]:
+                    distance_m: tuple[float, float] | None = None) -> dict[str, int]:
     """The failure reasons of a cell's trials whose start distance lies in
-    ``distance_m`` (low exclusive, high inclusive; all by default), by their
-    failure code."""
+    ``distance_m`` (low exclusive, high inclusive), by their failure code;
+    with ``distance_m`` None, of every failed trial, those with no start (a
+    trial that crashed before its start was drawn) too. A trial with no
+    start lies in no span."""
     counts: dict[str, int] = {}
     for r in records:
         if r["head"] != head or float(r["focal_mm"]) != focal_mm or r["converged"]:
             continue
-        if "p_W_reference_start" in r and not distance_m[0] < start_distance_m(r) <= distance_m[1]:
+        if distance_m is not None and not ("p_W_reference_start" in r and
+                                           distance_m[0] < start_distance_m(r) <= distance_m[1]):
             continue
         name = failure_code(r)
         counts[name] = counts.get(name, 0) + 1
@@ -230,6 +233,12 @@ def workspace_markdown(records: list[dict], bins: list[WorkspaceBin]) -> str:
             for span in ((0.0, 0.4), (0.4, float("inf"))))
         lines.append(f"| {head} | {focal:g} mm | "
                      + " | ".join(f"{c}/{n}" for c, n in by.values()) + f" | {near} | {far} |")
+    no_start = [r for r in records if not r["converged"] and "p_W_reference_start" not in r]
+    if no_start:
+        seeds = sorted({r.get("seed") for r in no_start})
+        lines += ["", f"{len(no_start)} trials (seeds {', '.join(map(str, seeds))}) have no "
+                  "start, and lie in no distance bin: "
+                  + "; ".join(sorted({r.get("reason", "") for r in no_start})) + "."]
     draws = start_draws_by_direction(records)
     if draws:
         lines += ["", "Starts drawn, once per seed, by direction: kept, and drawn again because "

@@ -224,8 +224,8 @@ def synthetic_campaign(path, rng, estimators=(BROYDEN,)):
 def test_report_compares_estimators_on_their_own_records(tmp_path):
     rls = "Rls(forgetting=0.9, min_step_m=0.0015)"
     synthetic_campaign(tmp_path, np.random.default_rng(1), estimators=(BROYDEN, rls))
-    text = write_report(tmp_path, tmp_path / "report").read_text()
-    assert (tmp_path / "report" / "fig_estimators.png").stat().st_size > 10_000
+    text = write_report(tmp_path, tmp_path.with_name(tmp_path.name + "-report")).read_text()
+    assert (tmp_path.with_name(tmp_path.name + "-report") / "fig_estimators.png").stat().st_size > 10_000
     rows = [line for line in text.splitlines() if line.startswith("| Rls | static | 25 mm")]
     assert len(rows) == 1
     cells = [c.strip() for c in rows[0].strip("|").split("|")]
@@ -236,11 +236,11 @@ def test_report_compares_estimators_on_their_own_records(tmp_path):
 
 def test_report_on_a_small_campaign(tmp_path):
     synthetic_campaign(tmp_path, np.random.default_rng(0))
-    report = write_report(tmp_path, tmp_path / "report")
+    report = write_report(tmp_path, tmp_path.with_name(tmp_path.name + "-report"))
     text = report.read_text()
     for name in ("fig3_max_positive_error", "fig4_max_negative_error", "fig5_mean_error",
                  "fig6_std_error", "fig_convergence_iterations"):
-        assert (tmp_path / "report" / f"{name}.png").stat().st_size > 10_000
+        assert (tmp_path.with_name(tmp_path.name + "-report") / f"{name}.png").stat().st_size > 10_000
         assert f"{name}.png" in text
     assert "lost_track" in text                              # failures listed
     verdicts = {claim: verdict for claim, verdict, _ in
@@ -261,7 +261,8 @@ def test_report_on_a_small_campaign(tmp_path):
 def test_bad_results_files_give_one_line_errors(tmp_path, content, named):
     (tmp_path / RESULTS_FILE).write_text(content)
     result = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "report", str(tmp_path),
-                             "--out", str(tmp_path / "r")], capture_output=True, text=True,
+                             "--out", str(tmp_path.with_name(tmp_path.name + "-r"))],
+                            capture_output=True, text=True,
                             timeout=120)
     assert result.returncode == 2
     lines = [l for l in result.stderr.splitlines() if l.startswith("activeeye:")]
@@ -293,8 +294,8 @@ def test_report_draws_a_sweep_per_method_against_its_values(tmp_path):
                         sweep_parameter="lens.focal_error", sweep_value=value,
                         error_mm=error.tolist(), reason="",
                         campaign_key=[method, BROYDEN, "static", 45.0, seed, value])) + "\n")
-    text = write_report(tmp_path, tmp_path / "report").read_text()
-    figure = tmp_path / "report" / "fig_sweep_lens_focal_error_45mm.png"
+    text = write_report(tmp_path, tmp_path.with_name(tmp_path.name + "-report")).read_text()
+    figure = tmp_path.with_name(tmp_path.name + "-report") / "fig_sweep_lens_focal_error_45mm.png"
     assert figure.stat().st_size > 10_000 and figure.name in text
     rows = {(c[0], c[2]): c for c in ([x.strip() for x in line.strip("|").split("|")]
                                       for line in text.splitlines()

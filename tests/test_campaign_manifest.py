@@ -106,7 +106,7 @@ def test_report_refuses_records_of_two_scenarios(tmp_path):
                 looks=20, error_mm=[0.0, 0.0, 0.0], reason="", scenario_hash=digest,
                 campaign_key=["uncalibrated", "", "static", 25.0, seed, None])) + "\n")
     with pytest.raises(ScenarioError, match="2 scenarios") as info:
-        write_report(tmp_path, tmp_path / "report")
+        write_report(tmp_path, tmp_path.with_name(tmp_path.name + "-report"))
     assert "aaaa: 2 records" in str(info.value) and "bbbb: 1 records" in str(info.value)
 
 

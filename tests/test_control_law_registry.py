@@ -82,7 +82,7 @@ def test_a_toy_law_runs_through_a_campaign_and_its_report(tmp_path):
     assert np.linalg.norm(still["error_mm"]) == pytest.approx(start_error_mm, rel=0.05)
     assert 80 <= start_error_mm <= 150
     assert np.linalg.norm(by_method["uncalibrated"]["error_mm"]) < 1.0
-    page = write_report(tmp_path, tmp_path / "report").read_text()
+    page = write_report(tmp_path, tmp_path.with_name(tmp_path.name + "-report")).read_text()
     assert "hold_still" in page
     stored = [json.loads(line) for line in (tmp_path / RESULTS_FILE).read_text().splitlines()]
     assert {r["campaign_key"][0] for r in stored} == {"uncalibrated", "hold_still"}
