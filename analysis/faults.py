@@ -29,6 +29,16 @@ ROOT = Path(__file__).resolve().parent.parent
 class CommandFault:
     what: str
     args: tuple[str, ...]          # after `activeeye`; {tmp} is a scratch directory
+    # Files written under {tmp} first: (path relative to it, text).
+    files: tuple[tuple[str, str], ...] = ()
+    # A directory under {tmp} whose campaign lock this page holds while the
+    # command runs (a campaign writing it).
+    locked: str = ""
+
+
+# A results file whose one trial is written twice.
+_RECORD = ('{"head": "static", "focal_mm": 25.0, "converged": false, "seed": 0, '
+           '"campaign_key": ["uncalibrated", "", "static", 25.0, 0, null]}\n')
 
 
 @dataclass(frozen=True)
@@ -65,6 +75,31 @@ COMMAND_FAULTS = (
     CommandFault("a scheduler that does not answer",
                  ("campaign", "--out", "{tmp}/cluster", "--scheduler", "tcp://127.0.0.1:1")),
     CommandFault("a report of a directory without records", ("report", "{tmp}", "--out", "{tmp}/r")),
+    CommandFault("a time a simulation cannot run to",
+                 ("trial", "--scenario_text", "{trial: {max_sim_time_s: -5}}")),
+    CommandFault("a time that is not a number",
+                 ("trial", "--scenario_text", "{trial: {max_sim_time_s: .nan}}")),
+    CommandFault("an infinite time", ("trial", "--scenario_text", "{trial: {max_sim_time_s: .inf}}")),
+    CommandFault("a time-out of absurd magnitude",
+                 ("trial", "--scenario_text", "{servo: {stage_timeout_s: 1e308}}")),
+    CommandFault("a focal length of absurd magnitude",
+                 ("trial", "--scenario_text", "{lens: {max_focal_length_mm: 1e308}}")),
+    CommandFault("a key given twice", ("trial", "--scenario", "{tmp}/twice.yaml"),
+                 files=(("twice.yaml", "servo:\n  gain: 0.5\n  gain: 0.6\n"),)),
+    CommandFault("an empty scenario file", ("trial", "--scenario", "{tmp}/empty.yaml"),
+                 files=(("empty.yaml", ""),)),
+    CommandFault("a directory as the scenario", ("trial", "--scenario", "{tmp}")),
+    CommandFault("a swept value one cell cannot run",
+                 ("campaign", "--out", "{tmp}/gain", "--scenario_text",
+                  "{campaign: {sweep: {parameter: servo.gain, values: [0.5, 2.0]}}}")),
+    CommandFault("a campaign into a directory another campaign is writing",
+                 ("campaign", "--out", "{tmp}/busy"), locked="busy"),
+    CommandFault("a report written inside a campaign directory",
+                 ("report", "{tmp}/done", "--out", "{tmp}/done/report"),
+                 files=(("done/trials.jsonl", _RECORD),)),
+    CommandFault("a results file holding one trial twice",
+                 ("report", "{tmp}/twice", "--out", "{tmp}/twice_report"),
+                 files=(("twice/trials.jsonl", _RECORD + _RECORD),)),
     CommandFault("a diagram of an unknown format", ("diagram", "--out", "{tmp}/trial.jpg")),
 )
 
@@ -189,6 +224,51 @@ TRIAL_FAULTS = (
                "are added",
                ("test_campaign_manifest.py::test_a_rerun_with_another_scenario_is_refused_naming_the_key",
                 "test_campaign_manifest.py::test_more_seeds_of_the_same_scenario_are_added")),
+    TrialFault("two campaigns started into one directory at once",
+               "one runs, the other is refused naming it (pid, host, start time), exit 2; every "
+               "trial written once",
+               ("test_campaign_integrity.py::"
+                "test_two_campaigns_started_together_write_each_trial_once",
+                "test_campaign_integrity.py::"
+                "test_a_second_writer_is_refused_naming_the_first_and_writes_nothing",
+                "test_campaign_integrity.py::test_a_second_writer_is_refused_on_a_dask_scheduler_too")),
+    TrialFault("a campaign lock left by a process that is gone",
+               "taken over, and said in one line naming the process", (
+                   "test_campaign_integrity.py::test_a_stale_lock_is_taken_over_and_said",)),
+    TrialFault("kill -9 of a campaign's driver",
+               "its workers and multiprocessing's resource tracker exit within 10 s (a worker "
+               "watches its parent); the rerun resumes",
+               ("test_campaign_integrity.py::"
+                "test_workers_exit_within_10_s_of_their_driver_killed_outright",)),
+    TrialFault("a crashed trial, rerun", "run again; its record replaced (the file rewritten "
+               "atomically), the earlier traceback kept in the manifest's run log",
+               ("test_campaign_integrity.py::test_a_crashed_trial_is_retried_and_its_record_replaced",)),
+    TrialFault("a line of a results file written twice",
+               "`report` refuses it, naming the trial and both lines, exit 2",
+               ("test_campaign_integrity.py::"
+                "test_a_line_written_twice_is_refused_by_report_naming_both_lines",)),
+    TrialFault("a report that fails part-way (a bad line in a directory's second campaign)",
+               "nothing written: the pages are made in a temporary directory and moved into place",
+               ("test_campaign_integrity.py::test_a_report_that_fails_leaves_nothing",)),
+    TrialFault("a results file whose last line a kill cut short",
+               "`report`: `1 partial line at the end ignored: a run was killed while writing; "
+               "rerunning the campaign completes it`",
+               ("test_campaign_integrity.py::"
+                "test_a_partial_last_line_is_reported_not_dropped_silently",)),
+    TrialFault("a trial that fails", "its reason printed, exit 1 (0 when it converged)",
+               ("test_values_a_simulation_cannot_mean.py::"
+                "test_a_trial_exits_0_when_it_converged_and_1_when_it_failed",)),
+    TrialFault("a trial that converged with its corners seen apart after the final move",
+               "`final_check` in the record names the axes beyond one pixel; the summary says "
+               "`converged, but seen APART`; pages count such trials apart",
+               ("test_final_check.py::"
+                "test_a_trial_that_ends_apart_says_so_in_its_record_and_summary",
+                "test_final_check.py::"
+                "test_pages_count_trials_seen_apart_apart_from_clean_convergence")),
+    TrialFault("an install without git", "records and pages name the code by the SHA-256 of "
+               "the package's source files",
+               ("test_values_a_simulation_cannot_mean.py::"
+                "test_an_install_without_git_names_its_source_by_a_hash",)),
     TrialFault("a report of records of several scenarios",
                "refused, naming each scenario hash and its count",
                ("test_campaign_manifest.py::test_report_refuses_records_of_two_scenarios",)),
@@ -211,10 +291,22 @@ def missing_tests(faults=TRIAL_FAULTS, tests_dir: Path = ROOT / "tests") -> list
 def run_command_fault(fault: CommandFault, scratch: Path) -> tuple[int, str, float]:
     """Runs ``activeeye ARGS`` from the repository root: (exit status, the
     last line it printed on stderr, seconds to refuse)."""
+    from activeeye_drake.campaign_lock import CampaignLock
+    for name, text in fault.files:
+        (scratch / name).parent.mkdir(parents=True, exist_ok=True)
+        (scratch / name).write_text(text)
+    lock = None
+    if fault.locked:
+        (scratch / fault.locked).mkdir(parents=True, exist_ok=True)
+        lock = CampaignLock(scratch / fault.locked).acquire()
     args = [a.replace("{tmp}", str(scratch)) for a in fault.args]
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", *args], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
+    try:
+        done = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", *args], cwd=ROOT,
+                              capture_output=True, text=True, timeout=300)
+    finally:
+        if lock is not None:
+            lock.release()
     seconds = time.perf_counter() - start
     lines = [line for line in done.stderr.splitlines() if line.strip()]
     return done.returncode, (lines[-1] if lines else ""), seconds

@@ -9,10 +9,10 @@ from activeeye_drake.scenario import load_scenario
 from activeeye_drake.trial import build_trial, run_trial
 
 
-def trial_at_45mm(extra: str, seed: int) -> dict:
+def trial_at_45mm(extra: str, seed: int, servo: str = "") -> dict:
     return run_trial(build_trial(load_scenario(scenario_text=(
-        "{sensor: {fidelity: projected}, servo: {final_focal_length_mm: 45}, " + extra + "}"))),
-        seed)
+        "{sensor: {fidelity: projected}, servo: {final_focal_length_mm: 45"
+        + (f", {servo}" if servo else "") + "}, " + extra + "}"))), seed)
 
 
 def test_at_40_percent_outliers_the_trial_converges_inside_the_bound():
@@ -35,7 +35,6 @@ def test_a_tilted_head_is_searched_for_again_and_the_trial_recovers():
 
 
 def test_without_recovery_the_same_tilt_loses_the_target():
-    record = trial_at_45mm("servo: {final_focal_length_mm: 45, max_recoveries: 0}, "
-                           "trial: {head_turn: {turn_deg: [0.0, 2.0], stages: [refine], "
-                           "after_s: 0.0}}", 1)
+    record = trial_at_45mm("trial: {head_turn: {turn_deg: [0.0, 2.0], stages: [refine], "
+                           "after_s: 0.0}}", 1, servo="max_recoveries: 0")
     assert not record["converged"] and "out_of_view" in record["reason"]
