@@ -274,13 +274,11 @@ def trial_summary(record: dict) -> str:
             lines.append("  final check, the look after the final move: not measured (a corner "
                          "hidden or out of a view)")
         else:
-            u = check["image_error_px"]
-            said = (f"APART on {', '.join(check['apart'])}: the corners are seen further apart "
-                    "than the one-pixel bound allows" if check["apart"]
-                    else "within the bound on every axis")
+            u, limit = check["image_error_px"], check["limit_px"]
+            said = (f"APART on {', '.join(check['apart'])} (beyond ±{limit:g} px)"
+                    if check["apart"] else f"within ±{limit:g} px on every axis")
             lines.append(f"  final check, the look after the final move, px: u {u[0]:+.3f}  "
-                         f"v {u[1]:+.3f}  rsd {u[2]:+.3f} (bound ±{check['limit_px']:g})   "
-                         + said)
+                         f"v {u[1]:+.3f}  rsd {u[2]:+.3f}   " + said)
     if record["k_measured"]:
         lines.append("  zoom factors k = f'/f, measured from the target's apparent size (true): "
                      + ", ".join(f"{m:.4f} ({t:.4f})" if m is not None and t is not None

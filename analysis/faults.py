@@ -260,7 +260,7 @@ TRIAL_FAULTS = (
                 "test_a_trial_exits_0_when_it_converged_and_1_when_it_failed",)),
     TrialFault("a trial that converged with its corners seen apart after the final move",
                "`final_check` in the record names the axes beyond one pixel; the summary says "
-               "`converged, but seen APART`; pages count such trials apart",
+               "`converged, but seen APART` and the axes; pages count such trials apart",
                ("test_final_check.py::"
                 "test_a_trial_that_ends_apart_says_so_in_its_record_and_summary",
                 "test_final_check.py::"

@@ -1176,10 +1176,13 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
     shown = " (Figs. 3-6 and the numbers behind them: the sweep's first value)" \
         if kind == "sweep" else ""
     apart = sum(1 for r in records if seen_apart(r))
-    seen = (f" ({apart} of them seen apart at the final check: see below)" if apart else "")
+    seen = (f" ({apart} of them seen apart at the final check: the look after the final "
+            "move measured the corners further apart than one pixel on some axis, u, v or rsd; "
+            "listed below)" if apart else
+            " (none seen apart at the final check, the look after the final move)"
+            if converged else "")
     lines += [f"{total} trials{shown}, {converged} converged{seen}, {crashed} crashed. "
-              "A trial *seen apart* converged, but the look after its final move measured the "
-              "corners further apart than one pixel on some axis (u, v or rsd). Errors are "
+              "Errors are "
               "the reference corner minus the target corner in the robot frame (X depth "
               "towards the head, Y lateral, Z up), over converged trials, in mm. The "
               "one-pixel bound is the error one pixel of image error causes in the paper's "

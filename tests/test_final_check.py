@@ -51,7 +51,7 @@ def test_a_trial_that_ends_apart_says_so_in_its_record_and_summary(turned_trial)
 
 
 @pytest.mark.parametrize("seed, seen, said", [
-    (1, True, "within the bound on every axis"),
+    (1, True, "within ±1 px on every axis"),
     # The nearer disk hides a corner in the last look (the projected
     # levels' occlusion test): nothing measured, nothing claimed.
     (0, False, "not measured (a corner hidden or out of a view)")])
