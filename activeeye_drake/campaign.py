@@ -24,11 +24,12 @@ from collections import deque
 from pathlib import Path
 
 from activeeye_drake.campaign_lock import CampaignLock
+from activeeye_drake.plugins import Plugin, check_same_plugins, load_plugins
 from activeeye_drake.provenance import (campaign_scenario_yaml, check_same_scenario,
                                         new_manifest, new_run, read_manifest,
                                         scenario_hash, source_revision,
                                         scenarios_in, write_manifest)
-from activeeye_drake.scenario import (ControlLaw, Scenario, ScenarioError, SweepConfig,
+from activeeye_drake.scenario import (Scenario, ScenarioError, SweepConfig,
                                       load_scenario, set_scenario_number, validate_scenario)
 from activeeye_drake.servo.protocol import CRASHED, Failure
 
@@ -61,9 +62,12 @@ class TrialTask:
     focal_mm: float
     seed: int
     # The control law's name (its method_name(): keys, records, reports) and
-    # its config (None: servo.controller).
+    # its index into campaign.methods (-1: servo.controller). A worker takes
+    # the law from the scenario it reads: the task carries plain data only,
+    # so that a plugin's law class need not be unpickled before the worker
+    # has imported its plugin.
     method: str = "uncalibrated"
-    law: ControlLaw | None = None
+    law_index: int = -1
     # Index into campaign.estimators (-1: servo.estimator), and its label.
     estimator_index: int = -1
     estimator: str = ""
@@ -91,7 +95,7 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
     estimators = (list(enumerate(c.estimators)) if c.estimators
                   else [(-1, scenario.servo.estimator)])
     tasks = []
-    for law in c.methods:
+    for law_index, law in enumerate(c.methods):
         count = n if trials is not None else c.trials_per_law.get(type(law).__name__, n)
         if law.learns_jacobian:
             variants = [(i, estimator_label(e)) for i, e in estimators]
@@ -103,8 +107,8 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
             variants = [(-1, "")]
             heads = [h for h in c.heads if h not in ("fixating", "passive")] or ["static"]
         values = [float(v) for v in c.sweep.values] if c.sweep.parameter else [None]
-        tasks += [TrialTask(head, float(focal), c.first_seed + i, law.method_name(), law, index,
-                            label, value, c.sweep.parameter if value is not None else "")
+        tasks += [TrialTask(head, float(focal), c.first_seed + i, law.method_name(), law_index,
+                            index, label, value, c.sweep.parameter if value is not None else "")
                   for value in values for index, label in variants for head in heads
                   for focal in c.focal_lengths_mm for i in range(count)]
     return tasks
@@ -122,8 +126,8 @@ def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:
         cell.lens.initial_focal_length_mm = task.focal_mm
     if task.head != "turned":
         cell.trial.head_turn.turn_deg = [0.0, 0.0]
-    if task.law is not None:
-        servo.controller = copy.deepcopy(task.law)
+    if task.law_index >= 0:
+        servo.controller = copy.deepcopy(cell.campaign.methods[task.law_index])
     if task.estimator_index >= 0:
         servo.estimator = cell.campaign.estimators[task.estimator_index]
     if task.sweep_value is not None:
@@ -252,11 +256,13 @@ _TRIALS: dict = {}
 _SCENARIOS: dict = {}
 
 
-def run_task(scenario_yaml: str, task: TrialTask) -> dict:
+def run_task(scenario_yaml: str, task: TrialTask, plugins: tuple[str, ...] = ()) -> dict:
     """Runs one campaign trial in this process (building its cell's trial
-    Diagram on first use) and returns its record; never raises."""
+    Diagram on first use, after importing the campaign's ``plugins``, files
+    by path) and returns its record; never raises."""
     try:
         from activeeye_drake.trial import build_trial, run_trial
+        load_plugins(plugins)
         cell = (scenario_yaml, task.head, task.focal_mm, task.method, task.estimator_index,
                 task.sweep_value)
         if cell not in _TRIALS:
@@ -270,7 +276,7 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
         record = dict(seed=task.seed, focal_mm=task.focal_mm, fixate=task.head == "fixating",
                       converged=False, **Failure(CRASHED, f"{type(e).__name__}: {e}").record(),
                       status=CRASHED_STATUS, traceback=traceback.format_exc(limit=5))
-    record.update(head=task.head, method=task.method, estimator_config=task.estimator,
+    record.update(head=task.head, method=task.method, estimator_config=task.estimator or None,
                   sweep_parameter=task.sweep_parameter or None, sweep_value=task.sweep_value,
                   campaign_key=list(task.key))
     return record
@@ -279,7 +285,8 @@ def run_task(scenario_yaml: str, task: TrialTask) -> dict:
 # ---- the driver side -----------------------------------------------------
 def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
                  workers: int = 2, scheduler=None, progress: bool = True,
-                 command_line: list[str] | None = None, say=None) -> list[dict]:
+                 command_line: list[str] | None = None, say=None,
+                 plugins: list[Plugin] = ()) -> list[dict]:
     """Runs the scenario's campaign grid into ``out_dir/trials.jsonl``,
     skipping trials already there; returns every record of the campaign.
 
@@ -293,7 +300,9 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
     records replaced (their tracebacks kept in the manifest's run log).
     Ctrl-C stops the workers and raises CampaignInterrupted; every finished
     trial is kept. ``say`` (default: standard error) hears what the user
-    should know, such as a stale lock taken over."""
+    should know, such as a stale lock taken over. ``plugins``, loaded by the
+    caller (plugins.load_plugins), are recorded in the manifest, imported by
+    every worker, and must be the same, byte for byte, on a rerun."""
     out_dir = Path(out_dir)
     say = say or (lambda message: print(f"activeeye: {message}", file=sys.stderr, flush=True))
     grid = campaign_tasks(scenario, trials)
@@ -314,7 +323,7 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
             if lock.took_over is not None:
                 say(f"took over {lock.path} from {lock.took_over}: that process is gone")
             return _run_locked(scenario_yaml, grid, out_dir, workers, client,
-                               progress, command_line)
+                               progress, command_line, list(plugins))
     finally:
         if client is not None:
             client.close()
@@ -322,12 +331,13 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
 
 def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
                 workers: int, client, progress: bool,
-                command_line: list[str] | None) -> list[dict]:
+                command_line: list[str] | None, plugins: list[Plugin]) -> list[dict]:
     path = out_dir / RESULTS_FILE
     this_hash = scenario_hash(scenario_yaml)
     manifest = read_manifest(out_dir)
     if manifest is not None:
         check_same_scenario(out_dir, manifest, scenario_yaml)
+        check_same_plugins(out_dir, manifest.get("plugins", []), plugins)
     previous = read_results(path)
     if previous and manifest is None:
         raise ScenarioError(f"{path} holds trials but {out_dir} has no campaign.json (made "
@@ -345,6 +355,8 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
     fresh = manifest is None
     if fresh:
         manifest = new_manifest(scenario_yaml, command_line)
+        if plugins:
+            manifest["plugins"] = [p.record() for p in plugins]
     if tasks:
         # Every run that adds trials is logged, and its records name the
         # source revision that made them.
@@ -364,7 +376,8 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
     total = len(records) + len(tasks)
     bar = _progress_bar(len(tasks), len(done), progress)
     failures = sum(1 for r in records if not r.get("converged"))
-    finished = _execute(scenario_yaml, tasks, workers, client)
+    finished = _execute(scenario_yaml, tasks, workers, client,
+                        tuple(p.importable for p in plugins))
     crashed_from_start = 0
     try:
         for record in finished:
@@ -416,18 +429,19 @@ def _progress_bar(total: int, already: int, enabled: bool):
     return tqdm(total=total, desc=f"trials ({already} already done)", unit="trial")
 
 
-def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client):
+def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
+             plugins: tuple[str, ...] = ()):
     """The tasks' records as they finish: on ``client`` (a Dask Client), in
     ``workers`` local processes, or in this one. Closing the generator
     (as run_campaign does on Ctrl-C) stops the workers."""
     if not tasks:
         return
     if client is not None:
-        yield from _execute_dask(scenario_yaml, tasks, client)
+        yield from _execute_dask(scenario_yaml, tasks, client, plugins)
         return
     if workers <= 1:
         for task in tasks:
-            yield run_task(scenario_yaml, task)
+            yield run_task(scenario_yaml, task, plugins)
         return
     # Spawned (not forked) workers: each starts a clean interpreter and builds
     # its own Diagrams, and renders on its share of the cores. Each has a
@@ -445,7 +459,7 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client):
         own = queues[worker]
         task = own.popleft() if own else max(queues, key=len).pop() if any(queues) else None
         if task is not None:
-            in_flight[pools[worker].submit(run_task, scenario_yaml, task)] = worker
+            in_flight[pools[worker].submit(run_task, scenario_yaml, task, plugins)] = worker
 
     try:
         # Two tasks in flight a worker: the next is there when one ends.
@@ -535,10 +549,13 @@ def _connect(scheduler):
                             f"{SCHEDULER_TIMEOUT_S} s ({first})") from None
 
 
-def _execute_dask(scenario_yaml: str, tasks: list[TrialTask], client):
-    """The same trials on a Dask distributed cluster."""
+def _execute_dask(scenario_yaml: str, tasks: list[TrialTask], client,
+                  plugins: tuple[str, ...] = ()):
+    """The same trials on a Dask distributed cluster (the plugins' files at
+    the same paths on its workers)."""
     from distributed import as_completed
-    futures = [client.submit(run_task, scenario_yaml, task, pure=False) for task in tasks]
+    futures = [client.submit(run_task, scenario_yaml, task, plugins, pure=False)
+               for task in tasks]
     try:
         for future in as_completed(futures):
             yield future.result()

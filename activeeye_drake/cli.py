@@ -10,6 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from activeeye_drake.plugins import load_plugins
 from activeeye_drake.scenario import ScenarioError, load_scenario
 
 
@@ -53,7 +54,14 @@ def check_seed(seed: int | None, flag: str = "--seed") -> None:
         raise ScenarioError(f"{flag} {seed} must be an integer >= 0")
 
 
+def _add_plugin_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--plugin", action="append", default=[], metavar="PATH_OR_MODULE",
+                        help="a Python file or module of your own, imported first (its control "
+                             "laws' tags are then known); may be given several times")
+
+
 def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
+    _add_plugin_argument(parser)
     parser.add_argument("--scenario", type=Path, default=None,
                         help="scenario YAML file (default: the built-in defaults, "
                              "the same as sims/default.yaml; for campaign, "
@@ -195,7 +203,8 @@ def _campaign(args: argparse.Namespace) -> int:
         raise ScenarioError(f"--workers {args.workers} must be a positive number")
     check_output_dir(args.out, "--out")
     records = run_campaign(scenario, args.out, trials=args.trials, workers=args.workers,
-                           scheduler=args.scheduler, command_line=args.command_line)
+                           scheduler=args.scheduler, command_line=args.command_line,
+                           plugins=args.plugins)
     converged = sum(1 for r in records if r.get("converged"))
     print(f"{len(records)} trials in {args.out / RESULTS_FILE}: {converged} converged, "
           f"{len(records) - converged} failed")
@@ -353,6 +362,7 @@ def main(argv: list[str] | None = None) -> int:
                               "systems)")
     diagram.set_defaults(run=_diagram)
     report = commands.add_parser("report", help="figures and tables from a campaign")
+    _add_plugin_argument(report)
     report.add_argument("results", type=Path, metavar="DIR", help="a campaign's --out")
     report.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR")
     report.add_argument("--compare", type=Path, metavar="DIR",
@@ -369,6 +379,8 @@ def main(argv: list[str] | None = None) -> int:
     # keeps its finished trials.
     signal.signal(signal.SIGTERM, _interrupt)
     try:
+        # A user's own modules first: the scenario may name their tags.
+        args.plugins = load_plugins(args.plugin)
         return args.run(args)
     except ScenarioError as e:
         print(f"activeeye: error: {e}", file=sys.stderr)

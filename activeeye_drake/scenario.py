@@ -362,6 +362,10 @@ class ControlLaw:
     # The law learns J with servo.estimator (campaign.estimators vary it) and
     # turns the head itself (a campaign runs it with the fixating head too).
     learns_jacobian: typing.ClassVar[bool] = False
+    # What a study page says the law is (Markdown, one paragraph), and what
+    # its configurations mean where it has several (empty: nothing more).
+    description: typing.ClassVar[str] = ""
+    variants_note: typing.ClassVar[str] = ""
 
     def method_name(self) -> str:
         """What campaign keys, records, statistics and reports call this law
@@ -397,6 +401,12 @@ def register_control_law(cls: type) -> type:
             cls.__dataclass_fields__[name].type = schema
     names = [law.__name__ for law in _CONTROL_LAWS]
     if cls.__name__ in names:
+        existing = _CONTROL_LAWS[names.index(cls.__name__)]
+        if (existing.__module__, existing.__qualname__) != (cls.__module__, cls.__qualname__):
+            # One tag, one law: a second module's law of the same name would
+            # silently take the first one's place in every scenario.
+            raise ScenarioError(f"the tag !{cls.__name__} is registered twice, by "
+                                f"{existing.__module__} and by {cls.__module__}")
         _CONTROL_LAWS[names.index(cls.__name__)] = cls
     else:
         _CONTROL_LAWS.append(cls)
@@ -407,6 +417,15 @@ def register_control_law(cls: type) -> type:
         holder.__annotations__[name] = schema
         holder.__dataclass_fields__[name].type = schema
     return cls
+
+
+def law_of_method(method: str) -> type | None:
+    """The registered law one of whose configurations records name
+    ``method`` (None: a law not registered in this process)."""
+    for law in control_laws():
+        if any(v.method_name() == method for v in law.variants()):
+            return law
+    return None
 
 
 def control_laws() -> list[type]:

@@ -573,6 +573,7 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
     for (stage, start), (_, end) in zip(log[:-1], log[1:]):
         stage_times[stage] = stage_times.get(stage, 0.0) + end - start
     servo = trial.scenario.servo
+    learns = type(servo.controller).learns_jacobian
     summary = trial.controller.summary(memory.controller)
     jacobian_error = None
     if summary.J is not None:
@@ -581,11 +582,14 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
     return dict(
         seed=seed, focal_mm=servo.final_focal_length_mm, fixate=servo.fixate,
         active_head=servo.active_head, wide_search=summary.wide_search,
-        # The control law, as campaigns and reports name it.
+        # The control law, as campaigns and reports name it, and whether it
+        # learns its Jacobian (an estimator's); a law that learns none has
+        # no estimator in its record.
         method=servo.controller.method_name(),
-        estimator=summary.estimator,
+        learns_jacobian=learns,
+        estimator=summary.estimator if learns else None,
         # What pages call it: its tag, and the fields set away from their defaults.
-        estimator_name=estimator_name(trial.scenario.servo.estimator),
+        estimator_name=estimator_name(trial.scenario.servo.estimator) if learns else None,
         converged=converged,
         # Why it failed: for people, and as its code and detail.
         **(dict(reason="", failure=None) if failure is None else failure.record()),

@@ -21,11 +21,12 @@ from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace
 from activeeye_drake.campaign import PARTIAL_LINE_NOTE, RESULTS_FILE, read_results_file
 from activeeye_drake.analysis.pages import records_provenance, written_by
 from activeeye_drake.analysis.statistics import (holm_adjusted, paired_rms_test,
-                                                 record_estimator_name, record_final_check,
-                                                 seen_apart)
+                                                 learns_jacobian, record_estimator_name,
+                                                 record_final_check, seen_apart)
 from activeeye_drake.provenance import MANIFEST_FILE, read_manifest, scenarios_in
 from activeeye_drake.paper import one_pixel_error_mm
-from activeeye_drake.scenario import HEADS, ScenarioError, TagsAsKeys, method_names
+from activeeye_drake.scenario import (HEADS, ScenarioError, TagsAsKeys, law_of_method,
+                                      method_names)
 
 FIGURES = (
     ("fig3_max_positive_error", "max_positive_mm", "Largest positive error (overshoot)", +1),
@@ -92,20 +93,31 @@ def load_campaign(results_dir: Path, say=None) -> list[dict]:
 
 
 def estimators_in(records: list[dict]) -> list[str]:
-    """The Jacobian estimators the uncalibrated trials ran, in campaign order."""
+    """The Jacobian estimators the trials of laws that learn J ran, in campaign order."""
     seen = []
     for r in records:
-        if record_method(r) == "uncalibrated" and record_estimator(r) not in seen:
+        if learns_jacobian(r) and record_estimator(r) not in seen:
             seen.append(record_estimator(r))
     return seen
 
 
-def campaign_statistics(records: list[dict], method: str = "uncalibrated",
+def primary_method(records: list[dict]) -> str | None:
+    """The method a page's figures (the paper's Figs. 3-6) are of: of the
+    laws that learn their Jacobian (the paper's kind), else of all, the first
+    in reading order; None for no records."""
+    methods = sorted({record_method(r) for r in records}, key=_method_order)
+    learners = [m for m in methods if any(learns_jacobian(r) for r in records
+                                          if record_method(r) == m)]
+    return (learners or methods or [None])[0]
+
+
+def campaign_statistics(records: list[dict], method: str | None = None,
                         estimator: str | None = None) -> list[CellStatistics]:
-    """Per (head, focal) cell of one method; for the uncalibrated method, of
-    one estimator (default: the campaign's first)."""
+    """Per (head, focal) cell of one method (default: primary_method); for a
+    law that learns J, of one estimator (default: the campaign's first)."""
+    method = primary_method(records) if method is None else method
     records = [r for r in records if record_method(r) == method]
-    if method == "uncalibrated" and records:
+    if records and learns_jacobian(records[0]):
         estimator = estimator if estimator is not None else estimators_in(records)[0]
         records = [r for r in records if record_estimator(r) == estimator]
     focals = sorted({float(r["focal_mm"]) for r in records})
@@ -157,19 +169,9 @@ STUDY_INTROS = {
         "within the scenario's ranges, run in every cell. The findings below are the "
         "paper's claims, each with the verdict these records give."),
     "methods": (
-        "The paper argues against calibrated methods. Two stand beside its uncalibrated "
-        "method (`uncalibrated`, the relative stereo disparity and a learned Jacobian), on "
-        "the same seeds, each calibrating both cameras once with a projection matrix "
-        "fitted to the reference corner's images at known arm positions: `calibrated` "
-        "triangulates both corners (`cv2.triangulatePoints`) and servos on their 3D "
-        "difference; `ibvs`, image-based visual servoing, drives both cameras' images of "
-        "the reference corner onto the target corner's (shifted by the approach offset) "
-        "with `dF = -lambda L+ (s - s*)`, `L` the corner's 4 x 3 interaction matrix from "
-        "the projection matrices at its triangulated position. Both end with the same "
-        "one-shot final move as the paper's method. Conditions: `as_calibrated` "
-        "(calibrated again after zooming), `after_zoom` (calibrated at the initial focal "
-        "length, then zoomed), `after_fixation` (calibrated, then the cameras turn to "
-        "fixate)."),
+        "Control laws side by side on the same seeds (the same target placements, starts "
+        "and head imperfections), each ending with a one-shot final move, visual feedback "
+        "off:\n\n{laws}"),
     "estimators": (
         "The uncalibrated method with each Jacobian estimator, on the same seeds (the "
         "same target placements, starts and head imperfections). `turned` is the static "
@@ -185,7 +187,7 @@ STUDY_INTROS = {
         "widest focal length when a corner is missing, gazes at the pair and learns J "
         "afresh before each zoom stage; the `passive` head is fixed, as a calibrated rig "
         "would be."),
-    "campaign": "A campaign of the uncalibrated method.",
+    "campaign": "A campaign of {methods}.",
 }
 
 
@@ -249,7 +251,7 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
         shown = records
     cells = campaign_statistics(shown)
     if not cells:
-        raise ScenarioError(f"{results_dir}: no trials of the uncalibrated method to report")
+        raise ScenarioError(f"{results_dir}: no trials to report")
     for name, field, title, bound_sign in FIGURES:
         _error_figure(cells, field, title, bound_sign, out_dir / f"{name}.png")
     _convergence_figure(cells, out_dir / "fig_convergence_iterations.png")
@@ -268,6 +270,8 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
     if kind == "sweep":
         parameter = swept[0]["sweep_parameter"]
         title = f"Robustness sweep: {parameter_label(parameter).split(',')[0]}"
+    elif kind == "methods" and not any(map(learns_jacobian, records)):
+        title = "Control laws compared"
     else:
         title = STUDY_TITLES[kind]
     level = _fidelity(results_dir, records)
@@ -278,7 +282,10 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
     compared = load_campaign(compare_dir, say) if compare_dir is not None else None
     if compared is not None:
         lines += [records_provenance(compare_dir, compared, "Compared with"), ""]
-    lines += [STUDY_INTROS.get(kind, _sweep_intro(swept)), ""]
+    methods = ", ".join(f"`{m}`" for m in sorted({record_method(r) for r in records},
+                                                  key=_method_order))
+    lines += [STUDY_INTROS.get(kind, _sweep_intro(swept)).replace("{methods}", methods)
+              .replace("{laws}", laws_described(records)), ""]
     if kind == "sweep":
         lines += _sweep_findings(sweeps)
     if kind == "methods":
@@ -306,6 +313,25 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
     report = out_dir / "report.md"
     report.write_text(text)
     return report
+
+
+def laws_described(records: list[dict]) -> str:
+    """What each control law of the records is, as the law itself says
+    (``ControlLaw.description``), a bullet each, and what its configurations
+    mean; a law not registered here (a plugin the report was not given) by
+    its method names alone."""
+    laws, unknown = [], []
+    for method in sorted({record_method(r) for r in records}, key=_method_order):
+        law = law_of_method(method)
+        if law is None:
+            unknown.append(f"`{method}`")
+        elif law not in laws:
+            laws.append(law)
+    bullets = [f"- {law.description or law.__name__}" for law in laws]
+    bullets += [f"- {name} (a law this report does not know: give its --plugin)"
+                for name in unknown]
+    notes = list(dict.fromkeys(law.variants_note for law in laws if law.variants_note))
+    return "\n".join(bullets) + ("\n\n" + " ".join(notes) if notes else "")
 
 
 def _campaigns_under(directory: Path) -> list[Path]:
@@ -484,11 +510,12 @@ def _methods_findings(records: list[dict], comparison: dict, manifest: dict | No
                 predicted = -1000 * offset * (1 - f0 / c.focal_mm)
                 lines.append(f"| {method} | {c.focal_mm:g} mm | {predicted:+.3f} | "
                              f"{np.mean(z):+.3f} | {min(z):+.3f} to {max(z):+.3f} |")
-        for c in comparison.get("uncalibrated", []):
+        learner = primary_method(records)
+        for c in (comparison.get(learner, []) if any(map(learns_jacobian, records)) else []):
             if c.focal_mm > f0 and c.converged:
-                z = [r["error_mm"][2] for r in records if record_method(r) == "uncalibrated"
+                z = [r["error_mm"][2] for r in records if record_method(r) == learner
                      and r.get("converged") and float(r["focal_mm"]) == c.focal_mm]
-                lines.append(f"| uncalibrated (k measured in the images) | {c.focal_mm:g} mm | "
+                lines.append(f"| {learner} (k measured in the images) | {c.focal_mm:g} mm | "
                              f"0 | {np.mean(z):+.3f} | {min(z):+.3f} to {max(z):+.3f} |")
     return lines + [""]
 
@@ -516,7 +543,7 @@ def estimator_pairs(records: list[dict], resamples: int = 10000) -> list[Estimat
     paired RMS difference per axis on the seeds both converged, its 95 %
     bootstrap interval and its p-value adjusted by Holm's method over every
     comparison of the campaign."""
-    records = [r for r in records if record_method(r) == "uncalibrated"]
+    records = [r for r in records if learns_jacobian(r)]
     estimators = estimators_in(records)
     by: dict = {}
     for r in records:
@@ -552,7 +579,7 @@ def _estimator_pairs(records: list[dict], resamples: int = 10000) -> list[str]:
     """:func:`estimator_pairs` as the page's table, with how often each
     estimator's final J error is the lower and the mean looks."""
     pairs = estimator_pairs(records, resamples)
-    estimators = estimators_in([r for r in records if record_method(r) == "uncalibrated"])
+    estimators = estimators_in([r for r in records if learns_jacobian(r)])
     names = short_names(estimators, records)
     tests = 3 * len(pairs)
     lines = ["## Paired by seed", "",
@@ -644,7 +671,7 @@ def _paired_cells(a: list[dict], b: list[dict]) -> list[tuple]:
     a = [r for r in a if r.get("sweep_value") is None]
     b = [r for r in b if r.get("sweep_value") is None]
     several_m = len({record_method(r) for r in a + b}) > 1
-    several_e = len({record_estimator(r) for r in a + b if record_method(r) == "uncalibrated"}) > 1
+    several_e = len({record_estimator(r) for r in a + b if learns_jacobian(r)}) > 1
     group_a: dict = {}
     group_b: dict = {}
     for records, groups in ((a, group_a), (b, group_b)):
@@ -801,12 +828,12 @@ def sweep_statistics(records: list[dict]) -> dict:
     ``record_method``; the uncalibrated one per estimator if several ran)."""
     out: dict = {}
     several = len({record_estimator(r) for r in records
-                   if record_method(r) == "uncalibrated"}) > 1
+                   if learns_jacobian(r)}) > 1
     groups: dict = {}
     for r in records:
         label = record_method(r)
-        if several and label == "uncalibrated":
-            label = f"uncalibrated {record_estimator(r).split('(')[0]}"
+        if several and learns_jacobian(r):
+            label = f"{label} {record_estimator(r).split('(')[0]}"
         key = (r["sweep_parameter"], float(r["focal_mm"]), label, r["head"])
         groups.setdefault(key, []).append(r)
     for (parameter, focal, label, head), group in sorted(
@@ -899,8 +926,9 @@ def _sweep_markdown(sweeps: dict) -> str:
 
 
 def estimator_comparison(records: list[dict]) -> dict[str, list[CellStatistics]]:
-    """Per Jacobian estimator, the uncalibrated method's cells."""
-    return {e: campaign_statistics(records, "uncalibrated", e) for e in estimators_in(records)}
+    """Per Jacobian estimator, the cells of the page's method (primary_method)."""
+    method = primary_method(records)
+    return {e: campaign_statistics(records, method, e) for e in estimators_in(records)}
 
 
 JACOBIAN_TRACE_FIGURE = "fig_jacobian_trace.png"
@@ -913,7 +941,7 @@ def _jacobian_traces(records: list[dict]) -> dict[str, list[dict]]:
     TRACED_TRIALS lowest seeds of the campaign's last cell (the longest focal
     length; of a sweep, its lowest value) whose records carry
     ``jacobian_trace``: the same trials whatever order the workers wrote them."""
-    traced = [r for r in records if record_method(r) == "uncalibrated"
+    traced = [r for r in records if learns_jacobian(r)
               and r.get("jacobian_trace")]
     if not traced:
         return {}
@@ -962,7 +990,7 @@ def _jacobian_trace_markdown(records: list[dict], traced: dict[str, list[dict]])
             "first probes (median) | after the last step (median) |", "|---|---|---|---|---|"]
     names = short_names(list(traced), records)
     for estimator in traced:
-        traces = [r["jacobian_trace"] for r in records if record_method(r) == "uncalibrated"
+        traces = [r["jacobian_trace"] for r in records if learns_jacobian(r)
                   and record_estimator(r) == estimator and r.get("jacobian_trace")]
         rows.append(f"| {names[estimator].split('(')[0]} | {len(traces)} | "
                     f"{np.median([len(t) for t in traces]):.0f} | "
@@ -1015,7 +1043,8 @@ def _estimator_figure(estimators: dict, path: Path, records=()) -> None:
     axes[0, 0].set_ylim(0, 105)
     handles, labels = axes[1, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=9)
-    fig.suptitle("Jacobian estimators compared on the same seeds (uncalibrated method)")
+    fig.suptitle("Jacobian estimators compared on the same seeds "
+                 f"({primary_method(list(records))} method)")
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -1189,7 +1218,8 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
               "geometry (baseline 940 mm, depth 2050 mm, 10 um pixels) at the final focal "
               "length.", ""]
     if len(_focals(cells)) > 1:
-        lines += ["## Findings of the paper" + (" (the uncalibrated method)" if kind == "methods"
+        several = len({record_method(r) for r in records}) > 1
+        lines += ["## Findings of the paper" + (f" (`{primary_method(records)}`)" if several
                                                 else ""), "",
                   "| finding | these records | evidence |",
                   "|---|---|---|"]

@@ -97,6 +97,15 @@ def seen_apart(record: dict) -> bool:
     return bool(check and check["apart"])
 
 
+def learns_jacobian(record: dict) -> bool:
+    """Whether a record's law learns its Jacobian (estimators apply to it):
+    as the record says; records made before they said it carry an estimator
+    label exactly when their law learned one."""
+    if "learns_jacobian" in record:
+        return bool(record["learns_jacobian"])
+    return bool(record.get("estimator_config"))
+
+
 def record_method(record: dict) -> str:
     """The controller a campaign record ran ("uncalibrated" unless it says)."""
     return record.get("method") or "uncalibrated"

@@ -78,8 +78,7 @@ def test_a_law_given_fewer_trials_runs_the_first_seeds_of_the_others():
     assert seeds[("ibvs:after_zoom", 25.0)] == seeds[("ibvs:after_zoom", 45.0)] == [3, 4]
     # Every cell's own one-cell scenario is a valid scenario.
     for task in tasks:
-        assert type(cell_scenario(scenario, task).servo.controller).__name__ == \
-            type(task.law).__name__
+        assert cell_scenario(scenario, task).servo.controller.method_name() == task.method
 
 
 def test_a_campaign_with_fewer_trials_for_a_law_runs_them(tmp_path):

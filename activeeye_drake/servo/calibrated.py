@@ -179,6 +179,11 @@ class CalibratedLaw(ControlLaw):
     condition: str = one_of("as_calibrated", CONDITIONS)
     family: typing.ClassVar[str] = "calibrated"
     controller_class: typing.ClassVar[type] = CalibratedController
+    variants_note: typing.ClassVar[str] = (
+        "Conditions of the calibrated laws (`<law>:<condition>`): `as_calibrated` "
+        "(calibrated again after zooming), `after_zoom` (calibrated at the initial focal "
+        "length, then zoomed), `after_fixation` (calibrated, then the cameras turn to "
+        "fixate).")
 
     def method_name(self) -> str:
         return f"{self.family}:{self.condition}"
@@ -198,3 +203,9 @@ class Calibrated(CalibratedLaw):
     {condition: after_zoom}``): ``as_calibrated`` (calibrated again after
     zooming), ``after_zoom`` (the initial focal length's calibration kept) or
     ``after_fixation`` (calibrated again, then fixating)."""
+
+    description: typing.ClassVar[str] = (
+        "`calibrated`, the baseline the paper argues against: each camera calibrated once "
+        "with a projection matrix fitted to the reference corner's images at known arm "
+        "positions; it triangulates both corners (`cv2.triangulatePoints`) and servos on "
+        "their 3D difference.")

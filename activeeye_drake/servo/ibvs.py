@@ -59,7 +59,17 @@ def ibvs_step(L: np.ndarray, error_px: np.ndarray, gain: float,
 
 
 class IbvsController(CalibratedController):
-    """IBVS in one of the baseline's conditions (``calibrated.CONDITIONS``)."""
+    """IBVS in one of the baseline's conditions (``calibrated.CONDITIONS``),
+    with the interaction matrix at the current features (ViSP's
+    ``vpServo::CURRENT``); a subclass chooses another by overriding
+    :meth:`interaction_matrix`."""
+
+    def interaction_matrix(self, projections: dict, p_current_W: np.ndarray,
+                           p_desired_W: np.ndarray) -> np.ndarray:
+        """The 4 x 3 matrix (px per m) a step is taken with, given the
+        reference corner's triangulated position and where the servo wants
+        it, m: here at the current one."""
+        return stereo_interaction_matrix(projections, p_current_W)
 
     def _servo3d(self, s, look, situation) -> Action:
         if any(look.reference_uv.get(c) is None or look.target_uv.get(c) is None
@@ -76,7 +86,7 @@ class IbvsController(CalibratedController):
             s.changed, s.queue, s.errors_px = True, self.changes(), []
             return self._next(s, look, situation)
         goal = target + stereo_interaction_matrix(P, T) @ offset
-        L = stereo_interaction_matrix(P, F)
+        L = self.interaction_matrix(P, F, T + offset)
         error = reference - goal
         size = float(np.abs(error).max())
         s.errors_px.append(size)
@@ -85,6 +95,7 @@ class IbvsController(CalibratedController):
         s.iterations += 1
         if s.changed and size < self.c.converged_px:
             s.stage = "final"
+            L = self.interaction_matrix(P, F, T)
             return MoveArm("final", -np.linalg.pinv(L) @ (reference - target))
         return MoveArm(s.stage, ibvs_step(L, error, self.c.gain, self.c.max_step_m))
 
@@ -97,3 +108,8 @@ class Ibvs(CalibratedLaw):
 
     family: typing.ClassVar[str] = "ibvs"
     controller_class: typing.ClassVar[type] = IbvsController
+    description: typing.ClassVar[str] = (
+        "`ibvs`, image-based visual servoing on the same calibration: it drives both "
+        "cameras' images of the reference corner onto the target corner's (shifted by the "
+        "approach offset) with `dF = -lambda L+ (s - s*)`, `L` the corner's 4 x 3 interaction "
+        "matrix from the projection matrices at its triangulated position.")

@@ -478,6 +478,9 @@ class Uncalibrated(ControlLaw):
 
     fixed_head: typing.ClassVar[bool] = True
     learns_jacobian: typing.ClassVar[bool] = True
+    description: typing.ClassVar[str] = (
+        "`uncalibrated`, the paper's method: the relative stereo disparity and a Jacobian "
+        "learned on line, no calibration.")
 
     def method_name(self) -> str:
         return "uncalibrated"
