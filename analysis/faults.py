@@ -92,6 +92,9 @@ COMMAND_FAULTS = (
     CommandFault("a swept value one cell cannot run",
                  ("campaign", "--out", "{tmp}/gain", "--scenario_text",
                   "{campaign: {sweep: {parameter: servo.gain, values: [0.5, 2.0]}}}")),
+    CommandFault("a plugin that is not there", ("trial", "--plugin", "{tmp}/my_law.py")),
+    CommandFault("a plugin that does not compile", ("trial", "--plugin", "{tmp}/broken.py"),
+                 files=(("broken.py", "def law(:\n"),)),
     CommandFault("a campaign into a directory another campaign is writing",
                  ("campaign", "--out", "{tmp}/busy"), locked="busy"),
     CommandFault("a report written inside a campaign directory",
@@ -265,6 +268,12 @@ TRIAL_FAULTS = (
                 "test_a_trial_that_ends_apart_says_so_in_its_record_and_summary",
                 "test_final_check.py::"
                 "test_pages_count_trials_seen_apart_apart_from_clean_convergence")),
+    TrialFault("a rerun of a campaign with its plugin changed or missing",
+               "refused, naming the plugin (its SHA-256 then and now), exit 2",
+               ("test_plugins.py::test_a_rerun_with_the_plugin_changed_or_missing_is_refused",)),
+    TrialFault("a plugin that raises, or registers a tag another module has",
+               "one line naming the plugin and what it did, exit 2, before any work",
+               ("test_plugins.py::test_a_bad_plugin_is_one_line_before_any_work",)),
     TrialFault("an install without git", "records and pages name the code by the SHA-256 of "
                "the package's source files",
                ("test_values_a_simulation_cannot_mean.py::"
