@@ -97,15 +97,13 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
     tasks = []
     for law_index, law in enumerate(c.methods):
         count = n if trials is not None else c.trials_per_law.get(type(law).__name__, n)
-        if law.learns_jacobian:
-            variants = [(i, estimator_label(e)) for i, e in estimators]
-            heads = c.heads
-        else:
-            # A calibrated law estimates no J, and runs with a still head
-            # (static, or turned behind its back): fixation is one of its
-            # conditions.
-            variants = [(-1, "")]
-            heads = [h for h in c.heads if h not in ("fixating", "passive")] or ["static"]
+        # Each estimator for a law that learns J; the head modes the law can
+        # run (a law that does not fixate on servo.fixate, or needs an active
+        # head, runs with a still head: static, or turned behind its back).
+        variants = ([(i, estimator_label(e)) for i, e in estimators] if law.learns_jacobian
+                    else [(-1, "")])
+        heads = [h for h in c.heads if (h != "fixating" or law.fixates)
+                 and (h != "passive" or law.fixed_head)] or ["static"]
         values = [float(v) for v in c.sweep.values] if c.sweep.parameter else [None]
         tasks += [TrialTask(head, float(focal), c.first_seed + i, law.method_name(), law_index,
                             index, label, value, c.sweep.parameter if value is not None else "")

@@ -252,11 +252,16 @@ def trial_summary(record: dict) -> str:
     its error is inside the one-pixel bound on each axis, the error, how long
     it took; the rest is in ``--json``."""
     from activeeye_drake.paper import one_pixel_error_mm
-    focal = record["focal_mm"]
+    # Scored and labelled by what the lens and the head did (records made
+    # before they said: by the configuration).
+    focal = round(record.get("final_focal_mm") or record["focal_mm"], 1)
     bound = one_pixel_error_mm(focal)
     e = record["error_mm"]
-    head = ("fixating" if record["fixate"] else "static" if record["active_head"]
-            else "fixed (passive)")
+    fixated = record.get("fixated", record["fixate"])
+    head = ("fixating head" if fixated else "static head" if record["active_head"]
+            else "fixed (passive) head")
+    if record.get("head_turn_s") is not None:
+        head += f" (turned behind the method's back at {record['head_turn_s']:.2f} s)"
     stages = list(record["stage_time_s"])
     check = record.get("final_check")
     if record["converged"]:
@@ -268,7 +273,7 @@ def trial_summary(record: dict) -> str:
     outside = [f"{axis} ({value:+.3f} beyond ±{limit:.3f})"
                for axis, value, limit in zip("XYZ", e, bound) if abs(value) > limit]
     lines = [
-        f"trial seed {record['seed']}: {head} head, final focal length {focal:g} mm"
+        f"trial seed {record['seed']}: {head}, final focal length {focal:g} mm"
         + (", wide search" if record["wide_search"] else ""),
         f"  {outcome} after {record['iterations']} servo steps and {record['looks']} looks: "
         f"{record['sim_time_s']:.2f} s simulated, {record['wall_time_s']:.1f} s of wall time",

@@ -357,11 +357,16 @@ class ControlLaw:
     ``!Calibrated {condition: after_zoom}``. A law is one module (its config,
     its Controller): the scenario knows none by name."""
 
-    # The law runs with a fixed head (servo.active_head: false).
+    # What the law can do, which commands, campaigns and pages ask it (never
+    # its name). It runs with a fixed head (servo.active_head: false):
     fixed_head: typing.ClassVar[bool] = False
-    # The law learns J with servo.estimator (campaign.estimators vary it) and
-    # turns the head itself (a campaign runs it with the fixating head too).
+    # It learns J with servo.estimator (campaign.estimators vary it):
     learns_jacobian: typing.ClassVar[bool] = False
+    # It zooms to servo.final_focal_length_mm (a law that does not is run at
+    # the lens's initial focal length only):
+    zooms: typing.ClassVar[bool] = False
+    # It fixates the target when servo.fixate asks (a campaign's fixating head):
+    fixates: typing.ClassVar[bool] = False
     # What a study page says the law is (Markdown, one paragraph), and what
     # its configurations mean where it has several (empty: nothing more).
     description: typing.ClassVar[str] = ""
@@ -1024,6 +1029,14 @@ def validate_scenario(s: Scenario) -> None:
              and s.iiwa.q0_deg[3] <= -servo.elbow_bend_deg,
              f"servo.elbow_bend_deg = {servo.elbow_bend_deg} must be a number >= 0 that "
              f"iiwa.q0_deg's elbow ({s.iiwa.q0_deg[3]} deg) bends beyond, to the negative side")
+    law = servo.controller
+    _require(law.zooms or servo.final_focal_length_mm == s.lens.initial_focal_length_mm,
+             f"servo.final_focal_length_mm = {servo.final_focal_length_mm} (--focal) asks "
+             f"{law.method_name()} to zoom from lens.initial_focal_length_mm = "
+             f"{s.lens.initial_focal_length_mm}, and that law does not zoom")
+    _require(law.fixates or not servo.fixate,
+             f"servo.fixate (--fixate) asks {law.method_name()} to fixate the target, and "
+             "that law does not")
     _require(servo.active_head or (
         servo.controller.fixed_head and not servo.fixate
         and servo.final_focal_length_mm == s.lens.initial_focal_length_mm),

@@ -574,14 +574,23 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         stage_times[stage] = stage_times.get(stage, 0.0) + end - start
     servo = trial.scenario.servo
     learns = type(servo.controller).learns_jacobian
+    # What the lens and the head did, which the trial is scored by: the left
+    # lens's focal length at the last frame, and whether the head fixated.
+    final_focal = (left_focal_by_frame_time[max(left_focal_by_frame_time)]
+                   if left_focal_by_frame_time else None)
+    fixated = any(stage == "fixate" for stage, _ in memory.stage_log)
     summary = trial.controller.summary(memory.controller)
     jacobian_error = None
     if summary.J is not None:
         J_true = true_jacobian(rig, context)
         jacobian_error = float(np.linalg.norm(summary.J - J_true) / np.linalg.norm(J_true))
     return dict(
+        # The cell's configuration (campaign keys and pages group by it) ...
         seed=seed, focal_mm=servo.final_focal_length_mm, fixate=servo.fixate,
         active_head=servo.active_head, wide_search=summary.wide_search,
+        # ... and what happened: the focal length the lens ended at, mm, and
+        # whether the head fixated the target.
+        final_focal_mm=final_focal, fixated=fixated,
         # The control law, as campaigns and reports name it, and whether it
         # learns its Jacobian (an estimator's); a law that learns none has
         # no estimator in its record.

@@ -179,6 +179,9 @@ class CalibratedLaw(ControlLaw):
     condition: str = one_of("as_calibrated", CONDITIONS)
     family: typing.ClassVar[str] = "calibrated"
     controller_class: typing.ClassVar[type] = CalibratedController
+    # It zooms in every condition; its fixation is a condition
+    # (after_fixation), not servo.fixate.
+    zooms: typing.ClassVar[bool] = True
     variants_note: typing.ClassVar[str] = (
         "Conditions of the calibrated laws (`<law>:<condition>`): `as_calibrated` "
         "(calibrated again after zooming), `after_zoom` (calibrated at the initial focal "

@@ -478,6 +478,8 @@ class Uncalibrated(ControlLaw):
 
     fixed_head: typing.ClassVar[bool] = True
     learns_jacobian: typing.ClassVar[bool] = True
+    zooms: typing.ClassVar[bool] = True
+    fixates: typing.ClassVar[bool] = True
     description: typing.ClassVar[str] = (
         "`uncalibrated`, the paper's method: the relative stereo disparity and a Jacobian "
         "learned on line, no calibration.")
