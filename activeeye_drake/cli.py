@@ -71,14 +71,17 @@ def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
                              "'{lens: {initial_focal_length_mm: 35}}'")
 
 
-def _start_meshcat(scenario):
-    """Meshcat, its first view framing the arm, the disks and the head."""
+def _start_meshcat(scenario, serve: bool):
+    """Meshcat, its first view framing the arm, the disks and the head; its
+    address is announced only where it is served to be watched (``serve``),
+    not where it only records a replay."""
     from pydrake.geometry import StartMeshcat
 
     from activeeye_drake.viewing import frame_the_scene
     meshcat = StartMeshcat()
     frame_the_scene(meshcat, scenario)
-    print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    if serve:
+        print(f"Meshcat: {meshcat.web_url()}", flush=True)
     return meshcat
 
 
@@ -106,7 +109,7 @@ def _view(args: argparse.Namespace) -> int:
         raise ScenarioError(f"--duration = {duration} must be >= 0")
     check_output_file(args.record, "--record")
     check_output_dir(args.images, "--images")
-    meshcat = _start_meshcat(scenario)
+    meshcat = _start_meshcat(scenario, serve=not args.record)
     rig = build_rig(scenario, meshcat=meshcat)
     context = rig.diagram.CreateDefaultContext()
     rig.hold_commands(context)
@@ -163,7 +166,7 @@ def _trial(args: argparse.Namespace) -> int:
     check_output_dir(args.images, "--images")
     meshcat = None
     if args.meshcat or args.record:
-        meshcat = _start_meshcat(scenario)
+        meshcat = _start_meshcat(scenario, serve=args.meshcat)
     trial = build_trial(scenario, meshcat=meshcat, video=args.video is not None)
     visualizer = trial.rig.meshcat_visualizer
     if args.record:

@@ -34,12 +34,13 @@ def draw_tracking(rgb: np.ndarray, observation: CameraObservation,
     return image
 
 
-def tracking_legend(observation: CameraObservation, width_px: int, title: str = "") -> np.ndarray:
+def tracking_legend(observation: CameraObservation, width_px: int, title: str = "",
+                    windows: int = 0) -> np.ndarray:
     """A dark strip to go under a view: which disk is which, in the colours
     the overlay draws them in, and each tracked corner in pixels from the
-    image centre (u right, v down), or why it was not tracked; ``title``
-    (the camera) at its right end."""
-    strip = np.full((2 * LEGEND_ROW_PX + 6, width_px, 3), 24, np.uint8)
+    image centre (u right, v down), or why it was not tracked; with
+    ``windows`` drawn, what their rectangles are; ``title`` (the camera) at
+    its right end."""
     rows = []
     for label, disk, colour in (("target (blue disk)", observation.target, TARGET_COLOUR),
                                 ("reference (red disk, held by the arm)", observation.reference,
@@ -49,6 +50,10 @@ def tracking_legend(observation: CameraObservation, width_px: int, title: str = 
             rows.append((f"{label}: corner ({u:+.2f}, {v:+.2f}) px", colour))
         else:
             rows.append((f"{label}: {disk.reason}", colour))
+    if windows:
+        rows.append((f"yellow: the {windows} windows rendered finely (the pixels integrated) "
+                     "around the tracked edges", WINDOW_COLOUR))
+    strip = np.full((len(rows) * LEGEND_ROW_PX + 6, width_px, 3), 24, np.uint8)
     for i, (text, colour) in enumerate(rows):
         cv2.putText(strip, text, (8, LEGEND_ROW_PX * (i + 1)), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
                     colour, 1, cv2.LINE_AA)
@@ -63,7 +68,8 @@ def annotated_view(rgb: np.ndarray, observation: CameraObservation,
                    windows: tuple[PixelWindow, ...] = (), title: str = "") -> np.ndarray:
     """The view with its overlay, its legend strip underneath."""
     image = draw_tracking(rgb, observation, windows)
-    return np.vstack([image, tracking_legend(observation, image.shape[1], title)])
+    return np.vstack([image, tracking_legend(observation, image.shape[1], title,
+                                             len(windows))])
 
 
 def _draw_disk(image: np.ndarray, disk: DiskObservation, colour) -> None:

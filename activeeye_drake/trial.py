@@ -599,6 +599,7 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         estimator=summary.estimator if learns else None,
         # What pages call it: its tag, and the fields set away from their defaults.
         estimator_name=estimator_name(trial.scenario.servo.estimator) if learns else None,
+        estimator_tag=type(trial.scenario.servo.estimator).__name__ if learns else None,
         converged=converged,
         # Why it failed: for people, and as its code and detail.
         **(dict(reason="", failure=None) if failure is None else failure.record()),

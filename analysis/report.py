@@ -22,6 +22,7 @@ from activeeye_drake.campaign import PARTIAL_LINE_NOTE, RESULTS_FILE, read_resul
 from activeeye_drake.analysis.pages import records_provenance, written_by
 from activeeye_drake.analysis.statistics import (holm_adjusted, paired_rms_test,
                                                  learns_jacobian, record_estimator_name,
+                                                 record_estimator_tag,
                                                  record_final_check, seen_apart)
 from activeeye_drake.provenance import MANIFEST_FILE, read_manifest, scenarios_in
 from activeeye_drake.paper import one_pixel_error_mm
@@ -833,7 +834,7 @@ def sweep_statistics(records: list[dict]) -> dict:
     for r in records:
         label = record_method(r)
         if several and learns_jacobian(r):
-            label = f"{label} {record_estimator(r).split('(')[0]}"
+            label = f"{label} {record_estimator_tag(r)}"
         key = (r["sweep_parameter"], float(r["focal_mm"]), label, r["head"])
         groups.setdefault(key, []).append(r)
     for (parameter, focal, label, head), group in sorted(
@@ -961,7 +962,7 @@ def _jacobian_traces(records: list[dict]) -> dict[str, list[dict]]:
 
 def _jacobian_trace_figure(traced: dict[str, list[dict]], path: Path) -> None:
     import matplotlib.pyplot as plt
-    names = short_names(list(traced), [r for group in traced.values() for r in group])
+    tags = {estimator: record_estimator_tag(group[0]) for estimator, group in traced.items()}
     fig, axes = plt.subplots(1, len(traced), figsize=(4.2 * len(traced) + 1.0, 3.8),
                              sharey=True, squeeze=False)
     for ax, (estimator, records) in zip(axes[0], traced.items()):
@@ -969,7 +970,7 @@ def _jacobian_trace_figure(traced: dict[str, list[dict]], path: Path) -> None:
             t, error = np.array(r["jacobian_trace"], float).T
             ax.semilogy(t, error, ".-", linewidth=1, markersize=4, label=f"seed {r['seed']}")
         head, focal = records[0]["head"], float(records[0]["focal_mm"])
-        ax.set_title(f"{names[estimator].split('(')[0]}: {head} head, {focal:g} mm",
+        ax.set_title(f"{tags[estimator]}: {head} head, {focal:g} mm",
                      fontsize=10)
         ax.set_xlabel("simulated time (s)")
         ax.grid(alpha=0.3, which="both")
@@ -988,11 +989,11 @@ def _jacobian_trace_markdown(records: list[dict], traced: dict[str, list[dict]])
     error after the first probes and after the last learning step."""
     rows = ["| estimator | trials | learning steps per trial (median) | error after the "
             "first probes (median) | after the last step (median) |", "|---|---|---|---|---|"]
-    names = short_names(list(traced), records)
+    tags = {estimator: record_estimator_tag(group[0]) for estimator, group in traced.items()}
     for estimator in traced:
         traces = [r["jacobian_trace"] for r in records if learns_jacobian(r)
                   and record_estimator(r) == estimator and r.get("jacobian_trace")]
-        rows.append(f"| {names[estimator].split('(')[0]} | {len(traces)} | "
+        rows.append(f"| {tags[estimator]} | {len(traces)} | "
                     f"{np.median([len(t) for t in traces]):.0f} | "
                     f"{np.median([t[0][1] for t in traces]):.3f} | "
                     f"{np.median([t[-1][1] for t in traces]):.3f} |")
@@ -1011,7 +1012,7 @@ def short_names(labels: list[str], records=()) -> dict[str, str]:
     recorded: dict = {}
     for r in records:
         recorded.setdefault(record_estimator(r), record_estimator_name(r))
-    names = [recorded.get(label) or label.split("(")[0] for label in labels]
+    names = [recorded.get(label) or label for label in labels]
     return {label: (n if names.count(n) == 1 else label) for label, n in zip(labels, names)}
 
 
@@ -1139,7 +1140,19 @@ def _convergence_figure(cells, path):
 
 
 def _fmt(v) -> str:
+    """A signed error, mm."""
     return "n/a" if not np.isfinite(v) else f"{v:+.3f}"
+
+
+def _size(v) -> str:
+    """A spread or a magnitude (std, RMS), mm: no sign."""
+    return "n/a" if not np.isfinite(v) else f"{v:.3f}"
+
+
+def _extreme(v) -> str:
+    """The largest error of one sign, mm; "-" where no error had that sign
+    (the statistics hold 0 there)."""
+    return "-" if np.isfinite(v) and v == 0 else _fmt(v)
 
 
 def findings(cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
@@ -1245,9 +1258,10 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
         for i, axis in enumerate(AXES):
             lines.append(
                 f"| {c.head} | {c.focal_mm:g} mm | {c.trials} | {c.converged}{_apart(c)} | "
-                f"{_number(c.mean_iterations)} | {axis} | {_fmt(c.max_positive_mm[i])} | "
-                f"{_fmt(c.max_negative_mm[i])} | {_fmt(c.mean_mm[i])} | {_fmt(c.std_mm[i])} | "
-                f"{_fmt(c.rms_mm[i])} | ±{bound[i]:.3f} | {_percent(c.inside_bound[i])} |")
+                f"{_number(c.mean_iterations)} | {axis} | {_extreme(c.max_positive_mm[i])} | "
+                f"{_extreme(c.max_negative_mm[i])} | {_fmt(c.mean_mm[i])} | "
+                f"{_size(c.std_mm[i])} | {_size(c.rms_mm[i])} | ±{bound[i]:.3f} | "
+                f"{_percent(c.inside_bound[i])} |")
     if comparison and len(comparison) > 1:
         lines += ["", "## The methods cell by cell (static head)", "",
                   "![methods](fig_methods_rms.png)", "",
@@ -1345,7 +1359,7 @@ def _failures_markdown(records: list[dict]) -> str:
              "| method | estimator | head | focal |" + (" value |" if swept else "")
              + " seed | reason |",
              "|---|---|---|---|" + ("---|" if swept else "") + "---|---|"]
-    lines += [f"| {record_method(r)} | {record_estimator(r).split('(')[0]} | {r['head']} | "
+    lines += [f"| {record_method(r)} | {record_estimator_tag(r) or '-'} | {r['head']} | "
               f"{float(r['focal_mm']):g} mm |" + (f" {r['sweep_value']:g} |" if swept else "")
               + f" {r.get('seed')} | {r.get('reason', '')} |" for r in failures]
     return "\n".join(lines) + "\n"

@@ -68,9 +68,18 @@ def record_estimator(record: dict) -> str:
 
 def record_estimator_name(record: dict) -> str:
     """What pages call a record's estimator: the name its trial recorded
-    (``scenario.estimator_name``); for records made before trials recorded
-    it, the config's class, the start of its label."""
-    return record.get("estimator_name") or record_estimator(record).split("(")[0]
+    (``scenario.estimator_name``: its tag, and the fields set away from
+    their defaults); for records made before trials recorded it, its tag."""
+    return record.get("estimator_name") or record_estimator_tag(record)
+
+
+def record_estimator_tag(record: dict) -> str:
+    """A record's estimator by its YAML tag alone (``Rls``), as the record
+    names it; records made before they did carry it as their label's start,
+    the one place a label is read back ("" for a law with no estimator)."""
+    if "estimator_tag" in record:
+        return record["estimator_tag"] or ""
+    return record_estimator(record).split("(")[0]
 
 
 def failure_code(record: dict) -> str:
