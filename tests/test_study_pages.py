@@ -329,3 +329,27 @@ def test_a_held_difference_is_tested_again_on_other_seeds(tmp_path, again):
     assert all(row.endswith("| yes |" if again else "| no |") for row in rows[-3:])
     assert not any(line.startswith("| fixating, 45 mm | X |") for line in text.splitlines())
     assert f"{3 if again else 0} of 3 held again" in text
+
+
+def test_the_numbers_table_gives_spreads_unsigned_and_no_extreme_of_a_missing_sign(tmp_path):
+    # Every X error positive: no largest negative X error exists.
+    records = [record(seed=s, error=(0.1 + 0.1 * s, -0.05 * (s + 1), 0.02 * (s - 1)))
+               for s in range(3)]
+    write_records(tmp_path / "c", records)
+    text = write_report(tmp_path / "c", tmp_path / "r").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| static | 45 mm |")
+               and "| X |" in line)
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    max_plus, max_minus, mean, std, rms = cells[6:11]
+    assert max_plus == "+0.300" and max_minus == "-" and mean == "+0.200"
+    assert std == f"{np.std([0.1, 0.2, 0.3], ddof=1):.3f}"
+    assert rms == f"{np.sqrt(np.mean(np.square([0.1, 0.2, 0.3]))):.3f}"
+
+
+def test_the_legend_names_the_windows_it_draws():
+    from activeeye_drake.corner_tracking import CameraObservation, DiskObservation
+    from activeeye_drake.overlay import LEGEND_ROW_PX, tracking_legend
+    lost = DiskObservation(found=False, reason="out_of_view")
+    observation = CameraObservation(0.0, np.array([320.0, 240.0]), lost, lost)
+    assert tracking_legend(observation, 320).shape[0] == 2 * LEGEND_ROW_PX + 6
+    assert tracking_legend(observation, 320, windows=4).shape[0] == 3 * LEGEND_ROW_PX + 6
