@@ -18,3 +18,7 @@ if not (_Path(__file__).resolve().parent / "analysis").exists() and \
                                           submodule_search_locations=[str(_analysis)])
     _sys.modules[_spec.name] = _util.module_from_spec(_spec)
     _spec.loader.exec_module(_sys.modules[_spec.name])
+
+# The built-in control laws register their YAML tags (servo/ holds one module
+# a law) before any scenario is read.
+import activeeye_drake.servo  # noqa: E402,F401

@@ -75,10 +75,20 @@ def _start_meshcat(scenario, serve: bool):
     """Meshcat, its first view framing the arm, the disks and the head; its
     address is announced only where it is served to be watched (``serve``),
     not where it only records a replay."""
+    import logging
+
     from pydrake.geometry import StartMeshcat
 
     from activeeye_drake.viewing import frame_the_scene
-    meshcat = StartMeshcat()
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    if not serve:
+        # Drake says where Meshcat listens; a replay being recorded is not watched there.
+        drake_log.setLevel(logging.WARNING)
+    try:
+        meshcat = StartMeshcat()
+    finally:
+        drake_log.setLevel(level)
     frame_the_scene(meshcat, scenario)
     if serve:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)

@@ -193,7 +193,11 @@ def field_problems(node, where: str = "", joiner: str = ".") -> Iterator[str]:
         if problem:
             yield problem
             continue
-        tagged = _is_tagged(hints.get(field.name))
+        # A tagged value: of a Union's variants, or a subclass of the
+        # field's declared class (a control law chosen by its tag).
+        declared = hints.get(field.name)
+        tagged = _is_tagged(declared) or (isinstance(declared, type)
+                                          and type(value) is not declared)
         if dc.is_dataclass(value) and not isinstance(value, type):
             yield from _children(value, name, tagged)
         elif isinstance(value, list):

@@ -21,7 +21,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
-from activeeye_drake.scenario import Scenario, ScenarioError, TagsAsKeys
+from activeeye_drake.scenario import Scenario, ScenarioError, TagsAsKeys, law_schema
 
 MANIFEST_FILE = "campaign.json"
 # How many hex digits of the scenario's SHA-256 name it.
@@ -30,6 +30,7 @@ HASH_DIGITS = 16
 
 def campaign_scenario_yaml(scenario: Scenario) -> str:
     """The scenario as every worker receives it (Drake's typed YAML)."""
+    law_schema()
     return yaml_dump_typed(scenario)
 
 

@@ -395,7 +395,8 @@ DEFAULT_CONTROL_LAW = "Uncalibrated"
 
 def register_control_law(cls: type) -> type:
     """Makes a ControlLaw dataclass a tag of ``servo.controller`` and of
-    ``campaign.methods`` (a class decorator)."""
+    ``campaign.methods`` (a class decorator). The registry is data: the
+    schema reads it when a scenario is loaded or written (``law_schema``)."""
     if not (isinstance(cls, type) and issubclass(cls, ControlLaw) and dc.is_dataclass(cls)):
         raise TypeError(f"{cls!r} is not a ControlLaw dataclass")
     # Drake's loader reads a field's type from the dataclass field: resolve
@@ -416,12 +417,32 @@ def register_control_law(cls: type) -> type:
     else:
         _CONTROL_LAWS.append(cls)
     _CONTROL_LAWS.sort(key=lambda law: law.__name__ != DEFAULT_CONTROL_LAW)
-    union = typing.Union[tuple(_CONTROL_LAWS)]
-    for holder, name, schema in ((ServoConfig, "controller", union),
-                                 (CampaignConfig, "methods", list[union])):
-        holder.__annotations__[name] = schema
-        holder.__dataclass_fields__[name].type = schema
     return cls
+
+
+def schema_type(declared):
+    """The type the YAML schema reads for a declared field type: a field of
+    ``ControlLaw`` (or a list of them) takes any registered law, by its tag
+    (the Union of the registry as it is now); any other type as declared."""
+    union = typing.Union[tuple(_CONTROL_LAWS)] if _CONTROL_LAWS else ControlLaw
+    if declared is ControlLaw:
+        return union
+    if typing.get_origin(declared) is list and typing.get_args(declared) == (ControlLaw,):
+        return list[union]
+    return declared
+
+
+def law_schema() -> type:
+    """The Scenario schema with its law fields reading the registry: Drake's
+    YAML reads and writes a dataclass field's type, so the fields declared
+    ``ControlLaw`` are given the registered laws' Union before a scenario is
+    read or written. Returns Scenario."""
+    for holder in (ServoConfig, CampaignConfig):
+        for field in dc.fields(holder):
+            declared = holder.__annotations__.get(field.name)
+            if schema_type(declared) is not declared:
+                field.type = schema_type(declared)
+    return Scenario
 
 
 def law_of_method(method: str) -> type | None:
@@ -434,8 +455,8 @@ def law_of_method(method: str) -> type | None:
 
 
 def control_laws() -> list[type]:
-    """The registered control laws, the built-in ones among them."""
-    _register_built_in_laws()
+    """The registered control laws: the built-in ones (``activeeye_drake.servo``
+    registers them, imported with the package) and any a plugin registered."""
     return list(_CONTROL_LAWS)
 
 
@@ -445,14 +466,7 @@ def method_names() -> list[str]:
 
 
 def default_control_law() -> ControlLaw:
-    _register_built_in_laws()
     return _CONTROL_LAWS[0]()
-
-
-def _register_built_in_laws() -> None:
-    # The servo package registers its laws when imported; imported here, not
-    # at the top, because its modules import this one.
-    import activeeye_drake.servo  # noqa: F401
 
 
 @dc.dataclass
@@ -738,7 +752,7 @@ def load_scenario(filename: "str | Path | None" = None, scenario_text: str = "{}
     syntax error (with its line and column), an unknown key, a value of the
     wrong type (naming its key and the type expected) or a value out of range.
     """
-    _register_built_in_laws()
+    law_schema()
     scenario = Scenario()
     if filename is not None:
         if not str(filename).strip():
@@ -842,8 +856,8 @@ def _type_problem(value, schema, key: str) -> str | None:
     if dc.is_dataclass(schema) or fields is not None:
         if not isinstance(value, dict):
             return f"{shown} must be a mapping (the fields of {schema.__name__})"
-        hints = (typing.get_type_hints(schema) if dc.is_dataclass(schema)
-                 else {f.name: f.type for f in fields})
+        hints = ({name: schema_type(t) for name, t in typing.get_type_hints(schema).items()}
+                 if dc.is_dataclass(schema) else {f.name: f.type for f in fields})
         for name, item in value.items():
             where = f"{key}.{name}" if key else str(name)
             if name == "_tag":

@@ -13,7 +13,8 @@ def test_view_records_a_replay_and_writes_both_images(tmp_path):
          "--record", str(html), "--images", str(tmp_path)],
         capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
-    assert "Meshcat: http://" in result.stdout
+    # A replay is recorded, nothing served: no address announced to watch.
+    assert "http://" not in result.stdout + result.stderr
     text = html.read_text()
     # Self-contained: the viewer's script is inlined and the recording is in it.
     assert "<script" in text and "animation" in text.lower()
