@@ -20,7 +20,7 @@ import functools
 import cv2
 import numpy as np
 
-from activeeye_drake.corner_tracking import (BOTTOM_RIGHT, REFERENCE, TARGET, TOP_RIGHT,
+from activeeye_drake.corner_tracking import (BOTTOM_RIGHT, TOP_RIGHT,
                                              CameraObservation, DiskObservation, TrackerConfig,
                                              order_quad)
 from activeeye_drake.scenario import DiskErrorModel, TrackerErrorModel
@@ -118,7 +118,3 @@ def project_observation(target: ProjectedFace, reference: ProjectedFace, time_s:
         target=project_disk(target, reference, width_px, height_px, config, model.target, rng),
         reference=project_disk(reference, target, width_px, height_px, config,
                                model.reference, rng))
-
-
-# The order of the camera's tracked faces (scene.TRACKED_CORNERS).
-DISK_ORDER = (TARGET.name, REFERENCE.name)

@@ -84,13 +84,19 @@ def kalman_initial_covariance(dF: np.ndarray, measurement_variance: float) -> np
     return measurement_variance * np.kron(np.linalg.inv(probe_information(dF)), np.eye(3))
 
 
+def capped_step(step_m: np.ndarray, max_step_m: float) -> np.ndarray:
+    """A move (m) shortened along its own direction to at most ``max_step_m``
+    (every law's steps are capped alike)."""
+    length = float(np.linalg.norm(step_m))
+    return step_m * (max_step_m / length) if length > max_step_m else step_m
+
+
 def servo_displacement(J: np.ndarray, u: np.ndarray, u_goal: np.ndarray, gain: float,
                        max_step_m: float) -> np.ndarray:
     """The reference corner's next move (m): a fraction ``gain`` of the move
     ``J^-1 (u - u_goal)`` that would reach the goal, at most ``max_step_m``."""
     dF = gain * np.linalg.solve(J, np.asarray(u, float) - np.asarray(u_goal, float))
-    length = float(np.linalg.norm(dF))
-    return dF * (max_step_m / length) if length > max_step_m else dF
+    return capped_step(dF, max_step_m)
 
 
 def offset_goal(J: np.ndarray, offset_m: np.ndarray) -> np.ndarray:

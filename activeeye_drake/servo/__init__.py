@@ -19,7 +19,7 @@ from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo.uncalibrated import Uncalibrated, UncalibratedController
 from activeeye_drake.servo.calibrated import Calibrated, CalibratedController  # noqa: I001
 from activeeye_drake.servo.ibvs import Ibvs, IbvsController
-from activeeye_drake.servo.estimators import ESTIMATOR_NAMES, make_estimator
+from activeeye_drake.servo.estimators import make_estimator
 from activeeye_drake.servo.executor import LookAndMoveExecutor, Memory, new_memory
 from activeeye_drake.servo.protocol import (CAMERAS, CONTACT, DONE, FAILED, ILL_CONDITIONED,
                                             JOINT_LIMIT, LENS_SHORT, LOST_TRACK, NO_FRAMES,
@@ -47,7 +47,7 @@ def make_controller(config: ServoConfig, initial_focal_mm: float,
     return config.controller.make_controller(config, head)
 
 
-__all__ = ["CAMERAS", "CONTACT", "DONE", "ESTIMATOR_NAMES", "FAILED", "ILL_CONDITIONED",
+__all__ = ["CAMERAS", "CONTACT", "DONE", "FAILED", "ILL_CONDITIONED",
            "JOINT_LIMIT", "LENS_SHORT", "LOST_TRACK", "NO_FRAMES", "NO_PROGRESS", "NON_FINITE",
            "OUT_OF_REACH", "OUT_OF_VIEW", "REFERENCE_OUT_OF_VIEW", "TIMEOUT", "Calibrated",
            "CalibratedController", "Controller", "HeadFacts", "Ibvs", "IbvsController", "Look",

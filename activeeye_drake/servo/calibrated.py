@@ -24,7 +24,7 @@ from activeeye_drake.servo.protocol import (CAMERAS, NO_PROGRESS, Action, Contro
                                             HeadFacts,
                                             Done, Fail, Look, LookAgain, MoveArm, Situation,
                                             Zoom, final_look_u)
-from activeeye_drake.servo_math import fit_projection_matrix, stalled, triangulate
+from activeeye_drake.servo_math import capped_step, fit_projection_matrix, stalled, triangulate
 from activeeye_drake.values import CopiesContainers
 
 # The triangulated error below which the head makes its condition's changes, m.
@@ -161,11 +161,7 @@ class CalibratedController:
         if size < self.c.converged_m and s.changed:
             s.stage = "final"
             return MoveArm("final", T - F)
-        step = self.c.gain * error
-        length = float(np.linalg.norm(step))
-        if length > self.c.max_step_m:
-            step *= self.c.max_step_m / length
-        return MoveArm(s.stage, step)
+        return MoveArm(s.stage, capped_step(self.c.gain * error, self.c.max_step_m))
 
     def _final(self, s, look, situation) -> Action:
         s.final_u = final_look_u(look)

@@ -155,7 +155,6 @@ class RobustEstimator:
 
 _ESTIMATORS = {Broyden: BroydenEstimator, Rls: RlsEstimator, Kalman: KalmanEstimator,
                ReprobeOnly: ReprobeOnlyEstimator, Robust: RobustEstimator}
-ESTIMATOR_NAMES = tuple(e.name for e in _ESTIMATORS.values())
 
 
 def make_estimator(config) -> JacobianEstimator:

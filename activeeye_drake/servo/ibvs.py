@@ -32,7 +32,7 @@ import numpy as np
 from activeeye_drake.scenario import register_control_law
 from activeeye_drake.servo.calibrated import CHANGE_AT_M, CalibratedController, CalibratedLaw
 from activeeye_drake.servo.protocol import CAMERAS, NO_PROGRESS, Action, Fail, LookAgain, MoveArm
-from activeeye_drake.servo_math import stalled, triangulate
+from activeeye_drake.servo_math import capped_step, stalled, triangulate
 
 
 def point_image_jacobian(P: np.ndarray, p_W: np.ndarray) -> np.ndarray:
@@ -53,9 +53,7 @@ def stereo_interaction_matrix(projections: dict, p_W: np.ndarray) -> np.ndarray:
 def ibvs_step(L: np.ndarray, error_px: np.ndarray, gain: float,
               max_step_m: float) -> np.ndarray:
     """The move ``-gain pinv(L) error`` (m), capped at ``max_step_m``."""
-    step = -gain * np.linalg.pinv(L) @ np.asarray(error_px, float)
-    length = float(np.linalg.norm(step))
-    return step * (max_step_m / length) if length > max_step_m else step
+    return capped_step(-gain * np.linalg.pinv(L) @ np.asarray(error_px, float), max_step_m)
 
 
 class IbvsController(CalibratedController):
