@@ -1,4 +1,9 @@
-"""The rig's Diagram, wired in one place from a Scenario.
+"""The Diagrams, wired in one place from a Scenario: the rig (``build_rig``:
+plant, head, lenses, cameras, trackers, the pseudo-image), and the trial
+(``build_trial``: the rig with the servo closed around it: differential IK,
+the supervisor, the Jacobian estimator, a turn behind the method's back).
+
+The rig's exported ports (``<name>`` is ``left_camera`` or ``right_camera``):
 
 Exported ports (``<name>`` is ``left_camera`` or ``right_camera``):
 
@@ -29,19 +34,31 @@ import numpy as np
 from pydrake.geometry import (LightParameter, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams,
                               MakeRenderEngineVtk, RenderEngineVtkParams, Role,
                               SceneGraph)
+from pydrake.math import RigidTransform
+from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsIntegrator,
+                                                  DifferentialInverseKinematicsParameters)
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
 from activeeye_drake.corner_tracking import tracker_config_for
-from activeeye_drake.scenario import Scenario, ScenarioError
+from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE
+from activeeye_drake.scenario import Scenario, ScenarioError, ServoConfig
 from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, TASK_BODIES, TRACKED_CORNERS,
                                    RigModels, add_disk_collision_geometry, add_rig_models,
-                                   collision_labels,
+                                   collision_labels, make_arm_control_plant,
                                    filter_stand_from_floor, imperfection_transform,
                                    tracked_disk_face)
+from activeeye_drake.servo import Controller, Memory, make_controller, new_memory
+from activeeye_drake.servo.estimators import make_estimator
+from activeeye_drake.servo.look_validation import ValidationLimits
 from activeeye_drake.systems.camera import ZoomCamera
+from activeeye_drake.systems.capture_log import CaptureLog
+from activeeye_drake.systems.head_turn import HeadTurn
+from activeeye_drake.systems.jacobian_estimator import JacobianEstimatorSystem
+from activeeye_drake.systems.look_recorder import LookRecorder
+from activeeye_drake.systems.supervisor import ServoSupervisor
 from activeeye_drake.systems.contact_monitor import TaskContactMonitor
 from activeeye_drake.systems.contact_world import TaskBodyTwins
 from activeeye_drake.systems.frustum_visualizer import FrustumVisualizer
@@ -303,3 +320,177 @@ def _check_joint_limits(plant: MultibodyPlant, models: RigModels, scenario: Scen
                     f"head.initial_aim_point_W_m = {scenario.head.initial_aim_point_W_m} "
                     f"needs {name} {joint_name} = {np.degrees(q):.1f} deg, outside its "
                     "limits")
+
+
+# ---- the trial: the rig with the servo closed around it -------------------
+DIFF_IK_TIME_STEP_S = 0.01
+# The IIWA's elbow: joint 4.
+ELBOW = 3
+
+
+def servo_joint_limits(control_plant, servo: ServoConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The joint bounds differential IK keeps the arm inside, and a trial's
+    start and goal are solved inside: ``servo.joint_margin_deg`` inside each
+    joint's limits, the elbow bent by ``servo.elbow_bend_deg`` at least."""
+    margin = np.radians(servo.joint_margin_deg)
+    lower = control_plant.GetPositionLowerLimits() + margin
+    upper = control_plant.GetPositionUpperLimits() - margin
+    upper[ELBOW] = min(upper[ELBOW], -np.radians(servo.elbow_bend_deg))
+    return lower, upper
+
+
+@dc.dataclass
+class Trial:
+    """The trial Diagram (the rig, differential IK, the supervisor) and handles."""
+
+    diagram: Diagram
+    rig: Rig
+    supervisor: ServoSupervisor
+    diff_ik: DifferentialInverseKinematicsIntegrator
+    control_plant: MultibodyPlant
+    capture_log: CaptureLog
+    scenario: Scenario
+    # Where each trial's wall time goes (reset by run_trial).
+    timing: TimeAccount
+    # The control law the supervisor's executor runs.
+    controller: Controller
+    # The turn behind the method's back (None unless trial.head_turn is set).
+    head_turn: HeadTurn | None = None
+    # One video frame per look (None unless built with video=True).
+    look_recorder: LookRecorder | None = None
+    # Learns J from what the supervisor sends it.
+    jacobian_estimator: JacobianEstimatorSystem | None = None
+    # The joint bounds the servo keeps the arm inside (servo_joint_limits).
+    q_limits: tuple[np.ndarray, np.ndarray] | None = None
+    # The reference corner's and disk's poses in the flange frame (fixed by
+    # the models; the start's IK needs them).
+    reference_in_flange: tuple[RigidTransform, RigidTransform] | None = None
+
+
+def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
+                video: bool = False) -> Trial:
+    """The rig with the servo closed around it; build once, randomise per
+    trial. With ``video`` a LookRecorder keeps a side-by-side frame per look."""
+    builder = DiagramBuilder()
+    timing = TimeAccount()
+    rig = build_rig(scenario, meshcat=meshcat, timing=timing)
+    builder.AddNamedSystem("rig", rig.diagram)
+    control_plant = make_arm_control_plant()
+    flange = control_plant.GetFrameByName("iiwa_link_ee")
+    parameters = DifferentialInverseKinematicsParameters(control_plant.num_positions(),
+                                                         control_plant.num_velocities())
+    q_limits = servo_joint_limits(control_plant, scenario.servo)
+    parameters.set_joint_position_limits(q_limits)
+    parameters.set_joint_velocity_limits((ARM_LIMIT_SHARE * control_plant.GetVelocityLowerLimits(),
+                                          ARM_LIMIT_SHARE * control_plant.GetVelocityUpperLimits()))
+    # The kinematic level's arm goes to its command itself (kinematic.py).
+    kinematic = scenario.sensor.kinematic
+    diff_ik = None if kinematic else builder.AddNamedSystem(
+        "diff_ik", DifferentialInverseKinematicsIntegrator(
+            control_plant, control_plant.world_frame(), flange, DIFF_IK_TIME_STEP_S, parameters))
+    q0 = np.radians(scenario.iiwa.q0_deg)
+    parameters.set_nominal_joint_position(q0)
+    parameters.set_joint_centering_gain(scenario.iiwa.joint_centering_gain_per_s * np.eye(7))
+    controller = make_controller(scenario.servo, scenario.lens.initial_focal_length_mm,
+                                 scenario.lens.min_focal_length_mm,
+                                 (scenario.sensor.width_px, scenario.sensor.height_px))
+    memory = initial_memory(controller, rig, control_plant, q0)
+    supervisor = builder.AddNamedSystem("supervisor", ServoSupervisor(
+        scenario.servo, scenario.lens.zoom_rate_mm_per_s, controller, control_plant, q_limits,
+        _flange_pose(control_plant, q0).rotation(), memory, timing=timing,
+        validation=validation_limits(scenario)))
+    estimator = builder.AddNamedSystem("jacobian_estimator", JacobianEstimatorSystem(
+        make_estimator(scenario.servo.estimator), scenario.servo.tick_s))
+    capture_log = builder.AddNamedSystem("left_camera.capture_log", CaptureLog(
+        scenario.sensor.frame_period_s, scenario.perception.tracker_delay_s))
+
+    d, s = rig.diagram, supervisor
+    if diff_ik is not None:
+        builder.Connect(s.GetOutputPort("X_WE_desired"), diff_ik.GetInputPort("X_AE_desired"))
+        builder.Connect(diff_ik.GetOutputPort("joint_positions"),
+                        d.GetInputPort("iiwa.position_command"))
+    head_turn = None
+    turn = scenario.trial.head_turn
+    if any(turn.turn_deg):
+        head_turn = builder.AddNamedSystem(f"{turn.camera}.head_turn",
+                                           HeadTurn(turn, scenario.servo.tick_s))
+        builder.Connect(s.GetOutputPort("memory"), head_turn.GetInputPort("memory"))
+    for camera in CAMERA_NAMES:
+        command = s.GetOutputPort(f"{camera}.pan_tilt_command")
+        if head_turn is not None and camera == turn.camera:
+            builder.Connect(command, head_turn.GetInputPort("pan_tilt_command"))
+            command = head_turn.GetOutputPort("pan_tilt_command")
+        if not kinematic:
+            builder.Connect(command, d.GetInputPort(f"{camera}.pan_tilt_command"))
+        builder.Connect(s.GetOutputPort("focal_length_command_mm"),
+                        d.GetInputPort(f"{camera}.focal_length_command_mm"))
+        builder.Connect(d.GetOutputPort(f"{camera}.observation"),
+                        s.GetInputPort(f"{camera.split('_')[0]}_observation"))
+    builder.Connect(s.GetOutputPort("capture_request"), d.GetInputPort("cameras.capture_request"))
+    builder.Connect(d.GetOutputPort("pseudo_image"), s.GetInputPort("pseudo_image"))
+    builder.Connect(s.GetOutputPort("learning"), estimator.GetInputPort("learning"))
+    builder.Connect(estimator.GetOutputPort("model"), s.GetInputPort("jacobian_model"))
+    builder.Connect(d.GetOutputPort("iiwa.state"), s.GetInputPort("iiwa_state"))
+    builder.Connect(d.GetOutputPort("contact"), s.GetInputPort("contact"))
+    builder.Connect(d.GetOutputPort("left_camera.frame"), capture_log.GetInputPort("frame"))
+    look_recorder = None
+    if video:
+        # One physics step after the trackers' update (see LookRecorder).
+        look_recorder = builder.AddNamedSystem("look_recorder", LookRecorder(
+            rig.cameras, scenario.sensor.frame_period_s,
+            scenario.perception.tracker_delay_s + scenario.plant_config.time_step))
+        for side in ("left", "right"):
+            builder.Connect(d.GetOutputPort(f"{side}_camera.observation"),
+                            look_recorder.GetInputPort(f"{side}_observation"))
+            builder.Connect(d.GetOutputPort(f"{side}_camera.frame"),
+                            look_recorder.GetInputPort(f"{side}_frame"))
+        builder.Connect(d.GetOutputPort("pseudo_image"), look_recorder.GetInputPort("pseudo_image"))
+        builder.Connect(s.GetOutputPort("memory"), look_recorder.GetInputPort("memory"))
+    diagram = builder.Build()
+    diagram.set_name("activeeye_trial")
+    return Trial(diagram=diagram, rig=rig, supervisor=supervisor, diff_ik=diff_ik,
+                 control_plant=control_plant, capture_log=capture_log, scenario=scenario,
+                 timing=timing, controller=controller, head_turn=head_turn,
+                 look_recorder=look_recorder, jacobian_estimator=estimator, q_limits=q_limits,
+                 reference_in_flange=_reference_in_flange(rig))
+
+
+def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:
+    context = control_plant.CreateDefaultContext()
+    control_plant.SetPositions(context, q)
+    return control_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
+
+
+def validation_limits(scenario: Scenario) -> ValidationLimits | None:
+    """What looks are checked against (``servo.look_validation``): the
+    tracker's sigmas from its error model, and the servo's tolerances."""
+    servo, model = scenario.servo, scenario.perception.error_model
+    if not servo.look_validation:
+        return None
+    return ValidationLimits(
+        target_sigma_px=np.array(model.target.sigma_px, float),
+        reference_sigma_px=np.array(model.reference.sigma_px, float),
+        sigmas=servo.validation_sigmas, model_error=servo.validation_model_error,
+        disparity_px_per_mm=servo.validation_disparity_px_per_mm,
+        initial_focal_mm=scenario.lens.initial_focal_length_mm,
+        min_abs_v_px=scenario.perception.min_abs_v_px,
+        rsd_method=scenario.perception.rsd_method)
+
+
+def initial_memory(controller: Controller, rig: Rig, control_plant, q0) -> Memory:
+    """The supervisor's memory before a trial: the controller's first state,
+    the flange where ``q0`` puts it, the head and lenses as the rig starts."""
+    plant_context = rig.plant.CreateDefaultContext()
+    pan_tilt = {c: rig.plant.GetPositions(plant_context, rig.models.pan_tilt[c])
+                for c in CAMERA_NAMES}
+    return new_memory(controller, _flange_pose(control_plant, q0).translation(), pan_tilt,
+                      rig.scenario.lens.initial_focal_length_mm)
+
+
+def _reference_in_flange(rig: Rig) -> tuple[RigidTransform, RigidTransform]:
+    """The poses of the reference corner and disk in the flange frame."""
+    rig_plant = rig.plant
+    context = rig_plant.CreateDefaultContext()
+    X_WE = rig_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
+    return (X_WE.inverse() @ rig_plant.GetFrameByName("reference_corner").CalcPoseInWorld(context),
+            X_WE.inverse() @ rig_plant.GetFrameByName("reference_disk").CalcPoseInWorld(context))

@@ -8,85 +8,33 @@ import time
 from collections import OrderedDict
 
 import numpy as np
-from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsIntegrator,
-                                                  DifferentialInverseKinematicsParameters,
-                                                  InverseKinematics)
+from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator, SimulatorStatus
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.framework import Context, EventStatus
 
-from activeeye_drake.diagram import Rig, build_rig
+# The trial Diagram is wired in diagram.py; build_trial is named here too,
+# beside run_trial, as the one place a trial is made and run.
+from activeeye_drake.diagram import (ELBOW, Trial, build_trial, initial_memory,  # noqa: F401
+                                     servo_joint_limits)
 from activeeye_drake.ground_truth import frame_position_in_world, true_jacobian
-from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE
 from activeeye_drake.kinematic import KinematicRunner
 from activeeye_drake.overlay import write_camera_images
 from activeeye_drake.paper import final_check
 from activeeye_drake.video import write_video
-from activeeye_drake.scenario import (MountingImperfections, Scenario, ServoConfig,
-                                      estimator_name)
-from activeeye_drake.scene import CAMERA_NAMES, imperfection_transform, make_arm_control_plant
-from activeeye_drake.servo import (DONE, FAILED, TIMEOUT, Controller, Memory, make_controller,
-                                   new_memory)
+from activeeye_drake.scenario import MountingImperfections, estimator_name
+from activeeye_drake.scene import imperfection_transform
+from activeeye_drake.servo import DONE, FAILED, TIMEOUT, Memory
 from activeeye_drake.servo.protocol import Failure
-from activeeye_drake.servo.estimators import make_estimator
-from activeeye_drake.servo.look_validation import ValidationLimits
-from activeeye_drake.systems.jacobian_estimator import JacobianEstimatorSystem
-from activeeye_drake.systems.capture_log import CaptureLog
-from activeeye_drake.systems.head_turn import HeadTurn
-from activeeye_drake.systems.look_recorder import LookRecorder
-from activeeye_drake.systems.supervisor import ServoSupervisor
-from activeeye_drake.timing import TimeAccount, trial_breakdown
+from activeeye_drake.timing import trial_breakdown
 
-DIFF_IK_TIME_STEP_S = 0.01
 # How many target poses, and reference starts, a seed may draw before giving up.
 START_DRAWS = 20
-# The IIWA's elbow: joint 4.
-ELBOW = 3
 # A trial's start and goal keep the elbow this much more bent than
 # servo.elbow_bend_deg, degrees.
 START_ELBOW_MARGIN_DEG = 10.0
-
-
-def servo_joint_limits(control_plant, servo: ServoConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The joint bounds differential IK keeps the arm inside, and a trial's
-    start and goal are solved inside: ``servo.joint_margin_deg`` inside each
-    joint's limits, the elbow bent by ``servo.elbow_bend_deg`` at least."""
-    margin = np.radians(servo.joint_margin_deg)
-    lower = control_plant.GetPositionLowerLimits() + margin
-    upper = control_plant.GetPositionUpperLimits() - margin
-    upper[ELBOW] = min(upper[ELBOW], -np.radians(servo.elbow_bend_deg))
-    return lower, upper
-
-
-@dc.dataclass
-class Trial:
-    """The trial Diagram (the rig, differential IK, the supervisor) and handles."""
-
-    diagram: Diagram
-    rig: Rig
-    supervisor: ServoSupervisor
-    diff_ik: DifferentialInverseKinematicsIntegrator
-    control_plant: MultibodyPlant
-    capture_log: CaptureLog
-    scenario: Scenario
-    # Where each trial's wall time goes (reset by run_trial).
-    timing: TimeAccount
-    # The control law the supervisor's executor runs.
-    controller: Controller
-    # The turn behind the method's back (None unless trial.head_turn is set).
-    head_turn: HeadTurn | None = None
-    # One video frame per look (None unless built with video=True).
-    look_recorder: LookRecorder | None = None
-    # Learns J from what the supervisor sends it.
-    jacobian_estimator: JacobianEstimatorSystem | None = None
-    # The joint bounds the servo keeps the arm inside (servo_joint_limits).
-    q_limits: tuple[np.ndarray, np.ndarray] | None = None
-    # The reference corner's and disk's poses in the flange frame (fixed by
-    # the models; the start's IK needs them).
-    reference_in_flange: tuple[RigidTransform, RigidTransform] | None = None
 
 
 @dc.dataclass(frozen=True)
@@ -105,124 +53,6 @@ class TrialSetup:
     # The starts drawn again: (p_W of the reference corner, why), why being
     # "unreachable" or "touching".
     rejected_starts: tuple = ()
-
-
-def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
-                video: bool = False) -> Trial:
-    """The rig with the servo closed around it; build once, randomise per
-    trial. With ``video`` a LookRecorder keeps a side-by-side frame per look."""
-    builder = DiagramBuilder()
-    timing = TimeAccount()
-    rig = build_rig(scenario, meshcat=meshcat, timing=timing)
-    builder.AddNamedSystem("rig", rig.diagram)
-    control_plant = make_arm_control_plant()
-    flange = control_plant.GetFrameByName("iiwa_link_ee")
-    parameters = DifferentialInverseKinematicsParameters(control_plant.num_positions(),
-                                                         control_plant.num_velocities())
-    q_limits = servo_joint_limits(control_plant, scenario.servo)
-    parameters.set_joint_position_limits(q_limits)
-    parameters.set_joint_velocity_limits((ARM_LIMIT_SHARE * control_plant.GetVelocityLowerLimits(),
-                                          ARM_LIMIT_SHARE * control_plant.GetVelocityUpperLimits()))
-    # The kinematic level's arm goes to its command itself (kinematic.py).
-    kinematic = scenario.sensor.kinematic
-    diff_ik = None if kinematic else builder.AddNamedSystem(
-        "diff_ik", DifferentialInverseKinematicsIntegrator(
-            control_plant, control_plant.world_frame(), flange, DIFF_IK_TIME_STEP_S, parameters))
-    q0 = np.radians(scenario.iiwa.q0_deg)
-    parameters.set_nominal_joint_position(q0)
-    parameters.set_joint_centering_gain(scenario.iiwa.joint_centering_gain_per_s * np.eye(7))
-    controller = make_controller(scenario.servo, scenario.lens.initial_focal_length_mm,
-                                 scenario.lens.min_focal_length_mm,
-                                 (scenario.sensor.width_px, scenario.sensor.height_px))
-    memory = _initial_memory(controller, rig, control_plant, q0)
-    supervisor = builder.AddNamedSystem("supervisor", ServoSupervisor(
-        scenario.servo, scenario.lens.zoom_rate_mm_per_s, controller, control_plant, q_limits,
-        _flange_pose(control_plant, q0).rotation(), memory, timing=timing,
-        validation=validation_limits(scenario)))
-    estimator = builder.AddNamedSystem("jacobian_estimator", JacobianEstimatorSystem(
-        make_estimator(scenario.servo.estimator), scenario.servo.tick_s))
-    capture_log = builder.AddNamedSystem("left_camera.capture_log", CaptureLog(
-        scenario.sensor.frame_period_s, scenario.perception.tracker_delay_s))
-
-    d, s = rig.diagram, supervisor
-    if diff_ik is not None:
-        builder.Connect(s.GetOutputPort("X_WE_desired"), diff_ik.GetInputPort("X_AE_desired"))
-        builder.Connect(diff_ik.GetOutputPort("joint_positions"),
-                        d.GetInputPort("iiwa.position_command"))
-    head_turn = None
-    turn = scenario.trial.head_turn
-    if any(turn.turn_deg):
-        head_turn = builder.AddNamedSystem(f"{turn.camera}.head_turn",
-                                           HeadTurn(turn, scenario.servo.tick_s))
-        builder.Connect(s.GetOutputPort("memory"), head_turn.GetInputPort("memory"))
-    for camera in CAMERA_NAMES:
-        command = s.GetOutputPort(f"{camera}.pan_tilt_command")
-        if head_turn is not None and camera == turn.camera:
-            builder.Connect(command, head_turn.GetInputPort("pan_tilt_command"))
-            command = head_turn.GetOutputPort("pan_tilt_command")
-        if not kinematic:
-            builder.Connect(command, d.GetInputPort(f"{camera}.pan_tilt_command"))
-        builder.Connect(s.GetOutputPort("focal_length_command_mm"),
-                        d.GetInputPort(f"{camera}.focal_length_command_mm"))
-        builder.Connect(d.GetOutputPort(f"{camera}.observation"),
-                        s.GetInputPort(f"{camera.split('_')[0]}_observation"))
-    builder.Connect(s.GetOutputPort("capture_request"), d.GetInputPort("cameras.capture_request"))
-    builder.Connect(d.GetOutputPort("pseudo_image"), s.GetInputPort("pseudo_image"))
-    builder.Connect(s.GetOutputPort("learning"), estimator.GetInputPort("learning"))
-    builder.Connect(estimator.GetOutputPort("model"), s.GetInputPort("jacobian_model"))
-    builder.Connect(d.GetOutputPort("iiwa.state"), s.GetInputPort("iiwa_state"))
-    builder.Connect(d.GetOutputPort("contact"), s.GetInputPort("contact"))
-    builder.Connect(d.GetOutputPort("left_camera.frame"), capture_log.GetInputPort("frame"))
-    look_recorder = None
-    if video:
-        # One physics step after the trackers' update (see LookRecorder).
-        look_recorder = builder.AddNamedSystem("look_recorder", LookRecorder(
-            rig.cameras, scenario.sensor.frame_period_s,
-            scenario.perception.tracker_delay_s + scenario.plant_config.time_step))
-        for side in ("left", "right"):
-            builder.Connect(d.GetOutputPort(f"{side}_camera.observation"),
-                            look_recorder.GetInputPort(f"{side}_observation"))
-            builder.Connect(d.GetOutputPort(f"{side}_camera.frame"),
-                            look_recorder.GetInputPort(f"{side}_frame"))
-        builder.Connect(d.GetOutputPort("pseudo_image"), look_recorder.GetInputPort("pseudo_image"))
-        builder.Connect(s.GetOutputPort("memory"), look_recorder.GetInputPort("memory"))
-    diagram = builder.Build()
-    diagram.set_name("activeeye_trial")
-    return Trial(diagram=diagram, rig=rig, supervisor=supervisor, diff_ik=diff_ik,
-                 control_plant=control_plant, capture_log=capture_log, scenario=scenario,
-                 timing=timing, controller=controller, head_turn=head_turn,
-                 look_recorder=look_recorder, jacobian_estimator=estimator, q_limits=q_limits,
-                 reference_in_flange=_reference_in_flange(rig))
-
-
-def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:
-    context = control_plant.CreateDefaultContext()
-    control_plant.SetPositions(context, q)
-    return control_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
-
-
-def validation_limits(scenario: Scenario) -> ValidationLimits | None:
-    """What looks are checked against (``servo.look_validation``): the
-    tracker's sigmas from its error model, and the servo's tolerances."""
-    servo, model = scenario.servo, scenario.perception.error_model
-    if not servo.look_validation:
-        return None
-    return ValidationLimits(
-        target_sigma_px=np.array(model.target.sigma_px, float),
-        reference_sigma_px=np.array(model.reference.sigma_px, float),
-        sigmas=servo.validation_sigmas, model_error=servo.validation_model_error,
-        disparity_px_per_mm=servo.validation_disparity_px_per_mm,
-        initial_focal_mm=scenario.lens.initial_focal_length_mm,
-        min_abs_v_px=scenario.perception.min_abs_v_px,
-        rsd_method=scenario.perception.rsd_method)
-
-
-def _initial_memory(controller: Controller, rig: Rig, control_plant, q0) -> Memory:
-    plant_context = rig.plant.CreateDefaultContext()
-    pan_tilt = {c: rig.plant.GetPositions(plant_context, rig.models.pan_tilt[c])
-                for c in CAMERA_NAMES}
-    return new_memory(controller, _flange_pose(control_plant, q0).translation(), pan_tilt,
-                      rig.scenario.lens.initial_focal_length_mm)
 
 
 def draw_setup(trial: Trial, seed: int) -> TrialSetup:
@@ -357,15 +187,6 @@ def _solve_reference_start(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray:
     return answer.copy()
 
 
-def _reference_in_flange(rig: Rig) -> tuple[RigidTransform, RigidTransform]:
-    """The poses of the reference corner and disk in the flange frame."""
-    rig_plant = rig.plant
-    context = rig_plant.CreateDefaultContext()
-    X_WE = rig_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
-    return (X_WE.inverse() @ rig_plant.GetFrameByName("reference_corner").CalcPoseInWorld(context),
-            X_WE.inverse() @ rig_plant.GetFrameByName("reference_disk").CalcPoseInWorld(context))
-
-
 def _solved_reference_start(trial: Trial, p_W_corner: np.ndarray, X_E_corner: RigidTransform,
                             X_E_disk: RigidTransform) -> np.ndarray:
     plant = trial.control_plant
@@ -411,7 +232,7 @@ def set_up_context(trial: Trial, context: Context, setup: TrialSetup) -> None:
         1.0 + setup.imperfections.focal_mismatch)
     for system in (*rig.trackers.values(), *rig.cameras.values()):
         system.SetSeed(system.GetMyMutableContextFromRoot(context), setup.seed)
-    memory = _initial_memory(trial.controller, rig, trial.control_plant, setup.q0)
+    memory = initial_memory(trial.controller, rig, trial.control_plant, setup.q0)
     trial.supervisor.set_memory(trial.supervisor.GetMyMutableContextFromRoot(context), memory)
 
 
