@@ -377,6 +377,12 @@ class ControlLaw:
         in this configuration (formatted for people, never parsed)."""
         raise NotImplementedError
 
+    @property
+    def calibrated_before_zoom(self) -> bool:
+        """It zooms keeping a calibration made at the initial focal length
+        (its image measurements then at the wrong scale)."""
+        return False
+
     @classmethod
     def variants(cls) -> list["ControlLaw"]:
         """Every configuration a report lists, in reading order."""
@@ -445,13 +451,21 @@ def law_schema() -> type:
     return Scenario
 
 
+def law_variant(method: str) -> "ControlLaw | None":
+    """The registered law's configuration that records name ``method``
+    (None: a law not registered in this process)."""
+    for law in control_laws():
+        for variant in law.variants():
+            if variant.method_name() == method:
+                return variant
+    return None
+
+
 def law_of_method(method: str) -> type | None:
     """The registered law one of whose configurations records name
     ``method`` (None: a law not registered in this process)."""
-    for law in control_laws():
-        if any(v.method_name() == method for v in law.variants()):
-            return law
-    return None
+    variant = law_variant(method)
+    return None if variant is None else type(variant)
 
 
 def control_laws() -> list[type]:
@@ -469,9 +483,22 @@ def default_control_law() -> ControlLaw:
     return _CONTROL_LAWS[0]()
 
 
+# Keys that left servo for the law that reads them (a law's own knobs live in
+# its config): key -> the tags whose configs hold it now.
+MOVED_SERVO_KEYS = {
+    "calibration_cube_m": ("Calibrated", "Ibvs"), "converged_m": ("Calibrated", "Ibvs"),
+    "zoom_step_mm": ("Uncalibrated",), "probe_step_m": ("Uncalibrated",),
+    "zoom_trigger_px": ("Uncalibrated",), "max_condition": ("Uncalibrated",),
+    "wide_search": ("Uncalibrated",), "max_recoveries": ("Uncalibrated",),
+}
+
+
 @dc.dataclass
 class ServoConfig:
-    """The uncalibrated look-and-move servo (the paper's sections 2.2 and 3)."""
+    """What the look-and-move executor shares with every control law: the
+    law itself, its goal (final focal length, fixation, the approach offset),
+    its step rule, settling, time-outs, look validation and reach. A law's
+    own knobs are its config's fields (``!Uncalibrated {zoom_step_mm: 10}``)."""
 
     # The control law, by tag: !Uncalibrated {} (the paper's method),
     # !Calibrated {condition: ...} (the baseline the paper argues against:
@@ -479,36 +506,22 @@ class ServoConfig:
     # ...} (image-based visual servoing on the same calibration); see each
     # law's module in servo/.
     controller: ControlLaw = dc.field(default_factory=default_control_law)
-    # The baseline's calibration moves: the corners of a cube this wide, m;
-    # and its convergence threshold on the triangulated error, m (about what
-    # the rsd method's 0.3 px means at 25 mm: triangulation noise is larger
-    # than a tighter threshold).
-    calibration_cube_m: float = positive(0.03)
-    converged_m: float = positive(0.0003)
     # Focal length the lenses end at, mm (they start at lens.initial_focal_length_mm).
     final_focal_length_mm: float = 25.0
-    # Zoom in stages of at most this much, each once the corners are close, mm.
-    zoom_step_mm: float = positive(10.0)
     # Turn the cameras to fixate the target after the zoom (else the head is
     # static after the search stage).
     fixate: bool = False
-    # Length of each of the three orthogonal probing moves, m.
-    probe_step_m: float = positive(0.01)
     # The reference corner approaches the point this far above the target
     # corner, so neither disk hides the other's corner, m.
     approach_offset_m: float = at_least(0.0015, 0)
     # Fraction of the estimated remaining move taken per step, and its cap.
     gain: float = positive(0.7, also=(Check(lambda v: v <= 1, "must lie in (0, 1]"),))
     max_step_m: float = positive(0.03)
-    # Next zoom stage once the servo error is below this, px.
-    zoom_trigger_px: float = positive(6.0)
     # Converged (switch visual feedback off, make the final move) below this, px.
     converged_px: float = positive(0.3)
     # How J is learned from the servo's own steps (see Broyden, Rls, Kalman,
     # ReprobeOnly above).
     estimator: JacobianEstimatorConfig = dc.field(default_factory=Broyden)
-    # A Jacobian whose condition number exceeds this is refused.
-    max_condition: float = positive(200.0)
     # Differential IK keeps every joint this far inside its limits, deg; a
     # move that stops short of its command with a joint within
     # joint_limit_check_deg of that bound fails as joint_limit (else
@@ -560,16 +573,6 @@ class ServoConfig:
     fixation_tolerance_px: float = positive(3.0)
     # Size of the gaze controller's probing turns, rad.
     gaze_probe_rad: float = positive(0.005)
-    # The wide search: when the target is missing from an image at the
-    # search, or the reference stays out of one for lost_track_looks looks
-    # once the search has put the target at its goal, zoom out to the lens's
-    # widest focal length and search there, the target centred; fail as
-    # reference_out_of_view if the reference is still not in both images
-    # after lost_track_looks looks. After such a start, before
-    # each zoom stage the head gazes again (the corners are close by then)
-    # and J is learned afresh at the new focal length, so the pair stays in
-    # view while the lenses zoom in by up to 6x.
-    wide_search: bool = True
     # False: a passive head, the classic fixed stereo rig: the cameras never
     # turn and the lenses never zoom (final_focal_length_mm must be the
     # initial one); a corner out of view at the start fails the trial.
@@ -593,9 +596,6 @@ class ServoConfig:
     validation_model_error: float = at_least(0.3, 0, "must be >= 0")
     validation_disparity_px_per_mm: float = at_least(0.1, 0, "must be >= 0")
     rejected_looks_limit: int = integer_at_least(20, 1)
-    # How many times the paper's servo may search again (and learn J afresh)
-    # when the head moved behind its back or the target left the view.
-    max_recoveries: int = integer_at_least(2, 0)
     # A target that jumps further than this without a command (seen twice)
     # means the head moved: the servo searches again. A smaller jump only
     # moves the baseline the checks compare with.
@@ -862,6 +862,11 @@ def _type_problem(value, schema, key: str) -> str | None:
             where = f"{key}.{name}" if key else str(name)
             if name == "_tag":
                 continue
+            if name not in hints and key == "servo" and name in MOVED_SERVO_KEYS:
+                tags = MOVED_SERVO_KEYS[name]
+                return (f"{where} is now a knob of the law that reads it: give it as "
+                        f"servo: {{controller: !{tags[0]} {{{name}: ...}}}} (and in each "
+                        f"campaign.methods entry of {' or '.join('!' + t for t in tags)})")
             if name not in hints:
                 close = difflib.get_close_matches(str(name), list(hints), n=1)
                 known = (f"did you mean {close[0]}?" if close

@@ -48,6 +48,11 @@ def records_provenance(results_dir: Path, records: list[dict], what: str = "Reco
             f"revision `{_short(revision)}`); "
             f"scenario hash `{manifest.get('scenario_hash')}` (the resolved scenario is in "
             "its `campaign.json`).")
+    migrations = manifest.get("migrations") or []
+    if migrations:
+        text += (f" Its scenario was brought to today's keys on "
+                 f"{str(migrations[-1].get('date', '?'))[:10]}, the trials untouched "
+                 "(`python -m activeeye_drake.migrations`; what moved is in `campaign.json`).")
     # Records name the revision that made them (those made before they did:
     # the manifest's); a campaign some of whose trials were made again, or
     # extended later, says how many each revision made.

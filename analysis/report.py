@@ -27,7 +27,7 @@ from activeeye_drake.analysis.statistics import (holm_adjusted, paired_rms_test,
 from activeeye_drake.provenance import MANIFEST_FILE, read_manifest, scenarios_in
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.scenario import (HEADS, ScenarioError, TagsAsKeys, law_of_method,
-                                      method_names)
+                                      law_variant, method_names)
 
 FIGURES = (
     ("fig3_max_positive_error", "max_positive_mm", "Largest positive error (overshoot)", +1),
@@ -492,7 +492,8 @@ def _methods_findings(records: list[dict], comparison: dict, manifest: dict | No
                      + f"; {where}{seen}.")
     offset = _scenario_number(manifest, "servo", "approach_offset_m")
     f0 = _scenario_number(manifest, "lens", "initial_focal_length_mm")
-    zoomed = [m for m in comparison if m.endswith(":after_zoom")]
+    zoomed = [m for m in comparison
+              if (variant := law_variant(m)) is not None and variant.calibrated_before_zoom]
     if zoomed and offset and f0:
         lines += ["", f"After a zoom without re-calibration a calibrated method measures the "
                   f"image at the calibration's scale, k = f / {f0:g} mm too small: it stops "

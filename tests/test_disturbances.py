@@ -36,5 +36,5 @@ def test_a_tilted_head_is_searched_for_again_and_the_trial_recovers():
 
 def test_without_recovery_the_same_tilt_loses_the_target():
     record = trial_at_45mm("trial: {head_turn: {turn_deg: [0.0, 2.0], stages: [refine], "
-                           "after_s: 0.0}}", 1, servo="max_recoveries: 0")
+                           "after_s: 0.0}}", 1, servo="controller: !Uncalibrated {max_recoveries: 0}")
     assert not record["converged"] and "out_of_view" in record["reason"]

@@ -111,10 +111,10 @@ def test_a_camera_that_stops_delivering_mid_servo_is_named(trial):
 @pytest.mark.parametrize("camera", ["left_camera", "right_camera"])
 def test_a_lens_that_stops_short_of_its_command_is_named(zooming_trial, camera):
     # The lens's motor jams 2 mm past the start: the first zoom stage
-    # (servo.zoom_step_mm long) measures a k far from the commanded ratio.
+    # (the law's zoom_step_mm long) measures a k far from the commanded ratio.
     scenario = zooming_trial.scenario
     start = scenario.lens.initial_focal_length_mm
-    k_jammed, k_commanded = (start + 2.0) / start, (start + scenario.servo.zoom_step_mm) / start
+    k_jammed, k_commanded = (start + 2.0) / start, (start + scenario.servo.controller.zoom_step_mm) / start
     assert abs(k_jammed / k_commanded - 1) > scenario.servo.zoom_check_tolerance
 
     def jam(trial, context):

@@ -33,8 +33,14 @@ def test_default_file_equals_built_in_defaults():
     ("{servo: {gain: [0.5}}", "scenario text: YAML syntax error at line 1, column 20"),
     ("{servo: {lost_track_looks: 0}}", "servo.lost_track_looks = 0"),
     ("{servo: {max_looks: -1}}", "servo.max_looks = -1"),
-    ("{servo: {converged_m: 0}}", "servo.converged_m = 0"),
-    ("{servo: {calibration_cube_m: -0.03}}", "servo.calibration_cube_m = -0.03"),
+    ("{servo: {controller: !Calibrated {converged_m: 0}}}",
+     "servo.controller !Calibrated converged_m = 0"),
+    ("{servo: {controller: !Ibvs {calibration_cube_m: -0.03}}}",
+     "servo.controller !Ibvs calibration_cube_m = -0.03"),
+    # A law's own knob given where it used to be names where it is now.
+    ("{servo: {converged_m: 0.001}}",
+     "servo.converged_m is now a knob of the law that reads it: give it as servo: "
+     "{controller: !Calibrated {converged_m: ...}}"),
     ("{servo: {min_settle_s: 0}}", "servo.min_settle_s = 0"),
     ("{servo: {final_focal_length_mm: 15}}", "servo.final_focal_length_mm = 15.0 is below"),
     ("{servo: {estimator: !Rls {forgetting: 1.5}}}", "!Rls forgetting = 1.5"),

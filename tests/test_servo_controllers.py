@@ -17,7 +17,7 @@ from activeeye_drake.servo import (DONE, JOINT_LIMIT, LOST_TRACK, OUT_OF_REACH, 
                                    CalibratedController, LookAndMoveExecutor,
                                    UncalibratedController, make_estimator, new_memory)
 from activeeye_drake.servo.protocol import Look, LookAgain, MoveArm
-from activeeye_drake.servo.uncalibrated import UncalibratedState
+from activeeye_drake.servo.uncalibrated import Uncalibrated, UncalibratedState
 
 # A J of the rig's kind at 25 mm: image rows ~1250 px/m, the rsd row weaker.
 J_TRUE = np.array([[30.0, -1250.0, 10.0], [15.0, 20.0, -1250.0], [-420.0, -60.0, 5.0]])
@@ -257,7 +257,7 @@ def test_the_probes_step_up_first_then_towards_the_head_then_sideways():
 
     memory = run_servo(controller, head, config, START, during=watch)
     assert memory.stage == DONE, memory.reason
-    probe = config.probe_step_m
+    probe = Uncalibrated().probe_step_m
     expected = [[0, 0, probe], [probe, 0, 0], [0, probe, 0]]
     assert len(moves) >= 6                      # the far probe and the local one
     np.testing.assert_allclose(moves[:3], expected, atol=1e-12)
@@ -274,10 +274,10 @@ def test_a_wide_way_in_keeps_the_final_stages_offset_in_pixels_and_trigger_in_me
     # Pixels scale with the focal length: 12.5 mm needs 45 / 12.5 times the
     # metres for the same pixels, and 12.5 / 45 of the pixels for the same metres.
     np.testing.assert_allclose(controller._approach_offset(wide), [0, 0, offset * 45 / 12.5])
-    assert controller._zoom_trigger_px(wide) == pytest.approx(config.zoom_trigger_px * 12.5 / 45)
+    assert controller._zoom_trigger_px(wide) == pytest.approx(controller.law.zoom_trigger_px * 12.5 / 45)
     for s in (paper, final):
         np.testing.assert_allclose(controller._approach_offset(s), [0, 0, offset])
-        assert controller._zoom_trigger_px(s) == config.zoom_trigger_px
+        assert controller._zoom_trigger_px(s) == controller.law.zoom_trigger_px
 
 
 def _gaze_until_there(gaze, head: PinholeHead, corrupt_probe_px: float, looks: int = 30):

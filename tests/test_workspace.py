@@ -42,7 +42,7 @@ def test_a_far_start_is_found_wide_and_ends_inside_the_bound():
 
 
 def test_without_the_wide_search_the_same_start_is_lost():
-    record = run_trial(far_trial("{servo: {wide_search: false}}"), 1)
+    record = run_trial(far_trial("{servo: {controller: !Uncalibrated {wide_search: false}}}"), 1)
     assert not record["converged"]
     assert record["reason"].startswith(LOST_TRACK)
 

@@ -17,7 +17,7 @@ import typing
 
 import numpy as np
 
-from activeeye_drake.field_checks import one_of
+from activeeye_drake.field_checks import one_of, positive
 from activeeye_drake.scenario import ControlLaw, ServoConfig, register_control_law
 from activeeye_drake.servo.gaze import GazeController, GazeState
 from activeeye_drake.servo.protocol import (CAMERAS, NO_PROGRESS, Action, ControllerSummary,
@@ -60,8 +60,11 @@ class CalibratedState(CopiesContainers):
 class CalibratedController:
     """The baseline in one of its conditions (one of CONDITIONS)."""
 
-    def __init__(self, config: ServoConfig, condition: str, initial_focal_mm: float):
+    def __init__(self, config: ServoConfig, condition: str, initial_focal_mm: float,
+                 law: "CalibratedLaw | None" = None):
+        """``law``: the law's own knobs (default: the defaults, in ``condition``)."""
         self.c = config
+        self.law = law if law is not None else Calibrated(condition)
         self.condition = condition
         self.gaze = GazeController(config)
         self._zooms = config.final_focal_length_mm > initial_focal_mm
@@ -120,7 +123,7 @@ class CalibratedController:
             s.calibration_start_m = command
         s.calibration.append((command, {c: np.asarray(look.reference_uv[c]) for c in CAMERAS}))
         # The box shrinks as the lenses zoom, so that it stays in view.
-        box = calibration_box(self.c.calibration_cube_m * situation.initial_focal_mm
+        box = calibration_box(self.law.calibration_cube_m * situation.initial_focal_mm
                               / situation.focal_command_mm)
         if len(s.calibration) <= len(box):
             goal = s.calibration_start_m + box[len(s.calibration) - 1]
@@ -158,7 +161,7 @@ class CalibratedController:
             s.changed, s.queue, s.errors_m = True, self.changes(), []
             return self._next(s, look, situation)
         s.iterations += 1
-        if size < self.c.converged_m and s.changed:
+        if size < self.law.converged_m and s.changed:
             s.stage = "final"
             return MoveArm("final", T - F)
         return MoveArm(s.stage, capped_step(self.c.gain * error, self.c.max_step_m))
@@ -173,6 +176,13 @@ class CalibratedLaw(ControlLaw):
     """A law calibrated once, in one of CONDITIONS (named ``<family>:<condition>``)."""
 
     condition: str = one_of("as_calibrated", CONDITIONS)
+    # The calibration moves: the corners of a cube this wide, m (shrunk as
+    # the lenses zoom, so it stays in view).
+    calibration_cube_m: float = positive(0.03)
+    # Converged below this triangulated error, m (about what the rsd
+    # method's 0.3 px means at 25 mm: triangulation noise is larger than a
+    # tighter threshold). IBVS converges in the images (servo.converged_px).
+    converged_m: float = positive(0.0003)
     family: typing.ClassVar[str] = "calibrated"
     controller_class: typing.ClassVar[type] = CalibratedController
     # It zooms in every condition; its fixation is a condition
@@ -187,12 +197,16 @@ class CalibratedLaw(ControlLaw):
     def method_name(self) -> str:
         return f"{self.family}:{self.condition}"
 
+    @property
+    def calibrated_before_zoom(self) -> bool:
+        return self.condition == "after_zoom"
+
     @classmethod
     def variants(cls) -> list["CalibratedLaw"]:
         return [cls(condition) for condition in CONDITIONS]
 
     def make_controller(self, servo: ServoConfig, head: HeadFacts) -> CalibratedController:
-        return self.controller_class(servo, self.condition, head.initial_focal_mm)
+        return self.controller_class(servo, self.condition, head.initial_focal_mm, law=self)
 
 
 @register_control_law

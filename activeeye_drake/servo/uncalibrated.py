@@ -31,6 +31,7 @@ import typing
 
 import numpy as np
 
+from activeeye_drake.field_checks import integer_at_least, positive
 from activeeye_drake.scenario import ControlLaw, ServoConfig, register_control_law
 from activeeye_drake.servo.estimators import make_estimator
 from activeeye_drake.servo.gaze import GazeController, GazeState, target_out_of_view
@@ -102,19 +103,22 @@ class UncalibratedController:
 
     def __init__(self, config: ServoConfig, estimator: JacobianEstimator,
                  initial_focal_mm: float, widest_focal_mm: float | None = None,
-                 image_size_px: tuple[int, int] = (640, 480)):
+                 image_size_px: tuple[int, int] = (640, 480),
+                 law: "Uncalibrated | None" = None):
         """``estimator``: the one the trial's estimator block runs (its name
         and how often J may be learned afresh are read here, nothing is
         learned with it); ``widest_focal_mm``: the lens's shortest focal
         length (from its specification), where the wide search looks;
-        ``image_size_px``: the images' width and height."""
+        ``image_size_px``: the images' width and height; ``law``: the law's
+        own knobs (default: its defaults)."""
         self.c = config
+        self.law = law if law is not None else Uncalibrated()
         self.estimator = estimator
         self.gaze = GazeController(config)
         self._zoom_plan = zoom_plan(initial_focal_mm, config.final_focal_length_mm,
-                                    config.zoom_step_mm)
+                                    self.law.zoom_step_mm)
         self._widest_mm = min(initial_focal_mm, widest_focal_mm or initial_focal_mm)
-        self._can_widen = (config.wide_search and config.active_head
+        self._can_widen = (self.law.wide_search and config.active_head
                            and self._widest_mm < initial_focal_mm)
         self._half_height_px = 0.5 * image_size_px[1]
         # The point the reference corner approaches, above the target's, m.
@@ -135,7 +139,7 @@ class UncalibratedController:
             s.estimate = situation.estimate
             return self._after_learning[then](s, look)
         if (self.c.active_head and s.stage in self.RECOVERABLE
-                and len(s.recoveries) < self.c.max_recoveries):
+                and len(s.recoveries) < self.law.max_recoveries):
             if situation.model_refuted:
                 return self._relearn(s, look)
             why = situation.disturbed or self._target_lost(look)
@@ -276,7 +280,7 @@ class UncalibratedController:
         s.widen_from = (dict(s.gaze.G) if s.gaze.substep >= 3 else {}, look.target_size_px)
         s.gaze = GazeState()
         s.zoom_plan_mm = zoom_plan(self._widest_mm, self.c.final_focal_length_mm,
-                                   self.c.zoom_step_mm)
+                                   self.law.zoom_step_mm)
         s.focal_mm = self._widest_mm
         return Zoom("search", self._widest_mm)
 
@@ -326,7 +330,7 @@ class UncalibratedController:
         s.probe_u.append(np.asarray(look.u))
         if len(s.probe_u) <= 3:
             move = np.zeros(3)
-            move[PROBE_AXES[len(s.probe_u) - 1]] = self.c.probe_step_m
+            move[PROBE_AXES[len(s.probe_u) - 1]] = self.law.probe_step_m
             s.probe_moves.append(move)
             return MoveArm("probe", move)
         du = np.column_stack([b - a for a, b in zip(s.probe_u[:-1], s.probe_u[1:])])
@@ -401,11 +405,11 @@ class UncalibratedController:
         return max(1.0, self.c.final_focal_length_mm / s.focal_mm) if s.wide else 1.0
 
     def _zoom_trigger_px(self, s) -> float:
-        """The error below which an approach stage ends: servo.zoom_trigger_px;
+        """The error below which an approach stage ends: the law's zoom_trigger_px;
         on a wide search's way in, as many metres as that is at the final
         focal length (fewer pixels at the wider stages), so that the disks
         arrive as close in depth as on the paper's way in."""
-        return self.c.zoom_trigger_px / self._wide_scale(s)
+        return self.law.zoom_trigger_px / self._wide_scale(s)
 
     def _approach_offset(self, s) -> np.ndarray:
         """Where the reference corner approaches, relative to the target's, m:
@@ -418,7 +422,7 @@ class UncalibratedController:
 
     def _check_condition(self, s) -> Fail | None:
         s.jacobian_condition = condition_number(s.estimate.J)
-        if not s.jacobian_condition <= self.c.max_condition:
+        if not s.jacobian_condition <= self.law.max_condition:
             return Fail(ILL_CONDITIONED, f"condition {s.jacobian_condition:.0f}")
         return None
 
@@ -474,7 +478,30 @@ class UncalibratedController:
 @dc.dataclass
 class Uncalibrated(ControlLaw):
     """The paper's method: no calibration, J learned on line by
-    ``servo.estimator`` (YAML: ``!Uncalibrated {}``)."""
+    ``servo.estimator`` (YAML: ``!Uncalibrated {}``, its knobs as fields,
+    ``!Uncalibrated {zoom_step_mm: 5}``)."""
+
+    # Length of each of the three orthogonal probing moves, m.
+    probe_step_m: float = positive(0.01)
+    # Zoom in stages of at most this much, each once the corners are close, mm.
+    zoom_step_mm: float = positive(10.0)
+    # Next zoom stage once the servo error is below this, px.
+    zoom_trigger_px: float = positive(6.0)
+    # A Jacobian whose condition number exceeds this is refused.
+    max_condition: float = positive(200.0)
+    # The wide search: when the target is missing from an image at the
+    # search, or the reference stays out of one for servo.lost_track_looks
+    # looks once the search has put the target at its goal, zoom out to the
+    # lens's widest focal length and search there, the target centred; fail
+    # as reference_out_of_view if the reference is still not in both images
+    # after servo.lost_track_looks looks. After such a start, before each
+    # zoom stage the head gazes again (the corners are close by then) and J
+    # is learned afresh at the new focal length, so the pair stays in view
+    # while the lenses zoom in by up to 6x.
+    wide_search: bool = True
+    # How many times the servo may search again (and learn J afresh) when
+    # the head moved behind its back or the target left the view.
+    max_recoveries: int = integer_at_least(2, 0)
 
     fixed_head: typing.ClassVar[bool] = True
     learns_jacobian: typing.ClassVar[bool] = True
@@ -490,4 +517,4 @@ class Uncalibrated(ControlLaw):
     def make_controller(self, servo: ServoConfig, head: HeadFacts) -> UncalibratedController:
         return UncalibratedController(servo, make_estimator(servo.estimator),
                                       head.initial_focal_mm, head.widest_focal_mm,
-                                      head.image_size_px)
+                                      head.image_size_px, law=self)

@@ -1,0 +1,121 @@
+"""Campaign directories made before a scenario key moved, brought to today's
+keys: the manifest's resolved scenario rewritten, its hash recomputed (and
+every record's with it), the migration logged in the manifest. The trials
+themselves are not touched: only where a key is written moved, not what a
+trial did.
+
+    python -m activeeye_drake.migrations DIR [DIR ...]
+
+Moves known: a law's own knobs left ``servo`` for the law's config
+(``scenario.MOVED_SERVO_KEYS``): ``servo: {zoom_step_mm: 10}`` is
+``servo: {controller: !Uncalibrated {zoom_step_mm: 10}}`` and the same in
+each ``campaign.methods`` entry of a law that reads it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import sys
+from pathlib import Path
+
+import yaml
+
+from activeeye_drake.campaign import RESULTS_FILE, _rewrite, read_results
+from activeeye_drake.provenance import (campaign_scenario_yaml, read_manifest, scenario_hash,
+                                        source_revision, write_manifest)
+from activeeye_drake.scenario import (DEFAULT_CONTROL_LAW, MOVED_SERVO_KEYS, ScenarioError,
+                                      TagsAsKeys, load_scenario)
+
+
+def moved_keys_tree(tree: dict) -> tuple[dict, list[str]]:
+    """The scenario tree (plain data, tags as ``_tag``) with each key of
+    MOVED_SERVO_KEYS moved from ``servo`` into the law configs that read it
+    (``servo.controller`` and every ``campaign.methods`` entry, where the law
+    does not set it itself); and what moved, as ``servo.key -> where``."""
+    servo = tree.get("servo") or {}
+    moved = {key: servo.pop(key) for key in list(servo) if key in MOVED_SERVO_KEYS}
+    said = []
+    laws = [("servo.controller", servo.setdefault("controller", {}))]
+    laws += [(f"campaign.methods[{i}]", law) for i, law in
+             enumerate((tree.get("campaign") or {}).get("methods") or [])]
+    for key, value in moved.items():
+        for where, law in laws:
+            tag = str(law.get("_tag", f"!{DEFAULT_CONTROL_LAW}")).lstrip("!")
+            if tag in MOVED_SERVO_KEYS[key] and key not in law:
+                law[key] = value
+                said.append(f"servo.{key} -> {where} !{tag} {key}")
+    return tree, said
+
+
+def yaml_text(value) -> str:
+    """Plain data (tags as ``_tag``) as YAML flow text that reads back the same."""
+    if isinstance(value, dict):
+        tag = value.get("_tag")
+        items = ", ".join(f"{json.dumps(str(k))}: {yaml_text(v)}" for k, v in value.items()
+                          if k != "_tag")
+        return (f"{tag} " if tag else "") + "{" + items + "}"
+    if isinstance(value, list):
+        return "[" + ", ".join(yaml_text(v) for v in value) + "]"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return ".nan"
+        if math.isinf(value):
+            return ".inf" if value > 0 else "-.inf"
+        text = repr(value)
+        # YAML 1.1 reads 1e-05 as a string: its floats need a point.
+        if "e" in text and "." not in text:
+            mantissa, exponent = text.split("e")
+            text = f"{mantissa}.0e{exponent}"
+        return text
+    return json.dumps(value)
+
+
+def migrate_campaign(directory: Path) -> list[str]:
+    """Brings one campaign directory to today's keys; returns what moved
+    (empty: nothing to do). Raises ScenarioError when its scenario does not
+    load even so."""
+    directory = Path(directory)
+    manifest = read_manifest(directory)
+    if manifest is None:
+        raise ScenarioError(f"{directory}: no campaign manifest (campaign.json) to migrate")
+    tree = yaml.load(manifest["scenario"], Loader=TagsAsKeys) or {}
+    tree, moved = moved_keys_tree(tree)
+    if not moved:
+        return []
+    new_yaml = campaign_scenario_yaml(load_scenario(scenario_text=yaml_text(tree)))
+    old_hash, new_hash = manifest["scenario_hash"], scenario_hash(new_yaml)
+    path = directory / RESULTS_FILE
+    records = read_results(path)
+    for r in records:
+        if r.get("scenario_hash") == old_hash:
+            r["scenario_hash"] = new_hash
+    manifest.update(scenario=new_yaml, scenario_hash=new_hash)
+    manifest.setdefault("migrations", []).append(dict(
+        date=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        source_revision=source_revision(), from_hash=old_hash, to_hash=new_hash, moved=moved))
+    if records:
+        _rewrite(path, records)
+    write_manifest(directory, manifest)
+    return moved
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("directories", type=Path, nargs="+", metavar="DIR")
+    args = parser.parse_args(argv)
+    try:
+        for directory in args.directories:
+            moved = migrate_campaign(directory)
+            print(f"{directory}: " + (f"{len(moved)} key(s) moved: " + "; ".join(moved)
+                                      if moved else "already in today's keys"))
+    except ScenarioError as e:
+        print(f"migrations: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
