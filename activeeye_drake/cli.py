@@ -375,9 +375,9 @@ def main(argv: list[str] | None = None) -> int:
     _add_scenario_arguments(diagram)
     diagram.add_argument("--out", type=Path, required=True, metavar="FILE.svg|.png|.dot",
                          help="GraphViz source (.dot), or drawn by Graphviz's dot")
-    diagram.add_argument("--depth", type=int, default=2,
-                         help="levels of nested Diagrams drawn (default 2: the trial and the rig's "
-                              "systems)")
+    diagram.add_argument("--depth", type=int, default=1,
+                         help="levels of nested Diagrams drawn (default 1: the trial's systems, "
+                              "the rig as one block with its ports; 2: the rig's systems too)")
     diagram.set_defaults(run=_diagram)
     report = commands.add_parser("report", help="figures and tables from a campaign")
     _add_plugin_argument(report)

@@ -12,6 +12,7 @@ from pydrake.systems.framework import Diagram
 from activeeye_drake.scenario import ScenarioError
 
 FIGURE_SUFFIXES = (".dot", ".svg", ".png")
+DEPRECATED_MARK = "\N{HEADSTONE}"
 
 
 def check_figure_path(path: Path) -> None:
@@ -28,7 +29,10 @@ def check_figure_path(path: Path) -> None:
 def write_diagram_figure(diagram: Diagram, path: Path, max_depth: int = 2) -> None:
     """Writes ``diagram`` (its subsystems ``max_depth`` levels down) to
     ``path``, as the suffix says."""
-    dot = diagram.GetGraphvizString(max_depth=max_depth)
+    # Drake marks a deprecated port with a headstone emoji, a glyph Graphviz's
+    # fonts here lack (drawn as a box): said in words instead.
+    dot = diagram.GetGraphvizString(max_depth=max_depth).replace(DEPRECATED_MARK,
+                                                                 " (deprecated)")
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".dot":
         path.write_text(dot)

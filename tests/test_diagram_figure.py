@@ -67,3 +67,24 @@ def test_the_estimator_and_the_supervisor_are_wired_both_ways():
     for port in ("J", "condition_number", "covariance"):
         assert estimator.HasOutputPort(port)
     assert supervisor.HasInputPort("jacobian_model")
+
+
+def test_the_default_drawing_is_the_trials_systems_readable_at_a_glance(tmp_path):
+    """At the default depth the rig is one block, so the picture fits a
+    screen's width at Graphviz's own scale; a deprecated port is named in
+    words, not with a glyph the fonts lack."""
+    dot = tmp_path / "trial.dot"
+    subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "diagram", "--out", str(dot)],
+                   check=True, capture_output=True, timeout=300)
+    text = dot.read_text()
+    names = set(re.findall(r"name=([\w.]+)", text))
+    assert {"rig", "supervisor", "diff_ik", "jacobian_estimator"} <= names
+    assert "left_camera.tracker" not in names                  # inside the rig's block
+    assert "\N{HEADSTONE}" not in text and "(deprecated)" in text
+    if shutil.which("dot") is not None:
+        png = tmp_path / "trial.png"
+        subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "diagram", "--out",
+                        str(png)], check=True, capture_output=True, timeout=300)
+        import cv2
+        height, width = cv2.imread(str(png)).shape[:2]
+        assert width <= 2560 and height <= 1440, (width, height)
