@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from activeeye_drake.analysis.statistics import record_method
+from activeeye_drake.analysis.statistics import learns_jacobian
 from activeeye_drake.pseudo_image import compute_pseudo_image
 
 AXES = ("X", "Y", "Z")
@@ -150,7 +150,7 @@ def cell_budget(head: str, focal_mm: float, geometries: list[dict], mean_px, sig
 def measured_rms_mm(records: list[dict], head: str, focal_mm: float) -> tuple[np.ndarray, int]:
     """RMS per axis of the converged uncalibrated trials of one cell, mm."""
     errors = [r["error_mm"] for r in records
-              if record_method(r) == "uncalibrated" and r["converged"]
+              if learns_jacobian(r) and r["converged"]
               and r.get("head", "fixating" if r["fixate"] else "static") == head
               and abs(r["focal_mm"] - focal_mm) < 1e-9]
     if not errors:

@@ -4,7 +4,9 @@ campaign's manifest: the command that ran it, the scenario hash, the code's
 version and revision).
 
 A page is written whole by the command that makes its figures, so a number
-on it is never typed by hand; rerunning that command regenerates it.
+on it is never typed by hand; rerunning that command regenerates it. What a
+page reads from a campaign's manifest besides (its fidelity level, a number
+of its resolved scenario) is here too.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import sys
 from pathlib import Path
 
 from activeeye_drake.provenance import package_version, read_manifest
+import yaml
+from activeeye_drake.scenario import TagsAsKeys
 
 
 def command_line(program: str, argv: list[str] | None = None) -> str:
@@ -77,3 +81,27 @@ def _short(revision: str) -> str:
     if not re.fullmatch(r"[0-9a-f]{13,}(\+dirty)?", revision):
         return revision
     return f"{revision[:12]}{'+dirty' if revision.endswith('+dirty') else ''}"
+
+
+def fidelity_level(results_dir: Path, records: list[dict] = ()) -> str:
+    """The campaign's fidelity level, from its manifest; without one, what
+    its records show (a projected trial renders nothing)."""
+    manifest = read_manifest(results_dir)
+    if manifest is None:
+        calls = [r.get("render_calls") for r in records if r.get("render_calls") is not None]
+        if not calls:
+            return "unknown (no manifest)"
+        return "projected" if max(calls) == 0 else "rendered"
+    return str(scenario_tree(manifest).get("sensor", {}).get("fidelity", "rendered"))
+
+
+def scenario_tree(manifest: dict) -> dict:
+    """A manifest's resolved scenario as plain data (tags as keys)."""
+    import yaml
+    return yaml.load(manifest["scenario"], Loader=TagsAsKeys) or {}
+
+
+def scenario_number(manifest: dict | None, section: str, key: str):
+    if manifest is None:
+        return None
+    return scenario_tree(manifest).get(section, {}).get(key)

@@ -6,7 +6,8 @@ import dataclasses as dc
 
 import numpy as np
 
-from activeeye_drake.paper import final_check
+from activeeye_drake.paper import final_check, one_pixel_error_mm
+from activeeye_drake.scenario import HEADS, method_names
 
 AXES = ("X", "Y", "Z")
 
@@ -130,17 +131,22 @@ def cell_statistics(records: list[dict], head: str, focal_mm: float,
 
 def group_statistics(cell: list[dict], head: str, focal_mm: float,
                      bound_mm: np.ndarray) -> CellStatistics:
-    """The statistics of records already grouped into one cell."""
+    """The statistics of records already grouped into one cell. Each trial
+    is scored against the one-pixel bound at the focal length its lens ended
+    at (``final_focal_mm``, what happened), where its record says; else the
+    cell's ``bound_mm``."""
     ok = [r for r in cell if r.get("converged")]
     errors = np.array([r["error_mm"] for r in ok], float).reshape(-1, 3)
-    inside = (np.mean(np.abs(errors) <= bound_mm, axis=0) if len(errors)
+    bounds = np.array([one_pixel_error_mm(r["final_focal_mm"]) if r.get("final_focal_mm")
+                       else bound_mm for r in ok], float).reshape(-1, 3)
+    inside = (np.mean(np.abs(errors) <= bounds, axis=0) if len(errors)
               else np.full(3, np.nan))
     jacobian_errors = [r["jacobian_error"] for r in ok if r.get("jacobian_error") is not None]
     return CellStatistics(
         head=head, focal_mm=focal_mm, trials=len(cell), converged=len(ok),
         mean_iterations=float(np.mean([r["iterations"] for r in ok])) if ok else float("nan"),
         inside_bound=inside,
-        outside_bound=int(np.sum(np.any(np.abs(errors) > bound_mm, axis=1))) if len(errors)
+        outside_bound=int(np.sum(np.any(np.abs(errors) > bounds, axis=1))) if len(errors)
         else 0,
         final_check_apart=sum(1 for r in ok if seen_apart(r)),
         mean_looks=float(np.mean([r["looks"] for r in ok if "looks" in r]))
@@ -229,3 +235,61 @@ def paired_rms_difference(a: np.ndarray, b: np.ndarray, resamples: int = 2000,
     diffs = _resampled_rms_differences(a, b, resamples, seed)
     lo, hi = np.percentile(diffs, [2.5, 97.5])
     return rms(b) - rms(a), float(lo), float(hi)
+
+
+def method_order(label: str) -> tuple:
+    """Campaign methods in the control laws' reading order (the registry's:
+    the paper's first, then each calibrated law in its conditions' order); a
+    sweep's ``uncalibrated <estimator>`` curves after their law's name."""
+    names = method_names()
+    for i, name in enumerate(names):
+        if label == name or label.startswith(name + " "):
+            return (i, label)
+    return (len(names), label)
+
+
+def estimators_in(records: list[dict]) -> list[str]:
+    """The Jacobian estimators the trials of laws that learn J ran, in campaign order."""
+    seen = []
+    for r in records:
+        if learns_jacobian(r) and record_estimator(r) not in seen:
+            seen.append(record_estimator(r))
+    return seen
+
+
+def primary_method(records: list[dict]) -> str | None:
+    """The method a page's figures (the paper's Figs. 3-6) are of: of the
+    laws that learn their Jacobian (the paper's kind), else of all, the first
+    in reading order; None for no records."""
+    methods = sorted({record_method(r) for r in records}, key=method_order)
+    learners = [m for m in methods if any(learns_jacobian(r) for r in records
+                                          if record_method(r) == m)]
+    return (learners or methods or [None])[0]
+
+
+def campaign_statistics(records: list[dict], method: str | None = None,
+                        estimator: str | None = None) -> list[CellStatistics]:
+    """Per (head, focal) cell of one method (default: primary_method); for a
+    law that learns J, of one estimator (default: the campaign's first)."""
+    method = primary_method(records) if method is None else method
+    records = [r for r in records if record_method(r) == method]
+    if records and learns_jacobian(records[0]):
+        estimator = estimator if estimator is not None else estimators_in(records)[0]
+        records = [r for r in records if record_estimator(r) == estimator]
+    focals = sorted({float(r["focal_mm"]) for r in records})
+    heads = [h for h in HEADS if any(r["head"] == h for r in records)]
+    return [cell_statistics(records, head, focal, one_pixel_error_mm(focal), method)
+            for head in heads for focal in focals]
+
+
+def method_comparison(records: list[dict]) -> dict[str, list[CellStatistics]]:
+    """Static-head statistics per method, when the campaign ran more than one."""
+    methods = sorted({record_method(r) for r in records}, key=method_order)
+    return {m: [c for c in campaign_statistics(records, m) if c.head == "static"]
+            for m in methods}
+
+
+def estimator_comparison(records: list[dict]) -> dict[str, list[CellStatistics]]:
+    """Per Jacobian estimator, the cells of the page's method (primary_method)."""
+    method = primary_method(records)
+    return {e: campaign_statistics(records, method, e) for e in estimators_in(records)}

@@ -12,7 +12,8 @@ import pytest
 
 from activeeye_drake.campaign import (RESULTS_FILE, campaign_tasks, cell_scenario,
                                       deal_by_seed, run_campaign)
-from activeeye_drake.analysis.report import findings, campaign_statistics, write_report
+from activeeye_drake.analysis.report import findings, write_report
+from activeeye_drake.analysis.statistics import campaign_statistics
 from activeeye_drake.scenario import ScenarioError, load_scenario
 
 # One cell (static head, 25 mm): the cheapest real trials.

@@ -5,7 +5,8 @@ what it saw, and pages count such trials apart from clean convergence."""
 import numpy as np
 import pytest
 
-from activeeye_drake.analysis.report import _percent, write_report
+from activeeye_drake.analysis.formatting import percent
+from activeeye_drake.analysis.report import write_report
 from activeeye_drake.analysis.workspace import failure_reasons, workspace_markdown
 from activeeye_drake.campaign import run_campaign
 from activeeye_drake.cli import trial_summary
@@ -83,7 +84,7 @@ def test_pages_count_trials_seen_apart_apart_from_clean_convergence(tmp_path):
     (299 / 300, "99.7 %"), (1 / 300, "0.3 %"), (1.0, "100 %"), (0.0, "0 %"), (0.5, "50 %"),
     (9999 / 10000, "99.99 %"), (float("nan"), "n/a")])
 def test_a_rate_is_never_rounded_to_all_or_none(fraction, shown):
-    assert _percent(fraction) == shown
+    assert percent(fraction) == shown
 
 
 def test_a_trial_with_no_start_lies_in_no_distance_bin():

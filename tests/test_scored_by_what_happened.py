@@ -92,3 +92,15 @@ def test_the_summary_scores_by_the_focal_length_reached_not_the_one_asked():
     bound = one_pixel_error_mm(35.0)
     assert "one-pixel bound at 35 mm" in summary and f"X ±{bound[0]:.3f}" in summary
     assert not np.isclose(bound[0], one_pixel_error_mm(45.0)[0])
+
+
+def test_pages_score_each_trial_at_the_focal_length_its_lens_reached():
+    from activeeye_drake.analysis.statistics import group_statistics
+    # 1.2 mm deep: outside the bound at 45 mm (0.993 mm), inside at 25 mm (1.788).
+    error = [1.2, 0.0, 0.0]
+    reached = [dict(converged=True, iterations=5, error_mm=error, final_focal_mm=25.0)]
+    asked = [dict(converged=True, iterations=5, error_mm=error)]      # an older record
+    bound_45 = one_pixel_error_mm(45.0)
+    assert group_statistics(reached, "static", 45.0, bound_45).inside_bound[0] == 1.0
+    assert group_statistics(reached, "static", 45.0, bound_45).outside_bound == 0
+    assert group_statistics(asked, "static", 45.0, bound_45).inside_bound[0] == 0.0

@@ -130,7 +130,7 @@ def test_failed_trials_are_listed_in_the_grids_order_whatever_order_they_finishe
 
 
 def test_the_j_trace_figure_draws_the_lowest_seeds_of_the_lowest_value_whatever_the_order():
-    from activeeye_drake.analysis.report import TRACED_TRIALS, _jacobian_traces
+    from activeeye_drake.analysis.estimator_study import TRACED_TRIALS, jacobian_traces
     trace = [[0.1, 1, 0.5], [0.2, 2, 0.1]]
     # Written as two workers would finish them: values and seeds interleaved,
     # and a shorter focal length (not the last cell) among them.
@@ -138,7 +138,7 @@ def test_the_j_trace_figure_draws_the_lowest_seeds_of_the_lowest_value_whatever_
                 (0.0, 2), (0.4, 1), (0.0, 4), (0.0, 3), (0.0, 0)]
     records = [record(value=value, seed=seed, jacobian_trace=trace) for value, seed in finished]
     records.append(record(focal=25.0, value=0.0, seed=0, jacobian_trace=trace))
-    (drawn,) = _jacobian_traces(records).values()
+    (drawn,) = jacobian_traces(records).values()
     assert [(r["sweep_value"], r["seed"], r["focal_mm"]) for r in drawn] == \
         [(0.0, seed, 45.0) for seed in range(TRACED_TRIALS)]
 

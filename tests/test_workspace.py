@@ -233,7 +233,8 @@ def test_failures_are_counted_out_to_the_distance_and_beyond_apart():
 
 
 def test_a_head_that_never_converged_does_not_count_against_the_focal_finding():
-    from activeeye_drake.analysis.report import campaign_statistics, findings
+    from activeeye_drake.analysis.report import findings
+    from activeeye_drake.analysis.statistics import campaign_statistics
     records = [dict(r, seed=s, iterations=9, looks=20, method="uncalibrated",
                     estimator_config="", campaign_key=[])
                for s in range(4) for r in (

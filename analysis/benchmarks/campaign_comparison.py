@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from activeeye_drake.paper import one_pixel_error_mm
-from activeeye_drake.analysis.report import campaign_statistics, load_campaign
+from activeeye_drake.analysis.report import load_campaign
+from activeeye_drake.analysis.statistics import campaign_statistics
 
 
 def _rms(cell) -> str:
