@@ -124,3 +124,21 @@ def test_the_mean_interaction_matrix_is_the_mean_of_the_two_ends():
     L_a, L_b = (stereo_interaction_matrix(projections, p) for p in (a, b))
     assert np.allclose(mean_interaction_matrix(projections, a, b), (L_a + L_b) / 2)
     assert np.allclose(mean_interaction_matrix(projections, a, a), L_a)
+
+
+def test_dask_workers_import_the_plugin_too(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    from activeeye_drake.campaign import run_campaign
+    from activeeye_drake.plugins import load_plugins
+    from activeeye_drake.scenario import load_scenario
+    plugins = load_plugins([str(EXAMPLE)])
+    scenario = load_scenario(scenario_text=GRID.replace("trials_per_cell: 2", "trials_per_cell: 1")
+                             .replace(", !IbvsMean {condition: after_zoom}", "")
+                             .replace("[25.0, 45.0]", "[25.0]"))
+    # Worker processes of their own: the plugin is not imported there until a task does.
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        records = run_campaign(scenario, tmp_path, scheduler=cluster.scheduler_address,
+                               progress=False, plugins=plugins)
+    assert [r["status"] for r in records] == ["finished"]
+    assert records[0]["method"] == "ibvs_mean:as_calibrated" and records[0]["converged"]
