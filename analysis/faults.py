@@ -12,7 +12,9 @@ happen; a test that no longer exists stops the page from being written.
 from __future__ import annotations
 
 import argparse
+import os
 import re
+import socket
 import subprocess
 import sys
 import tempfile
@@ -342,6 +344,9 @@ def faults_page(command: str) -> str:
         for fault in COMMAND_FAULTS:
             status, line, seconds = run_command_fault(fault, Path(scratch))
             line = line.replace(scratch, "DIR").replace("|", "\\|")
+            # The page's own lock holder: its pid, host and time change every run.
+            line = re.sub(rf"pid {os.getpid()} on {re.escape(socket.gethostname())}, started "
+                          r"[0-9T:+-]+", "pid PID on HOST, started TIME", line)
             lines.append(f"| {fault.what} | `{_shown(fault.args)}` | {status} | {line} | "
                          f"{seconds:.1f} |")
     lines += ["", "## What a trial or a campaign names", "",
