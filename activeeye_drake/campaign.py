@@ -210,7 +210,7 @@ def _append(path: Path, record: dict) -> None:
         os.fsync(f.fileno())
 
 
-def _rewrite(path: Path, records: list[dict]) -> None:
+def rewrite_results(path: Path, records: list[dict]) -> None:
     """Replaces a results file by ``records`` at once: written beside it,
     synced, then renamed over it, so a crash leaves the old file or the new."""
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
@@ -368,7 +368,7 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
     if fresh or tasks:
         write_manifest(out_dir, manifest)
     if crashed:
-        _rewrite(path, list(done.values()))
+        rewrite_results(path, list(done.values()))
     revision = source_revision()
     records = list(done.values())
     total = len(records) + len(tasks)

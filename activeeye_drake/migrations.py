@@ -23,7 +23,7 @@ from pathlib import Path
 
 import yaml
 
-from activeeye_drake.campaign import RESULTS_FILE, _rewrite, read_results
+from activeeye_drake.campaign import RESULTS_FILE, rewrite_results, read_results
 from activeeye_drake.provenance import (campaign_scenario_yaml, read_manifest, scenario_hash,
                                         source_revision, write_manifest)
 from activeeye_drake.scenario import (DEFAULT_CONTROL_LAW, MOVED_SERVO_KEYS, ScenarioError,
@@ -97,7 +97,7 @@ def migrate_campaign(directory: Path) -> list[str]:
         date=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         source_revision=source_revision(), from_hash=old_hash, to_hash=new_hash, moved=moved))
     if records:
-        _rewrite(path, records)
+        rewrite_results(path, records)
     write_manifest(directory, manifest)
     return moved
 
