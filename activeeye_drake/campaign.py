@@ -404,7 +404,9 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
         finished.close()
         if bar is not None:
             bar.close()
-        raise CampaignInterrupted(len(records), total) from None
+        # Counted from the file: Ctrl-C may come between a record's write and
+        # its count here, and the file is what the rerun resumes from.
+        raise CampaignInterrupted(len(read_results_file(path).records), total) from None
     if bar is not None:
         bar.close()
     return records
