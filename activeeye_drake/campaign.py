@@ -154,13 +154,24 @@ PARTIAL_LINE_NOTE = ("1 partial line at the end ignored: a run was killed while 
                      "rerunning the campaign completes it")
 
 
-def key_text(key) -> str:
-    """A campaign key as a person reads it."""
-    method, estimator, head, focal, seed, value = _key(key)
+def key_text(key, value_name: str = "value") -> str:
+    """A campaign key as a person reads it (its swept value as
+    ``value_name = v``, or ``value v``)."""
+    return ", ".join([*_cell_parts(key, value_name), f"seed {_key(key)[4]}"])
+
+
+def _cell_parts(key, value_name: str) -> list[str]:
+    method, estimator, head, focal, _, value = _key(key)
     parts = [f"method {method}"] + ([f"estimator {estimator}"] if estimator else [])
-    parts += [f"head {head}", f"{focal:g} mm"] + ([f"value {value:g}"] if value is not None
-                                                  else []) + [f"seed {seed}"]
-    return ", ".join(parts)
+    parts += [f"head {head}", f"{focal:g} mm"]
+    if value is not None:
+        parts.append(f"value {value:g}" if value_name == "value" else f"{value_name} = {value:g}")
+    return parts
+
+
+def say_on_stderr(message: str) -> None:
+    """What a command tells its user beside its output: one line on stderr."""
+    print(f"activeeye: {message}", file=sys.stderr, flush=True)
 
 
 def read_results_file(path: Path) -> ResultsFile:
@@ -242,10 +253,7 @@ def check_cells(scenario: Scenario, tasks: list[TrialTask]) -> None:
         try:
             cell_scenario(scenario, task)
         except ScenarioError as e:
-            where = key_text(task.key).rsplit(", seed ", 1)[0]
-            if task.sweep_value is not None:
-                where = where.replace(f"value {task.sweep_value:g}",
-                                      f"{task.sweep_parameter} = {task.sweep_value:g}")
+            where = ", ".join(_cell_parts(task.key, task.sweep_parameter or "value"))
             raise ScenarioError(f"the campaign's cell ({where}) cannot be run: {e}") from None
 
 
@@ -302,7 +310,7 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
     caller (plugins.load_plugins), are recorded in the manifest, imported by
     every worker, and must be the same, byte for byte, on a rerun."""
     out_dir = Path(out_dir)
-    say = say or (lambda message: print(f"activeeye: {message}", file=sys.stderr, flush=True))
+    say = say or say_on_stderr
     grid = campaign_tasks(scenario, trials)
     check_cells(scenario, grid)
     if out_dir.exists() and not out_dir.is_dir():

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import sys
 import tempfile
 from pathlib import Path
 
@@ -37,7 +36,8 @@ from activeeye_drake.analysis.sweeps import (curve_outcome, parameter_label, swe
                                              sweep_markdown, sweep_statistics, validation_markdown)
 from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace_bins,
                                                 workspace_markdown, write_workspace_figures)
-from activeeye_drake.campaign import PARTIAL_LINE_NOTE, RESULTS_FILE, read_results_file
+from activeeye_drake.campaign import (PARTIAL_LINE_NOTE, RESULTS_FILE, read_results_file,
+                                      say_on_stderr)
 from activeeye_drake.paper import one_pixel_error_mm
 from activeeye_drake.provenance import MANIFEST_FILE, read_manifest, scenarios_in
 from activeeye_drake.scenario import HEADS, ScenarioError
@@ -154,7 +154,7 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
     matplotlib.use("Agg")
     results_dir, out_dir = Path(results_dir), Path(out_dir)
     refuse_inside_a_campaign(out_dir)
-    say = say or (lambda message: print(f"activeeye: {message}", file=sys.stderr, flush=True))
+    say = say or say_on_stderr
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
     try:
