@@ -24,6 +24,8 @@ from collections import deque
 from pathlib import Path
 
 from activeeye_drake.campaign_lock import CampaignLock
+from activeeye_drake.display import check_renderer_available
+from activeeye_drake.levels import level_of
 from activeeye_drake.plugins import Plugin, check_same_plugins, load_plugins
 from activeeye_drake.provenance import (campaign_scenario_yaml, check_same_scenario,
                                         new_manifest, new_run, read_manifest,
@@ -251,7 +253,7 @@ def check_cells(scenario: Scenario, tasks: list[TrialTask]) -> None:
             continue
         seen.add(cell)
         try:
-            cell_scenario(scenario, task)
+            check_renderer_available(level_of(cell_scenario(scenario, task)))
         except ScenarioError as e:
             where = ", ".join(_cell_parts(task.key, task.sweep_parameter or "value"))
             raise ScenarioError(f"the campaign's cell ({where}) cannot be run: {e}") from None

@@ -10,6 +10,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from activeeye_drake.display import check_renderer_available
+from activeeye_drake.levels import level_of
 from activeeye_drake.plugins import load_plugins
 from activeeye_drake.scenario import ScenarioError, load_scenario
 
@@ -95,15 +97,20 @@ def _start_meshcat(scenario, serve: bool):
     return meshcat
 
 
-def _refuse_at_the_kinematic_level(scenario, flags: dict) -> None:
-    """What the kinematic level cannot give (it renders nothing and poses
-    the rig from event to event): a clear error naming the flag."""
-    if not scenario.sensor.kinematic:
-        return
+def _refuse_what_the_level_cannot(scenario, flags: dict, images: bool = False) -> None:
+    """What ideal motion cannot give (no Simulator: the rig is posed from
+    event to event), nor, with ``images``, a level without a renderer, nor
+    a render engine this machine cannot run: a clear error naming the flag
+    or the engine."""
+    level = level_of(scenario)
+    check_renderer_available(level)
     for flag, value in flags.items():
-        if value:
-            raise ScenarioError(f"{flag} needs sensor.fidelity rendered or projected: the "
-                                "kinematic level renders nothing and has no physics to show")
+        if value and level.ideal_motion:
+            raise ScenarioError(f"{flag} needs motion: dynamic: on ideal motion ({level.name}) "
+                                "the rig is posed from event to event, with no physics to show")
+    if images and not level.has_renderer:
+        raise ScenarioError("--images needs rendered images or the plant's dynamics: the "
+                            "kinematic level renders nothing")
 
 
 def _view(args: argparse.Namespace) -> int:
@@ -113,7 +120,7 @@ def _view(args: argparse.Namespace) -> int:
     from activeeye_drake.diagram import build_rig
 
     scenario = load_scenario(args.scenario, args.scenario_text)
-    _refuse_at_the_kinematic_level(scenario, {"activeeye view": True})
+    _refuse_what_the_level_cannot(scenario, {"activeeye view": True})
     duration = scenario.simulation_duration_s if args.duration is None else args.duration
     if not duration >= 0:
         raise ScenarioError(f"--duration = {duration} must be >= 0")
@@ -166,8 +173,8 @@ def _trial(args: argparse.Namespace) -> int:
         overrides.append("{servo: {fixate: true}}")
     scenario = load_scenario(args.scenario, *overrides)
     check_seed(args.seed)
-    _refuse_at_the_kinematic_level(scenario, {"--video": args.video, "--images": args.images,
-                                              "--meshcat": args.meshcat, "--record": args.record})
+    _refuse_what_the_level_cannot(scenario, {"--video": args.video, "--meshcat": args.meshcat,
+                                       "--record": args.record}, images=bool(args.images))
     if args.video is not None and args.video.suffix.lower() not in VIDEO_SUFFIXES:
         raise ScenarioError(f"--video {args.video}: a video is .mp4 or .gif")
     for flag, path in (("--json", args.json), ("--video", args.video),

@@ -22,8 +22,9 @@ port                               size    meaning
 ``contact``                        out     str: what touches the disks ('' if none)
 =================================  ======  ==================================
 
-(*) Not at the kinematic fidelity level, whose arm and head are posed
-directly (:mod:`activeeye_drake.kinematic`); its rig has no renderer either.
+(*) Not on ideal motion (``motion: ideal``, and the kinematic level), whose
+arm and head are posed directly (:mod:`activeeye_drake.kinematic`); the
+kinematic level's rig has no renderer either (:mod:`activeeye_drake.levels`).
 """
 
 from __future__ import annotations
@@ -31,9 +32,9 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
-from pydrake.geometry import (LightParameter, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams,
-                              MakeRenderEngineVtk, RenderEngineVtkParams, Role,
-                              SceneGraph)
+from pydrake.geometry import (LightParameter, MakeRenderEngineGl, MakeRenderEngineVtk, Meshcat,
+                              MeshcatVisualizer, MeshcatVisualizerParams, RenderEngineGlParams,
+                              RenderEngineVtkParams, Rgba, Role, SceneGraph)
 from pydrake.math import RigidTransform
 from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsIntegrator,
                                                   DifferentialInverseKinematicsParameters)
@@ -43,7 +44,9 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
 from activeeye_drake.corner_tracking import tracker_config_for
+from activeeye_drake.display import ensure_gl_display, release_egl_context
 from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE
+from activeeye_drake.levels import level_of
 from activeeye_drake.scenario import Scenario, ScenarioError, ServoConfig
 from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, TASK_BODIES, TRACKED_CORNERS,
                                    RigModels, add_disk_collision_geometry, add_rig_models,
@@ -67,7 +70,7 @@ from activeeye_drake.systems.pseudo_image import PseudoImageSystem
 from activeeye_drake.systems.tracker import CornerTracker
 from activeeye_drake.timing import TimeAccount
 
-RENDERER_NAME = "vtk"
+RENDERER_NAME = "renderer"
 # Background colour where no geometry is (RGB in [0, 1]); the room's wall and
 # floor fill most views anyway.
 CLEAR_COLOUR = (0.55, 0.55, 0.55)
@@ -85,6 +88,19 @@ LIGHTS = (
     LightParameter(type="directional", frame="world", direction=[-1.0, 0.0, -1.0],
                    intensity=0.04),
 )
+
+
+def make_render_engine(engine: str, clear_colour=CLEAR_COLOUR, lights=LIGHTS):
+    """Drake's render engine ``engine`` ("vtk" or "gl"), by default with
+    the room's background colour and lights (the GL engine on an X display:
+    see activeeye_drake.display)."""
+    if engine == "gl":
+        ensure_gl_display()
+        release_egl_context()
+        return MakeRenderEngineGl(RenderEngineGlParams(
+            default_clear_color=Rgba(*clear_colour, 1.0), lights=list(lights)))
+    return MakeRenderEngineVtk(RenderEngineVtkParams(default_clear_color=list(clear_colour),
+                                                     lights=list(lights)))
 
 
 @dc.dataclass
@@ -112,7 +128,7 @@ class Rig:
             commands[f"{name}.pan_tilt_command"] = self.plant.GetPositions(plant_context, unit)
             commands[f"{name}.focal_length_command_mm"] = np.array(
                 [self.scenario.lens.initial_focal_length_mm])
-        # The kinematic level's rig has no arm or pan-tilt command ports.
+        # On ideal motion the rig has no arm or pan-tilt command ports.
         return {port: value for port, value in commands.items()
                 if self.diagram.HasInputPort(port)}
 
@@ -169,12 +185,11 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
     timing = timing if timing is not None else TimeAccount()
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
-    # The kinematic level poses the plant itself and renders nothing
-    # (activeeye_drake.kinematic): no renderer, no servos.
-    kinematic = scenario.sensor.kinematic
-    if not kinematic:
-        scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams(
-            default_clear_color=list(CLEAR_COLOUR), lights=list(LIGHTS))))
+    # On ideal motion the runner poses the plant itself (activeeye_drake.
+    # kinematic): no servos; the kinematic level renders nothing either.
+    level = level_of(scenario)
+    if level.has_renderer:
+        scene_graph.AddRenderer(RENDERER_NAME, make_render_engine(level.renderer))
     models = add_rig_models(plant, scenario)
     if scenario.collision_geometry:
         add_disk_collision_geometry(plant, scene_graph)
@@ -184,7 +199,7 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
     time_step = scenario.plant_config.time_step
     _add_contact_monitor(builder, plant, scene_graph, physical=scenario.collision_geometry)
 
-    if not kinematic:
+    if not level.ideal_motion:
         # Exact gravity compensation of every body (the IIWA's own controller
         # does this); the plant's PD servos then hold the commanded positions.
         gravity = builder.AddNamedSystem(
@@ -214,7 +229,7 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
          tracked_disk_face(plant, body, corner)) for body, corner in TRACKED_CORNERS)
     for name in CAMERA_NAMES:
         unit = models.pan_tilt[name]
-        if not kinematic:
+        if not level.ideal_motion:
             pan_tilt = builder.AddNamedSystem(
                 f"{name}.pan_tilt_command_to_desired_state",
                 StateInterpolatorWithDiscreteDerivative(2, time_step,
@@ -256,7 +271,7 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
         tracker = builder.AddNamedSystem(f"{name}.tracker", CornerTracker(
             tracker_config, scenario.sensor.frame_period_s, perception.tracker_delay_s,
             camera.principal_point(), timing=timing,
-            error_model=None if scenario.sensor.renders else perception.error_model,
+            error_model=None if level.renders else perception.error_model,
             image_size_px=(scenario.sensor.width_px, scenario.sensor.height_px),
             stream=CAMERA_NAMES.index(name), latency_frames=perception.latency_frames,
             outliers=(perception.outlier_fraction, perception.outlier_px),
@@ -383,9 +398,9 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
     parameters.set_joint_position_limits(q_limits)
     parameters.set_joint_velocity_limits((ARM_LIMIT_SHARE * control_plant.GetVelocityLowerLimits(),
                                           ARM_LIMIT_SHARE * control_plant.GetVelocityUpperLimits()))
-    # The kinematic level's arm goes to its command itself (kinematic.py).
-    kinematic = scenario.sensor.kinematic
-    diff_ik = None if kinematic else builder.AddNamedSystem(
+    # On ideal motion the arm goes to its command itself (kinematic.py).
+    ideal_motion = level_of(scenario).ideal_motion
+    diff_ik = None if ideal_motion else builder.AddNamedSystem(
         "diff_ik", DifferentialInverseKinematicsIntegrator(
             control_plant, control_plant.world_frame(), flange, DIFF_IK_TIME_STEP_S, parameters))
     q0 = np.radians(scenario.iiwa.q0_deg)
@@ -420,7 +435,7 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
         if head_turn is not None and camera == turn.camera:
             builder.Connect(command, head_turn.GetInputPort("pan_tilt_command"))
             command = head_turn.GetOutputPort("pan_tilt_command")
-        if not kinematic:
+        if not ideal_motion:
             builder.Connect(command, d.GetInputPort(f"{camera}.pan_tilt_command"))
         builder.Connect(s.GetOutputPort("focal_length_command_mm"),
                         d.GetInputPort(f"{camera}.focal_length_command_mm"))

@@ -21,6 +21,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
+from activeeye_drake.levels import without_implied_keys
 from activeeye_drake.scenario import Scenario, ScenarioError, TagsAsKeys, law_schema
 
 MANIFEST_FILE = "campaign.json"
@@ -83,7 +84,9 @@ def _campaign_tree(scenario_yaml: str) -> dict:
     tree = yaml.load(scenario_yaml, Loader=TagsAsKeys) or {}
     for key in ("trials_per_cell", "trials_per_law"):
         tree.get("campaign", {}).pop(key, None)
-    return tree
+    # A key added since, at the value that means what campaigns made before
+    # it did, is no difference: they stay the same campaign.
+    return without_implied_keys(tree)
 
 
 def package_version(name: str) -> str | None:

@@ -30,8 +30,13 @@ from activeeye_drake.field_checks import (Check, at_least, checked, each_of, fie
 
 # Campaign head modes.
 HEADS = ("static", "fixating", "turned", "passive")
-# The fidelity levels (sensor.fidelity).
+# What the trackers see (sensor.fidelity; "kinematic" is the shorthand for
+# projected observations on ideal motion).
 FIDELITY_LEVELS = ("rendered", "projected", "kinematic")
+# How the arm, head and lenses move (the scenario's motion).
+MOTIONS = ("dynamic", "ideal")
+# Drake's render engines (sensor.renderer).
+RENDERERS = ("vtk", "gl")
 
 
 class ScenarioError(ValueError):
@@ -102,15 +107,20 @@ class SensorConfig:
     blur_sigma_px: float = within(0.0, 0, 50)
     read_noise_grey: float = within(0.0, 0, 50)
     shot_noise_grey: float = within(0.0, 0, 50)
-    # "rendered": cameras render images and the trackers measure them; or
-    # "projected": nothing is rendered, each tracker's observation is the true
-    # projection of the corners plus perception.error_model (much faster,
-    # for large studies; the same servo, plant and differential IK); or
-    # "kinematic": projected observations and an ideal arm, head and lenses
-    # (each move exact, along a joint-space profile at the joints' limits; no
-    # dynamics), simulated from one event to the next (for studies of
-    # thousands of trials; see activeeye_drake/kinematic.py).
+    # What the trackers see. "rendered": cameras render images and the
+    # trackers measure them; or "projected": nothing is rendered, each
+    # tracker's observation is the true projection of the corners plus
+    # perception.error_model (much faster, for large studies). How the arm,
+    # head and lenses move is the scenario's own choice (``motion``);
+    # "kinematic" is the shorthand for projected observations with
+    # ``motion: ideal`` (see activeeye_drake/levels.py).
     fidelity: str = one_of("rendered", FIDELITY_LEVELS)
+    # Which of Drake's render engines draws the images: "vtk"
+    # (RenderEngineVtk, through EGL) or "gl" (RenderEngineGl, through an X
+    # display: where none is set, a virtual one is started, Xvfb through
+    # pyvirtualdisplay; see activeeye_drake/display.py). Lights and colours
+    # are the same for both.
+    renderer: str = one_of("vtk", RENDERERS)
     # Which pixels a frame renders: "tracked" (the rectangles holding the
     # tracked disks, the only pixels the trackers read, the rest left at the
     # background colour; a render costs its pixels) or "full" (every pixel).
@@ -125,11 +135,6 @@ class SensorConfig:
         observation is projected from the truth)."""
         return self.fidelity == "rendered"
 
-    @property
-    def kinematic(self) -> bool:
-        """Whether the arm, head and lenses are ideal and the trial runs from
-        event to event (``activeeye_drake.kinematic``)."""
-        return self.fidelity == "kinematic"
 
 
 @dc.dataclass
@@ -712,6 +717,12 @@ class Scenario:
     random_seed: int = integer_at_least(0, 0)
     # Simulated time a plain run lasts, s.
     simulation_duration_s: float = at_least(2.0, 0, "must be >= 0")
+    # How the arm, head and lenses move: "dynamic" (the MultibodyPlant's
+    # dynamics under the joints' PD servos, integrated step by step) or
+    # "ideal" (each move exact, along a joint-space profile at the joints'
+    # limits, simulated from one event to the next: activeeye_drake/kinematic.py).
+    # Images are rendered with either (sensor.fidelity).
+    motion: str = one_of("dynamic", MOTIONS)
     # The physics: a discrete plant at 200 Hz with SAP (needed for plant PD:
     # SAP treats the joint servos implicitly, so the stiff arm is stable at
     # this step; the arm holds its pose and moves as at 1 kHz, see
@@ -836,14 +847,30 @@ def _load(text: str, defaults: Scenario, where: str) -> Scenario:
         raise ScenarioError(f"{where}: a scenario is a mapping of keys, not {data!r}")
     if data is None:
         return defaults     # empty text, or comments only: nothing to apply
+    sensor = data.get("sensor")
+    fidelity = (sensor.get("fidelity", defaults.sensor.fidelity) if isinstance(sensor, dict)
+                else defaults.sensor.fidelity)
+    if fidelity == "kinematic" and data.get("motion") == "dynamic":
+        # (A scenario dumped from a kinematic one says motion: ideal.)
+        raise ScenarioError(f"{where}: motion = 'dynamic' contradicts sensor.fidelity = "
+                            "'kinematic' (projected observations on ideal motion): for the "
+                            "plant's dynamics write sensor.fidelity: projected")
     problem = _type_problem(data, Scenario, "")
     if problem is not None:
         raise ScenarioError(f"{where}: {problem}")
     try:
-        return yaml_load_typed(schema=Scenario, defaults=defaults, data=text)
+        scenario = yaml_load_typed(schema=Scenario, defaults=defaults, data=text)
     except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as e:
         first_line = str(e).strip().splitlines()[0] if str(e).strip() else repr(e)
         raise ScenarioError(f"{where}: {first_line}") from None
+    if isinstance(sensor, dict) and sensor.get("fidelity") == "kinematic":
+        # The shorthand: projected observations on ideal motion.
+        scenario.motion = "ideal"
+    elif (defaults.sensor.fidelity == "kinematic" and scenario.sensor.fidelity != "kinematic"
+          and "motion" not in data):
+        # Leaving the shorthand leaves what it implied.
+        scenario.motion = "dynamic"
+    return scenario
 
 
 def _type_problem(value, schema, key: str) -> str | None:

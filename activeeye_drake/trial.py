@@ -21,6 +21,7 @@ from activeeye_drake.diagram import (ELBOW, Trial, build_trial, initial_memory, 
                                      servo_joint_limits)
 from activeeye_drake.ground_truth import frame_position_in_world, true_jacobian
 from activeeye_drake.kinematic import KinematicRunner
+from activeeye_drake.levels import level_of
 from activeeye_drake.overlay import write_camera_images
 from activeeye_drake.paper import final_check
 from activeeye_drake.video import write_video
@@ -264,10 +265,10 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     jacobian_trace = []
     end = scenario.trial.max_sim_time_s
     rest_resets = 0
-    if trial.diff_ik is None:
-        # The kinematic level: from one event to the next (kinematic.py).
+    if not level_of(scenario).simulated:
+        # Ideal motion: from one event to the next (kinematic.py).
         if during is not None:
-            raise ValueError("run_trial's during needs a Simulator: not at the kinematic level")
+            raise ValueError("run_trial's during needs a Simulator: not on ideal motion")
         setup_s = time.perf_counter() - wall_start
         advance_start = time.perf_counter()
         KinematicRunner(trial).run(

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from activeeye_drake.analysis.pages import fidelity_level
+from activeeye_drake.analysis.pages import campaign_level, fidelity_level
 from activeeye_drake.analysis.statistics import (record_estimator, record_method, holm_adjusted,
                                                  paired_rms_test, learns_jacobian,
                                                  record_estimator_name)
@@ -111,9 +111,12 @@ def level_comparison(dir_a: Path, a: list[dict], dir_b: Path,
     lines += ["", f"{len(held)} of {len(tests)} per-axis differences hold after the "
               f"correction ({plain} have a plain 95 % interval that excludes zero, where about "
               f"{0.05 * len(tests):.1f} would by chance alone).", ""]
-    if "kinematic" in (fidelity_level(dir_a, a), fidelity_level(dir_b, b)):
-        lines += _kinematic_differences(name_a, [r for r in a if r.get("sweep_value") is None],
-                                        name_b, [r for r in b if r.get("sweep_value") is None])
+    levels = [campaign_level(d) for d in (dir_a, dir_b)]
+    if any(level is not None and level.ideal_motion for level in levels):
+        rendered = all(level is not None and level.renders for level in levels)
+        lines += _ideal_motion_differences(
+            name_a, [r for r in a if r.get("sweep_value") is None],
+            name_b, [r for r in b if r.get("sweep_value") is None], rendered)
     return "\n".join(lines) + "\n", held
 
 
@@ -154,9 +157,11 @@ def recheck_differences(held: list[tuple], dir_a: Path, a: list[dict], dir_b: Pa
     return "\n".join(lines) + "\n"
 
 
-def _kinematic_differences(name_a: str, a: list[dict], name_b: str, b: list[dict]) -> list[str]:
-    """What the kinematic level leaves out, and how much simulated time it
-    takes per trial and per stage beside the other level (medians)."""
+def _ideal_motion_differences(name_a: str, a: list[dict], name_b: str, b: list[dict],
+                              rendered: bool) -> list[str]:
+    """What ideal motion leaves out, and how much simulated time it takes
+    per trial and per stage beside the other level (medians); ``rendered``:
+    both levels' trackers see rendered images."""
     def median(records, value) -> float:
         values = [value(r) for r in records if r.get("converged")]
         values = [v for v in values if v is not None]
@@ -169,17 +174,20 @@ def _kinematic_differences(name_a: str, a: list[dict], name_b: str, b: list[dict
             ("servo steps a trial", lambda r: r.get("iterations"))]
     rows += [(f"time in {stage}, s", lambda r, s=stage: r.get("stage_time_s", {}).get(s))
              for stage in stages]
-    lines = ["### Where the kinematic level differs", "",
+    seen = ("The cameras render the same scene on the same frame grid, but where a trial's "
+            "timing differs a look is taken with the arm elsewhere, so errors of single trials "
+            "differ by what that look saw." if rendered else
+            "The observations come from the same error model on the same frame grid, but a "
+            "frame is drawn at another frame number wherever the time a trial takes differs, "
+            "so errors of single trials differ by a noise draw.")
+    lines = ["### Where ideal motion differs", "",
              "Its arm stands exactly at each command once its move's profile ends: no PD "
              "servo ringing, no creep inside the settle rule, no sag; a move starts at the "
              "tick that commands it and lasts the profile's time at half the joints' speed "
              "and acceleration limits; the arm goes to the joint angles nearest its start "
              "that reach the command (differential IK's drift towards the nominal posture is "
              "absent), and the pan-tilt units and lenses follow their commands at their "
-             "rates exactly. The observations come from the same error model on the same "
-             "frame grid, but a frame is drawn at another frame number wherever the time a "
-             "trial takes differs, so errors of single trials differ by a noise draw. The "
-             "medians over converged trials:", "",
+             f"rates exactly. {seen} The medians over converged trials:", "",
              f"| median | {name_a} | {name_b} |", "|---|---|---|"]
     lines += [f"| {label} | {median(a, value):.2f} | {median(b, value):.2f} |"
               for label, value in rows]

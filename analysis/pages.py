@@ -16,6 +16,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from activeeye_drake.levels import Level, level_of_tree
 from activeeye_drake.provenance import package_version, read_manifest
 import yaml
 from activeeye_drake.scenario import TagsAsKeys
@@ -83,16 +84,23 @@ def _short(revision: str) -> str:
     return f"{revision[:12]}{'+dirty' if revision.endswith('+dirty') else ''}"
 
 
+def campaign_level(results_dir: Path) -> Level | None:
+    """The campaign's level, from its manifest (None without one)."""
+    manifest = read_manifest(results_dir)
+    return None if manifest is None else level_of_tree(scenario_tree(manifest))
+
+
 def fidelity_level(results_dir: Path, records: list[dict] = ()) -> str:
-    """The campaign's fidelity level, from its manifest; without one, what
-    its records show (a projected trial renders nothing)."""
+    """The campaign's fidelity level (``levels.Level.name``), from its
+    manifest; without one, what its records show (a projected trial renders
+    nothing)."""
     manifest = read_manifest(results_dir)
     if manifest is None:
         calls = [r.get("render_calls") for r in records if r.get("render_calls") is not None]
         if not calls:
             return "unknown (no manifest)"
         return "projected" if max(calls) == 0 else "rendered"
-    return str(scenario_tree(manifest).get("sensor", {}).get("fidelity", "rendered"))
+    return level_of_tree(scenario_tree(manifest)).name
 
 
 def scenario_tree(manifest: dict) -> dict:

@@ -219,7 +219,7 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
     else:
         title = STUDY_TITLES[kind]
     level = fidelity_level(results_dir, records)
-    if level in ("projected", "kinematic"):
+    if level != "rendered" and not level.startswith("unknown"):
         title += f", at the {level} level"
     lines = [f"# {title}", "", written_by(command), "",
              records_provenance(results_dir, records), ""]

@@ -53,9 +53,16 @@ def a_file(tmp_path):
     (["campaign", "--out", "/proc/no_such_dir/c"], "--out /proc/no_such_dir/c"),
     (["report", "{tmp}", "--out", "{file}"], "--out {file} is a file"),
     (["trial", "--scenario_text", "{sensor: {fidelity: kinematic}}", "--video", "{tmp}/t.gif"],
-     "--video needs sensor.fidelity rendered or projected"),
+     "--video needs motion: dynamic"),
+    (["trial", "--scenario_text", "{motion: ideal}", "--meshcat"],
+     "--meshcat needs motion: dynamic: on ideal motion (rendered, ideal motion)"),
+    (["trial", "--scenario_text", "{sensor: {fidelity: kinematic}}", "--images", "{tmp}/im"],
+     "--images needs rendered images or the plant's dynamics"),
     (["view", "--scenario_text", "{sensor: {fidelity: kinematic}}"],
-     "activeeye view needs sensor.fidelity rendered or projected"),
+     "activeeye view needs motion: dynamic"),
+    (["trial", "--scenario_text", "{sensor: {fidelity: kinematic}, motion: dynamic}"],
+     "motion = 'dynamic' contradicts sensor.fidelity = 'kinematic'"),
+    (["trial", "--scenario_text", "{sensor: {renderer: opengl}}"], "sensor.renderer"),
 ])
 def test_a_bad_argument_is_one_line_before_any_work(args, named, tmp_path, a_file):
     def place(text):

@@ -145,7 +145,7 @@ def test_a_target_the_arm_cannot_follow_is_a_joint_limit(trial, shift_m, elbow_d
 
 
 def test_what_the_kinematic_level_cannot_do_is_refused(trial):
-    with pytest.raises(ValueError, match="kinematic"):
+    with pytest.raises(ValueError, match="needs a Simulator: not on ideal motion"):
         run_trial(trial, 0, during=lambda t, c: None)
 
 

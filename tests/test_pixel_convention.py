@@ -1,14 +1,15 @@
 """The pixel convention, pinned down once: a known point lands where the
-intrinsics say, within 0.1 px, at every oversampling factor."""
+intrinsics say, within 0.1 px, at every oversampling factor, with either of
+Drake's render engines."""
 
 import numpy as np
 import pytest
-from pydrake.geometry import (Box, ClippingRange, ColorRenderCamera, MakeRenderEngineVtk,
-                              RenderCameraCore, RenderEngineVtkParams)
+from pydrake.geometry import Box, ClippingRange, ColorRenderCamera, RenderCameraCore
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
+from activeeye_drake.diagram import make_render_engine
 from activeeye_drake.optics import intrinsics_matrix, project_points
 from activeeye_drake.sensor import integrate_pixels, render_camera_info
 
@@ -23,12 +24,11 @@ TURNS_RAD = [0.0, 0.35, 0.8, 1.1]
 DEPTH_M = 1.5
 
 
-@pytest.fixture(scope="module")
-def square_scene():
+@pytest.fixture(scope="module", params=["vtk", "gl"])
+def square_scene(request):
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(
-        RenderEngineVtkParams(default_clear_color=[0, 0, 0])))
+    scene_graph.AddRenderer("vtk", make_render_engine(request.param, (0.0, 0.0, 0.0), ()))
     for i, ((x, y), turn) in enumerate(zip(CENTRES, TURNS_RAD)):
         plant.RegisterVisualGeometry(plant.world_body(), RigidTransform(
             RotationMatrix.MakeZRotation(turn), [x, y, DEPTH_M]),

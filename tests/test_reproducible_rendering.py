@@ -1,5 +1,6 @@
 """A rendered trial is a pure function of (scenario, seed): the same record and
-the same pixels whatever ran before it in the process."""
+the same pixels whatever ran before it in the process, with either render
+engine and either motion."""
 
 import hashlib
 import json
@@ -7,12 +8,14 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.systems.camera import ZoomCamera
 from activeeye_drake.trial import build_trial, run_trial
 
-SCENARIO = "{servo: {final_focal_length_mm: 35}}"
+SCENARIOS = ["{servo: {final_focal_length_mm: 35}}",
+             "{servo: {final_focal_length_mm: 35}, sensor: {renderer: gl}, motion: ideal}"]
 
 
 def _run_with_render_hashes(trial, seed, monkeypatch) -> tuple[dict, list[str]]:
@@ -31,8 +34,10 @@ def _run_with_render_hashes(trial, seed, monkeypatch) -> tuple[dict, list[str]]:
     return record, hashes
 
 
-def test_first_trial_of_a_rig_equals_the_same_seed_run_later(monkeypatch, tmp_path):
-    trial = build_trial(load_scenario(scenario_text=SCENARIO))
+@pytest.mark.parametrize("scenario_text", SCENARIOS, ids=["vtk", "gl_ideal_motion"])
+def test_first_trial_of_a_rig_equals_the_same_seed_run_later(monkeypatch, tmp_path,
+                                                             scenario_text):
+    trial = build_trial(load_scenario(scenario_text=scenario_text))
     first, first_frames = _run_with_render_hashes(trial, 7, monkeypatch)
     run_trial(trial, 2)
     again, again_frames = _run_with_render_hashes(trial, 7, monkeypatch)
@@ -45,7 +50,7 @@ def test_first_trial_of_a_rig_equals_the_same_seed_run_later(monkeypatch, tmp_pa
     # And in a process of its own (the command line, as a user reruns one trial).
     path = tmp_path / "trial.json"
     subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "trial", "--seed", "7",
-                    "--scenario_text", SCENARIO, "--json", str(path)],
+                    "--scenario_text", scenario_text, "--json", str(path)],
                    check=True, capture_output=True, timeout=300)
     alone = json.loads(path.read_text())
     assert alone["looks"] == first["looks"]

@@ -13,6 +13,7 @@ from pydrake.geometry import (ClippingRange, ColorRenderCamera, FrameId, QueryOb
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from activeeye_drake.display import release_egl_context
 from activeeye_drake.optics import intrinsics_matrix, principal_point_px
 from activeeye_drake.scenario import SensorConfig
 from activeeye_drake.sensor_effects import (add_sensor_noise, apply_psf, distort_face,
@@ -261,6 +262,8 @@ class ZoomCamera(LeafSystem):
                                 render_camera_info(K_render, width_px, height_px, oversampling),
                                 self._clipping, RigidTransform())
         start = time.perf_counter()
+        if self._sensor.renderer == "gl":
+            release_egl_context()
         image = query_object.RenderColorImage(
             ColorRenderCamera(core, show_window=False), self._parent, X_PV).data
         seconds, pixels = time.perf_counter() - start, image.shape[0] * image.shape[1]

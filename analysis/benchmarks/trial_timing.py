@@ -1,11 +1,13 @@
-"""Where a trial's time goes, rendered, projected and kinematic, on the same seeds.
+"""Where a trial's time goes at each level, on the same seeds.
 
 Runs seeds 0..N-1 of the default scenario at each final focal length, static
 and fixating, once at each fidelity level, and prints the median of each part
 of the trials' ``timing_s`` (setup, physics, render, sensor, tracking,
 control, other), render calls and pixels rendered per trial, and the median
-wall time. Before that it measures the limits: one raw 640 x 480 render of
-this scene, one simulated second of the rig with the cameras idle, with
+wall time. Before that it measures the limits: with each render engine, one
+raw 640 x 480 render of this scene, of background only and of a window on a
+disk, and what a trial's own render calls cost with parts of the scene taken
+out (render_cost_by_geometry); one simulated second of the rig with the cameras idle, with
 and without the arm's and the room's collision geometry, and the physics
 floor: a simulated second of the trial's plant and differential IK with no
 Python events, which bounds how much faster than rendered any projected
@@ -29,6 +31,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 
 from activeeye_drake.diagram import RENDERER_NAME, build_rig
+from activeeye_drake.display import release_egl_context
 from activeeye_drake.resources import scenario_path
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.sensor import render_camera_info
@@ -37,18 +40,29 @@ from activeeye_drake import trial as trial_module
 from activeeye_drake.trial import build_trial, draw_setup, run_trial, set_up_context
 
 
-def raw_render_ms(repeats: int = 20, look_up: bool = False) -> float:
-    """One 640 x 480 colour render of the default scene through the
-    QueryObject, nothing else (the cost floor of a full frame); with
-    ``look_up`` the camera is turned to the empty space above the rig, so
-    every pixel is background (what the cheapest possible background costs)."""
-    rig = build_rig(load_scenario(scenario_path("default.yaml")))
+def raw_render_ms(repeats: int = 20, look_up: bool = False, engine: str = "vtk",
+                  size: tuple[int, int] = (640, 480)) -> float:
+    """One colour render of the default scene through the QueryObject,
+    nothing else (the cost floor of a frame): 640 x 480 by default, or
+    ``size`` centred on the target disk's tracked corner (a window filled by
+    the disk and what lies behind it); with ``look_up`` the camera is turned
+    to the empty space above the rig, so every pixel is background (what the
+    cheapest possible frame costs)."""
+    rig = build_rig(load_scenario(scenario_path("default.yaml"),
+                                  f"{{sensor: {{renderer: {engine}}}}}"))
     context = rig.diagram.CreateDefaultContext()
     rig.hold_commands(context)
     camera = rig.cameras["left_camera"]
     camera_context = camera.GetMyContextFromRoot(context)
     K = camera.intrinsics(camera_context)
-    core = RenderCameraCore(RENDERER_NAME, render_camera_info(K, 640, 480, 1),
+    width, height = size
+    if size != (640, 480):
+        # The window's own camera: the principal point shifted so that the
+        # corner lies at the window's centre.
+        corner = camera.render(camera_context, windows=()).truth.tracked[0].corner_px
+        K = K.copy()
+        K[:2, 2] += np.array([width / 2, height / 2]) - corner
+    core = RenderCameraCore(RENDERER_NAME, render_camera_info(K, width, height, 1),
                             ClippingRange(0.1, 10.0), RigidTransform())
     query = camera.GetInputPort("geometry_query").Eval(camera_context)
     parent = rig.plant.GetBodyFrameIdOrThrow(
@@ -60,6 +74,8 @@ def raw_render_ms(repeats: int = 20, look_up: bool = False) -> float:
         X_PC = RigidTransform()
 
     def render():
+        if engine == "gl":
+            release_egl_context()
         query.RenderColorImage(ColorRenderCamera(core, False), parent, X_PC)
 
     render()
@@ -67,6 +83,75 @@ def raw_render_ms(repeats: int = 20, look_up: bool = False) -> float:
     for _ in range(repeats):
         render()
     return 1e3 * (time.perf_counter() - start) / repeats
+
+
+# The scene's geometry in groups, by the model instance that owns it.
+GEOMETRY_GROUPS = (("the arm", ("iiwa14",)),
+                   ("the room (floor and back wall)", ("lab",)),
+                   ("the head (mount, pan-tilt units)",
+                    ("stereo_head_mount", "left_camera_pan_tilt", "right_camera_pan_tilt")))
+
+
+def render_cost_by_geometry(engine: str, seed: int = 0, repeats: int = 2) -> dict:
+    """What a trial's render calls cost, and what each part of the scene adds:
+    seed ``seed`` at the default focal length on ideal motion with ``engine``;
+    each of its calls (the same cameras, sizes and poses) is made again with
+    the rig where the trial ended, first with the whole scene, then with the
+    perception role taken from one more group of ``GEOMETRY_GROUPS`` at a
+    time, down to the two disks alone (the best of ``repeats`` runs each)."""
+    from pydrake.geometry import Role
+
+    from activeeye_drake.systems.camera import ZoomCamera
+
+    calls, seen = [], {}
+    rendered = ZoomCamera._rendered
+
+    def logged(self, query_object, K, width, height, oversampling, X_PV, kind):
+        seen.update(query=query_object, parent=self._parent)
+        start = time.perf_counter()
+        image = rendered(self, query_object, K, width, height, oversampling, X_PV, kind)
+        calls.append((K.copy(), width, height, oversampling, RigidTransform(X_PV),
+                      time.perf_counter() - start))
+        return image
+
+    scenario = load_scenario(scenario_path("default.yaml"),
+                             f"{{sensor: {{renderer: {engine}}}, motion: ideal}}")
+    trial = build_trial(scenario)
+    ZoomCamera._rendered = logged
+    try:
+        run_trial(trial, seed, on_context=lambda _, context: seen.update(root=context))
+    finally:
+        ZoomCamera._rendered = rendered
+    pixels = sum(w * h * s * s for _, w, h, s, _, _ in calls)
+    camera = trial.rig.cameras["left_camera"]
+    root = seen["root"]
+
+    def replay() -> float:
+        query = camera.GetInputPort("geometry_query").Eval(camera.GetMyContextFromRoot(root))
+        best = float("inf")
+        for _ in range(repeats):
+            start = time.perf_counter()
+            for K, w, h, s, X_PV, _ in calls:
+                core = RenderCameraCore(RENDERER_NAME, render_camera_info(K, w, h, s),
+                                        ClippingRange(0.1, 10.0), RigidTransform())
+                if engine == "gl":
+                    release_egl_context()
+                query.RenderColorImage(ColorRenderCamera(core, False), seen["parent"], X_PV)
+            best = min(best, time.perf_counter() - start)
+        return best
+
+    result = dict(calls=len(calls), pixels_m=pixels / 1e6,
+                  in_trial_s=sum(c[-1] for c in calls), steps=[("the whole scene", replay())])
+    scene_graph, plant = trial.rig.scene_graph, trial.rig.plant
+    scene_context = scene_graph.GetMyMutableContextFromRoot(root)
+    inspector = scene_graph.model_inspector()
+    for label, owners in GEOMETRY_GROUPS:
+        for geometry in inspector.GetAllGeometryIds(Role.kPerception):
+            if inspector.GetName(geometry).split("::")[0] in owners:
+                scene_graph.RemoveRole(scene_context, plant.get_source_id(), geometry,
+                                       Role.kPerception)
+        result["steps"].append((f"without {label}", replay()))
+    return result
 
 
 def idle_physics_s(collision: bool, seconds: float = 2.0) -> float:
@@ -200,20 +285,27 @@ def machine() -> str:
     return f"{os.cpu_count()} cores ({model or platform.processor() or 'CPU unknown'})"
 
 
-# The levels measured, and the rendered level with its edge windows sampled
-# once a pixel along their edges (sensor.window_along_edge_oversampling).
+# The levels measured: the rendered level with each render engine on each
+# motion, the rendered level with its edge windows sampled once a pixel along
+# their edges (sensor.window_along_edge_oversampling), the projected and the
+# kinematic level. The rendered ones take turns trial by trial.
 ALONG_EDGE = "rendered, windows coarse along edges"
-LEVELS = ("rendered", ALONG_EDGE, "projected", "kinematic")
+GL_IDEAL = "rendered (gl), ideal motion"
 LEVEL_SCENARIOS = {
     "rendered": "{sensor: {fidelity: rendered}}",
+    "rendered (gl)": "{sensor: {fidelity: rendered, renderer: gl}}",
+    "rendered, ideal motion": "{sensor: {fidelity: rendered}, motion: ideal}",
+    GL_IDEAL: "{sensor: {fidelity: rendered, renderer: gl}, motion: ideal}",
     ALONG_EDGE: "{sensor: {fidelity: rendered, window_along_edge_oversampling: 1}}",
     "projected": "{sensor: {fidelity: projected}}",
     "kinematic": "{sensor: {fidelity: kinematic}}",
 }
+LEVELS = tuple(LEVEL_SCENARIOS)
+RENDERED_LEVELS = LEVELS[:5]
 
 
 def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, ceilings,
-               load: tuple[float, float]) -> str:
+               load: tuple[float, float], costs: dict) -> str:
     from activeeye_drake.analysis.pages import written_by
 
     def row(name, cell):
@@ -221,6 +313,7 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
 
     regions, windows = (levels["rendered"]["by_kind"][kind] for kind in ("region", "window"))
     along = levels[ALONG_EDGE]["by_kind"]["window"]
+    default_converged = levels["rendered"]["converged"]
 
     rows = [row("wall time", lambda s: f"**{s['wall']:.2f} s** ({s['wall_min']:.2f}-"
                                        f"{s['wall_max']:.2f})")]
@@ -240,37 +333,53 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
              f"Trials: seeds {'0' if args.seeds == 1 else f'0-{args.seeds - 1}'} of "
              "`sims/default.yaml` at "
              f"{', '.join(args.focals.split(','))} mm, static and fixating, once at each "
-             "fidelity level. Each record's `timing_s` splits its wall time into parts "
+             "level. Each record's `timing_s` splits its wall time into parts "
              "that add up to it; the table gives each part's median.", "",
-             f"The second column is the rendered level with `{{sensor: "
-             "{window_along_edge_oversampling: 1}}`: its edge windows sampled once a pixel "
-             "along the pixel axis nearest their edge (more where the edge is tilted), six "
-             "times across it; the rendered levels take turns trial by trial.", "",
-             "| median per trial | rendered | rendered, windows coarse along edges | projected "
-             "| kinematic |", "|---|---|---|---|---|"]
+             "The columns (`activeeye_drake/levels.py`): the rendered level as published "
+             "(VTK, the plant's dynamics); with Drake's GL engine (`{sensor: {renderer: gl}}`); "
+             "on ideal motion (`{motion: ideal}`: the arm, head and lenses posed from event to "
+             "event, each capture rendered at the instant the runner poses the rig); both; "
+             "with its edge windows sampled once a pixel along the pixel axis nearest their "
+             "edge (`{sensor: {window_along_edge_oversampling: 1}}`, more where the edge is "
+             "tilted, six times across it); the projected level; the kinematic level "
+             "(projected on ideal motion). The five rendered columns take turns trial by "
+             "trial, the first in turn changing with the seed.", "",
+             "| median per trial | " + " | ".join(LEVELS) + " |",
+             "|---|" + "---|" * len(LEVELS)]
     lines += ["| " + " | ".join(cells) + " |" for cells in rows]
-    lines += [""] + [f"Rendered against {level} on the same trials: **{np.median(r):.1f}x** "
-                     f"(median of the per-trial ratios; {min(r):.1f}-{max(r):.1f}x)."
-                     for level, r in ratios.items()]
-    lines += ["", "At the kinematic level *physics* is the ideal arm's and head's motion "
+    lines += ["", "Rendered (VTK, dynamic) against each on the same trials (the median of the "
+              "per-trial ratios of wall time, and their range):", ""]
+    lines += [f"- {level}: **{np.median(r):.1f}x** ({min(r):.1f}-{max(r):.1f}x)"
+              + ("" if level not in RENDERED_LEVELS
+                 else f"; {levels[level]['converged']} of {levels[level]['trials']} converged "
+                      f"where the default converged {default_converged}")
+              for level, r in ratios.items()]
+    lines += ["", "On ideal motion *physics* is the ideal arm's and head's motion "
               "(the flange IK of each command, the contact check along a move), the event "
               "runner and the framework; its *setup* is small where a seed's start IK was "
-              "solved for an earlier cell in the same process (four cells share each seed "
+              "solved for an earlier cell in the same process (several cells share each seed "
               "here, as the cells of a campaign do).", "",
               "## The limits, measured in the same run", "",
-              f"- one raw 640 x 480 render of this scene through the QueryObject: "
-              f"{limits['render_ms']:.1f} ms; of background only (the camera turned to the "
-              f"empty space above the rig): {limits['background_ms']:.1f} ms;",
+              "| one render through the QueryObject, ms | VTK | GL |", "|---|---|---|",
+              "| 640 x 480 of this scene | {:.1f} | {:.1f} |".format(
+                  limits["render_ms"]["vtk"], limits["render_ms"]["gl"]),
+              "| 640 x 480 of background only (turned to the empty space above the rig) "
+              "| {:.1f} | {:.1f} |".format(limits["background_ms"]["vtk"],
+                                             limits["background_ms"]["gl"]),
+              "| a 150 x 160 window on the target disk's corner | {:.2f} | {:.2f} |".format(
+                  limits["window_ms"]["vtk"], limits["window_ms"]["gl"]), "",
               f"- one simulated second of the rig holding still, cameras idle: "
               f"{limits['idle_s']:.3f} s of wall time ({limits['idle_collision_s']:.3f} s with "
               "the arm's and the room's collision geometry in the plant);",
               f"- the physics floor: one simulated second of the trial's plant, servos and "
               f"differential IK with every Python event pushed out of reach: "
-              f"{limits['floor_s']:.4f} s. The rendered and projected levels run it; a rendered trial's "
-              f"wall time is {np.median(ceilings):.1f}x the floor over its simulated time "
-              "(median), which bounds how much faster than rendered any level on this plant "
-              "can be.", "",
-              "## Where the time goes, and why", "",
+              f"{limits['floor_s']:.4f} s. The levels on dynamic motion run it; a rendered "
+              f"trial's wall time is {np.median(ceilings):.1f}x the floor over its simulated "
+              "time (median), which bounds how much faster than rendered any level on this "
+              "plant can be; ideal motion does not run it.", "",
+              "## What a render call costs", ""]
+    lines += _render_cost_lines(costs)
+    lines += ["## Where the time goes, and why", "",
               "- A frame renders only the rectangles that hold the two disks, and the fine "
               "windows are thin strips along the edges the tracker fits "
               "(`sensor.render_region: tracked`); `render_region: full` renders every pixel.",
@@ -283,11 +392,11 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
                   regions["render_s"], regions["render_calls"]),
               "- Sampled once a pixel along their edges "
               "(`sensor.window_along_edge_oversampling: 1`), the edge windows take {:.2f} s "
-              "in {:.0f} calls of {:.1f} k pixels each: a render's fixed cost is then most of "
-              "a window's. What it does to the accuracy: [the paper's campaign so "
-              "rendered](window_along_edge_report/report.md), against the default cell by "
-              "cell.".format(along["render_s"], along["render_calls"],
-                             along["pixels_rendered"] / max(along["render_calls"], 1.0) / 1e3),
+              "in {:.0f} calls of {:.1f} k pixels each. What it does to the accuracy: [the "
+              "paper's campaign so rendered](window_along_edge_report/report.md), against the "
+              "default cell by cell.".format(
+                  along["render_s"], along["render_calls"],
+                  along["pixels_rendered"] / max(along["render_calls"], 1.0) / 1e3),
               "- The plant steps at 5 ms without collision geometry: no contact queries and "
               "no renderer pose updates at each step.",
               "- Frames, observations and pseudo-images are frozen values shared on copy "
@@ -298,7 +407,7 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
               "the simulator itself when the trial ends.",
               "- The contact check queries a SceneGraph of the disks' twins alone: a query on "
               "the rig's SceneGraph also poses every visual in the renderer.",
-              "- The kinematic level (`activeeye_drake/kinematic.py`) steps nothing: it runs the "
+              "- Ideal motion (`activeeye_drake/kinematic.py`) steps nothing: it runs the "
               "systems' updates only at the instants where one of them has work (a capture, an "
               "observation, a tick that can act, a learning step), poses the arm and head "
               "along their profiles there, and checks contact at a move's ticks only where "
@@ -306,6 +415,45 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
               "`python analysis/benchmarks/campaign_scaling.py` measures campaigns on 1 and 2 "
               "workers and on a Dask cluster, and `--limits` prints this page's limits alone."]
     return "\n".join(lines) + "\n"
+
+
+def _render_cost_lines(costs: dict) -> list[str]:
+    """The page's account of a render call's cost, from render_cost_by_geometry."""
+    if not costs:
+        return []
+    first = next(iter(costs.values()))
+    lines = [f"Seed 0 at 25 mm on ideal motion renders {first['calls']} times, "
+             f"{first['pixels_m']:.2f} M pixels in all. Each of its calls (the same camera, "
+             "size and pose) is made again where the trial ended, with the whole scene and "
+             "then with the perception role taken from one more part of the scene at a "
+             "time, down to the two disks (best of two runs each):", "",
+             "| the trial's calls made again | " + " | ".join(
+                 f"{e.upper()}: s / ns a pixel" for e in costs) + " |",
+             "|---|" + "---|" * len(costs)]
+    in_trial = " | ".join(f"{c['in_trial_s']:.2f} / {1e3 * c['in_trial_s'] / c['pixels_m']:.0f}"
+                          for c in costs.values())
+    lines.append(f"| in the trial itself | {in_trial} |")
+    labels = [label for label, _ in first["steps"]]
+    for i, label in enumerate(labels):
+        shown = label if i < 2 else "and " + label
+        cells = " | ".join(f"{c['steps'][i][1]:.2f} / {1e3 * c['steps'][i][1] / c['pixels_m']:.0f}"
+                           for c in costs.values())
+        lines.append(f"| {shown} | {cells} |")
+    whole = {e: c["steps"][0][1] for e, c in costs.items()}
+    disks = {e: c["steps"][-1][1] for e, c in costs.items()}
+    lines += ["", "So a call costs what its pixels cost, and a pixel what every surface behind "
+              "it costs: the fine windows look at the disks' edges, and behind each lie the "
+              "back wall, the floor and, behind the held disk, the arm's links, each "
+              "rasterised and shaded over the window (llvmpipe, Mesa's CPU rasteriser, does "
+              "for both engines what a GPU would). Without the rest of the scene the same "
+              "calls cost " + ", ".join(f"{disks[e]:.2f} s with {e.upper()} "
+                                        f"({whole[e] / disks[e]:.1f}x less)" for e in costs)
+              + ". The poses updated between calls are not what costs (the calls made again "
+              "at one pose cost about what they cost in the trial), and GL's fixed cost a "
+              "call is small (its background-only frame above); VTK's is not. Leaving "
+              "geometry out would change what a window shows wherever it is seen, so the "
+              "scene renders whole.", ""]
+    return lines
 
 
 def main():
@@ -318,22 +466,32 @@ def main():
     focals = [float(f) for f in args.focals.split(",")]
     load_start = os.getloadavg()[0]
     print(f"LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')}; {machine()}")
-    limits = dict(render_ms=raw_render_ms(), background_ms=raw_render_ms(look_up=True),
+    engines = ("vtk", "gl")
+    limits = dict(render_ms={e: raw_render_ms(engine=e) for e in engines},
+                  background_ms={e: raw_render_ms(look_up=True, engine=e) for e in engines},
+                  window_ms={e: raw_render_ms(engine=e, size=(150, 160)) for e in engines},
                   idle_s=idle_physics_s(False), idle_collision_s=idle_physics_s(True),
                   floor_s=physics_floor_s())
-    print(f"raw 640x480 render of this scene: {limits['render_ms']:.1f} ms; of background only "
-          f"(the camera turned to the empty space above): {limits['background_ms']:.1f} ms")
+    for e in engines:
+        print(f"{e}: raw 640x480 render of this scene: {limits['render_ms'][e]:.1f} ms; of "
+              f"background only: {limits['background_ms'][e]:.1f} ms; a 150x160 window on "
+              f"the target's corner: {limits['window_ms'][e]:.2f} ms")
     print(f"one simulated second, cameras idle: {limits['idle_s']:.3f} s wall, "
           f"{limits['idle_collision_s']:.3f} s with collision geometry")
     print(f"one simulated second of the trial's plant, servos and differential IK alone "
           f"(no Python events): {limits['floor_s']:.4f} s wall")
     if args.limits:
         return
-    # The two rendered levels take turns; the others run in turn, each
+    costs = {e: render_cost_by_geometry(e) for e in engines}
+    for e, c in costs.items():
+        print(f"{e}: seed 0's {c['calls']} calls, {c['pixels_m']:.2f} M px: in the trial "
+              f"{c['in_trial_s']:.2f} s; made again: "
+              + "; ".join(f"{label} {t:.2f} s" for label, t in c["steps"]))
+    # The rendered levels take turns; the others run in turn, each
     # solving its own starts.
-    records = run_levels({name: LEVEL_SCENARIOS[name] for name in LEVELS[:2]}, args.seeds,
-                         focals)
-    for name in LEVELS[2:]:
+    records = run_levels({name: LEVEL_SCENARIOS[name] for name in RENDERED_LEVELS},
+                         args.seeds, focals)
+    for name in LEVELS[len(RENDERED_LEVELS):]:
         records.update(run_levels({name: LEVEL_SCENARIOS[name]}, args.seeds, focals))
     levels = {f: level_summary(r) for f, r in records.items()}
     for fidelity, summary in levels.items():
@@ -356,7 +514,7 @@ def main():
         from activeeye_drake.analysis.pages import command_line
         args.page.write_text(speed_page(
             command_line("python analysis/benchmarks/trial_timing.py"), args, limits, levels,
-            ratios, ceilings, (load_start, os.getloadavg()[0])))
+            ratios, ceilings, (load_start, os.getloadavg()[0]), costs))
         print(f"wrote {args.page}")
 
 
