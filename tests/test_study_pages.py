@@ -208,7 +208,8 @@ def test_every_test_the_faults_page_names_exists():
 GENERATED = ["report/report.md", "baseline_report/report.md", "workspace_report/report.md",
              "robustness_report/report.md", "estimators_report/report.md", "error_budget.md",
              "tracking.md", "speed.md", "faults.md", "kinematic_report/report.md",
-             "estimators_kinematic_report/report.md", "workspace_kinematic_report/report.md"]
+             "estimators_kinematic_report/report.md", "workspace_kinematic_report/report.md",
+             "gl_ideal_report/report.md"]
 
 
 @pytest.mark.parametrize("page", GENERATED)

@@ -128,6 +128,12 @@ def main():
             f"{args.scenario_text} + {text}")
         samplings.append((label, other, other_failures, other_render_s))
     in_trials = errors_in_trials(args.in_trials) if args.in_trials else []
+    # The same views, and the trials' looks, with Drake's GL engine.
+    gl_text = f"{args.scenario_text} + {{sensor: {{renderer: gl}}}}"
+    gl_rows, gl_failures, gl_render_s, _, _, gl_stats = random_view_errors(
+        build_rig(load_scenario(None, args.scenario_text, "{sensor: {renderer: gl}}")),
+        args.views, gl_text)
+    gl_in_trials = errors_in_trials(args.in_trials, "gl") if args.in_trials else []
     if args.page is not None:
         from activeeye_drake.analysis.pages import command_line, written_by
         lines = ["# Corner tracking", "",
@@ -165,6 +171,8 @@ def main():
                    f"{c['sigma'][1]:.3f} | {len(lost)} | {1e3 * np.median(times):.0f} ms |"
                    for label, corners, lost, times in samplings
                    for name, c in corners.items())]
+        lines += engine_comparison(stats, failures, render_s, gl_stats, gl_failures,
+                                   gl_render_s)
         if in_trials:
             lines += ["", "## In the trials' own looks", "",
                       f"Seeds 0-{args.in_trials - 1} of `sims/default.yaml`, rendered, static "
@@ -182,7 +190,14 @@ def main():
                       *in_trials, "",
                       "The error model's column is the spread of T - F the projected level "
                       "draws (its two corners' sigmas, independent), from the random views "
-                      "above."]
+                      "above.", "",
+                      "The same trials with Drake's GL engine (`{sensor: {renderer: gl}}`; "
+                      "their looks fall where that trial's servo put them, so the looks "
+                      "differ):", "",
+                      "| focal length | looks | sigma u / v, target | sigma u / v, reference | "
+                      "correlation of T and F u / v | sigma of T - F u / v | independent u / v "
+                      "| the error model's T - F u / v |", "|---|---|---|---|---|---|---|---|",
+                      *gl_in_trials]
         args.page.write_text("\n".join(lines) + "\n")
         print(f"wrote {args.page}")
     print(f"  per stereo pair: render (tracked regions + edge windows) "
@@ -191,7 +206,40 @@ def main():
           f"{1e3 * np.median(detect_s):.1f} ms (medians)")
 
 
-def errors_in_trials(seeds: int) -> list[str]:
+def engine_comparison(vtk: dict, vtk_lost: list, vtk_render_s: list, gl: dict, gl_lost: list,
+                      gl_render_s: list) -> list[str]:
+    """The page's section on the GL engine: both engines' errors on the same
+    views, and the ratio of each RMS to VTK's."""
+    lines = ["", "## With Drake's GL engine", "",
+             "The same views rendered by `RenderEngineGl` (`{sensor: {renderer: gl}}`, on a "
+             "virtual X display) instead of `RenderEngineVtk`, the same lights and colours. "
+             "The last column is GL's RMS over VTK's.", "",
+             "| corner | engine | RMS u / v | mean u / v | sigma u / v | not tracked | render "
+             "per stereo pair | RMS, GL / VTK u / v |", "|---|---|---|---|---|---|---|---|"]
+    worst = 0.0
+    for name in vtk:
+        ratio = gl[name]["rms"] / vtk[name]["rms"]
+        worst = max(worst, float(np.abs(ratio - 1.0).max()))
+        for engine, c, lost, times in (("vtk", vtk[name], vtk_lost, vtk_render_s),
+                                       ("gl", gl[name], gl_lost, gl_render_s)):
+            last = f"{ratio[0]:.2f} / {ratio[1]:.2f}" if engine == "gl" else ""
+            lines.append(f"| {name} | {engine} | {c['rms'][0]:.3f} / {c['rms'][1]:.3f} | "
+                         f"{c['mean'][0]:+.3f} / {c['mean'][1]:+.3f} | {c['sigma'][0]:.3f} / "
+                         f"{c['sigma'][1]:.3f} | {len(lost)} | {1e3 * np.median(times):.0f} ms "
+                         f"| {last} |")
+    verdict = ("within 10 % of VTK's on every axis of both corners" if worst <= 0.10 else
+               f"up to {100 * worst:.0f} % from VTK's (more than 10 %)")
+    print(f"  GL against VTK: the RMS corner errors are {verdict}")
+    lines += ["", f"The GL engine's corner errors are {verdict}. The two engines put every "
+              "point where the intrinsics say (`tests/test_pixel_convention.py` runs with "
+              "both) and shade faces alike; they differ along silhouettes, where a pixel's "
+              "centre falls on one side of an edge or the other, and a window integrates "
+              "36 such samples a pixel, so what reaches the tracker differs by a fraction of "
+              "a grey level along the edge."]
+    return lines
+
+
+def errors_in_trials(seeds: int, engine: str = "vtk") -> list[str]:
     """The tracked corners' errors in rendered trials' own looks (sampled
     between simulator advances: a look is the two trackers' observations of
     the frames each camera holds, both taken at one time), printed and as the
@@ -201,7 +249,8 @@ def errors_in_trials(seeds: int) -> list[str]:
     rows = []
     for focal in (25.0, 45.0):
         scenario = load_scenario(scenario_path("default.yaml"),
-                                 f"{{servo: {{final_focal_length_mm: {focal}, fixate: false}}}}")
+                                 f"{{servo: {{final_focal_length_mm: {focal}, fixate: false}}, "
+                                 f"sensor: {{renderer: {engine}}}}}")
         trial = build_trial(scenario)
         looks = {}  # (seed, camera, time) -> (target error, reference error, T - F true)
 
@@ -231,7 +280,7 @@ def errors_in_trials(seeds: int) -> list[str]:
             rho = [np.corrcoef(t[:, i], f[:, i])[0, 1] for i in (0, 1)]
             spread, independent = (t - f).std(axis=0), np.sqrt(t.var(axis=0) + f.var(axis=0))
             sigma_t, sigma_f = t.std(axis=0), f.std(axis=0)
-            print(f"  in trials, {focal:.0f} mm, {which} looks ({len(t)}): sigma target u "
+            print(f"  in trials ({engine}), {focal:.0f} mm, {which} looks ({len(t)}): sigma target u "
                   f"{sigma_t[0]:.3f} v {sigma_t[1]:.3f}, reference u {sigma_f[0]:.3f} v "
                   f"{sigma_f[1]:.3f} px; correlation u {rho[0]:+.2f} v {rho[1]:+.2f}; sigma of "
                   f"T - F u {spread[0]:.3f} v {spread[1]:.3f} px (independent "
