@@ -56,6 +56,7 @@ from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, TASK_BODIES, TRACK
 from activeeye_drake.servo import Controller, Memory, make_controller, new_memory
 from activeeye_drake.servo.estimators import make_estimator
 from activeeye_drake.servo.look_validation import ValidationLimits
+from activeeye_drake.systems.arm_effects import ArmEffects, EncoderReadout
 from activeeye_drake.systems.camera import ZoomCamera
 from activeeye_drake.systems.capture_log import CaptureLog
 from activeeye_drake.systems.head_turn import HeadTurn
@@ -380,6 +381,11 @@ class Trial:
     # The reference corner's and disk's poses in the flange frame (fixed by
     # the models; the start's IK needs them).
     reference_in_flange: tuple[RigidTransform, RigidTransform] | None = None
+    # Between the servo and the joints on dynamic motion, where the scenario
+    # has arm effects (None otherwise).
+    arm_effects: ArmEffects | None = None
+    # On ideal motion with arm effects: what the encoders read, set by the runner.
+    arm_encoders: EncoderReadout | None = None
 
 
 def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
@@ -420,10 +426,28 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
         scenario.sensor.frame_period_s, scenario.perception.tracker_delay_s))
 
     d, s = rig.diagram, supervisor
+    # What makes the arm inexact, between differential IK and the joints; on
+    # ideal motion the runner applies the same effects itself and tells the
+    # supervisor what the encoders read.
+    arm_effects = encoders = None
+    state_for_supervisor = d.GetOutputPort("iiwa.state")
+    if scenario.arm_effects.any and diff_ik is not None:
+        arm_effects = builder.AddNamedSystem("arm_effects", ArmEffects(
+            scenario.arm_effects, scenario.plant_config.time_step, control_plant))
+        builder.Connect(s.GetOutputPort("X_WE_desired"), arm_effects.GetInputPort("X_WE_desired"))
+        builder.Connect(d.GetOutputPort("iiwa.state"), arm_effects.GetInputPort("iiwa_state"))
+        state_for_supervisor = arm_effects.GetOutputPort("measured_state")
+    elif scenario.arm_effects.any:
+        encoders = builder.AddNamedSystem("arm_encoders", EncoderReadout(q0))
+        state_for_supervisor = encoders.GetOutputPort("measured_state")
     if diff_ik is not None:
         builder.Connect(s.GetOutputPort("X_WE_desired"), diff_ik.GetInputPort("X_AE_desired"))
-        builder.Connect(diff_ik.GetOutputPort("joint_positions"),
-                        d.GetInputPort("iiwa.position_command"))
+        joints = diff_ik.GetOutputPort("joint_positions")
+        if arm_effects is not None:
+            builder.Connect(joints, arm_effects.GetInputPort("joint_positions"))
+            joints = arm_effects.GetOutputPort("position_command")
+        builder.Connect(joints, d.GetInputPort("iiwa.position_command"))
+    builder.Connect(state_for_supervisor, s.GetInputPort("iiwa_state"))
     head_turn = None
     turn = scenario.trial.head_turn
     if any(turn.turn_deg):
@@ -445,7 +469,6 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
     builder.Connect(d.GetOutputPort("pseudo_image"), s.GetInputPort("pseudo_image"))
     builder.Connect(s.GetOutputPort("learning"), estimator.GetInputPort("learning"))
     builder.Connect(estimator.GetOutputPort("model"), s.GetInputPort("jacobian_model"))
-    builder.Connect(d.GetOutputPort("iiwa.state"), s.GetInputPort("iiwa_state"))
     builder.Connect(d.GetOutputPort("contact"), s.GetInputPort("contact"))
     builder.Connect(d.GetOutputPort("left_camera.frame"), capture_log.GetInputPort("frame"))
     look_recorder = None
@@ -467,7 +490,8 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
                  control_plant=control_plant, capture_log=capture_log, scenario=scenario,
                  timing=timing, controller=controller, head_turn=head_turn,
                  look_recorder=look_recorder, jacobian_estimator=estimator, q_limits=q_limits,
-                 reference_in_flange=_reference_in_flange(rig))
+                 reference_in_flange=_reference_in_flange(rig), arm_effects=arm_effects,
+                 arm_encoders=encoders)
 
 
 def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:

@@ -9,6 +9,7 @@ from pydrake.systems.framework import Context
 from activeeye_drake.diagram import Rig
 from activeeye_drake.optics import centred_from_pixel, project_points
 from activeeye_drake.pseudo_image import pseudo_image_vector, relative_stereo_disparity
+from activeeye_drake.teach_pendant import teach_pendant_reading
 
 
 def camera_pose_in_world(rig: Rig, root_context: Context, camera: str) -> np.ndarray:
@@ -33,6 +34,23 @@ def frame_position_in_world(rig: Rig, root_context: Context, frame_name: str) ->
     plant_context = rig.plant.GetMyContextFromRoot(root_context)
     frame = rig.plant.GetFrameByName(frame_name)
     return frame.CalcPoseInWorld(plant_context).translation()
+
+
+def teach_pendant_error_m(rig: Rig, root_context: Context) -> np.ndarray:
+    """The error as the paper read it, by hand with the rounded corners
+    touching (``teach_pendant.teach_pendant_reading``), robot frame, m."""
+    plant = rig.plant
+    plant_context = plant.GetMyContextFromRoot(root_context)
+    corners = {}
+    for body_name, frame_name in (("target_disk", "target_corner"),
+                                  ("reference_disk", "reference_corner")):
+        frame = plant.GetFrameByName(frame_name)
+        X_WD = plant.EvalBodyPoseInWorld(plant_context, plant.GetBodyByName(body_name))
+        corners[body_name] = (frame.CalcPoseInWorld(plant_context).translation(),
+                              X_WD.rotation().matrix(),
+                              frame.GetFixedPoseInBodyFrame().translation())
+    return teach_pendant_reading(*corners["target_disk"], *corners["reference_disk"],
+                                 rig.scenario.disk.corner_radius_mm / 1000.0)
 
 
 def project_world_point(rig: Rig, root_context: Context, camera: str,

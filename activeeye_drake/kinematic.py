@@ -35,6 +35,7 @@ import math
 
 import numpy as np
 
+from activeeye_drake.arm_effects import IdealArmEffects, flange_translational_jacobian
 from activeeye_drake.ideal_motion import arm_move, pan_tilt_move, solve_flange_pose
 from activeeye_drake.joint_profile import JointProfile
 from activeeye_drake.scene import CAMERA_NAMES
@@ -85,9 +86,13 @@ class KinematicRunner:
     """Runs one trial built at the kinematic level (see the module's
     docstring) to its end. Build one per trial run."""
 
-    def __init__(self, trial):
+    def __init__(self, trial, seed: int = 0):
+        """``seed``: the trial's, which the arm effects' draws need."""
         rig, scenario = trial.rig, trial.scenario
         self.trial = trial
+        self.seed = int(seed)
+        self.effects_config = scenario.arm_effects if scenario.arm_effects.any else None
+        self.effects = None
         self.plant, self.models = rig.plant, rig.models
         self.supervisor, self.estimator = trial.supervisor, trial.jacobian_estimator
         self.cameras, self.trackers, self.lenses = rig.cameras, rig.trackers, rig.lenses
@@ -147,6 +152,12 @@ class KinematicRunner:
         positions = lambda instance: self.plant.GetPositions(  # noqa: E731
             self.plant_context, instance)
         self.arm = _Move.standing(positions(self.models.iiwa))
+        if self.effects_config is not None:
+            c = self.effects_config
+            self.effects = IdealArmEffects(
+                c.repeatability_mm, c.joint_offset_deg, c.backlash_deg, self.seed,
+                self.arm.profile.q_start, lambda q: flange_translational_jacobian(
+                    self.control_plant, self.control_context, self.flange, q))
         self.heads = {c: _Move.standing(positions(self.models.pan_tilt[c]))
                       for c in CAMERA_NAMES}
         self.lens_end_s = 0.0
@@ -209,6 +220,8 @@ class KinematicRunner:
         self.supervisor_context = mine(self.supervisor)
         self.estimator_context = mine(self.estimator)
         self.capture_log_context = mine(self.capture_log)
+        self.encoder_context = (None if self.trial.arm_encoders is None
+                                else mine(self.trial.arm_encoders))
         self.head_turn_context = None if self.head_turn is None else mine(self.head_turn)
         self.root = root
 
@@ -294,6 +307,10 @@ class KinematicRunner:
                 if move.posed_at_end:
                     continue
                 q, v = move.at(t)
+                if move is self.arm and self.effects is not None:
+                    # The encoders read the controller's joints; the arm stands elsewhere.
+                    self.trial.arm_encoders.Set(self.encoder_context, q, v)
+                    q = self.effects.joints(q)
                 self.plant.SetPositions(self.plant_context, instance, q)
                 self.plant.SetVelocities(self.plant_context, instance, v)
                 move.posed_at_end = t >= move.end_s
@@ -348,6 +365,8 @@ class KinematicRunner:
                                    X_WE, q_now, *self.q_limits)
         reached = self.flange.CalcPoseInWorld(self.control_context).translation()
         self.stopped_short_m = float(np.linalg.norm(reached - X_WE.translation()))
+        if self.effects is not None:
+            self.effects.command(X_WE.translation())
         self.arm = _Move(arm_move(q_now, q_goal, self.arm_v_max, self.arm_a_max), t)
         self.arm_moves.append((t, X_WE.translation().copy(), self.arm.profile))
         self.contact_s = self._first_contact_s(root, t)
@@ -385,6 +404,8 @@ class KinematicRunner:
         found, tick = math.inf, next_on_grid(t, self.tick_s, self.tick_s)
         while closest_m < math.inf and tick <= self.arm.end_s + self.tick_s:
             q, _ = self.arm.at(tick)
+            if self.effects is not None:
+                q = self.effects.joints(q, commit=False)
             self.plant.SetPositions(self.plant_context, self.models.iiwa, q)
             tick += self.tick_s
             if closest_m > 0.0:
@@ -399,5 +420,7 @@ class KinematicRunner:
                 found = tick - self.tick_s
                 break
         q, v = self.arm.at(t)
+        if self.effects is not None:
+            q = self.effects.joints(q, commit=False)
         self.plant.SetPositions(self.plant_context, self.models.iiwa, q)
         return found

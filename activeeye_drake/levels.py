@@ -26,7 +26,11 @@ from activeeye_drake.scenario import Scenario
 # Keys the scenario gained after campaigns were published, with the value
 # that means what those campaigns did: a campaign's scenario is the same
 # whether it spells them out or not (provenance.scenario_hash).
-ADDED_KEYS_AT_THEIR_DEFAULT = ((("motion",), "dynamic"), (("sensor", "renderer"), "vtk"))
+ADDED_KEYS_AT_THEIR_DEFAULT = ((("motion",), "dynamic"), (("sensor", "renderer"), "vtk"),
+                               (("disk", "corner_radius_mm"), 2.5),
+                               (("arm_effects", "repeatability_mm"), 0.0),
+                               (("arm_effects", "joint_offset_deg"), 0.0),
+                               (("arm_effects", "backlash_deg"), 0.0))
 
 
 def without_implied_keys(tree: dict) -> dict:
@@ -36,11 +40,16 @@ def without_implied_keys(tree: dict) -> dict:
     implies it. Changes and returns ``tree``."""
     for path, default in ADDED_KEYS_AT_THEIR_DEFAULT:
         *parents, leaf = path
-        branch = tree
+        branches = [tree]
         for parent in parents:
-            branch = branch.get(parent) if isinstance(branch, dict) else None
-        if isinstance(branch, dict) and branch.get(leaf) == default:
-            del branch[leaf]
+            branch = branches[-1].get(parent) if isinstance(branches[-1], dict) else None
+            branches.append(branch)
+        if isinstance(branches[-1], dict) and branches[-1].get(leaf) == default:
+            del branches[-1][leaf]
+            # A section the key alone made is no difference either.
+            for parent, branch, owner in zip(parents[::-1], branches[:0:-1], branches[-2::-1]):
+                if branch == {}:
+                    del owner[parent]
     sensor = tree.get("sensor")
     if (isinstance(sensor, dict) and sensor.get("fidelity") == "kinematic"
             and tree.get("motion") == "ideal"):

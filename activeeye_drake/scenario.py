@@ -195,6 +195,42 @@ class IiwaConfig:
 
 
 @dc.dataclass
+class ArmEffectsConfig:
+    """What makes the arm inexact (activeeye_drake/arm_effects.py), all off
+    by default; sims/paper_lab.yaml sets each to the magnitude named here."""
+
+    # ISO 9283 pose repeatability RP of the flange, mm: each distinct command
+    # is reached with this scatter. The KUKA LBR iiwa 14 R820's data sheet
+    # gives +/-0.15 mm (the figure as remembered, not checked here: no network).
+    repeatability_mm: float = within(0.0, 0.0, 10.0, unit=" mm")
+    # Standard deviation of each joint's zero offset between the controller's
+    # arm model and the arm (a kinematic calibration error), drawn per trial,
+    # deg. Assumed: 0.01 deg, a factory-calibrated arm's order.
+    joint_offset_deg: float = within(0.0, 0.0, 5.0, unit=" deg")
+    # Each joint's play (lost motion), deg: a reversing joint stops short by
+    # it. Assumed: 1 arcmin (0.0167 deg), the order of a harmonic drive's.
+    backlash_deg: float = within(0.0, 0.0, 5.0, unit=" deg")
+
+    @property
+    def any(self) -> bool:
+        return bool(self.repeatability_mm or self.joint_offset_deg or self.backlash_deg)
+
+
+@dc.dataclass
+class DiskConfig:
+    """The two 3.5-inch floppy disks (90 x 94 x 3.3 mm, models/*_disk.sdf)."""
+
+    # Radius of the cartridge's rounded corners, mm: the disks' faces are
+    # built from it (scene.rounded_disk_text); 0 makes them sharp. The servo
+    # and the ground truth use the extrapolated corner, where the straight
+    # edges would meet. 2.5 mm is the value the models were drawn with; the
+    # cartridge's standard (ECMA-100 / ISO 8860) fixes its outline, but its
+    # corner radius is assumed here, not checked against the standard's
+    # drawing (no network).
+    corner_radius_mm: float = within(2.5, 0.0, 10.0, unit=" mm")
+
+
+@dc.dataclass
 class PoseConfig:
     """A pose in the world frame: translation and roll-pitch-yaw."""
 
@@ -748,6 +784,8 @@ class Scenario:
     servo: ServoConfig = dc.field(default_factory=ServoConfig)
     trial: TrialConfig = dc.field(default_factory=TrialConfig)
     campaign: CampaignConfig = dc.field(default_factory=CampaignConfig)
+    disk: DiskConfig = dc.field(default_factory=DiskConfig)
+    arm_effects: ArmEffectsConfig = dc.field(default_factory=ArmEffectsConfig)
     # Pose of the target disk's centre frame (+x out of its face).
     target_disk_pose: PoseConfig = dc.field(
         default_factory=lambda: PoseConfig(xyz_m=[0.75, 0.0, 0.42]))

@@ -81,10 +81,54 @@ def model_text(filename: str, collision_geometry: bool = True) -> str:
     return text
 
 
-def _add_model(parser: Parser, filename: str,
-               collision_geometry: bool = True) -> ModelInstanceIndex:
-    """Parses one model of models/ (see model_text)."""
-    return parser.AddModelsFromString(model_text(filename, collision_geometry), "sdf")[0]
+def _add_model(parser: Parser, filename: str, collision_geometry: bool = True,
+               text: str | None = None) -> ModelInstanceIndex:
+    """Parses one model of models/ (see model_text), or ``text`` in its place."""
+    return parser.AddModelsFromString(
+        model_text(filename, collision_geometry) if text is None else text, "sdf")[0]
+
+
+# A 3.5-inch cartridge's face: 90 mm wide (y), 94 mm tall (z), 3.3 mm thick (x).
+DISK_SIZE_M = (0.0033, 0.090, 0.094)
+_DISK_FACE = re.compile(r'( *)<visual name="(\w+)_face_wide">.*?'
+                        r'<visual name="\2_round_corner_3">.*?</visual>\n', re.S)
+_DIFFUSE = re.compile(r"<diffuse>([^<]*)</diffuse>")
+
+
+@functools.lru_cache(maxsize=None)
+def rounded_disk_text(filename: str, corner_radius_m: float) -> str:
+    """A disk model's SDFormat text with its face built for this corner
+    radius: two crossed boxes, each short of the outline by the radius at
+    both ends, and a cylinder at each corner (one box, sharp, at radius 0).
+    The model files are drawn at 2.5 mm, which gives them back exactly
+    (tests/test_paper_lab.py)."""
+    text = model_text(filename)
+    match = _DISK_FACE.search(text)
+    if match is None:
+        raise ValueError(f"{filename} has no face built of boxes and corners to rebuild")
+    indent, name = match.group(1), match.group(2)
+    diffuse = _DIFFUSE.search(match.group(0)).group(1)
+    thick, wide, tall = DISK_SIZE_M
+    r = float(corner_radius_m)
+    material = f"<material><diffuse>{diffuse}</diffuse></material>"
+
+    def visual(suffix: str, geometry: str, pose: str = "") -> str:
+        inner = indent + "  "
+        pose_line = f"{inner}<pose>{pose}</pose>\n" if pose else ""
+        return (f'{indent}<visual name="{name}_{suffix}">\n{pose_line}'
+                f"{inner}<geometry>{geometry}</geometry>\n{inner}{material}\n{indent}</visual>\n")
+
+    if r == 0.0:
+        faces = visual("face_wide", f"<box><size>{thick} {wide} {tall}</size></box>")
+    else:
+        faces = (visual("face_wide", f"<box><size>{thick} {wide - 2 * r} {tall}</size></box>")
+                 + visual("face_tall", f"<box><size>{thick} {wide} {tall - 2 * r}</size></box>"))
+        for i, (sy, sz) in enumerate(((1, 1), (-1, 1), (1, -1), (-1, -1))):
+            y, z = sy * (wide / 2 - r), sz * (tall / 2 - r)
+            faces += visual(f"round_corner_{i}",
+                            f"<cylinder><radius>{r!r}</radius><length>{thick}</length></cylinder>",
+                            f"0 {y:.5f} {z:.5f} 0 1.570796326794897 0")
+    return text[:match.start()] + faces + text[match.end():]
 
 
 def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
@@ -96,10 +140,13 @@ def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("room", lab))
     iiwa = _add_model(parser, "iiwa14.sdf", scenario.collision_geometry)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", iiwa))
-    reference = _add_model(parser, "reference_disk.sdf")
+    radius_m = scenario.disk.corner_radius_mm / 1000.0
+    reference = _add_model(parser, "reference_disk.sdf",
+                           text=rounded_disk_text("reference_disk.sdf", radius_m))
     plant.WeldFrames(plant.GetFrameByName("iiwa_link_ee", iiwa),
                      plant.GetFrameByName("holder_mount", reference))
-    target = _add_model(parser, "target_disk.sdf")
+    target = _add_model(parser, "target_disk.sdf",
+                        text=rounded_disk_text("target_disk.sdf", radius_m))
     # The target stands still on its stand: a free body with gravity off, so
     # its pose is context state that a trial can re-draw. Both disks get
     # collision twins (add_disk_collision_geometry, or the contact world of

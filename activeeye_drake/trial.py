@@ -19,7 +19,7 @@ from pydrake.systems.framework import Context, EventStatus
 # beside run_trial, as the one place a trial is made and run.
 from activeeye_drake.diagram import (ELBOW, Trial, build_trial, initial_memory,  # noqa: F401
                                      servo_joint_limits)
-from activeeye_drake.ground_truth import frame_position_in_world, true_jacobian
+from activeeye_drake.ground_truth import frame_position_in_world, teach_pendant_error_m, true_jacobian
 from activeeye_drake.kinematic import KinematicRunner
 from activeeye_drake.levels import level_of
 from activeeye_drake.overlay import write_camera_images
@@ -219,7 +219,11 @@ def set_up_context(trial: Trial, context: Context, setup: TrialSetup) -> None:
     plant = rig.plant
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("target_disk"), setup.X_W_target)
-    plant.SetPositions(plant_context, rig.models.iiwa, setup.q0)
+    q_arm = setup.q0
+    if trial.arm_effects is not None:
+        q_arm = trial.arm_effects.SetUp(trial.arm_effects.GetMyMutableContextFromRoot(context),
+                                        setup.seed, setup.q0)
+    plant.SetPositions(plant_context, rig.models.iiwa, q_arm)
     if trial.diff_ik is not None:
         trial.diff_ik.SetPositions(trial.diff_ik.GetMyMutableContextFromRoot(context), setup.q0)
     X_T_shift, X_C_turn = imperfection_transform(setup.imperfections)
@@ -271,7 +275,7 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
             raise ValueError("run_trial's during needs a Simulator: not on ideal motion")
         setup_s = time.perf_counter() - wall_start
         advance_start = time.perf_counter()
-        KinematicRunner(trial).run(
+        KinematicRunner(trial, seed).run(
             context, end, after_learning=lambda root: _trace_jacobian(trial, root, jacobian_trace))
     else:
         simulator = Simulator(trial.diagram, context)
@@ -434,6 +438,9 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         # back, or the target left the view, why.
         recoveries=list(summary.recoveries),
         error_mm=((p_ref - p_tgt) * 1000.0).tolist(),
+        # The same error as the paper read it: by hand, with a teach pendant,
+        # the rounded corners touching (teach_pendant.py), mm.
+        error_paper_mm=(teach_pendant_error_m(rig, context) * 1000.0).tolist(),
         q_iiwa=rig.plant.GetPositions(plant_context, rig.models.iiwa).tolist(),
         X_W_target=dict(xyz=X_T.translation().tolist(),
                         rpy=RollPitchYaw(X_T.rotation()).vector().tolist()),

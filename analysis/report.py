@@ -23,7 +23,8 @@ from activeeye_drake.analysis.formatting import (AXIS_NAMES, apart_note, converg
                                                  signed_mm, unsigned_mm)
 from activeeye_drake.analysis.level_comparison import level_comparison, recheck_differences
 from activeeye_drake.analysis.methods_study import laws_described, method_figure, methods_findings
-from activeeye_drake.analysis.pages import fidelity_level, records_provenance, written_by
+from activeeye_drake.analysis.pages import (fidelity_level, records_provenance, scenario_tree,
+                                            written_by)
 from activeeye_drake.analysis.statistics import (AXES, CellStatistics, record_estimator,
                                                  record_method, learns_jacobian,
                                                  record_estimator_name, record_estimator_tag,
@@ -33,7 +34,8 @@ from activeeye_drake.analysis.statistics import (AXES, CellStatistics, record_es
                                                  primary_method)
 from activeeye_drake.analysis.sweeps import (curve_outcome, parameter_label, sweep_figure,
                                              sweep_figure_name, sweep_findings, sweep_intro,
-                                             sweep_markdown, sweep_statistics, validation_markdown)
+                                             paper_reading_markdown, sweep_markdown, sweep_statistics,
+                                             validation_markdown)
 from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace_bins,
                                                 workspace_markdown, write_workspace_figures)
 from activeeye_drake.campaign import (PARTIAL_LINE_NOTE, RESULTS_FILE, read_results_file,
@@ -218,6 +220,9 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
         title = "Control laws compared"
     else:
         title = STUDY_TITLES[kind]
+    effects = arm_effects_said(results_dir)
+    if kind == "paper" and effects:
+        title = "The paper's lab: its experiment with an arm that is not exact"
     level = fidelity_level(results_dir, records)
     if level != "rendered" and not level.startswith("unknown"):
         title += f", at the {level} level"
@@ -230,6 +235,9 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
                                                   key=method_order))
     lines += [STUDY_INTROS.get(kind, sweep_intro(swept)).replace("{methods}", methods)
               .replace("{laws}", laws_described(records)), ""]
+    if effects:
+        lines += [f"The arm is not exact: {effects} (`arm_effects`, "
+                  "`activeeye_drake/arm_effects.py`).", ""]
     if kind == "sweep":
         lines += sweep_findings(sweeps)
     if kind == "methods":
@@ -248,7 +256,7 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
                              load_campaign(recheck[1], say))
         text += "\n".join(estimator_findings_compared(results_dir, records, compare_dir,
                                                        compared))
-    text += sweep_markdown(sweeps) + validation_markdown(swept)
+    text += sweep_markdown(sweeps) + paper_reading_markdown(swept) + validation_markdown(swept)
     if kind == "workspace":
         bins = workspace_bins(records)
         write_workspace_figures(bins, out_dir)
@@ -416,7 +424,60 @@ def findings(cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
         out.append((claim, "yes" if inside == 1.0 else "no",
                     f"{name}: the worst cell has {percent(inside)} of converged trials "
                     "inside the bound"))
+    pairs = [(c, c.rms_mm[2], c.rms_mm[1]) for c in cells
+             if c.converged and np.isfinite(c.rms_mm[1:]).all()]
+    if pairs:
+        larger = [x for x in pairs if x[1] > x[2]]
+        out.append(("Vertical error usually larger than horizontal (the paper: its arm's "
+                    "inexact final move)",
+                    # "usually": in most cells.
+                    "reproduced" if 2 * len(larger) > len(pairs) else "not reproduced",
+                    f"RMS Z above RMS Y in {len(larger)} of {len(pairs)} cells: " + "; ".join(
+                        f"{c.head} {c.focal_mm:g} mm Z {z:.3f} / Y {y:.3f}" for c, z, y in pairs)))
     return out
+
+
+def arm_effects_said(results_dir: Path) -> str:
+    """The campaign's arm effects in words, from its manifest ('' where it
+    has none, or no manifest)."""
+    manifest = read_manifest(results_dir)
+    if manifest is None:
+        return ""
+    effects = scenario_tree(manifest).get("arm_effects") or {}
+    words = {"repeatability_mm": "ISO 9283 pose repeatability {:g} mm",
+             "joint_offset_deg": "joint zero offsets of {:g} deg (sigma, drawn per trial)",
+             "backlash_deg": "{:g} deg of play in each joint"}
+    return "; ".join(text.format(effects[key]) for key, text in words.items()
+                     if effects.get(key))
+
+
+def as_the_paper_read_them(records: list[dict]) -> list[dict] | None:
+    """The records with each error replaced by the paper's reading of it
+    (``error_paper_mm``: by hand, the rounded corners touching), or None
+    where some converged record has no such reading (made before it was kept)."""
+    converged = [r for r in records if r.get("converged")]
+    if not converged or any(r.get("error_paper_mm") is None for r in converged):
+        return None
+    return [dict(r, error_mm=r["error_paper_mm"]) if r.get("converged") else r for r in records]
+
+
+def findings_markdown(records: list[dict], cells: list[CellStatistics]) -> list[str]:
+    """The paper's findings, against the ground truth and, where the records
+    keep it, as the paper read its errors (the same claims, side by side)."""
+    truth = findings(cells)
+    read = as_the_paper_read_them(records)
+    if read is None:
+        return (["| finding | these records | evidence |", "|---|---|---|"]
+                + [f"| {a} | **{b}** | {c} |" for a, b, c in truth])
+    by_hand = findings(campaign_statistics(read))
+    return (["Each finding twice: scored against the ground truth (where the servo put the "
+             "extrapolated corners), and as the paper scored its trials, reading the error by "
+             "hand until the rounded corners touch (`error_paper_mm`, "
+             "`activeeye_drake/teach_pendant.py`).", "",
+             "| finding | ground truth | evidence | the paper's reading | evidence |",
+             "|---|---|---|---|---|"]
+            + [f"| {a} | **{b}** | {c} | **{b2}** | {c2} |"
+               for (a, b, c), (_, b2, c2) in zip(truth, by_hand)])
 
 
 def _markdown(records, cells, comparison=None, estimators=None, kind="paper") -> str:
@@ -443,9 +504,7 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
         several = len({record_method(r) for r in records}) > 1
         lines += ["## Findings of the paper" + (f" (`{primary_method(records)}`)" if several
                                                 else ""), "",
-                  "| finding | these records | evidence |",
-                  "|---|---|---|"]
-        lines += [f"| {a} | **{b}** | {c} |" for a, b, c in findings(cells)]
+                  *findings_markdown(records, cells)]
         means = [c.mean_mm for c in cells if c.converged]
         if means:
             m = np.array(means)

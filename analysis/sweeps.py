@@ -165,6 +165,39 @@ def sweep_figure(parameter: str, focal: float, curves: dict, path: Path) -> None
     plt.close(fig)
 
 
+def paper_reading_markdown(swept: list[dict]) -> str:
+    """Per method and swept value, the errors as the paper read them (by hand,
+    the rounded corners touching: ``error_paper_mm``) beside the ground
+    truth's, where every converged record keeps that reading."""
+    converged = [r for r in swept if r.get("converged")]
+    if not converged or any(r.get("error_paper_mm") is None for r in converged):
+        return ""
+    groups: dict = {}
+    for r in converged:
+        groups.setdefault((record_method(r), float(r["focal_mm"]), float(r["sweep_value"])),
+                          []).append(r)
+    lines = ["", "## As the paper read the errors", "",
+             "Per method, final focal length and value, over converged trials: the RMS error "
+             "against the ground truth and as the paper scored its trials, by hand until the "
+             "rounded corners touch (`error_paper_mm`, `activeeye_drake/teach_pendant.py`), "
+             "X / Y / Z in mm, and how many of each were inside the one-pixel bound on every "
+             "axis.", "",
+             "| method | focal | value | trials | RMS, ground truth | RMS, the paper's reading | "
+             "inside, ground truth / the paper's reading |", "|---|---|---|---|---|---|---|"]
+    for (method, focal, value), group in sorted(
+            groups.items(), key=lambda kv: (method_order(kv[0][0]), kv[0][1], kv[0][2])):
+        bound = one_pixel_error_mm(focal)
+        cells = []
+        inside = []
+        for key in ("error_mm", "error_paper_mm"):
+            e = np.array([r[key] for r in group], float)
+            cells.append(" / ".join(f"{x:.3f}" for x in np.sqrt(np.mean(e ** 2, axis=0))))
+            inside.append(int(np.all(np.abs(e) <= bound, axis=1).sum()))
+        lines.append(f"| {method} | {focal:g} mm | {value:g} | {len(group)} | {cells[0]} | "
+                     f"{cells[1]} | {inside[0]} / {inside[1]} |")
+    return "\n".join(lines) + "\n"
+
+
 def validation_markdown(swept: list[dict]) -> str:
     """Per method and swept value: the looks a trial took (median), the looks
     look validation refused (mean per trial) and the trials that searched
