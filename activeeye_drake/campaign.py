@@ -281,9 +281,18 @@ def run_task(scenario_yaml: str, task: TrialTask, plugins: tuple[str, ...] = ())
         record = run_trial(_TRIALS[cell], task.seed)
         record["status"] = FINISHED_STATUS
     except Exception as e:  # a crashed trial is recorded, the campaign goes on
-        record = dict(seed=task.seed, focal_mm=task.focal_mm, fixate=task.head == "fixating",
-                      converged=False, **Failure(CRASHED, f"{type(e).__name__}: {e}").record(),
-                      status=CRASHED_STATUS, traceback=traceback.format_exc(limit=5))
+        return crashed_record(task, f"{type(e).__name__}: {e}", traceback.format_exc(limit=5))
+    return _keyed(record, task)
+
+
+def crashed_record(task: TrialTask, why: str, trace: str = "") -> dict:
+    """The record of a trial that crashed (a rerun runs it again)."""
+    return _keyed(dict(seed=task.seed, focal_mm=task.focal_mm, fixate=task.head == "fixating",
+                       converged=False, **Failure(CRASHED, why).record(),
+                       status=CRASHED_STATUS, traceback=trace), task)
+
+
+def _keyed(record: dict, task: TrialTask) -> dict:
     record.update(head=task.head, method=task.method, estimator_config=task.estimator or None,
                   sweep_parameter=task.sweep_parameter or None, sweep_value=task.sweep_value,
                   campaign_key=list(task.key))
@@ -459,17 +468,26 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
     # the last tasks of the longest other.
     context = multiprocessing.get_context("spawn")
     threads = render_threads_per_worker(workers)
-    pools = [cf.ProcessPoolExecutor(max_workers=1, mp_context=context,
-                                    initializer=_start_worker, initargs=(threads,))
-             for _ in range(workers)]
+
+    def new_pool() -> cf.ProcessPoolExecutor:
+        return cf.ProcessPoolExecutor(max_workers=1, mp_context=context,
+                                      initializer=_start_worker, initargs=(threads,))
+
+    pools = [new_pool() for _ in range(workers)]
+    retired: list = []
     queues = deal_by_seed(tasks, workers)
+    # Each worker's tasks in flight, in the order it runs them.
     in_flight: dict = {}
 
-    def submit(worker: int) -> None:
+    submitted = iter(range(1 << 62))
+
+    def submit(worker: int, task: TrialTask | None = None) -> None:
         own = queues[worker]
-        task = own.popleft() if own else max(queues, key=len).pop() if any(queues) else None
+        if task is None:
+            task = own.popleft() if own else max(queues, key=len).pop() if any(queues) else None
         if task is not None:
-            in_flight[pools[worker].submit(run_task, scenario_yaml, task, plugins)] = worker
+            future = pools[worker].submit(run_task, scenario_yaml, task, plugins)
+            in_flight[future] = (worker, task, next(submitted))
 
     try:
         # Two tasks in flight a worker: the next is there when one ends.
@@ -478,9 +496,31 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
         while in_flight:
             finished, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
             for future in finished:
-                submit(in_flight.pop(future))
-                yield future.result()
+                if future not in in_flight:
+                    continue
+                worker, task, order = in_flight.pop(future)
+                try:
+                    record = future.result()
+                except cf.process.BrokenProcessPool:
+                    # The worker process died under a trial (a signal: a C
+                    # library's segfault, the kernel's OOM killer): the one
+                    # it was running (its first in order) is a crashed
+                    # trial, the worker is replaced, and the tasks queued
+                    # behind it run on the new one.
+                    mine = sorted([(order, task)] + [(o, t) for f, (w, t, o) in in_flight.items()
+                                                     if w == worker], key=lambda x: x[0])
+                    for f in [f for f, (w, _, _) in in_flight.items() if w == worker]:
+                        del in_flight[f]
+                    record = crashed_record(mine[0][1], "the worker process died while running "
+                                            f"it ({_exit_status(pools[worker])})")
+                    retired.append(pools[worker])
+                    pools[worker] = new_pool()
+                    for _, waiting in mine[1:]:
+                        submit(worker, waiting)
+                submit(worker)
+                yield record
     finally:
+        pools = pools + retired
         # Python before 3.14 has no public way to stop a pool's running
         # workers: on an early exit (Ctrl-C) they are terminated here.
         processes = [process for pool in pools
@@ -492,6 +532,21 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
                 process.terminate()
         for process in processes:
             process.join(timeout=10)
+
+
+def _exit_status(pool: cf.ProcessPoolExecutor) -> str:
+    """How a broken pool's worker ended, in words."""
+    codes = [process.exitcode for process in (getattr(pool, "_processes", None) or {}).values()]
+    codes = [c for c in codes if c is not None]
+    if not codes:
+        return "exit status unknown"
+    code = codes[0]
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit status {code}"
 
 
 def deal_by_seed(tasks: list[TrialTask], workers: int) -> list[deque]:

@@ -251,3 +251,45 @@ def test_a_partial_last_line_is_reported_not_dropped_silently(two_campaigns, tmp
         f"activeeye: {campaign / RESULTS_FILE}: 1 partial line at the end ignored: a run was "
         "killed while writing; rerunning the campaign completes it"]
     assert ", 2 trials" in (tmp_path / "page" / "report.md").read_text()
+
+
+# A plugin that makes one trial's worker die of a segfault, once.
+_SEGFAULT_PLUGIN = '''
+import os, signal
+from pathlib import Path
+import activeeye_drake.trial as trial_module
+
+_draw_setup = trial_module.draw_setup
+MARK = Path(__file__).with_suffix(".fired")
+
+
+def draw_setup(trial, seed):
+    if seed == 1 and not MARK.exists():
+        MARK.write_text("")
+        os.kill(os.getpid(), signal.SIGSEGV)
+    return _draw_setup(trial, seed)
+
+
+trial_module.draw_setup = draw_setup
+'''
+
+
+def test_a_worker_that_dies_under_a_trial_is_replaced_and_the_campaign_goes_on(tmp_path):
+    plugin = tmp_path / "segfault_once.py"
+    plugin.write_text(_SEGFAULT_PLUGIN)
+    out = tmp_path / "c"
+    command = [*campaign_command(out, KINEMATIC_CELL % 6, workers=2), "--plugin", str(plugin)]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    records = read_results(out / RESULTS_FILE)
+    assert sorted(r["seed"] for r in records) == list(range(6))
+    crashed = [r for r in records if r.get("status") == "crashed"]
+    assert [r["seed"] for r in crashed] == [1]
+    assert "the worker process died while running it (killed by SIGSEGV)" in crashed[0]["reason"]
+    assert sum(r["converged"] for r in records) == 5
+    # The rerun runs the crashed trial again (the plugin lets it live now).
+    again = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    records = read_results(out / RESULTS_FILE)
+    assert sorted(r["seed"] for r in records) == list(range(6))
+    assert all(r["converged"] for r in records)
