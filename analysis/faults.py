@@ -216,6 +216,11 @@ TRIAL_FAULTS = (
                ("test_trial_end_to_end.py::test_a_simulation_that_fails_exits_1_with_one_line",)),
     TrialFault("a trial that crashes in a campaign", "recorded `crashed (…)`, the campaign goes on",
                ("test_campaign.py::test_a_crashed_trial_is_recorded_and_the_campaign_goes_on",)),
+    TrialFault("a campaign worker that dies under a trial (a segfault)",
+               "that trial recorded `crashed (the worker process died while running it (killed "
+               "by SIGSEGV))`, the worker replaced, the campaign goes on; a rerun runs it again",
+               ("test_campaign_integrity.py::"
+                "test_a_worker_that_dies_under_a_trial_is_replaced_and_the_campaign_goes_on",)),
     TrialFault("a campaign whose first 8 trials all crash",
                "`the first 8 trials of this run all crashed (the last: …); stopped: …`, exit 2, "
                "their records kept",
