@@ -32,7 +32,8 @@ from activeeye_drake.analysis.statistics import (AXES, CellStatistics, record_es
                                                  campaign_statistics, estimator_comparison,
                                                  estimators_in, method_comparison, method_order,
                                                  primary_method)
-from activeeye_drake.analysis.sweeps import (curve_outcome, parameter_label, sweep_figure,
+from activeeye_drake.analysis.sweeps import (curve_outcome, focal_length_markdown,
+                                             parameter_label, sweep_figure,
                                              sweep_figure_name, sweep_findings, sweep_intro,
                                              paper_reading_markdown, sweep_markdown, sweep_statistics,
                                              validation_markdown)
@@ -256,7 +257,8 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
                              load_campaign(recheck[1], say))
         text += "\n".join(estimator_findings_compared(results_dir, records, compare_dir,
                                                        compared))
-    text += sweep_markdown(sweeps) + paper_reading_markdown(swept) + validation_markdown(swept)
+    text += (sweep_markdown(sweeps) + focal_length_markdown(sweeps)
+             + paper_reading_markdown(swept) + validation_markdown(swept))
     if kind == "workspace":
         bins = workspace_bins(records)
         write_workspace_figures(bins, out_dir)

@@ -165,6 +165,37 @@ def sweep_figure(parameter: str, focal: float, curves: dict, path: Path) -> None
     plt.close(fig)
 
 
+def focal_length_markdown(sweeps: dict) -> str:
+    """Where a sweep ran at two or more final focal lengths: per method and
+    value, each axis's RMS error at the shortest and the longest, and whether
+    it fell as the focal length grew (the paper's finding), so a page shows
+    at which value of the swept number the finding stops holding."""
+    focals = sorted({focal for _, focal in sweeps})
+    if len(focals) < 2:
+        return ""
+    lo, hi = focals[0], focals[-1]
+    lines = ["", f"## Does the error still fall from {lo:g} to {hi:g} mm?", "",
+             f"Per method and value, the RMS error X / Y / Z at {lo:g} mm and at {hi:g} mm over "
+             "converged trials, mm, and the axes on which it fell (the paper's finding: "
+             "accuracy improves as the focal length grows).", "",
+             f"| method | head | value | RMS at {lo:g} mm | RMS at {hi:g} mm | falls on |",
+             "|---|---|---|---|---|---|"]
+    for parameter in sorted({p for p, _ in sweeps}):
+        short, long_ = sweeps.get((parameter, lo), {}), sweeps.get((parameter, hi), {})
+        for (label, head) in sorted(set(short) & set(long_), key=lambda k: method_order(k[0])):
+            at_hi = dict(long_[(label, head)])
+            for value, a in short[(label, head)]:
+                b = at_hi.get(value)
+                if b is None or not (a.converged and b.converged):
+                    continue
+                falls = [axis for i, axis in enumerate(AXES) if b.rms_mm[i] < a.rms_mm[i]]
+                lines.append(f"| {label} | {head} | {value:g} | "
+                             + " / ".join(f"{x:.3f}" for x in a.rms_mm) + " | "
+                             + " / ".join(f"{x:.3f}" for x in b.rms_mm) + " | "
+                             + (", ".join(falls) if falls else "none") + " |")
+    return "\n".join(lines) + "\n"
+
+
 def paper_reading_markdown(swept: list[dict]) -> str:
     """Per method and swept value, the errors as the paper read them (by hand,
     the rounded corners touching: ``error_paper_mm``) beside the ground
