@@ -29,6 +29,7 @@ from activeeye_drake.analysis.statistics import (AXES, CellStatistics, record_es
                                                  record_method, learns_jacobian,
                                                  record_estimator_name, record_estimator_tag,
                                                  record_final_check, seen_apart,
+                                                 as_the_paper_read_them,
                                                  campaign_statistics, estimator_comparison,
                                                  estimators_in, method_comparison, method_order,
                                                  primary_method)
@@ -451,16 +452,6 @@ def arm_effects_said(results_dir: Path) -> str:
              "backlash_deg": "{:g} deg of play in each joint"}
     return "; ".join(text.format(effects[key]) for key, text in words.items()
                      if effects.get(key))
-
-
-def as_the_paper_read_them(records: list[dict]) -> list[dict] | None:
-    """The records with each error replaced by the paper's reading of it
-    (``error_paper_mm``: by hand, the rounded corners touching), or None
-    where some converged record has no such reading (made before it was kept)."""
-    converged = [r for r in records if r.get("converged")]
-    if not converged or any(r.get("error_paper_mm") is None for r in converged):
-        return None
-    return [dict(r, error_mm=r["error_paper_mm"]) if r.get("converged") else r for r in records]
 
 
 def findings_markdown(records: list[dict], cells: list[CellStatistics]) -> list[str]:

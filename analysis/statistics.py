@@ -107,6 +107,17 @@ def seen_apart(record: dict) -> bool:
     return bool(check and check["apart"])
 
 
+def as_the_paper_read_them(records: list[dict]) -> list[dict] | None:
+    """The records with each converged one's error replaced by the paper's
+    reading of it (``error_paper_mm``: by hand, the rounded corners
+    touching), or None where some converged record has no such reading
+    (made before it was kept) or none converged."""
+    converged = [r for r in records if r.get("converged")]
+    if not converged or any(r.get("error_paper_mm") is None for r in converged):
+        return None
+    return [dict(r, error_mm=r["error_paper_mm"]) if r.get("converged") else r for r in records]
+
+
 def learns_jacobian(record: dict) -> bool:
     """Whether a record's law learns its Jacobian (estimators apply to it):
     as the record says; records made before they said it carry an estimator

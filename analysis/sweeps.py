@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from activeeye_drake.analysis.formatting import AXIS_NAMES, converged_cell, rms_and_inside
-from activeeye_drake.analysis.statistics import (AXES, CellStatistics, group_statistics,
+from activeeye_drake.analysis.statistics import (AXES, CellStatistics, as_the_paper_read_them,
+                                                 group_statistics,
                                                  record_estimator, record_method, learns_jacobian,
                                                  record_estimator_tag, method_order)
 from activeeye_drake.paper import one_pixel_error_mm
@@ -200,13 +201,15 @@ def paper_reading_markdown(swept: list[dict]) -> str:
     """Per method and swept value, the errors as the paper read them (by hand,
     the rounded corners touching: ``error_paper_mm``) beside the ground
     truth's, where every converged record keeps that reading."""
-    converged = [r for r in swept if r.get("converged")]
-    if not converged or any(r.get("error_paper_mm") is None for r in converged):
+    read = as_the_paper_read_them(swept)
+    if read is None:
         return ""
     groups: dict = {}
-    for r in converged:
+    for r, by_hand in zip(swept, read):
+        if not r.get("converged"):
+            continue
         groups.setdefault((record_method(r), float(r["focal_mm"]), float(r["sweep_value"])),
-                          []).append(r)
+                          []).append((r["error_mm"], by_hand["error_mm"]))
     lines = ["", "## As the paper read the errors", "",
              "Per method, final focal length and value, over converged trials: the RMS error "
              "against the ground truth and as the paper scored its trials, by hand until the "
@@ -220,8 +223,8 @@ def paper_reading_markdown(swept: list[dict]) -> str:
         bound = one_pixel_error_mm(focal)
         cells = []
         inside = []
-        for key in ("error_mm", "error_paper_mm"):
-            e = np.array([r[key] for r in group], float)
+        for which in (0, 1):
+            e = np.array([pair[which] for pair in group], float)
             cells.append(" / ".join(f"{x:.3f}" for x in np.sqrt(np.mean(e ** 2, axis=0))))
             inside.append(int(np.all(np.abs(e) <= bound, axis=1).sum()))
         lines.append(f"| {method} | {focal:g} mm | {value:g} | {len(group)} | {cells[0]} | "
