@@ -474,6 +474,7 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
                                       initializer=_start_worker, initargs=(threads,))
 
     pools = [new_pool() for _ in range(workers)]
+    processes: dict = {}
     retired: list = []
     queues = deal_by_seed(tasks, workers)
     # Each worker's tasks in flight, in the order it runs them.
@@ -488,6 +489,9 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
         if task is not None:
             future = pools[worker].submit(run_task, scenario_yaml, task, plugins)
             in_flight[future] = (worker, task, next(submitted))
+            # The pool's process, kept here: how it ended is read from it
+            # after the pool has broken.
+            processes[worker] = list((getattr(pools[worker], "_processes", None) or {}).values())
 
     try:
         # Two tasks in flight a worker: the next is there when one ends.
@@ -512,7 +516,7 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
                     for f in [f for f, (w, _, _) in in_flight.items() if w == worker]:
                         del in_flight[f]
                     record = crashed_record(mine[0][1], "the worker process died while running "
-                                            f"it ({_exit_status(pools[worker])})")
+                                            f"it ({_exit_status(processes.get(worker, []))})")
                     retired.append(pools[worker])
                     pools[worker] = new_pool()
                     for _, waiting in mine[1:]:
@@ -534,10 +538,17 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
             process.join(timeout=10)
 
 
-def _exit_status(pool: cf.ProcessPoolExecutor) -> str:
-    """How a broken pool's worker ended, in words."""
-    codes = [process.exitcode for process in (getattr(pool, "_processes", None) or {}).values()]
-    codes = [c for c in codes if c is not None]
+def _exit_status(processes: list, wait_s: float = 10.0) -> str:
+    """How a broken pool's worker ended, in words. The pool's own thread
+    reaps the dead process as it breaks: until it has, the exit code may
+    still read None here, so it is waited for."""
+    deadline = time.monotonic() + wait_s
+    codes = []
+    while processes:
+        codes = [p.exitcode for p in processes if p.exitcode is not None]
+        if codes or time.monotonic() > deadline:
+            break
+        time.sleep(0.02)
     if not codes:
         return "exit status unknown"
     code = codes[0]
