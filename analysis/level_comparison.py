@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from activeeye_drake.analysis.pages import campaign_level, fidelity_level
+from activeeye_drake.analysis.pages import campaign_level, fidelity_level, scenario_beyond_level
 from activeeye_drake.analysis.statistics import (record_estimator, record_method, holm_adjusted,
                                                  paired_rms_test, learns_jacobian,
                                                  record_estimator_name)
@@ -27,8 +27,10 @@ def _cell_key(r: dict, several_methods: bool, several_estimators: bool) -> tuple
 
 
 def _level_names(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) -> tuple[str, str]:
+    """What the page calls the two campaigns: their levels where that is all
+    that tells them apart, else their directories."""
     level_a, level_b = fidelity_level(dir_a, a), fidelity_level(dir_b, b)
-    if level_a != level_b:
+    if level_a != level_b and scenario_beyond_level(dir_a) == scenario_beyond_level(dir_b):
         return level_a, level_b
     return Path(dir_a).as_posix(), Path(dir_b).as_posix()
 

@@ -185,6 +185,22 @@ def test_two_levels_are_compared_cell_by_cell_on_the_seeds_both_ran(tmp_path):
            "**+0.100 [+0.100, +0.100] (p 0.0006)** |" in row
 
 
+def test_two_campaigns_are_named_by_level_only_where_that_is_all_that_differs(tmp_path):
+    records = [record(seed=s, error=(0.1, 0.0, 0.0), render_calls=100) for s in range(5)]
+    write_records(tmp_path / "default", records, "{}")
+    write_records(tmp_path / "gl_ideal", records, "{sensor: {renderer: gl}, motion: ideal}")
+    write_records(tmp_path / "gl_ideal_coarse", records,
+                  "{sensor: {renderer: gl, window_along_edge_oversampling: 1}, motion: ideal}")
+    text = write_report(tmp_path / "gl_ideal", tmp_path / "r1", tmp_path / "default").read_text()
+    assert "## Rendered (gl), ideal motion against rendered, cell by cell" in text
+    # Its windows sampled otherwise as well: the level alone would misname it.
+    text = write_report(tmp_path / "gl_ideal_coarse", tmp_path / "r2",
+                        tmp_path / "default").read_text()
+    heading = next(line for line in text.splitlines() if line.endswith("cell by cell"))
+    assert (tmp_path / "gl_ideal_coarse").as_posix()[1:] in heading
+    assert (tmp_path / "default").as_posix() in heading
+
+
 def test_a_directory_of_sweeps_gets_a_page_each_and_an_index(tmp_path):
     for name in ("outliers", "latency"):
         write_records(tmp_path / "sweeps" / name,
@@ -209,7 +225,7 @@ GENERATED = ["report/report.md", "baseline_report/report.md", "workspace_report/
              "robustness_report/report.md", "estimators_report/report.md", "error_budget.md",
              "tracking.md", "speed.md", "faults.md", "kinematic_report/report.md",
              "estimators_kinematic_report/report.md", "workspace_kinematic_report/report.md",
-             "gl_ideal_report/report.md"]
+             "gl_ideal_report/report.md", "gl_ideal_along_edge_report/report.md"]
 
 
 @pytest.mark.parametrize("page", GENERATED)

@@ -59,6 +59,9 @@ def test_trial_converges_inside_the_one_pixel_bound(focal, fixate, seed):
     assert sum(counters[f"{k}_render_s"] for k in kinds) == pytest.approx(parts["render"])
     assert counters["region_render_calls"] <= 2 * 2 * record["looks"]
     assert counters["window_render_calls"] <= 2 * 2 * 2 * record["looks"]
+    # The rectangles rendered cover the disks' boxes (at sensor.oversampling 1,
+    # a pixel rendered a pixel): they hold at least the boxes' pixels.
+    assert 0 < counters["region_box_pixels"] <= counters["region_pixels_rendered"]
 
 
 def test_a_trial_is_a_pure_function_of_scenario_and_seed(tmp_path):

@@ -218,6 +218,12 @@ class ZoomCamera(LeafSystem):
             if reach:
                 boxes += [w.grown(reach) for w in requested if w is not None]
             regions = render_regions(boxes, self.principal_point(), s.width_px, s.height_px)
+            # The boxes' own pixels, beside those rendered (the rectangles are
+            # grown to hold the principal point): for the speed benchmark.
+            self._timing.count("region_box_pixels", sum(
+                box.width * box.height for box in (b.clipped(s.width_px, s.height_px)
+                                                   for b in boxes if b is not None)
+                if box is not None))
         with self._timing.part("sensor"):
             rgb = self._blank.copy()
         for region in regions:

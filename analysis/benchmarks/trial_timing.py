@@ -41,11 +41,13 @@ from activeeye_drake.trial import build_trial, draw_setup, run_trial, set_up_con
 
 
 def raw_render_ms(repeats: int = 20, look_up: bool = False, engine: str = "vtk",
-                  size: tuple[int, int] = (640, 480)) -> float:
+                  size: tuple[int, int] = (640, 480), at_centre: bool = False) -> float:
     """One colour render of the default scene through the QueryObject,
     nothing else (the cost floor of a frame): 640 x 480 by default, or
     ``size`` centred on the target disk's tracked corner (a window filled by
-    the disk and what lies behind it); with ``look_up`` the camera is turned
+    the disk and what lies behind it), or with ``at_centre`` on the image's
+    centre (a 4 x 4 there is what a call costs whatever its pixels); with
+    ``look_up`` the camera is turned
     to the empty space above the rig, so every pixel is background (what the
     cheapest possible frame costs)."""
     rig = build_rig(load_scenario(scenario_path("default.yaml"),
@@ -56,7 +58,10 @@ def raw_render_ms(repeats: int = 20, look_up: bool = False, engine: str = "vtk",
     camera_context = camera.GetMyContextFromRoot(context)
     K = camera.intrinsics(camera_context)
     width, height = size
-    if size != (640, 480):
+    if at_centre:
+        K = K.copy()
+        K[:2, 2] -= (np.array([640, 480]) - np.array(size)) / 2
+    elif size != (640, 480):
         # The window's own camera: the principal point shifted so that the
         # corner lies at the window's centre.
         corner = camera.render(camera_context, windows=()).truth.tracked[0].corner_px
@@ -219,6 +224,7 @@ def run_levels(levels: dict[str, str], seeds: int, focals: list[float]) -> dict[
                         kind: {what: counters.get(f"{kind}_{what}", 0.0)
                                for what in RENDER_COUNTERS}
                         for kind in RENDER_KINDS}
+                    record["region_box_pixels"] = counters.get("region_box_pixels", 0.0)
                     records[name].append(record)
     return records
 
@@ -242,6 +248,7 @@ def level_summary(records: list[dict]) -> dict:
                 parts={p: float(np.median([r["timing_s"][p] for r in records])) for p in PARTS},
                 render_calls=median("render_calls"), pixels_m=median("pixels_rendered") / 1e6,
                 looks=median("looks"), sim_time=median("sim_time_s"),
+                region_box_pixels_m=median("region_box_pixels") / 1e6,
                 parts_sum=(min(sums), max(sums)),
                 by_kind={kind: {what: float(np.median([r["render_by_kind"][kind][what]
                                                        for r in records]))
@@ -291,17 +298,20 @@ def machine() -> str:
 # kinematic level. The rendered ones take turns trial by trial.
 ALONG_EDGE = "rendered, windows coarse along edges"
 GL_IDEAL = "rendered (gl), ideal motion"
+GL_IDEAL_ALONG_EDGE = "rendered (gl), ideal motion, windows coarse along edges"
 LEVEL_SCENARIOS = {
     "rendered": "{sensor: {fidelity: rendered}}",
     "rendered (gl)": "{sensor: {fidelity: rendered, renderer: gl}}",
     "rendered, ideal motion": "{sensor: {fidelity: rendered}, motion: ideal}",
     GL_IDEAL: "{sensor: {fidelity: rendered, renderer: gl}, motion: ideal}",
     ALONG_EDGE: "{sensor: {fidelity: rendered, window_along_edge_oversampling: 1}}",
+    GL_IDEAL_ALONG_EDGE: "{sensor: {fidelity: rendered, renderer: gl, "
+                         "window_along_edge_oversampling: 1}, motion: ideal}",
     "projected": "{sensor: {fidelity: projected}}",
     "kinematic": "{sensor: {fidelity: kinematic}}",
 }
 LEVELS = tuple(LEVEL_SCENARIOS)
-RENDERED_LEVELS = LEVELS[:5]
+RENDERED_LEVELS = LEVELS[:6]
 
 
 def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, ceilings,
@@ -341,8 +351,9 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
              "event, each capture rendered at the instant the runner poses the rig); both; "
              "with its edge windows sampled once a pixel along the pixel axis nearest their "
              "edge (`{sensor: {window_along_edge_oversampling: 1}}`, more where the edge is "
-             "tilted, six times across it); the projected level; the kinematic level "
-             "(projected on ideal motion). The five rendered columns take turns trial by "
+             "tilted, six times across it); those windows with the GL engine on ideal "
+             "motion; the projected level; the kinematic level "
+             "(projected on ideal motion). The six rendered columns take turns trial by "
              "trial, the first in turn changing with the seed.", "",
              "| median per trial | " + " | ".join(LEVELS) + " |",
              "|---|" + "---|" * len(LEVELS)]
@@ -367,7 +378,10 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
               "| {:.1f} | {:.1f} |".format(limits["background_ms"]["vtk"],
                                              limits["background_ms"]["gl"]),
               "| a 150 x 160 window on the target disk's corner | {:.2f} | {:.2f} |".format(
-                  limits["window_ms"]["vtk"], limits["window_ms"]["gl"]), "",
+                  limits["window_ms"]["vtk"], limits["window_ms"]["gl"]),
+              "| 4 x 4 at the image's centre (what a call costs whatever its pixels) "
+              "| {:.2f} | {:.2f} |".format(limits["call_ms"]["vtk"], limits["call_ms"]["gl"]),
+              "",
               f"- one simulated second of the rig holding still, cameras idle: "
               f"{limits['idle_s']:.3f} s of wall time ({limits['idle_collision_s']:.3f} s with "
               "the arm's and the room's collision geometry in the plant);",
@@ -397,6 +411,23 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
               "default cell by cell.".format(
                   along["render_s"], along["render_calls"],
                   along["pixels_rendered"] / max(along["render_calls"], 1.0) / 1e3),
+              "- With the GL engine on ideal motion as well, a trial is {:.1f}x faster than "
+              "the default (median, on the same trials), its tracked rectangles now the "
+              "larger part of its render ({:.2f} s of {:.2f} s). What it does to the "
+              "accuracy: [the paper's campaign so rendered](gl_ideal_along_edge_report/"
+              "report.md), against the default cell by cell.".format(
+                  np.median(ratios[GL_IDEAL_ALONG_EDGE]),
+                  levels[GL_IDEAL_ALONG_EDGE]["by_kind"]["region"]["render_s"],
+                  levels[GL_IDEAL_ALONG_EDGE]["parts"]["render"]),
+              "- The tracked rectangles hold {:.2f} M pixels of the disks' boxes a trial and "
+              "render {:.2f} M (medians, rendered): each is grown to hold the principal "
+              "point, since Drake's CameraInfo refuses one outside the image it describes "
+              "(and two are merged where that renders fewer pixels, counting a call's fixed "
+              "cost). A rectangle rendered by a camera turned towards its box, as the fine "
+              "windows are, would hold the box alone, but at one sample a pixel its pixels "
+              "would be resampled, not rendered.".format(
+                  levels["rendered"]["region_box_pixels_m"],
+                  regions["pixels_rendered"] / 1e6),
               "- The plant steps at 5 ms without collision geometry: no contact queries and "
               "no renderer pose updates at each step.",
               "- Frames, observations and pseudo-images are frozen values shared on copy "
@@ -441,11 +472,12 @@ def _render_cost_lines(costs: dict) -> list[str]:
         lines.append(f"| {shown} | {cells} |")
     whole = {e: c["steps"][0][1] for e, c in costs.items()}
     disks = {e: c["steps"][-1][1] for e, c in costs.items()}
-    lines += ["", "So a call costs what its pixels cost, and a pixel what every surface behind "
-              "it costs: the fine windows look at the disks' edges, and behind each lie the "
-              "back wall, the floor and, behind the held disk, the arm's links, each "
-              "rasterised and shaded over the window (llvmpipe, Mesa's CPU rasteriser, does "
-              "for both engines what a GPU would). Without the rest of the scene the same "
+    lines += ["", "So a call costs what its pixels cost, and a pixel what the surfaces drawn "
+              "at it cost: the fine windows look at the disks' edges, and past each the "
+              "window shows the back wall, the floor or, beside the held disk, the arm's "
+              "links, which the rasteriser shades (llvmpipe, Mesa's CPU rasteriser, does "
+              "for both engines what a GPU would), where the bare disks leave background, "
+              "which it only clears. Without the rest of the scene the same "
               "calls cost " + ", ".join(f"{disks[e]:.2f} s with {e.upper()} "
                                         f"({whole[e] / disks[e]:.1f}x less)" for e in costs)
               + ". The poses updated between calls are not what costs (the calls made again "
@@ -470,6 +502,8 @@ def main():
     limits = dict(render_ms={e: raw_render_ms(engine=e) for e in engines},
                   background_ms={e: raw_render_ms(look_up=True, engine=e) for e in engines},
                   window_ms={e: raw_render_ms(engine=e, size=(150, 160)) for e in engines},
+                  call_ms={e: raw_render_ms(engine=e, size=(4, 4), at_centre=True)
+                           for e in engines},
                   idle_s=idle_physics_s(False), idle_collision_s=idle_physics_s(True),
                   floor_s=physics_floor_s())
     for e in engines:
