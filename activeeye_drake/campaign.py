@@ -340,7 +340,8 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
             if lock.took_over is not None:
                 say(f"took over {lock.path} from {lock.took_over}: that process is gone")
             return _run_locked(scenario_yaml, grid, out_dir, workers, client,
-                               progress, command_line, list(plugins))
+                               progress, command_line, list(plugins),
+                               trials_per_process_for(scenario))
     finally:
         if client is not None:
             client.close()
@@ -348,7 +349,8 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
 
 def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
                 workers: int, client, progress: bool,
-                command_line: list[str] | None, plugins: list[Plugin]) -> list[dict]:
+                command_line: list[str] | None, plugins: list[Plugin],
+                trials_per_process: int | None = None) -> list[dict]:
     path = out_dir / RESULTS_FILE
     this_hash = scenario_hash(scenario_yaml)
     manifest = read_manifest(out_dir)
@@ -394,7 +396,7 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
     bar = _progress_bar(len(tasks), len(done), progress)
     failures = sum(1 for r in records if not r.get("converged"))
     finished = _execute(scenario_yaml, tasks, workers, client,
-                        tuple(p.importable for p in plugins))
+                        tuple(p.importable for p in plugins), trials_per_process)
     crashed_from_start = 0
     try:
         for record in finished:
@@ -448,17 +450,33 @@ def _progress_bar(total: int, already: int, enabled: bool):
     return tqdm(total=total, desc=f"trials ({already} already done)", unit="trial")
 
 
+# Drake's GL engine keeps a render target for every image size it has drawn,
+# for the life of the process (about 10 MB a trial of the default scenario,
+# measured): a local worker that renders with it is replaced after this many
+# trials, which bounds its memory at the cost of a process start.
+TRIALS_PER_GL_PROCESS = 100
+
+
+def trials_per_process_for(scenario: Scenario) -> int | None:
+    """How many trials a local worker process runs before it is replaced
+    (None: as many as it is given)."""
+    level = level_of(scenario)
+    return TRIALS_PER_GL_PROCESS if level.renders and level.renderer == "gl" else None
+
+
 def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
-             plugins: tuple[str, ...] = ()):
+             plugins: tuple[str, ...] = (), trials_per_process: int | None = None):
     """The tasks' records as they finish: on ``client`` (a Dask Client), in
-    ``workers`` local processes, or in this one. Closing the generator
-    (as run_campaign does on Ctrl-C) stops the workers."""
+    ``workers`` local processes, or in this one. Each local process runs
+    at most ``trials_per_process`` trials and is then replaced (with a limit,
+    one worker is a process of its own, not this one). Closing the
+    generator (as run_campaign does on Ctrl-C) stops the workers."""
     if not tasks:
         return
     if client is not None:
         yield from _execute_dask(scenario_yaml, tasks, client, plugins)
         return
-    if workers <= 1:
+    if workers <= 1 and trials_per_process is None:
         for task in tasks:
             yield run_task(scenario_yaml, task, plugins)
         return
@@ -473,7 +491,10 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
         return cf.ProcessPoolExecutor(max_workers=1, mp_context=context,
                                       initializer=_start_worker, initargs=(threads,))
 
+    workers = max(workers, 1)
     pools = [new_pool() for _ in range(workers)]
+    # The trials given to each worker's current process.
+    given = [0] * workers
     processes: dict = {}
     retired: list = []
     queues = deal_by_seed(tasks, workers)
@@ -482,21 +503,43 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
 
     submitted = iter(range(1 << 62))
 
-    def submit(worker: int, task: TrialTask | None = None) -> None:
+    def replace(worker: int) -> None:
+        retired.append(pools[worker])
+        pools[worker].shutdown(wait=False)
+        pools[worker] = new_pool()
+        given[worker] = 0
+
+    def submit(worker: int, task: TrialTask | None = None) -> bool:
+        """Gives the worker ``task``, or the next task it should run; False
+        where there is none, or the worker's process must first finish the
+        trials it holds (it has run its share and is replaced after them)."""
         own = queues[worker]
         if task is None:
             task = own.popleft() if own else max(queues, key=len).pop() if any(queues) else None
-        if task is not None:
-            future = pools[worker].submit(run_task, scenario_yaml, task, plugins)
-            in_flight[future] = (worker, task, next(submitted))
-            # The pool's process, kept here: how it ended is read from it
-            # after the pool has broken.
-            processes[worker] = list((getattr(pools[worker], "_processes", None) or {}).values())
+        if task is None:
+            return False
+        if trials_per_process is not None and given[worker] >= trials_per_process:
+            if any(w == worker for w, _, _ in in_flight.values()):
+                own.appendleft(task)
+                return False
+            replace(worker)
+        future = pools[worker].submit(run_task, scenario_yaml, task, plugins)
+        given[worker] += 1
+        in_flight[future] = (worker, task, next(submitted))
+        # The pool's process, kept here: how it ended is read from it
+        # after the pool has broken.
+        processes[worker] = list((getattr(pools[worker], "_processes", None) or {}).values())
+        return True
+
+    def top_up(worker: int) -> None:
+        # Two tasks in flight a worker: the next is there when one ends.
+        while (sum(1 for w, _, _ in in_flight.values() if w == worker) < 2
+               and submit(worker)):
+            pass
 
     try:
-        # Two tasks in flight a worker: the next is there when one ends.
-        for worker in (*range(workers), *range(workers)):
-            submit(worker)
+        for worker in range(workers):
+            top_up(worker)
         while in_flight:
             finished, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
             for future in finished:
@@ -517,11 +560,10 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
                         del in_flight[f]
                     record = crashed_record(mine[0][1], "the worker process died while running "
                                             f"it ({_exit_status(processes.get(worker, []))})")
-                    retired.append(pools[worker])
-                    pools[worker] = new_pool()
+                    replace(worker)
                     for _, waiting in mine[1:]:
                         submit(worker, waiting)
-                submit(worker)
+                top_up(worker)
                 yield record
     finally:
         pools = pools + retired

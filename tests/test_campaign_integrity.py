@@ -293,3 +293,42 @@ def test_a_worker_that_dies_under_a_trial_is_replaced_and_the_campaign_goes_on(t
     records = read_results(out / RESULTS_FILE)
     assert sorted(r["seed"] for r in records) == list(range(6))
     assert all(r["converged"] for r in records)
+
+
+_PID_PLUGIN = '''
+import os
+from pathlib import Path
+
+with Path(__file__).with_suffix(".pids").open("a") as f:
+    f.write(f"{os.getpid()}\\n")
+'''
+
+
+def test_a_worker_process_is_replaced_after_its_share_of_trials(tmp_path):
+    from activeeye_drake.campaign import (TRIALS_PER_GL_PROCESS, _execute, campaign_scenario_yaml,
+                                          campaign_tasks, trials_per_process_for)
+    plugin = tmp_path / "pids.py"
+    plugin.write_text(_PID_PLUGIN)
+    scenario = load_scenario(scenario_text=KINEMATIC_CELL % 7)
+    tasks = campaign_tasks(scenario)
+    records = list(_execute(campaign_scenario_yaml(scenario), tasks, 2, None, (str(plugin),),
+                            trials_per_process=2))
+    assert sorted(r["seed"] for r in records) == list(range(7))
+    assert all(r["status"] == "finished" for r in records)
+    # Each process imports the plugin once: 7 trials on 2 workers, 2 a
+    # process, take 4 processes (4 + 3 trials a worker: 2 + 2 and 2 + 1).
+    pids = plugin.with_suffix(".pids").read_text().split()
+    assert len(pids) == len(set(pids)) == 4
+    # One worker in a process of its own when it has a share: the driver
+    # does not run trials itself.
+    plugin.with_suffix(".pids").unlink()
+    records = list(_execute(campaign_scenario_yaml(scenario), tasks[:3], 1, None,
+                            (str(plugin),), trials_per_process=2))
+    pids = plugin.with_suffix(".pids").read_text().split()
+    assert len(records) == 3 and len(set(pids)) == 2 and str(os.getpid()) not in pids
+    # The GL engine's processes get a share; the others none.
+    assert trials_per_process_for(load_scenario(
+        scenario_text="{sensor: {renderer: gl}, motion: ideal}")) == TRIALS_PER_GL_PROCESS
+    assert trials_per_process_for(load_scenario(scenario_text="{sensor: {renderer: gl, "
+                                                "fidelity: projected}}")) is None
+    assert trials_per_process_for(load_scenario(scenario_text="{}")) is None
