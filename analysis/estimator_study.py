@@ -105,7 +105,8 @@ def estimator_pairs_markdown(records: list[dict], resamples: int = 10000) -> lis
     real = sum(pair.holds(axis) for pair in pairs for axis in range(3))
     plain = sum(1 for pair in pairs for d, lo, hi, p in pair.axes if lo > 0 or hi < 0)
     lines += ["", f"{real} of {tests} differences hold after the correction ({plain} "
-              "have a plain 95 % interval that excludes zero).", ""]
+              f"{'has' if plain == 1 else 'have'} a plain 95 % interval that excludes zero).",
+              ""]
     return lines
 
 

@@ -111,7 +111,7 @@ def level_comparison(dir_a: Path, a: list[dict], dir_b: Path,
         lines.append(f"| {label} | {len(seeds)} | {n_a} / {n_b} | {rms_a} | {rms_b} | "
                      + " | ".join(diffs) + f" | {in_a} / {in_b} |")
     lines += ["", f"{len(held)} of {len(tests)} per-axis differences hold after the "
-              f"correction ({plain} have a plain 95 % interval that excludes zero, where about "
+              f"correction ({plain} {'has' if plain == 1 else 'have'} a plain 95 % interval that excludes zero, where about "
               f"{0.05 * len(tests):.1f} would by chance alone).", ""]
     levels = [campaign_level(d) for d in (dir_a, dir_b)]
     if any(level is not None and level.ideal_motion for level in levels):

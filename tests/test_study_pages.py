@@ -225,7 +225,8 @@ GENERATED = ["report/report.md", "baseline_report/report.md", "workspace_report/
              "robustness_report/report.md", "estimators_report/report.md", "error_budget.md",
              "tracking.md", "speed.md", "faults.md", "kinematic_report/report.md",
              "estimators_kinematic_report/report.md", "workspace_kinematic_report/report.md",
-             "gl_ideal_report/report.md", "gl_ideal_along_edge_report/report.md"]
+             "gl_ideal_report/report.md", "gl_ideal_along_edge_report/report.md",
+             "paper_lab_report/report.md", "paper_lab_dynamic_report/report.md"]
 
 
 @pytest.mark.parametrize("page", GENERATED)
