@@ -509,6 +509,9 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
         pools[worker] = new_pool()
         given[worker] = 0
 
+    def held(worker: int) -> int:
+        return sum(1 for w, _, _ in in_flight.values() if w == worker)
+
     def submit(worker: int, task: TrialTask | None = None) -> bool:
         """Gives the worker ``task``, or the next task it should run; False
         where there is none, or the worker's process must first finish the
@@ -519,7 +522,7 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
         if task is None:
             return False
         if trials_per_process is not None and given[worker] >= trials_per_process:
-            if any(w == worker for w, _, _ in in_flight.values()):
+            if held(worker):
                 own.appendleft(task)
                 return False
             replace(worker)
@@ -533,8 +536,7 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
 
     def top_up(worker: int) -> None:
         # Two tasks in flight a worker: the next is there when one ends.
-        while (sum(1 for w, _, _ in in_flight.values() if w == worker) < 2
-               and submit(worker)):
+        while held(worker) < 2 and submit(worker):
             pass
 
     try:

@@ -57,6 +57,22 @@ def without_implied_keys(tree: dict) -> dict:
     return tree
 
 
+# The keys that set a trial's level (read by level_of_tree).
+LEVEL_KEYS = (("motion",), ("sensor", "fidelity"), ("sensor", "renderer"))
+
+
+def without_level_keys(tree: dict) -> dict:
+    """A scenario as plain data less the keys that set its level (LEVEL_KEYS):
+    how its trials run apart from their level. Changes and returns ``tree``."""
+    for *parents, leaf in LEVEL_KEYS:
+        branch = tree
+        for parent in parents:
+            branch = branch.get(parent) if isinstance(branch, dict) else None
+        if isinstance(branch, dict):
+            branch.pop(leaf, None)
+    return tree
+
+
 @dc.dataclass(frozen=True)
 class Level:
     """One trial's fidelity level."""

@@ -16,7 +16,8 @@ import shlex
 import sys
 from pathlib import Path
 
-from activeeye_drake.levels import Level, level_of_tree, without_implied_keys
+from activeeye_drake.levels import (Level, level_of_tree, without_implied_keys,
+                                    without_level_keys)
 from activeeye_drake.provenance import package_version, read_manifest
 import yaml
 from activeeye_drake.scenario import TagsAsKeys
@@ -103,25 +104,16 @@ def fidelity_level(results_dir: Path, records: list[dict] = ()) -> str:
     return level_of_tree(scenario_tree(manifest)).name
 
 
-# The scenario keys that set a trial's level (levels.level_of_tree).
-LEVEL_KEYS = (("motion",), ("sensor", "fidelity"), ("sensor", "renderer"))
-
-
 def scenario_beyond_level(results_dir: Path) -> dict | None:
     """How the campaign's trials run, less their level: its resolved
-    scenario without LEVEL_KEYS and without the ``campaign`` section (which
-    trials, not how one runs); None without a manifest."""
+    scenario without the keys that set the level and without the
+    ``campaign`` section (which trials, not how one runs); None without a
+    manifest."""
     manifest = read_manifest(results_dir)
     if manifest is None:
         return None
-    tree = without_implied_keys(scenario_tree(manifest))
+    tree = without_level_keys(without_implied_keys(scenario_tree(manifest)))
     tree.pop("campaign", None)
-    for *parents, leaf in LEVEL_KEYS:
-        branch = tree
-        for parent in parents:
-            branch = branch.get(parent) if isinstance(branch, dict) else None
-        if isinstance(branch, dict):
-            branch.pop(leaf, None)
     return tree
 
 
