@@ -19,6 +19,8 @@ if not (_Path(__file__).resolve().parent / "analysis").exists() and \
     _sys.modules[_spec.name] = _util.module_from_spec(_spec)
     _spec.loader.exec_module(_sys.modules[_spec.name])
 
-# The built-in control laws register their YAML tags (servo/ holds one module
-# a law) before any scenario is read.
+# The built-in control laws and estimators register their YAML tags (servo/
+# holds one module a law), and the render engines their names, before any
+# scenario is read.
 import activeeye_drake.servo  # noqa: E402,F401
+import activeeye_drake.render_engines  # noqa: E402,F401

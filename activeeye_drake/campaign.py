@@ -27,6 +27,7 @@ from activeeye_drake.campaign_lock import CampaignLock
 from activeeye_drake.display import check_renderer_available
 from activeeye_drake.levels import level_of
 from activeeye_drake.plugins import Plugin, check_same_plugins, load_plugins
+from activeeye_drake.registry import render_engine
 from activeeye_drake.provenance import (campaign_scenario_yaml, check_same_scenario,
                                         new_manifest, new_run, read_manifest,
                                         scenario_hash, source_revision,
@@ -68,7 +69,7 @@ class TrialTask:
     # the law from the scenario it reads: the task carries plain data only,
     # so that a plugin's law class need not be unpickled before the worker
     # has imported its plugin.
-    method: str = "uncalibrated"
+    method: str
     law_index: int = -1
     # Index into campaign.estimators (-1: servo.estimator), and its label.
     estimator_index: int = -1
@@ -84,11 +85,6 @@ class TrialTask:
                 None if self.sweep_value is None else float(self.sweep_value))
 
 
-def estimator_label(config) -> str:
-    """An estimator config as records name it, e.g. ``Rls(forgetting=0.9, min_step_m=0.0015)``."""
-    return repr(config)
-
-
 def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialTask]:
     """Every trial of the scenario's grid, cell by cell (first ``trials`` per
     cell if given)."""
@@ -102,7 +98,7 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
         # Each estimator for a law that learns J; the head modes the law can
         # run (a law that does not fixate on servo.fixate, or needs an active
         # head, runs with a still head: static, or turned behind its back).
-        variants = ([(i, estimator_label(e)) for i, e in estimators] if law.learns_jacobian
+        variants = ([(i, e.label()) for i, e in estimators] if law.learns_jacobian
                     else [(-1, "")])
         heads = [h for h in c.heads if (h != "fixating" or law.fixates)
                  and (h != "passive" or law.fixed_head)] or ["static"]
@@ -450,18 +446,12 @@ def _progress_bar(total: int, already: int, enabled: bool):
     return tqdm(total=total, desc=f"trials ({already} already done)", unit="trial")
 
 
-# Drake's GL engine keeps a render target for every image size it has drawn,
-# for the life of the process (about 10 MB a trial of the default scenario,
-# measured): a local worker that renders with it is replaced after this many
-# trials, which bounds its memory at the cost of a process start.
-TRIALS_PER_GL_PROCESS = 100
-
-
 def trials_per_process_for(scenario: Scenario) -> int | None:
     """How many trials a local worker process runs before it is replaced
-    (None: as many as it is given)."""
+    (None: as many as it is given): as its render engine asks, where the
+    trackers see rendered images."""
     level = level_of(scenario)
-    return TRIALS_PER_GL_PROCESS if level.renders and level.renderer == "gl" else None
+    return render_engine(level.renderer).trials_per_process if level.renders else None
 
 
 def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,

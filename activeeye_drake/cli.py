@@ -105,7 +105,7 @@ def _refuse_what_the_level_cannot(scenario, flags: dict, images: bool = False) -
     level = level_of(scenario)
     check_renderer_available(level)
     for flag, value in flags.items():
-        if value and level.ideal_motion:
+        if value and not level.simulated:
             raise ScenarioError(f"{flag} needs motion: dynamic: on ideal motion ({level.name}) "
                                 "the rig is posed from event to event, with no physics to show")
     if images and not level.has_renderer:

@@ -30,23 +30,22 @@ kinematic level's rig has no renderer either (:mod:`activeeye_drake.levels`).
 from __future__ import annotations
 
 import dataclasses as dc
+import typing
 
 import numpy as np
-from pydrake.geometry import (LightParameter, MakeRenderEngineGl, MakeRenderEngineVtk, Meshcat,
-                              MeshcatVisualizer, MeshcatVisualizerParams, RenderEngineGlParams,
-                              RenderEngineVtkParams, Rgba, Role, SceneGraph)
+from pydrake.geometry import (LightParameter, Meshcat, MeshcatVisualizer,
+                              MeshcatVisualizerParams, Role, SceneGraph)
 from pydrake.math import RigidTransform
 from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsIntegrator,
                                                   DifferentialInverseKinematicsParameters)
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
-from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
 from activeeye_drake.corner_tracking import tracker_config_for
-from activeeye_drake.display import ensure_gl_display, release_egl_context
 from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE
-from activeeye_drake.levels import level_of
+from activeeye_drake.levels import Level, level_of
+from activeeye_drake.motions import ArmWiring, Motion, motion_of
+from activeeye_drake.registry import render_engine
 from activeeye_drake.scenario import Scenario, ScenarioError, ServoConfig
 from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, TASK_BODIES, TRACKED_CORNERS,
                                    RigModels, add_disk_collision_geometry, add_rig_models,
@@ -54,7 +53,6 @@ from activeeye_drake.scene import (CAMERA_NAMES, IIWA_JOINTS, TASK_BODIES, TRACK
                                    filter_stand_from_floor, imperfection_transform,
                                    tracked_disk_face)
 from activeeye_drake.servo import Controller, Memory, make_controller, new_memory
-from activeeye_drake.servo.estimators import make_estimator
 from activeeye_drake.servo.look_validation import ValidationLimits
 from activeeye_drake.systems.arm_effects import ArmEffects, EncoderReadout
 from activeeye_drake.systems.camera import ZoomCamera
@@ -92,16 +90,9 @@ LIGHTS = (
 
 
 def make_render_engine(engine: str, clear_colour=CLEAR_COLOUR, lights=LIGHTS):
-    """Drake's render engine ``engine`` ("vtk" or "gl"), by default with
-    the room's background colour and lights (the GL engine on an X display:
-    see activeeye_drake.display)."""
-    if engine == "gl":
-        ensure_gl_display()
-        release_egl_context()
-        return MakeRenderEngineGl(RenderEngineGlParams(
-            default_clear_color=Rgba(*clear_colour, 1.0), lights=list(lights)))
-    return MakeRenderEngineVtk(RenderEngineVtkParams(default_clear_color=list(clear_colour),
-                                                     lights=list(lights)))
+    """The render engine ``sensor.renderer`` names (render_engines.py), by
+    default with the room's background colour and lights."""
+    return render_engine(engine).make(clear_colour, lights)
 
 
 @dc.dataclass
@@ -177,66 +168,79 @@ def _add_contact_monitor(builder: DiagramBuilder, plant: MultibodyPlant,
 FRUSTUM_COLOURS = ((0.1, 0.6, 1.0, 1.0), (1.0, 0.5, 0.1, 1.0))
 
 
-def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
-              timing: TimeAccount | None = None) -> Rig:
-    """Builds the whole rig: plant and scene graph, the IIWA under joint position
-    control with gravity compensation, the pan-tilt units, the zoom lenses and
-    the rendering cameras, and (optionally) Meshcat. ``timing`` collects the
-    wall time the cameras and trackers spend."""
-    timing = timing if timing is not None else TimeAccount()
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
-    # On ideal motion the runner poses the plant itself (activeeye_drake.
-    # kinematic): no servos; the kinematic level renders nothing either.
-    level = level_of(scenario)
-    if level.has_renderer:
-        scene_graph.AddRenderer(RENDERER_NAME, make_render_engine(level.renderer))
-    models = add_rig_models(plant, scenario)
-    if scenario.collision_geometry:
-        add_disk_collision_geometry(plant, scene_graph)
-    plant.Finalize()
-    _check_joint_limits(plant, models, scenario)
-    filter_stand_from_floor(plant, scene_graph, models)
-    time_step = scenario.plant_config.time_step
-    _add_contact_monitor(builder, plant, scene_graph, physical=scenario.collision_geometry)
+@dc.dataclass
+class RigParts:
+    """The rig as its steps build it: what the scenario asks, and every part
+    a step has added so far (None until it has)."""
 
-    if not level.ideal_motion:
-        # Exact gravity compensation of every body (the IIWA's own controller
-        # does this); the plant's PD servos then hold the commanded positions.
-        gravity = builder.AddNamedSystem(
-            "gravity_compensation",
-            InverseDynamics(plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
-        builder.Connect(plant.get_state_output_port(), gravity.get_input_port_estimated_state())
-        builder.Connect(gravity.get_output_port_generalized_force(),
-                        plant.get_applied_generalized_force_input_port())
-        iiwa_command = builder.AddNamedSystem(
-            "iiwa.command_to_desired_state",
-            StateInterpolatorWithDiscreteDerivative(len(IIWA_JOINTS), time_step,
-                                                    suppress_initial_transient=True))
-        builder.Connect(iiwa_command.get_output_port(),
-                        plant.get_desired_state_input_port(models.iiwa))
-        builder.ExportInput(iiwa_command.get_input_port(), "iiwa.position_command")
-    builder.ExportOutput(plant.get_state_output_port(models.iiwa), "iiwa.state")
+    scenario: Scenario
+    level: Level
+    motion: Motion
+    timing: TimeAccount
+    meshcat: Meshcat | None
+    builder: DiagramBuilder = dc.field(default_factory=DiagramBuilder)
+    plant: MultibodyPlant | None = None
+    scene_graph: SceneGraph | None = None
+    models: RigModels | None = None
+    pseudo_image: PseudoImageSystem | None = None
+    cameras: dict = dc.field(default_factory=dict)
+    lenses: dict = dc.field(default_factory=dict)
+    trackers: dict = dc.field(default_factory=dict)
+    visualizer: MeshcatVisualizer | None = None
 
+
+def _add_plant_and_scene_graph(p: RigParts) -> None:
+    """The MultibodyPlant and its SceneGraph, with a render engine where the
+    level has one (on ideal motion the runner poses the plant itself:
+    activeeye_drake.kinematic; the kinematic level renders nothing either)."""
+    p.plant, p.scene_graph = AddMultibodyPlant(p.scenario.plant_config, p.builder)
+    if p.level.has_renderer:
+        p.scene_graph.AddRenderer(RENDERER_NAME, make_render_engine(p.level.renderer))
+
+
+def _add_models(p: RigParts) -> None:
+    """The arm, the head, the disks and the room, checked against the joints' limits."""
+    p.models = add_rig_models(p.plant, p.scenario)
+    if p.scenario.collision_geometry:
+        add_disk_collision_geometry(p.plant, p.scene_graph)
+    p.plant.Finalize()
+    _check_joint_limits(p.plant, p.models, p.scenario)
+    filter_stand_from_floor(p.plant, p.scene_graph, p.models)
+
+
+def _add_contact(p: RigParts) -> None:
+    _add_contact_monitor(p.builder, p.plant, p.scene_graph,
+                         physical=p.scenario.collision_geometry)
+
+
+def _add_arm_servo(p: RigParts) -> None:
+    """What holds the arm at its command (the motion's), and its state out."""
+    p.motion.add_arm_servo(p.builder, p.plant, p.models.iiwa, p.scenario.plant_config.time_step,
+                           len(IIWA_JOINTS))
+    p.builder.ExportOutput(p.plant.get_state_output_port(p.models.iiwa), "iiwa.state")
+
+
+def _add_pseudo_image(p: RigParts) -> None:
+    perception = p.scenario.perception
+    p.pseudo_image = p.builder.AddNamedSystem(
+        "pseudo_image", PseudoImageSystem(perception.rsd_method, perception.min_abs_v_px))
+    p.builder.ExportOutput(p.pseudo_image.GetOutputPort("pseudo_image"), "pseudo_image")
+
+
+def _add_cameras(p: RigParts) -> None:
+    """Per camera: its pan-tilt unit's servo (the motion's), its zoom lens,
+    the camera on the tilt link (the right one with the head's
+    imperfections) and its corner tracker, into the pseudo-image."""
+    scenario, builder, plant = p.scenario, p.builder, p.plant
     X_T_shift, X_C_turn = imperfection_transform(scenario.head.imperfections)
     perception = scenario.perception
     tracker_config = tracker_config_for(perception.min_area_px, perception.window_half_size_px)
-    pseudo_image = builder.AddNamedSystem(
-        "pseudo_image", PseudoImageSystem(perception.rsd_method, perception.min_abs_v_px))
-    builder.ExportOutput(pseudo_image.GetOutputPort("pseudo_image"), "pseudo_image")
-    cameras, lenses, trackers = {}, {}, {}
     tracked = tuple(
         (plant.GetBodyFrameIdOrThrow(plant.GetBodyByName(body).index()),
          tracked_disk_face(plant, body, corner)) for body, corner in TRACKED_CORNERS)
     for name in CAMERA_NAMES:
-        unit = models.pan_tilt[name]
-        if not level.ideal_motion:
-            pan_tilt = builder.AddNamedSystem(
-                f"{name}.pan_tilt_command_to_desired_state",
-                StateInterpolatorWithDiscreteDerivative(2, time_step,
-                                                        suppress_initial_transient=True))
-            builder.Connect(pan_tilt.get_output_port(), plant.get_desired_state_input_port(unit))
-            builder.ExportInput(pan_tilt.get_input_port(), f"{name}.pan_tilt_command")
+        unit = p.models.pan_tilt[name]
+        p.motion.add_pan_tilt_servo(builder, plant, unit, name, scenario.plant_config.time_step)
         builder.ExportOutput(plant.get_state_output_port(unit), f"{name}.pan_tilt_state")
 
         is_right = name == "right_camera"
@@ -255,9 +259,9 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
             window_start_fraction=tracker_config.edge_start_fraction,
             window_reach_px=tracker_config.edge_max_length_px,
             window_margin_px=tracker_config.profile_half_width_px + 3.0,
-            background_rgb=tuple(int(round(255 * c)) for c in CLEAR_COLOUR), timing=timing,
-            stream=CAMERA_NAMES.index(name)))
-        builder.Connect(scene_graph.get_query_output_port(),
+            background_rgb=tuple(int(round(255 * c)) for c in CLEAR_COLOUR), timing=p.timing,
+            stream=CAMERA_NAMES.index(name), renders=p.level.renders))
+        builder.Connect(p.scene_graph.get_query_output_port(),
                         camera.GetInputPort("geometry_query"))
         builder.Connect(lens.GetOutputPort("focal_length_mm"),
                         camera.GetInputPort("focal_length_mm"))
@@ -271,8 +275,8 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
 
         tracker = builder.AddNamedSystem(f"{name}.tracker", CornerTracker(
             tracker_config, scenario.sensor.frame_period_s, perception.tracker_delay_s,
-            camera.principal_point(), timing=timing,
-            error_model=None if level.renders else perception.error_model,
+            camera.principal_point(), timing=p.timing,
+            error_model=None if p.level.renders else perception.error_model,
             image_size_px=(scenario.sensor.width_px, scenario.sensor.height_px),
             stream=CAMERA_NAMES.index(name), latency_frames=perception.latency_frames,
             outliers=(perception.outlier_fraction, perception.outlier_px),
@@ -281,27 +285,51 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
         builder.ExportOutput(tracker.GetOutputPort("observation"), f"{name}.observation")
         side = name.split("_")[0]
         builder.Connect(tracker.GetOutputPort("observation"),
-                        pseudo_image.GetInputPort(f"{side}_observation"))
-        cameras[name], lenses[name], trackers[name] = camera, lens, tracker
+                        p.pseudo_image.GetInputPort(f"{side}_observation"))
+        p.cameras[name], p.lenses[name], p.trackers[name] = camera, lens, tracker
 
-    visualizer = None
-    if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration, prefix="illustration"))
-        sensor = scenario.sensor
-        frustums = builder.AddNamedSystem("frustums", FrustumVisualizer(
-            meshcat, {name: (plant.GetBodyByName("tilt_link", models.pan_tilt[name]).index(),
-                             plant.GetFrameByName("camera_optical", models.pan_tilt[name])
-                             .GetFixedPoseInBodyFrame(), colour)
-                      for name, colour in zip(CAMERA_NAMES, FRUSTUM_COLOURS)},
-            (sensor.width_px * sensor.pixel_pitch_mm, sensor.height_px * sensor.pixel_pitch_mm),
-            scenario.lens.initial_focal_length_mm))
-        builder.Connect(plant.get_body_poses_output_port(), frustums.GetInputPort("body_poses"))
-        for name in CAMERA_NAMES:
-            builder.Connect(lenses[name].GetOutputPort("focal_length_mm"),
-                            frustums.GetInputPort(f"{name}.focal_length_mm"))
-    diagram = builder.Build()
+
+def _add_meshcat(p: RigParts) -> None:
+    """The scene and both cameras' frustums in Meshcat, where one is given."""
+    if p.meshcat is None:
+        return
+    builder, plant, models, sensor = p.builder, p.plant, p.models, p.scenario.sensor
+    p.visualizer = MeshcatVisualizer.AddToBuilder(
+        builder, p.scene_graph, p.meshcat,
+        MeshcatVisualizerParams(role=Role.kIllustration, prefix="illustration"))
+    frustums = builder.AddNamedSystem("frustums", FrustumVisualizer(
+        p.meshcat, {name: (plant.GetBodyByName("tilt_link", models.pan_tilt[name]).index(),
+                           plant.GetFrameByName("camera_optical", models.pan_tilt[name])
+                           .GetFixedPoseInBodyFrame(), colour)
+                    for name, colour in zip(CAMERA_NAMES, FRUSTUM_COLOURS)},
+        (sensor.width_px * sensor.pixel_pitch_mm, sensor.height_px * sensor.pixel_pitch_mm),
+        p.scenario.lens.initial_focal_length_mm))
+    builder.Connect(plant.get_body_poses_output_port(), frustums.GetInputPort("body_poses"))
+    for name in CAMERA_NAMES:
+        builder.Connect(p.lenses[name].GetOutputPort("focal_length_mm"),
+                        frustums.GetInputPort(f"{name}.focal_length_mm"))
+
+
+# The rig, part by part, in the order its systems are added (the order
+# matters: events due at one instant run in it).
+RIG_STEPS = (_add_plant_and_scene_graph, _add_models, _add_contact, _add_arm_servo,
+             _add_pseudo_image, _add_cameras, _add_meshcat)
+
+
+def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
+              timing: TimeAccount | None = None, level: Level | None = None) -> Rig:
+    """Builds the whole rig (RIG_STEPS): plant and scene graph, the IIWA
+    under joint position control with gravity compensation, the pan-tilt
+    units, the zoom lenses and the rendering cameras, and (optionally)
+    Meshcat. ``timing`` collects the wall time the cameras and trackers
+    spend; ``level``: the scenario's (``levels.level_of``), where the caller
+    has decided it already."""
+    level = level if level is not None else level_of(scenario)
+    parts = RigParts(scenario=scenario, level=level, motion=motion_of(level),
+                     timing=timing if timing is not None else TimeAccount(), meshcat=meshcat)
+    for step in RIG_STEPS:
+        step(parts)
+    diagram = parts.builder.Build()
     diagram.set_name("activeeye_rig")
     # With drake 1.51's VTK engine, the first SceneGraph context made from a
     # model renders a few edge pixels per frame differently (up to 85 grey
@@ -310,10 +338,11 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
     # run on this rig. One context made and dropped here is the whole cause
     # (tests/test_reproducible_rendering.py): every context a user makes is
     # of the later kind.
-    scene_graph.CreateDefaultContext()
-    return Rig(diagram=diagram, plant=plant, scene_graph=scene_graph, models=models,
-               cameras=cameras, lenses=lenses, trackers=trackers, scenario=scenario,
-               timing=timing, meshcat_visualizer=visualizer)
+    parts.scene_graph.CreateDefaultContext()
+    return Rig(diagram=diagram, plant=parts.plant, scene_graph=parts.scene_graph,
+               models=parts.models, cameras=parts.cameras, lenses=parts.lenses,
+               trackers=parts.trackers, scenario=scenario, timing=parts.timing,
+               meshcat_visualizer=parts.visualizer)
 
 
 def _check_joint_limits(plant: MultibodyPlant, models: RigModels, scenario: Scenario) -> None:
@@ -339,7 +368,6 @@ def _check_joint_limits(plant: MultibodyPlant, models: RigModels, scenario: Scen
 
 
 # ---- the trial: the rig with the servo closed around it -------------------
-DIFF_IK_TIME_STEP_S = 0.01
 # The IIWA's elbow: joint 4.
 ELBOW = 3
 
@@ -368,6 +396,10 @@ class Trial:
     scenario: Scenario
     # Where each trial's wall time goes (reset by run_trial).
     timing: TimeAccount
+    # The level it was built at (levels.level_of, decided once here), and
+    # the motion that level's trials run with (how run_trial advances it).
+    level: Level
+    motion: Motion
     # The control law the supervisor's executor runs.
     controller: Controller
     # The turn behind the method's back (None unless trial.head_turn is set).
@@ -388,110 +420,178 @@ class Trial:
     arm_encoders: EncoderReadout | None = None
 
 
-def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
-                video: bool = False) -> Trial:
-    """The rig with the servo closed around it; build once, randomise per
-    trial. With ``video`` a LookRecorder keeps a side-by-side frame per look."""
-    builder = DiagramBuilder()
-    timing = TimeAccount()
-    rig = build_rig(scenario, meshcat=meshcat, timing=timing)
-    builder.AddNamedSystem("rig", rig.diagram)
-    control_plant = make_arm_control_plant()
-    flange = control_plant.GetFrameByName("iiwa_link_ee")
-    parameters = DifferentialInverseKinematicsParameters(control_plant.num_positions(),
-                                                         control_plant.num_velocities())
-    q_limits = servo_joint_limits(control_plant, scenario.servo)
-    parameters.set_joint_position_limits(q_limits)
-    parameters.set_joint_velocity_limits((ARM_LIMIT_SHARE * control_plant.GetVelocityLowerLimits(),
-                                          ARM_LIMIT_SHARE * control_plant.GetVelocityUpperLimits()))
-    # On ideal motion the arm goes to its command itself (kinematic.py).
-    ideal_motion = level_of(scenario).ideal_motion
-    diff_ik = None if ideal_motion else builder.AddNamedSystem(
-        "diff_ik", DifferentialInverseKinematicsIntegrator(
-            control_plant, control_plant.world_frame(), flange, DIFF_IK_TIME_STEP_S, parameters))
-    q0 = np.radians(scenario.iiwa.q0_deg)
-    parameters.set_nominal_joint_position(q0)
-    parameters.set_joint_centering_gain(scenario.iiwa.joint_centering_gain_per_s * np.eye(7))
-    controller = make_controller(scenario.servo, scenario.lens.initial_focal_length_mm,
-                                 scenario.lens.min_focal_length_mm,
-                                 (scenario.sensor.width_px, scenario.sensor.height_px))
-    memory = initial_memory(controller, rig, control_plant, q0)
-    supervisor = builder.AddNamedSystem("supervisor", ServoSupervisor(
-        scenario.servo, scenario.lens.zoom_rate_mm_per_s, controller, control_plant, q_limits,
-        _flange_pose(control_plant, q0).rotation(), memory, timing=timing,
-        validation=validation_limits(scenario)))
-    estimator = builder.AddNamedSystem("jacobian_estimator", JacobianEstimatorSystem(
-        make_estimator(scenario.servo.estimator), scenario.servo.tick_s))
-    capture_log = builder.AddNamedSystem("left_camera.capture_log", CaptureLog(
-        scenario.sensor.frame_period_s, scenario.perception.tracker_delay_s))
+@dc.dataclass
+class TrialParts:
+    """The trial as its steps build it: the rig and what closes the servo
+    around it (None until a step has added it)."""
 
-    d, s = rig.diagram, supervisor
-    # What makes the arm inexact, between differential IK and the joints; on
-    # ideal motion the runner applies the same effects itself and tells the
-    # supervisor what the encoders read.
-    arm_effects = encoders = None
-    state_for_supervisor = d.GetOutputPort("iiwa.state")
-    if scenario.arm_effects.any and diff_ik is not None:
-        arm_effects = builder.AddNamedSystem("arm_effects", ArmEffects(
-            scenario.arm_effects, scenario.plant_config.time_step, control_plant))
-        builder.Connect(s.GetOutputPort("X_WE_desired"), arm_effects.GetInputPort("X_WE_desired"))
-        builder.Connect(d.GetOutputPort("iiwa.state"), arm_effects.GetInputPort("iiwa_state"))
-        state_for_supervisor = arm_effects.GetOutputPort("measured_state")
-    elif scenario.arm_effects.any:
-        encoders = builder.AddNamedSystem("arm_encoders", EncoderReadout(q0))
-        state_for_supervisor = encoders.GetOutputPort("measured_state")
-    if diff_ik is not None:
-        builder.Connect(s.GetOutputPort("X_WE_desired"), diff_ik.GetInputPort("X_AE_desired"))
-        joints = diff_ik.GetOutputPort("joint_positions")
-        if arm_effects is not None:
-            builder.Connect(joints, arm_effects.GetInputPort("joint_positions"))
-            joints = arm_effects.GetOutputPort("position_command")
-        builder.Connect(joints, d.GetInputPort("iiwa.position_command"))
-    builder.Connect(state_for_supervisor, s.GetInputPort("iiwa_state"))
-    head_turn = None
-    turn = scenario.trial.head_turn
+    scenario: Scenario
+    level: Level
+    motion: Motion
+    timing: TimeAccount
+    meshcat: Meshcat | None
+    video: bool
+    builder: DiagramBuilder = dc.field(default_factory=DiagramBuilder)
+    rig: Rig | None = None
+    # The arm's model the servo plans with (differential IK, the start's IK).
+    control_plant: MultibodyPlant | None = None
+    q0: np.ndarray | None = None
+    q_limits: tuple | None = None
+    diff_ik: DifferentialInverseKinematicsIntegrator | None = None
+    estimator: typing.Any = None
+    controller: Controller | None = None
+    supervisor: ServoSupervisor | None = None
+    jacobian_estimator: JacobianEstimatorSystem | None = None
+    capture_log: CaptureLog | None = None
+    arm: ArmWiring | None = None
+    head_turn: HeadTurn | None = None
+    look_recorder: LookRecorder | None = None
+
+
+def _add_the_rig(p: TrialParts) -> None:
+    p.rig = build_rig(p.scenario, meshcat=p.meshcat, timing=p.timing, level=p.level)
+    p.builder.AddNamedSystem("rig", p.rig.diagram)
+
+
+def _add_arm_driver(p: TrialParts) -> None:
+    """The arm's control model, the joint bounds the servo keeps, and what
+    turns the flange command into joint commands (the motion's:
+    differential IK on dynamic motion)."""
+    scenario = p.scenario
+    p.control_plant = make_arm_control_plant()
+    parameters = DifferentialInverseKinematicsParameters(p.control_plant.num_positions(),
+                                                         p.control_plant.num_velocities())
+    p.q_limits = servo_joint_limits(p.control_plant, scenario.servo)
+    parameters.set_joint_position_limits(p.q_limits)
+    parameters.set_joint_velocity_limits(
+        (ARM_LIMIT_SHARE * p.control_plant.GetVelocityLowerLimits(),
+         ARM_LIMIT_SHARE * p.control_plant.GetVelocityUpperLimits()))
+    p.diff_ik = p.motion.add_arm_driver(p.builder, p.control_plant,
+                                        p.control_plant.GetFrameByName("iiwa_link_ee"),
+                                        parameters)
+    p.q0 = np.radians(scenario.iiwa.q0_deg)
+    # Drake's integrator copies its parameters when it is made: the nominal
+    # pose and the centering gain set here do not reach it (its parameters
+    # keep zeros), so iiwa.joint_centering_gain_per_s has no effect. Every
+    # published record was made so; setting them before the integrator is
+    # made moves the dynamic level's records.
+    parameters.set_nominal_joint_position(p.q0)
+    parameters.set_joint_centering_gain(scenario.iiwa.joint_centering_gain_per_s
+                                        * np.eye(p.control_plant.num_positions()))
+
+
+def _add_supervisor(p: TrialParts) -> None:
+    """The control law in the look-and-move executor. One estimator: the
+    estimator block learns with it, the law reads what it allows."""
+    scenario = p.scenario
+    p.estimator = scenario.servo.estimator.make_estimator()
+    p.controller = make_controller(scenario.servo, scenario.lens.initial_focal_length_mm,
+                                   scenario.lens.min_focal_length_mm,
+                                   (scenario.sensor.width_px, scenario.sensor.height_px),
+                                   estimator=p.estimator)
+    memory = initial_memory(p.controller, p.rig, p.control_plant, p.q0)
+    p.supervisor = p.builder.AddNamedSystem("supervisor", ServoSupervisor(
+        scenario.servo, scenario.lens.zoom_rate_mm_per_s, p.controller, p.control_plant,
+        p.q_limits, _flange_pose(p.control_plant, p.q0).rotation(), memory, timing=p.timing,
+        validation=validation_limits(scenario)))
+
+
+def _add_jacobian_estimator(p: TrialParts) -> None:
+    p.jacobian_estimator = p.builder.AddNamedSystem("jacobian_estimator", JacobianEstimatorSystem(
+        p.estimator, p.scenario.servo.tick_s))
+
+
+def _add_capture_log(p: TrialParts) -> None:
+    p.capture_log = p.builder.AddNamedSystem("left_camera.capture_log", CaptureLog(
+        p.scenario.sensor.frame_period_s, p.scenario.perception.tracker_delay_s))
+
+
+def _wire_the_arm(p: TrialParts) -> None:
+    """The flange command to the arm (and, where the arm is not exact, what
+    its encoders read back to the supervisor): the motion's."""
+    p.arm = p.motion.wire_arm(p.builder, p.scenario, p.supervisor, p.rig.diagram,
+                              p.control_plant, p.q0, p.diff_ik)
+
+
+def _wire_the_head(p: TrialParts) -> None:
+    """The pan-tilt and zoom commands to the head (one unit through the
+    turn behind the method's back, where trial.head_turn sets one), and
+    each camera's observation back to the supervisor."""
+    builder, d, s = p.builder, p.rig.diagram, p.supervisor
+    turn = p.scenario.trial.head_turn
     if any(turn.turn_deg):
-        head_turn = builder.AddNamedSystem(f"{turn.camera}.head_turn",
-                                           HeadTurn(turn, scenario.servo.tick_s))
-        builder.Connect(s.GetOutputPort("memory"), head_turn.GetInputPort("memory"))
+        p.head_turn = builder.AddNamedSystem(f"{turn.camera}.head_turn",
+                                             HeadTurn(turn, p.scenario.servo.tick_s))
+        builder.Connect(s.GetOutputPort("memory"), p.head_turn.GetInputPort("memory"))
     for camera in CAMERA_NAMES:
         command = s.GetOutputPort(f"{camera}.pan_tilt_command")
-        if head_turn is not None and camera == turn.camera:
-            builder.Connect(command, head_turn.GetInputPort("pan_tilt_command"))
-            command = head_turn.GetOutputPort("pan_tilt_command")
-        if not ideal_motion:
-            builder.Connect(command, d.GetInputPort(f"{camera}.pan_tilt_command"))
+        if p.head_turn is not None and camera == turn.camera:
+            builder.Connect(command, p.head_turn.GetInputPort("pan_tilt_command"))
+            command = p.head_turn.GetOutputPort("pan_tilt_command")
+        p.motion.connect_pan_tilt(builder, command, d, camera)
         builder.Connect(s.GetOutputPort("focal_length_command_mm"),
                         d.GetInputPort(f"{camera}.focal_length_command_mm"))
         builder.Connect(d.GetOutputPort(f"{camera}.observation"),
                         s.GetInputPort(f"{camera.split('_')[0]}_observation"))
+
+
+def _close_the_loop(p: TrialParts) -> None:
+    """Looks, the pseudo-image, learning and contact between the rig, the
+    supervisor and the estimator; the left camera's frames to the capture log."""
+    builder, d, s, estimator = p.builder, p.rig.diagram, p.supervisor, p.jacobian_estimator
     builder.Connect(s.GetOutputPort("capture_request"), d.GetInputPort("cameras.capture_request"))
     builder.Connect(d.GetOutputPort("pseudo_image"), s.GetInputPort("pseudo_image"))
     builder.Connect(s.GetOutputPort("learning"), estimator.GetInputPort("learning"))
     builder.Connect(estimator.GetOutputPort("model"), s.GetInputPort("jacobian_model"))
     builder.Connect(d.GetOutputPort("contact"), s.GetInputPort("contact"))
-    builder.Connect(d.GetOutputPort("left_camera.frame"), capture_log.GetInputPort("frame"))
-    look_recorder = None
-    if video:
-        # One physics step after the trackers' update (see LookRecorder).
-        look_recorder = builder.AddNamedSystem("look_recorder", LookRecorder(
-            rig.cameras, scenario.sensor.frame_period_s,
-            scenario.perception.tracker_delay_s + scenario.plant_config.time_step))
-        for side in ("left", "right"):
-            builder.Connect(d.GetOutputPort(f"{side}_camera.observation"),
-                            look_recorder.GetInputPort(f"{side}_observation"))
-            builder.Connect(d.GetOutputPort(f"{side}_camera.frame"),
-                            look_recorder.GetInputPort(f"{side}_frame"))
-        builder.Connect(d.GetOutputPort("pseudo_image"), look_recorder.GetInputPort("pseudo_image"))
-        builder.Connect(s.GetOutputPort("memory"), look_recorder.GetInputPort("memory"))
-    diagram = builder.Build()
+    builder.Connect(d.GetOutputPort("left_camera.frame"), p.capture_log.GetInputPort("frame"))
+
+
+def _add_look_recorder(p: TrialParts) -> None:
+    """One side-by-side video frame per look, where a video is asked for:
+    one physics step after the trackers' update (see LookRecorder)."""
+    if not p.video:
+        return
+    builder, d, scenario = p.builder, p.rig.diagram, p.scenario
+    p.look_recorder = builder.AddNamedSystem("look_recorder", LookRecorder(
+        p.rig.cameras, scenario.sensor.frame_period_s,
+        scenario.perception.tracker_delay_s + scenario.plant_config.time_step))
+    for side in ("left", "right"):
+        builder.Connect(d.GetOutputPort(f"{side}_camera.observation"),
+                        p.look_recorder.GetInputPort(f"{side}_observation"))
+        builder.Connect(d.GetOutputPort(f"{side}_camera.frame"),
+                        p.look_recorder.GetInputPort(f"{side}_frame"))
+    builder.Connect(d.GetOutputPort("pseudo_image"), p.look_recorder.GetInputPort("pseudo_image"))
+    builder.Connect(p.supervisor.GetOutputPort("memory"), p.look_recorder.GetInputPort("memory"))
+
+
+# The trial, part by part, in the order its systems are added (the order
+# matters: events due at one instant run in it).
+TRIAL_STEPS = (_add_the_rig, _add_arm_driver, _add_supervisor, _add_jacobian_estimator,
+               _add_capture_log, _wire_the_arm, _wire_the_head, _close_the_loop,
+               _add_look_recorder)
+
+
+def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
+                video: bool = False) -> Trial:
+    """The rig with the servo closed around it (TRIAL_STEPS), at the
+    scenario's level, decided here once; build once, randomise per trial.
+    With ``video`` a LookRecorder keeps a side-by-side frame per look."""
+    level = level_of(scenario)
+    parts = TrialParts(scenario=scenario, level=level, motion=motion_of(level),
+                       timing=TimeAccount(), meshcat=meshcat, video=video)
+    for step in TRIAL_STEPS:
+        step(parts)
+    diagram = parts.builder.Build()
     diagram.set_name("activeeye_trial")
-    return Trial(diagram=diagram, rig=rig, supervisor=supervisor, diff_ik=diff_ik,
-                 control_plant=control_plant, capture_log=capture_log, scenario=scenario,
-                 timing=timing, controller=controller, head_turn=head_turn,
-                 look_recorder=look_recorder, jacobian_estimator=estimator, q_limits=q_limits,
-                 reference_in_flange=_reference_in_flange(rig), arm_effects=arm_effects,
-                 arm_encoders=encoders)
+    return Trial(diagram=diagram, rig=parts.rig, supervisor=parts.supervisor,
+                 diff_ik=parts.diff_ik, control_plant=parts.control_plant,
+                 capture_log=parts.capture_log, scenario=scenario, timing=parts.timing,
+                 level=level, motion=parts.motion, controller=parts.controller,
+                 head_turn=parts.head_turn, look_recorder=parts.look_recorder,
+                 jacobian_estimator=parts.jacobian_estimator, q_limits=parts.q_limits,
+                 reference_in_flange=_reference_in_flange(parts.rig),
+                 arm_effects=parts.arm.arm_effects, arm_encoders=parts.arm.encoders)
 
 
 def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:

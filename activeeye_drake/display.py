@@ -34,6 +34,7 @@ import subprocess
 import sys
 
 from activeeye_drake.levels import Level
+from activeeye_drake.registry import render_engine
 from activeeye_drake.scenario import ScenarioError
 
 # The pid of the process whose virtual display ``DISPLAY`` names, where it
@@ -60,10 +61,11 @@ _egl = None
 
 
 def check_renderer_available(level: Level) -> None:
-    """Raises ScenarioError (one line) where the level renders with the GL
-    engine and this machine can give it no display: before any work."""
-    if level.has_renderer and level.renderer == "gl":
-        problem = gl_display_problem()
+    """Raises ScenarioError (one line) where the level renders and this
+    machine cannot render with its engine (the GL engine with no display):
+    before any work."""
+    if level.has_renderer:
+        problem = render_engine(level.renderer).problem()
         if problem is not None:
             raise ScenarioError(problem)
 

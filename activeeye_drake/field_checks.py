@@ -110,12 +110,23 @@ def within(default: float, low: float, high: float, *, open_low: bool = False,
                                                 f"{interval}"))
 
 
-def one_of(default: str, choices: tuple[str, ...]) -> Any:
+def _choice_requirement(choices: tuple[str, ...]) -> str:
     if len(choices) == 2:
-        requirement = f"must be {choices[0]!r} or {choices[1]!r}"
-    else:
-        requirement = f"must be one of {', '.join(choices)}"
-    return checked(default, check=Check(lambda v: v in choices, requirement, repr))
+        return f"must be {choices[0]!r} or {choices[1]!r}"
+    return f"must be one of {', '.join(choices)}"
+
+
+def one_of(default: str, choices: tuple[str, ...]) -> Any:
+    return checked(default, check=Check(lambda v: v in choices, _choice_requirement(choices),
+                                        repr))
+
+
+def registered_name(default: str, names: Callable[[], tuple[str, ...]]) -> Any:
+    """A string that is one of ``names()`` as they are when it is checked (a
+    registry a plugin may add to)."""
+    def message(where: str, value) -> str:
+        return f"{where} = {value!r} {_choice_requirement(names())}"
+    return checked(default, check=Check(lambda v: v in names(), "", message=message))
 
 
 def numbers(default_factory: Callable[[], list], count: int, *, non_negative: bool = False,

@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses as dc
 
 from activeeye_drake.scenario import Scenario
+from activeeye_drake.scenario.rig import SHORTHAND_FIDELITY, expand_fidelity
 
 # Keys the scenario gained after campaigns were published, with the value
 # that means what those campaigns did: a campaign's scenario is the same
@@ -51,8 +52,8 @@ def without_implied_keys(tree: dict) -> dict:
                 if branch == {}:
                     del owner[parent]
     sensor = tree.get("sensor")
-    if (isinstance(sensor, dict) and sensor.get("fidelity") == "kinematic"
-            and tree.get("motion") == "ideal"):
+    fidelity = sensor.get("fidelity") if isinstance(sensor, dict) else None
+    if fidelity in SHORTHAND_FIDELITY and tree.get("motion") == SHORTHAND_FIDELITY[fidelity][1]:
         del tree["motion"]
     return tree
 
@@ -134,6 +135,4 @@ def level_of_tree(tree: dict) -> Level:
 
 
 def _level(fidelity: str, motion: str, renderer: str) -> Level:
-    if fidelity == "kinematic":
-        return Level("projected", "ideal", renderer)
-    return Level(fidelity, motion, renderer)
+    return Level(*expand_fidelity(fidelity, motion), renderer)

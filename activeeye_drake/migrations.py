@@ -26,8 +26,11 @@ import yaml
 from activeeye_drake.campaign import RESULTS_FILE, rewrite_results, read_results
 from activeeye_drake.provenance import (campaign_scenario_yaml, read_manifest, scenario_hash,
                                         source_revision, write_manifest)
-from activeeye_drake.scenario import (DEFAULT_CONTROL_LAW, MOVED_SERVO_KEYS, ScenarioError,
-                                      TagsAsKeys, load_scenario)
+from activeeye_drake.scenario import MOVED_SERVO_KEYS, ScenarioError, TagsAsKeys, load_scenario
+
+# An untagged law in a scenario written before the law's knobs moved: the
+# one law there was then.
+LAW_BEFORE_THE_MOVE = "Uncalibrated"
 
 
 def moved_keys_tree(tree: dict) -> tuple[dict, list[str]]:
@@ -43,7 +46,7 @@ def moved_keys_tree(tree: dict) -> tuple[dict, list[str]]:
              enumerate((tree.get("campaign") or {}).get("methods") or [])]
     for key, value in moved.items():
         for where, law in laws:
-            tag = str(law.get("_tag", f"!{DEFAULT_CONTROL_LAW}")).lstrip("!")
+            tag = str(law.get("_tag", f"!{LAW_BEFORE_THE_MOVE}")).lstrip("!")
             if tag in MOVED_SERVO_KEYS[key] and key not in law:
                 law[key] = value
                 said.append(f"servo.{key} -> {where} !{tag} {key}")

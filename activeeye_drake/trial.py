@@ -10,9 +10,7 @@ from collections import OrderedDict
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
-from pydrake.systems.analysis import Simulator, SimulatorStatus
 from pydrake.systems.framework import Context, EventStatus
 
 # The trial Diagram is wired in diagram.py; build_trial is named here too,
@@ -20,12 +18,10 @@ from pydrake.systems.framework import Context, EventStatus
 from activeeye_drake.diagram import (ELBOW, Trial, build_trial, initial_memory,  # noqa: F401
                                      servo_joint_limits)
 from activeeye_drake.ground_truth import frame_position_in_world, teach_pendant_error_m, true_jacobian
-from activeeye_drake.kinematic import KinematicRunner
-from activeeye_drake.levels import level_of
 from activeeye_drake.overlay import write_camera_images
 from activeeye_drake.paper import final_check
 from activeeye_drake.video import write_video
-from activeeye_drake.scenario import MountingImperfections, estimator_name
+from activeeye_drake.scenario import MountingImperfections
 from activeeye_drake.scene import imperfection_transform
 from activeeye_drake.servo import DONE, FAILED, TIMEOUT, Memory
 from activeeye_drake.servo.protocol import Failure
@@ -268,36 +264,11 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
         on_context(trial, context)
     jacobian_trace = []
     end = scenario.trial.max_sim_time_s
-    rest_resets = 0
-    if not level_of(scenario).simulated:
-        # Ideal motion: from one event to the next (kinematic.py).
-        if during is not None:
-            raise ValueError("run_trial's during needs a Simulator: not on ideal motion")
-        setup_s = time.perf_counter() - wall_start
-        advance_start = time.perf_counter()
-        KinematicRunner(trial, seed).run(
-            context, end, after_learning=lambda root: _trace_jacobian(trial, root, jacobian_trace))
-    else:
-        simulator = Simulator(trial.diagram, context)
-        simulator.set_monitor(lambda root: _trace_jacobian(trial, root, jacobian_trace))
-        if trial.look_recorder is not None:
-            trial.look_recorder.reset(context)
-        setup_s = time.perf_counter() - wall_start
-        advance_start = time.perf_counter()
-        simulator.Initialize()
-        if during is None:
-            _, rest_resets = advance_to(simulator, trial.rig.plant, end)
-        else:
-            while context.get_time() < end:
-                status, resets = advance_to(simulator, trial.rig.plant,
-                                            min(end, context.get_time() + 0.1))
-                rest_resets += resets
-                during(trial, context)
-                if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-                    break
-        if trial.rig.meshcat_visualizer is not None:
-            # The trial's last instant, so that a replay's timeline reaches its end.
-            trial.diagram.ForcedPublish(context)
+    setup_s = time.perf_counter() - wall_start
+    advance_start = time.perf_counter()
+    rest_resets = trial.motion.advance(
+        trial, seed, context, end, lambda root: _trace_jacobian(trial, root, jacobian_trace),
+        during)
     advance_s = time.perf_counter() - advance_start
     memory = supervisor_memory(trial, context)
     if images_dir is not None:
@@ -331,41 +302,6 @@ def _trace_jacobian(trial: Trial, root_context: Context, trace: list) -> EventSt
         error = float(np.linalg.norm(model.estimate.J - J_true) / np.linalg.norm(J_true))
         trace.append((model.time_s, model.learned, error))
     return EventStatus.Succeeded()
-
-
-# Drake's SAP solver (1.51) can fail to converge on a step that starts
-# within round-off of rest: every joint at its PD set point, speeds of
-# 1e-12..1e-8 (found in workspace trials with the arm and head held still
-# through a long zoom; the plant alone, its inputs fixed, fails from that
-# state, and succeeds with the speeds set to zero or the arm's set slightly
-# off). A plant whose every speed is below this is at rest for that purpose.
-AT_REST_SPEED = 1e-6
-# How many such resets one advance may make before the failure is raised.
-MAX_REST_RESETS = 20
-
-
-def advance_to(simulator: Simulator, plant: MultibodyPlant,
-               t: float) -> tuple[object, int]:
-    """``simulator.AdvanceTo(t)``. When the discrete solver fails to
-    converge with the whole plant at rest (every speed below
-    ``AT_REST_SPEED``), the plant's speeds are set to zero, the simulator is
-    initialised again at the failed step's time (the state held there: a
-    5 ms pause of a plant at rest) and the advance goes on. Returns the
-    status and the number of such resets; any other failure is raised."""
-    context = simulator.get_mutable_context()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    resets = 0
-    while True:
-        try:
-            return simulator.AdvanceTo(t), resets
-        except RuntimeError as error:
-            v = plant.GetVelocities(plant_context)
-            if ("SAP solver failed to converge" not in str(error) or resets >= MAX_REST_RESETS
-                    or not np.abs(v).max() < AT_REST_SPEED):
-                raise
-            plant.SetVelocities(plant_context, np.zeros_like(v))
-            simulator.Initialize()
-            resets += 1
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -417,6 +353,8 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         # ... and what happened: the focal length the lens ended at, mm, and
         # whether the head fixated the target.
         final_focal_mm=final_focal, fixated=fixated,
+        # The level it ran at (levels.Level.name).
+        level=trial.level.name,
         # The control law, as campaigns and reports name it, and whether it
         # learns its Jacobian (an estimator's); a law that learns none has
         # no estimator in its record.
@@ -424,7 +362,7 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         learns_jacobian=learns,
         estimator=summary.estimator if learns else None,
         # What pages call it: its tag, and the fields set away from their defaults.
-        estimator_name=estimator_name(trial.scenario.servo.estimator) if learns else None,
+        estimator_name=trial.scenario.servo.estimator.name() if learns else None,
         estimator_tag=type(trial.scenario.servo.estimator).__name__ if learns else None,
         converged=converged,
         # Why it failed: for people, and as its code and detail.

@@ -7,7 +7,7 @@ import dataclasses as dc
 import numpy as np
 
 from activeeye_drake.paper import final_check, one_pixel_error_mm
-from activeeye_drake.scenario import HEADS, method_names
+from activeeye_drake.scenario import HEADS, default_method, method_names
 
 AXES = ("X", "Y", "Z")
 
@@ -128,13 +128,16 @@ def learns_jacobian(record: dict) -> bool:
 
 
 def record_method(record: dict) -> str:
-    """The controller a campaign record ran ("uncalibrated" unless it says)."""
-    return record.get("method") or "uncalibrated"
+    """The controller a campaign record ran: as it says, or (records made
+    before they said) the default law, the only one there was."""
+    return record.get("method") or default_method()
 
 
 def cell_statistics(records: list[dict], head: str, focal_mm: float,
-                    bound_mm: np.ndarray, method: str = "uncalibrated") -> CellStatistics:
-    """The statistics of one (method, head, focal length) cell of ``records``."""
+                    bound_mm: np.ndarray, method: str | None = None) -> CellStatistics:
+    """The statistics of one (method, head, focal length) cell of
+    ``records`` (``method``: by default, the default law's)."""
+    method = default_method() if method is None else method
     cell = [r for r in records if r.get("head") == head and record_method(r) == method
             and abs(float(r.get("focal_mm", -1)) - focal_mm) < 1e-9]
     return group_statistics(cell, head, focal_mm, bound_mm)

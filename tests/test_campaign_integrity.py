@@ -305,8 +305,8 @@ with Path(__file__).with_suffix(".pids").open("a") as f:
 
 
 def test_a_worker_process_is_replaced_after_its_share_of_trials(tmp_path):
-    from activeeye_drake.campaign import (TRIALS_PER_GL_PROCESS, _execute, campaign_scenario_yaml,
-                                          campaign_tasks, trials_per_process_for)
+    from activeeye_drake.campaign import (_execute, campaign_scenario_yaml, campaign_tasks,
+                                          trials_per_process_for)
     plugin = tmp_path / "pids.py"
     plugin.write_text(_PID_PLUGIN)
     scenario = load_scenario(scenario_text=KINEMATIC_CELL % 7)
@@ -328,7 +328,7 @@ def test_a_worker_process_is_replaced_after_its_share_of_trials(tmp_path):
     assert len(records) == 3 and len(set(pids)) == 2 and str(os.getpid()) not in pids
     # The GL engine's processes get a share; the others none.
     assert trials_per_process_for(load_scenario(
-        scenario_text="{sensor: {renderer: gl}, motion: ideal}")) == TRIALS_PER_GL_PROCESS
+        scenario_text="{sensor: {renderer: gl}, motion: ideal}")) == 100
     assert trials_per_process_for(load_scenario(scenario_text="{sensor: {renderer: gl, "
                                                 "fidelity: projected}}")) is None
     assert trials_per_process_for(load_scenario(scenario_text="{}")) is None

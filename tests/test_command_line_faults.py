@@ -23,6 +23,29 @@ def run_cli(*args, timeout=120):
     return result, time.perf_counter() - started
 
 
+# What the command prints if it builds a Diagram under run_cli_without_diagrams.
+DIAGRAM_BUILT = "a Diagram was built"
+# The command line with Drake's DiagramBuilder replaced before any module of
+# the package imports it: building a Diagram stops the process.
+WITHOUT_DIAGRAMS = f"""
+import runpy, sys
+import pydrake.systems.framework as framework
+
+class NoDiagrams:
+    def __init__(self, *args, **kwargs):
+        sys.exit({DIAGRAM_BUILT!r})
+
+framework.DiagramBuilder = NoDiagrams
+sys.argv = ["activeeye", *sys.argv[1:]]
+runpy.run_module("activeeye_drake.cli", run_name="__main__")
+"""
+
+
+def run_cli_without_diagrams(*args, timeout=120):
+    return subprocess.run([sys.executable, "-c", WITHOUT_DIAGRAMS, *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
 def assert_one_line(result, named, code=2):
     assert result.returncode == code, result.stderr
     assert "Traceback" not in result.stderr
@@ -67,20 +90,39 @@ def a_file(tmp_path):
 def test_a_bad_argument_is_one_line_before_any_work(args, named, tmp_path, a_file):
     def place(text):
         return text.replace("{tmp}", str(tmp_path)).replace("{file}", str(a_file))
-    result, seconds = run_cli(*map(place, args))
+    result = run_cli_without_diagrams(*map(place, args))
     assert_one_line(result, place(named))
-    # Refused before a Diagram is built (a trial takes several seconds).
-    assert seconds < 20
+    # Refused before any Diagram was built: the command ran with Drake's
+    # DiagramBuilder replaced by one that stops the process, saying so.
+    assert DIAGRAM_BUILT not in result.stderr
 
 
-def test_an_unreachable_scheduler_is_refused_within_10_s_leaving_nothing(tmp_path):
+def test_an_unreachable_scheduler_is_refused_leaving_nothing(tmp_path):
     out = tmp_path / "campaign"
-    result, seconds = run_cli("campaign", "--out", str(out), "--scheduler",
-                              "tcp://127.0.0.1:1", "--scenario_text", PROJECTED_CELL % 1)
+    result = run_cli_without_diagrams("campaign", "--out", str(out), "--scheduler",
+                                      "tcp://127.0.0.1:1", "--scenario_text", PROJECTED_CELL % 1)
     assert_one_line(result, "--scheduler tcp://127.0.0.1:1")
-    # The interpreter's start and imports, then the scheduler's 5 s.
-    assert seconds < 10 + 5
+    assert DIAGRAM_BUILT not in result.stderr
     assert not out.exists()
+
+
+def test_the_wait_for_a_scheduler_is_bounded(monkeypatch):
+    """The campaign gives Dask's Client a deadline (SCHEDULER_TIMEOUT_S), and
+    a Client that gives up within it is one line naming the scheduler."""
+    distributed = pytest.importorskip("distributed")
+    from activeeye_drake import campaign
+    from activeeye_drake.scenario import ScenarioError
+    asked = []
+
+    def client(address, timeout=None):
+        asked.append(timeout)
+        raise OSError(f"Timed out trying to connect to {address} after {timeout}")
+
+    monkeypatch.setattr(distributed, "Client", client)
+    with pytest.raises(ScenarioError, match=r"--scheduler tcp://10.0.0.1:8786: no Dask "
+                                            r"scheduler answered in 5 s"):
+        campaign._connect("tcp://10.0.0.1:8786")
+    assert asked == [f"{campaign.SCHEDULER_TIMEOUT_S}s"] and campaign.SCHEDULER_TIMEOUT_S == 5
 
 
 def test_a_corrupt_results_line_says_which_and_what_to_do(tmp_path):

@@ -6,7 +6,7 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
-from activeeye_drake.scenario import Kalman, ReprobeOnly
+from activeeye_drake.servo.estimators import Kalman, ReprobeOnly
 from activeeye_drake.servo.estimators import make_estimator
 from activeeye_drake.servo.protocol import (LearnFromProbes, LearnFromStep, LearningRequest,
                                             RescaleForZoom)
@@ -66,7 +66,10 @@ def test_a_step_refines_J_and_the_covariance_port_carries_the_kalman_P():
         LearningRequest(1, LearnFromProbes(-J0 @ PROBES_M, PROBES_M))))
     simulator.AdvanceTo(TICK_S)
     P = system.GetOutputPort("covariance").Eval(context)
-    assert np.all(np.isfinite(P)) and P.size == 81
+    # vec(J)'s covariance: 9 x 9, symmetric and positive definite.
+    assert P.shape == (9, 9) and np.all(np.isfinite(P))
+    np.testing.assert_allclose(P, P.T)
+    assert np.all(np.linalg.eigvalsh(P) > 0)
     dF = np.array([0.004, -0.003, 0.002])
     before = np.linalg.norm(_J(system, context) @ dF - J_TRUE @ dF)
     port.FixValue(context, AbstractValue.Make(
@@ -76,12 +79,12 @@ def test_a_step_refines_J_and_the_covariance_port_carries_the_kalman_P():
     assert after < before, "the step's own prediction error did not shrink"
 
 
-def test_an_estimator_without_a_covariance_leaves_that_port_nan():
+def test_an_estimator_without_a_covariance_leaves_that_port_empty():
     system, context, port, simulator = _block()
     port.FixValue(context, AbstractValue.Make(
         LearningRequest(1, LearnFromProbes(-J_TRUE @ PROBES_M, PROBES_M))))
     simulator.AdvanceTo(TICK_S)
-    assert np.all(np.isnan(system.GetOutputPort("covariance").Eval(context)))
+    assert system.GetOutputPort("covariance").Eval(context).size == 0
 
 
 def test_a_step_before_any_probe_is_an_error():

@@ -77,10 +77,16 @@ def test_bad_scenario_values_are_named(text, named):
     assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("text", ["{servo: {gain: '0.5'}}", "{servo: {gain: 1e-1}}",
-                                  "{sensor: {width_px: 640.0}}"])
-def test_what_drakes_loader_reads_as_a_number_is_accepted(text):
-    load_scenario(scenario_text=text)
+@pytest.mark.parametrize("text, key, value", [
+    ("{servo: {gain: '0.5'}}", "servo.gain", 0.5),
+    ("{servo: {gain: 1e-1}}", "servo.gain", 0.1),
+    ("{sensor: {width_px: 640.0}}", "sensor.width_px", 640),
+])
+def test_what_drakes_loader_reads_as_a_number_is_accepted_as_that_number(text, key, value):
+    scenario = load_scenario(scenario_text=text)
+    section, name = key.split(".")
+    read = getattr(getattr(scenario, section), name)
+    assert read == value and type(read) is type(value)
 
 
 def test_a_syntax_error_in_a_file_names_the_file_line_and_column(tmp_path):

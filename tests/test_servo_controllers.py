@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from servo_plants import PinholeHead, rotation_z, run_servo
 
-from activeeye_drake.scenario import Broyden, Kalman, ReprobeOnly, Rls, Robust, ServoConfig
+from activeeye_drake.scenario import ServoConfig
+from activeeye_drake.servo.estimators import Broyden, Kalman, ReprobeOnly, Rls, Robust
 from activeeye_drake.servo import (DONE, JOINT_LIMIT, LOST_TRACK, OUT_OF_REACH, Calibrated,
                                    CalibratedController, LookAndMoveExecutor,
                                    UncalibratedController, make_estimator, new_memory)

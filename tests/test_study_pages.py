@@ -301,7 +301,8 @@ def test_an_estimator_campaign_with_a_wide_search_is_still_an_estimator_study(tm
 
 
 def test_an_estimator_is_named_by_its_tag_and_the_fields_set_away_from_their_defaults():
-    from activeeye_drake.scenario import Broyden, Rls, estimator_name
+    from activeeye_drake.scenario import estimator_name
+    from activeeye_drake.servo.estimators import Broyden, Rls
     assert estimator_name(Broyden()) == "Broyden"
     assert estimator_name(Rls()) == "Rls"
     assert estimator_name(Rls(forgetting=0.8)) == "Rls(forgetting=0.8)"

@@ -111,7 +111,7 @@ def test_an_install_without_git_names_its_source_by_a_hash(tmp_path):
     int(first.removeprefix("sha256:"), 16)
     assert first == second                          # the same source, the same name
     # One changed byte of its code, or of a scenario it ships, names another.
-    for changed in ("campaign.py", "scenario.py"):
+    for changed in ("trial.py", "scenario/loader.py"):
         source = copies[1] / "activeeye_drake" / changed
         source.write_text(source.read_text() + "\n")
         assert _revision_of(copies[1]) not in (first, second)

@@ -12,8 +12,8 @@ from activeeye_drake.servo import LOST_TRACK, REFERENCE_OUT_OF_VIEW
 from activeeye_drake.servo.gaze import pair_centre, pair_point
 from activeeye_drake.servo.protocol import Look
 from activeeye_drake.scene import make_arm_control_plant
-from activeeye_drake.trial import (MAX_REST_RESETS, START_ELBOW_MARGIN_DEG, advance_to, build_trial,
-                                   draw_setup, run_trial)
+from activeeye_drake.motions import MAX_REST_RESETS, advance_to
+from activeeye_drake.trial import START_ELBOW_MARGIN_DEG, build_trial, draw_setup, run_trial
 
 PROJECTED = "{sensor: {fidelity: projected}}"
 # A start 0.3 m from the target (the paper's directions: up and to a side);

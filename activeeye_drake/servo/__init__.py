@@ -36,14 +36,17 @@ for _module in pkgutil.iter_modules(__path__):
 
 def make_controller(config: ServoConfig, initial_focal_mm: float,
                     widest_focal_mm: float | None = None,
-                    image_size_px: tuple[int, int] = (640, 480)) -> Controller:
+                    image_size_px: tuple[int, int] = (640, 480),
+                    estimator=None) -> Controller:
     """The Controller of ``config.controller``'s law. ``widest_focal_mm``:
     the lens's shortest focal length (its specification), for the wide
-    search (default: no wider than the start)."""
+    search (default: no wider than the start); ``estimator``: the trial's
+    Jacobian estimator (default: one made from ``config.estimator``)."""
     head = HeadFacts(initial_focal_mm=initial_focal_mm,
                      widest_focal_mm=(initial_focal_mm if widest_focal_mm is None
                                       else widest_focal_mm),
-                     image_size_px=tuple(image_size_px))
+                     image_size_px=tuple(image_size_px),
+                     estimator=estimator)
     return config.controller.make_controller(config, head)
 
 

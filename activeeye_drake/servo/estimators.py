@@ -1,15 +1,22 @@
-"""The Jacobian estimators: thin classes over ``servo_math``'s updates.
+"""The built-in Jacobian estimators: each one YAML config, registered under
+its class name as tag, that is its own estimator (it keeps nothing but its
+immutable estimates), its maths in ``servo_math``.
 
 Every one starts from the probes' least-squares J and rescales by k after a
-zoom (eq. 5); they differ in how the servo's own steps refine it. Built from
-their YAML configs (``scenario.Broyden`` and the rest) by :func:`make_estimator`.
+zoom (eq. 5); they differ in how the servo's own steps refine it. A user's
+estimator is registered the same way from a plugin (README: adding an
+estimator).
 """
 
 from __future__ import annotations
 
+import dataclasses as dc
+import inspect
+
 import numpy as np
 
-from activeeye_drake.scenario import Broyden, Kalman, ReprobeOnly, Rls, Robust
+from activeeye_drake.field_checks import at_least, integer_at_least, positive, within
+from activeeye_drake.registry import JacobianEstimatorConfig, register_jacobian_estimator
 from activeeye_drake.servo.protocol import (JacobianEstimate, JacobianEstimator,
                                             LearnFromProbes, LearnFromStep, LearningStep,
                                             RescaleForZoom)
@@ -24,20 +31,33 @@ def _estimate(J: np.ndarray, P: np.ndarray | None = None) -> JacobianEstimate:
                             P=None if P is None else frozen_array(np.array(P, float)))
 
 
-class BroydenEstimator:
-    """Guarded Broyden rank-one updates (see ``scenario.Broyden``)."""
+class _ItsOwnEstimator:
+    """A config that is its own estimator (its methods read its fields)."""
 
-    name = "broyden"
+    def make_estimator(self):
+        return self
 
-    def __init__(self, config: Broyden):
-        self.c = config
+
+@register_jacobian_estimator(default=True)
+@dc.dataclass
+class Broyden(_ItsOwnEstimator, JacobianEstimatorConfig):
+    """Broyden's rank-one update, guarded (the project's original estimator):
+    steps shorter than ``min_step_m`` are not learned from (their image change
+    is mostly tracking noise), nor corrections larger than
+    ``max_relative_change`` of |J| (an outlier, or a model that no longer
+    holds: the servo re-probes when it stops making progress)."""
+
+    description = "Broyden's rank-one update of J after each step, guarded."
+
+    min_step_m: float = at_least(0.0015, 0, "must be >= 0")
+    max_relative_change: float = positive(0.3, "must be > 0")
 
     def initialise(self, du, dF) -> JacobianEstimate:
         return _estimate(jacobian_from_probes(du, dF))
 
     def update(self, estimate, dF, du) -> JacobianEstimate:
-        J, accepted = broyden_update(estimate.J, dF, du, self.c.min_step_m,
-                                     self.c.max_relative_change)
+        J, accepted = broyden_update(estimate.J, dF, du, self.min_step_m,
+                                     self.max_relative_change)
         return _estimate(J) if accepted else estimate
 
     def rescale(self, estimate, k) -> JacobianEstimate:
@@ -47,22 +67,27 @@ class BroydenEstimator:
         return 1
 
 
-class RlsEstimator:
-    """Recursive least squares with exponential forgetting (``scenario.Rls``).
-    The probes start it with their own information, so its first J is theirs."""
+@register_jacobian_estimator
+@dc.dataclass
+class Rls(_ItsOwnEstimator, JacobianEstimatorConfig):
+    """Recursive least squares with exponential forgetting: every row of J
+    shares the regressor (the move), so one 3 x 3 covariance serves all rows;
+    older steps weigh ``forgetting`` times less per step. Steps shorter than
+    ``min_step_m`` are not learned from. The probes start it with their own
+    information, so its first J is theirs."""
 
-    name = "rls"
+    description = "Recursive least squares with exponential forgetting."
 
-    def __init__(self, config: Rls):
-        self.c = config
+    forgetting: float = within(0.9, 0, 1, open_low=True)
+    min_step_m: float = at_least(0.0015, 0, "must be >= 0")
 
     def initialise(self, du, dF) -> JacobianEstimate:
         return _estimate(jacobian_from_probes(du, dF), np.linalg.inv(probe_information(dF)))
 
     def update(self, estimate, dF, du) -> JacobianEstimate:
-        if float(np.linalg.norm(dF)) < self.c.min_step_m:
+        if float(np.linalg.norm(dF)) < self.min_step_m:
             return estimate
-        return _estimate(*rls_update(estimate.J, estimate.P, dF, du, self.c.forgetting))
+        return _estimate(*rls_update(estimate.J, estimate.P, dF, du, self.forgetting))
 
     def rescale(self, estimate, k) -> JacobianEstimate:
         # P lives in the moves' space (m), which a zoom does not change.
@@ -72,23 +97,29 @@ class RlsEstimator:
         return 1
 
 
-class KalmanEstimator:
-    """A Kalman filter on vec(J) (``scenario.Kalman``)."""
+@register_jacobian_estimator
+@dc.dataclass
+class Kalman(_ItsOwnEstimator, JacobianEstimatorConfig):
+    """A Kalman filter on vec(J) (9 states): J drifts as a random walk whose
+    standard deviation per step is ``process_noise_fraction`` of |J|, and
+    each step's image change is measured with ``measurement_noise_px``
+    standard deviation per component (the tracker's noise, through the
+    difference of two looks)."""
 
-    name = "kalman"
+    description = "A Kalman filter on vec(J), J a random walk."
 
-    def __init__(self, config: Kalman):
-        self.c = config
+    process_noise_fraction: float = positive(0.02, "must be > 0")
+    measurement_noise_px: float = positive(0.15, "must be > 0")
 
     def initialise(self, du, dF) -> JacobianEstimate:
-        r = self.c.measurement_noise_px ** 2
+        r = self.measurement_noise_px ** 2
         return _estimate(jacobian_from_probes(du, dF), kalman_initial_covariance(dF, r))
 
     def update(self, estimate, dF, du) -> JacobianEstimate:
         # The random walk's size per step is a fraction of |J| per entry.
-        q = (self.c.process_noise_fraction * np.linalg.norm(estimate.J) / 3.0) ** 2
+        q = (self.process_noise_fraction * np.linalg.norm(estimate.J) / 3.0) ** 2
         return _estimate(*kalman_update(estimate.J, estimate.P, dF, du, q,
-                                        self.c.measurement_noise_px ** 2))
+                                        self.measurement_noise_px ** 2))
 
     def rescale(self, estimate, k) -> JacobianEstimate:
         return _estimate(rescale_for_zoom(estimate.J, k), k * k * estimate.P)
@@ -97,13 +128,16 @@ class KalmanEstimator:
         return 1
 
 
-class ReprobeOnlyEstimator:
-    """No online update; J is learned afresh when progress stalls (``scenario.ReprobeOnly``)."""
+@register_jacobian_estimator
+@dc.dataclass
+class ReprobeOnly(_ItsOwnEstimator, JacobianEstimatorConfig):
+    """No online update: J is the probes' and is learned afresh (three probing
+    moves) whenever the servo stops making progress, up to ``max_reprobes``
+    times in a trial."""
 
-    name = "reprobe_only"
+    description = "No online update: J learned afresh from probes when progress stalls."
 
-    def __init__(self, config: ReprobeOnly):
-        self.c = config
+    max_reprobes: int = integer_at_least(3, 0)
 
     def initialise(self, du, dF) -> JacobianEstimate:
         return _estimate(jacobian_from_probes(du, dF))
@@ -115,18 +149,25 @@ class ReprobeOnlyEstimator:
         return _estimate(rescale_for_zoom(estimate.J, k))
 
     def reprobes(self) -> int:
-        return self.c.max_reprobes
+        return self.max_reprobes
 
 
-class RobustEstimator:
-    """Huber's M-estimator over the last ``window`` steps, the probes first
-    among them (``scenario.Robust``): J refitted by IRLS after every step,
-    held towards the previous J where the window's steps do not reach."""
+@register_jacobian_estimator
+@dc.dataclass
+class Robust(_ItsOwnEstimator, JacobianEstimatorConfig):
+    """An M-estimator over a window of steps: J fitted by iteratively
+    reweighted least squares with Huber's weights to the last ``window``
+    steps (the probes first among them), so that one step whose look carried
+    an outlier counts only in proportion to ``huber_px`` over its residual
+    (px) instead of in full; held towards the previous J where the window's
+    steps do not reach. Steps shorter than ``min_step_m`` are not learned
+    from."""
 
-    name = "robust"
+    description = "Huber's M-estimator over a window of steps, refitted by IRLS."
 
-    def __init__(self, config: Robust):
-        self.c = config
+    window: int = integer_at_least(8, 3)
+    huber_px: float = positive(0.5, "must be > 0")
+    min_step_m: float = at_least(0.0015, 0, "must be >= 0")
 
     def initialise(self, du, dF) -> JacobianEstimate:
         du, dF = np.atleast_2d(du), np.atleast_2d(dF)
@@ -135,12 +176,12 @@ class RobustEstimator:
         return JacobianEstimate(J=frozen_array(jacobian_from_probes(du, dF)), steps=steps)
 
     def update(self, estimate, dF, du) -> JacobianEstimate:
-        if float(np.linalg.norm(dF)) < self.c.min_step_m:
+        if float(np.linalg.norm(dF)) < self.min_step_m:
             return estimate
         steps = (estimate.steps + ((frozen_array(np.array(dF, float)),
-                                    frozen_array(np.array(du, float))),))[-self.c.window:]
+                                    frozen_array(np.array(du, float))),))[-self.window:]
         J = huber_jacobian(np.column_stack([s[0] for s in steps]),
-                           np.column_stack([s[1] for s in steps]), self.c.huber_px,
+                           np.column_stack([s[1] for s in steps]), self.huber_px,
                            J_prior=estimate.J)
         return JacobianEstimate(J=frozen_array(J), steps=steps)
 
@@ -153,26 +194,35 @@ class RobustEstimator:
         return 1
 
 
-_ESTIMATORS = {Broyden: BroydenEstimator, Rls: RlsEstimator, Kalman: KalmanEstimator,
-               ReprobeOnly: ReprobeOnlyEstimator, Robust: RobustEstimator}
-
-
-def make_estimator(config) -> JacobianEstimator:
+def make_estimator(config: JacobianEstimatorConfig) -> JacobianEstimator:
     """The estimator a ``servo.estimator`` config describes."""
-    return _ESTIMATORS[type(config)](config)
+    return config.make_estimator()
+
+
+def takes_the_step(method) -> bool:
+    """Whether an estimator's method takes the learning step itself (a
+    ``step`` keyword: its time, the arm's joints) beside its numbers."""
+    try:
+        return "step" in inspect.signature(method).parameters
+    except (TypeError, ValueError):
+        return False
 
 
 def learn(estimator: JacobianEstimator, estimate: JacobianEstimate | None,
           step: LearningStep) -> JacobianEstimate:
     """``estimate`` after one learning step (probes give J afresh; a servo
-    step or a zoom needs an estimate to refine)."""
+    step or a zoom needs an estimate to refine). A method of the estimator
+    that declares a ``step`` keyword is given the step too (when it was
+    learned, the arm's joint positions then)."""
     if isinstance(step, LearnFromProbes):
-        return estimator.initialise(step.du, step.dF)
-    if estimate is None:
+        method, args = estimator.initialise, (step.du, step.dF)
+    elif estimate is None:
         raise ValueError(f"{type(step).__name__} before any estimate: J is learned from "
                          "probes first")
-    if isinstance(step, LearnFromStep):
-        return estimator.update(estimate, step.dF, step.du)
-    if isinstance(step, RescaleForZoom):
-        return estimator.rescale(estimate, step.k)
-    raise TypeError(f"{step!r} is not a learning step")
+    elif isinstance(step, LearnFromStep):
+        method, args = estimator.update, (estimate, step.dF, step.du)
+    elif isinstance(step, RescaleForZoom):
+        method, args = estimator.rescale, (estimate, step.k)
+    else:
+        raise TypeError(f"{step!r} is not a learning step")
+    return method(*args, step=step) if takes_the_step(method) else method(*args)

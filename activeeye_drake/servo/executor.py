@@ -27,7 +27,7 @@ from activeeye_drake.servo.protocol import (CONTACT, DONE, FAILED, JOINT_LIMIT, 
                                             Failure, JacobianModel, Learn, LearningRequest, Look,
                                             LookAgain, MoveArm, Situation, TurnHead, Zoom)
 from activeeye_drake.servo_math import zoom_factor
-from activeeye_drake.values import CopiesContainers
+from activeeye_drake.values import CopiesContainers, frozen_array
 
 
 @dc.dataclass
@@ -131,7 +131,7 @@ class LookAndMoveExecutor:
                 return
             look, m.held_look, m.pending = m.held_look, None, ""
             return self._apply(m, t, look, self.controller.act(
-                m.controller, look, self._situation(m, t, model)))
+                m.controller, look, self._situation(m, t, model)), q=q)
         if m.pending == "look":
             if look is None or not look.time_s >= m.pending_since_s:
                 if t - m.pending_since_s > self.c.look_timeout_s:
@@ -178,7 +178,7 @@ class LookAndMoveExecutor:
             disturbed, refuted = self._disturbance(m.validation.confirmed)
             m.validation.confirmed = None
             self._apply(m, t, look, self.controller.act(
-                m.controller, look, self._situation(m, t, model, disturbed, refuted)))
+                m.controller, look, self._situation(m, t, model, disturbed, refuted)), q=q)
 
     def waits_until_s(self, m: Memory, motion_end_s: float, stopped_short_m: float,
                       look_delivered_s: float, model_answered_s: float) -> float:
@@ -243,7 +243,10 @@ class LookAndMoveExecutor:
         return LOST_TRACK, "no new observation" + (f" from {', '.join(stale)}" if stale else "")
 
     def _apply(self, m: Memory, t: float, look: Look, action: Action,
-               lost_track: str = LOST_TRACK) -> None:
+               lost_track: str = LOST_TRACK, q: np.ndarray | None = None) -> None:
+        """Carries out a controller's ``action`` at time ``t``; ``q``: the
+        arm's joint positions as measured now (a learning step is stamped
+        with them)."""
         if isinstance(action, Fail):
             return self._fail(m, t, action.code, action.detail)
         self._set_stage(m, t, action.stage)
@@ -256,7 +259,10 @@ class LookAndMoveExecutor:
         if isinstance(action, Done):
             m.pending = ""
         elif isinstance(action, Learn):
-            m.learning = LearningRequest(m.learning.number + 1, action.step)
+            step = dc.replace(action.step, time_s=t,
+                              flange_m=frozen_array(np.array(m.p_WE_command, float)),
+                              q_rad=None if q is None else frozen_array(np.array(q, float)))
+            m.learning = LearningRequest(m.learning.number + 1, step)
             m.held_look = look
             m.pending, m.pending_since_s = "model", t
         elif isinstance(action, LookAgain):

@@ -74,13 +74,18 @@ class Look(SharedOnCopy):
 
 @dc.dataclass(frozen=True)
 class HeadFacts:
-    """What a control law may know of the head when it is built: the lens's
-    specification and the image size (never a calibration)."""
+    """What a control law may know of the rig when it is built: the lens's
+    specification and the image size (never a calibration), and the trial's
+    Jacobian estimator."""
 
     initial_focal_mm: float
     # The lens's shortest focal length, where a wide search looks.
     widest_focal_mm: float
     image_size_px: tuple = (640, 480)
+    # The estimator the trial's estimator block runs (None: the law makes
+    # its own from servo.estimator, as a test without a Diagram does). A law
+    # that learns J reads what it allows (reprobes); nothing is learned here.
+    estimator: Any = None
 
 
 @dc.dataclass(frozen=True)
@@ -141,7 +146,20 @@ class LookAgain:
 
 
 @dc.dataclass(frozen=True)
-class LearnFromProbes:
+class Stamped:
+    """When a learning step was sent and where the arm was: the executor
+    stamps each step a controller sends (``time_s``, s; ``q_rad``, the arm's
+    joint positions as its encoders read them then; ``flange_m``, the
+    commanded flange position, m), for an estimator whose J depends on the
+    time or the configuration."""
+
+    time_s: float = dc.field(default=float("nan"), kw_only=True)
+    q_rad: np.ndarray | None = dc.field(default=None, kw_only=True)
+    flange_m: np.ndarray | None = dc.field(default=None, kw_only=True)
+
+
+@dc.dataclass(frozen=True)
+class LearnFromProbes(Stamped):
     """Column i of ``dF`` (3 x n, m) moved the reference corner and changed
     the pseudo-image by column i of ``du`` (3 x n, px): J afresh from them."""
 
@@ -150,7 +168,7 @@ class LearnFromProbes:
 
 
 @dc.dataclass(frozen=True)
-class LearnFromStep:
+class LearnFromStep(Stamped):
     """One servo step moved the reference corner by ``dF`` (3,) m and changed
     the pseudo-image by ``du`` (3,) px: J refined by it."""
 
@@ -159,7 +177,7 @@ class LearnFromStep:
 
 
 @dc.dataclass(frozen=True)
-class RescaleForZoom:
+class RescaleForZoom(Stamped):
     """The lenses zoomed by the measured ``k`` = f'/f: J rescaled (eq. 5)."""
 
     k: float
@@ -278,6 +296,10 @@ class JacobianEstimate(SharedOnCopy):
     P: np.ndarray | None = None
     # The steps a windowed estimator fits J to: ((dF (3,), du (3,)), ...).
     steps: tuple = ()
+    # Anything else an estimator carries between steps, of any size and
+    # shape (a memory of past steps, a filter's extra states); immutable,
+    # as the estimate is.
+    extra: Any = None
 
 
 @dc.dataclass(frozen=True)
@@ -291,9 +313,9 @@ class JacobianModel(SharedOnCopy):
 
 
 class JacobianEstimator(Protocol):
-    """Learns J of ``u = J (T - F)`` (px per m)."""
-
-    name: str
+    """Learns J of ``u = J (T - F)`` (px per m). Each method may also take a
+    keyword ``step``: the learning step itself (``Stamped``: its time, the
+    arm's joint positions), for an estimator whose J depends on them."""
 
     def initialise(self, du: np.ndarray, dF: np.ndarray) -> JacobianEstimate:
         """From probing moves: column i of ``dF`` (3 x n, m) moved the reference

@@ -96,9 +96,8 @@ class UncalibratedController(WideSearch, Recovery):
                  initial_focal_mm: float, widest_focal_mm: float | None = None,
                  image_size_px: tuple[int, int] = (640, 480),
                  law: "Uncalibrated | None" = None):
-        """``estimator``: the one the trial's estimator block runs (its name
-        and how often J may be learned afresh are read here, nothing is
-        learned with it); ``widest_focal_mm``: the lens's shortest focal
+        """``estimator``: the one the trial's estimator block runs (how often
+        J may be learned afresh is read here, nothing is learned with it); ``widest_focal_mm``: the lens's shortest focal
         length (from its specification), where the wide search looks;
         ``image_size_px``: the images' width and height; ``law``: the law's
         own knobs (default: its defaults)."""
@@ -152,7 +151,7 @@ class UncalibratedController(WideSearch, Recovery):
         return ControllerSummary(
             iterations=s.iterations, jacobian_condition=s.jacobian_condition,
             final_u=s.final_u, J=None if s.estimate is None else s.estimate.J,
-            estimator=self.estimator.name, wide_search=s.wide, recoveries=tuple(s.recoveries))
+            estimator=type(self.c.estimator).__name__, wide_search=s.wide, recoveries=tuple(s.recoveries))
 
     # ---- stages ---------------------------------------------------------
     def _enter(self, s: UncalibratedState, stage: str) -> None:
@@ -353,7 +352,7 @@ class UncalibratedController(WideSearch, Recovery):
         return self._servo(s, look)
 
 
-@register_control_law
+@register_control_law(default=True)
 @dc.dataclass
 class Uncalibrated(ControlLaw):
     """The paper's method: no calibration, J learned on line by
@@ -394,6 +393,8 @@ class Uncalibrated(ControlLaw):
         return "uncalibrated"
 
     def make_controller(self, servo: ServoConfig, head: HeadFacts) -> UncalibratedController:
-        return UncalibratedController(servo, make_estimator(servo.estimator),
+        estimator = (head.estimator if head.estimator is not None
+                     else make_estimator(servo.estimator))
+        return UncalibratedController(servo, estimator,
                                       head.initial_focal_mm, head.widest_focal_mm,
                                       head.image_size_px, law=self)

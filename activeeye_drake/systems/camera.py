@@ -13,7 +13,7 @@ from pydrake.geometry import (ClippingRange, ColorRenderCamera, FrameId, QueryOb
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from activeeye_drake.display import release_egl_context
+from activeeye_drake.registry import render_engine
 from activeeye_drake.optics import intrinsics_matrix, principal_point_px
 from activeeye_drake.scenario import SensorConfig
 from activeeye_drake.sensor_effects import (add_sensor_noise, apply_psf, distort_face,
@@ -97,10 +97,15 @@ class ZoomCamera(LeafSystem):
                  tracked: tuple[tuple[FrameId, TrackedFace], ...],
                  window_start_fraction: float, window_reach_px: float, window_margin_px: float,
                  background_rgb: tuple[int, int, int], timing: TimeAccount | None = None,
-                 stream: int = 0):
-        """``stream`` tells the cameras' noise draws apart (see SetSeed)."""
+                 stream: int = 0, renders: bool = True):
+        """``stream`` tells the cameras' noise draws apart (see SetSeed);
+        ``renders``: whether the trackers measure its pixels (the level's
+        choice; else a frame carries the truth alone, unless a full frame is
+        asked for a picture)."""
         super().__init__()
         self._sensor = sensor
+        self._renders = renders
+        self._engine = render_engine(sensor.renderer)
         self._stream = int(stream)
         self._distortion_maps: dict = {}
         self._distorted = bool(sensor.distortion_k1 or sensor.distortion_k2)
@@ -191,7 +196,7 @@ class ZoomCamera(LeafSystem):
                  if self._distorted else seen)
         truth = CameraTruth(K=K, X_WC=X_WC, focal_length_mm=float(self._focal.Eval(context)[0]),
                             tracked=shown)
-        if not s.renders and not full_frame:
+        if not self._renders and not full_frame:
             return CameraFrame(rgb=frozen_array(np.zeros((0, 0, 3), np.uint8)),
                                time_s=context.get_time(),
                                principal_point_px=self.principal_point(), truth=truth)
@@ -268,8 +273,7 @@ class ZoomCamera(LeafSystem):
                                 render_camera_info(K_render, width_px, height_px, oversampling),
                                 self._clipping, RigidTransform())
         start = time.perf_counter()
-        if self._sensor.renderer == "gl":
-            release_egl_context()
+        self._engine.before_render()
         image = query_object.RenderColorImage(
             ColorRenderCamera(core, show_window=False), self._parent, X_PV).data
         seconds, pixels = time.perf_counter() - start, image.shape[0] * image.shape[1]

@@ -9,9 +9,10 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from activeeye_drake.servo.estimators import learn
 from activeeye_drake.servo.protocol import JacobianEstimator, JacobianModel, LearningRequest
 from activeeye_drake.servo_math import condition_number
+from activeeye_drake.values import frozen_array
 
-# The largest covariance an estimator carries: 9 x 9, on vec(J) (Kalman).
-COVARIANCE_SIZE = 81
+# The covariance port's value where the estimator carries none.
+_NONE = frozen_array(np.zeros(0))
 
 
 class JacobianEstimatorSystem(LeafSystem):
@@ -21,8 +22,9 @@ class JacobianEstimatorSystem(LeafSystem):
     (the probes, a servo step, a zoom's k), numbered. State: the JacobianModel
     (the estimate, and the number of the step it has learned). Outputs
     ``model`` (JacobianModel), ``J`` (9, row-major, px/m; NaN before the
-    first estimate), ``condition_number`` (1) and ``covariance`` (81: the
-    estimator's P row-major, NaN-padded; NaN where it carries none).
+    first estimate), ``condition_number`` (1) and ``covariance`` (abstract: the
+    estimator's P as it carries it, of any size; an empty array where it
+    carries none).
 
     The estimate is advanced by a periodic unrestricted update every
     ``period_s`` (the supervisor's tick), half a period after the
@@ -42,8 +44,8 @@ class JacobianEstimatorSystem(LeafSystem):
         self.DeclareVectorOutputPort("J", 9, self._calc_J, prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort("condition_number", 1, self._calc_condition,
                                      prerequisites_of_calc=ticket)
-        self.DeclareVectorOutputPort("covariance", COVARIANCE_SIZE, self._calc_covariance,
-                                     prerequisites_of_calc=ticket)
+        self.DeclareAbstractOutputPort("covariance", lambda: AbstractValue.Make(_NONE),
+                                       self._calc_covariance, prerequisites_of_calc=ticket)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=period_s, offset_sec=0.5 * period_s, update=self._update)
         # The same update on demand, for the kinematic level's runner.
@@ -82,8 +84,4 @@ class JacobianEstimatorSystem(LeafSystem):
 
     def _calc_covariance(self, context, output) -> None:
         estimate = self.model(context).estimate
-        values = np.full(COVARIANCE_SIZE, np.nan)
-        if estimate is not None and estimate.P is not None:
-            P = np.asarray(estimate.P, float).reshape(-1)
-            values[:P.size] = P
-        output.SetFromVector(values)
+        output.set_value(_NONE if estimate is None or estimate.P is None else estimate.P)

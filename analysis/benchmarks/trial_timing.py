@@ -31,7 +31,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 
 from activeeye_drake.diagram import RENDERER_NAME, build_rig
-from activeeye_drake.display import release_egl_context
+from activeeye_drake.registry import render_engine
 from activeeye_drake.resources import scenario_path
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.sensor import render_camera_info
@@ -78,9 +78,10 @@ def raw_render_ms(repeats: int = 20, look_up: bool = False, engine: str = "vtk",
         # nothing of the rig is in view.
         X_PC = RigidTransform()
 
+    before = render_engine(engine).before_render
+
     def render():
-        if engine == "gl":
-            release_egl_context()
+        before()
         query.RenderColorImage(ColorRenderCamera(core, False), parent, X_PC)
 
     render()
@@ -139,8 +140,7 @@ def render_cost_by_geometry(engine: str, seed: int = 0, repeats: int = 2) -> dic
             for K, w, h, s, X_PV, _ in calls:
                 core = RenderCameraCore(RENDERER_NAME, render_camera_info(K, w, h, s),
                                         ClippingRange(0.1, 10.0), RigidTransform())
-                if engine == "gl":
-                    release_egl_context()
+                render_engine(engine).before_render()
                 query.RenderColorImage(ColorRenderCamera(core, False), seen["parent"], X_PV)
             best = min(best, time.perf_counter() - start)
         return best

@@ -1,0 +1,99 @@
+"""The rules a scenario's values must keep: each field's own (declared with
+it), then those that relate several fields."""
+
+import typing
+
+from activeeye_drake.field_checks import field_problems, is_finite as _finite
+from activeeye_drake.scenario.errors import ScenarioError, require
+from activeeye_drake.scenario.numbers import scenario_number
+
+if typing.TYPE_CHECKING:
+    from activeeye_drake.scenario.experiment import Scenario
+
+
+def validate_scenario(s: "Scenario") -> None:
+    """Raises ScenarioError naming the first value that cannot be simulated:
+    first any value that breaks its own field's rule (declared with the
+    field, ``field_checks``), then the rules that relate several fields.
+
+    Joint-limit checks need the model and happen where the plant is built
+    (see ``diagram.build_rig``).
+    """
+    for problem in field_problems(s):
+        raise ScenarioError(problem)
+    lens = s.lens
+    require(lens.min_focal_length_mm <= lens.initial_focal_length_mm
+             <= lens.max_focal_length_mm,
+             f"lens.initial_focal_length_mm = {lens.initial_focal_length_mm} is "
+             f"outside the zoom range [{lens.min_focal_length_mm}, "
+             f"{lens.max_focal_length_mm}] mm")
+    sensor = s.sensor
+    require(sensor.near_clip_m < sensor.far_clip_m,
+             f"sensor.near_clip_m = {sensor.near_clip_m} must be less than "
+             f"sensor.far_clip_m = {sensor.far_clip_m}")
+    require(s.plant_config.time_step > 0,
+             f"plant_config.time_step = {s.plant_config.time_step} must be > 0 "
+             "(the rig needs a discrete plant)")
+    perception = s.perception
+    require(_finite(perception.tracker_delay_s)
+             and 0 < perception.tracker_delay_s < sensor.frame_period_s,
+             f"perception.tracker_delay_s = {perception.tracker_delay_s} must lie between 0 "
+             f"and sensor.frame_period_s = {sensor.frame_period_s}")
+    late_s = perception.latency_frames * s.sensor.frame_period_s + perception.tracker_delay_s
+    require(late_s < s.servo.look_timeout_s,
+             f"perception.latency_frames = {perception.latency_frames} delivers a look "
+             f"{late_s:g} s late, past servo.look_timeout_s = {s.servo.look_timeout_s}")
+    servo = s.servo
+    require(s.lens.min_focal_length_mm <= servo.final_focal_length_mm
+             <= s.lens.max_focal_length_mm,
+             f"servo.final_focal_length_mm = {servo.final_focal_length_mm} is outside the "
+             f"zoom range [{s.lens.min_focal_length_mm}, {s.lens.max_focal_length_mm}] mm")
+    require(servo.final_focal_length_mm >= s.lens.initial_focal_length_mm,
+             f"servo.final_focal_length_mm = {servo.final_focal_length_mm} is below "
+             f"lens.initial_focal_length_mm = {s.lens.initial_focal_length_mm}: the servo "
+             "zooms in, never out")
+    require(_finite(servo.elbow_bend_deg) and 0 <= servo.elbow_bend_deg
+             and s.iiwa.q0_deg[3] <= -servo.elbow_bend_deg,
+             f"servo.elbow_bend_deg = {servo.elbow_bend_deg} must be a number >= 0 that "
+             f"iiwa.q0_deg's elbow ({s.iiwa.q0_deg[3]} deg) bends beyond, to the negative side")
+    law = servo.controller
+    require(law.zooms or servo.final_focal_length_mm == s.lens.initial_focal_length_mm,
+             f"servo.final_focal_length_mm = {servo.final_focal_length_mm} (--focal) asks "
+             f"{law.method_name()} to zoom from lens.initial_focal_length_mm = "
+             f"{s.lens.initial_focal_length_mm}, and that law does not zoom")
+    require(law.fixates or not servo.fixate,
+             f"servo.fixate (--fixate) asks {law.method_name()} to fixate the target, and "
+             "that law does not")
+    require(servo.active_head or (
+        servo.controller.fixed_head and not servo.fixate
+        and servo.final_focal_length_mm == s.lens.initial_focal_length_mm),
+        f"servo.active_head = false (a fixed head) needs a law that runs it (the "
+        f"uncalibrated one; not {servo.controller.method_name()}), no "
+        f"fixation and servo.final_focal_length_mm = lens.initial_focal_length_mm "
+        f"({servo.final_focal_length_mm} vs {s.lens.initial_focal_length_mm})")
+    campaign = s.campaign
+    sweep = campaign.sweep
+    if sweep.parameter:
+        require(bool(sweep.values), f"campaign.sweep.parameter = {sweep.parameter!r} "
+                 "has no values")
+        scenario_number(s, sweep.parameter)
+        require(all(_finite(v) for v in sweep.values),
+                 f"campaign.sweep.values = {sweep.values} must be finite numbers")
+    else:
+        require(not sweep.values, f"campaign.sweep.values = {sweep.values} needs a parameter")
+    tags = [type(law).__name__ for law in campaign.methods]
+    for tag, count in campaign.trials_per_law.items():
+        require(tag in tags, f"campaign.trials_per_law names {tag!r}, not a law of "
+                 f"campaign.methods ({', '.join(dict.fromkeys(tags))})")
+        require(isinstance(count, int) and count >= 1,
+                 f"campaign.trials_per_law.{tag} = {count} must be a whole number >= 1")
+    for focal in campaign.focal_lengths_mm:
+        require(_finite(focal) and s.lens.min_focal_length_mm <= focal
+                 <= s.lens.max_focal_length_mm,
+                 f"campaign.focal_lengths_mm has {focal}, outside the zoom range")
+    mismatch = abs(s.head.imperfections.focal_mismatch) + abs(
+        s.trial.randomization.focal_mismatch)
+    require(s.servo.zoom_travel_margin >= mismatch,
+             f"servo.zoom_travel_margin = {s.servo.zoom_travel_margin} must cover the right "
+             f"lens's focal mismatch ({mismatch:g}: head.imperfections.focal_mismatch plus "
+             "trial.randomization.focal_mismatch), or a zoom is looked at before it ends")
