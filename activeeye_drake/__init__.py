@@ -23,4 +23,4 @@ if not (_Path(__file__).resolve().parent / "analysis").exists() and \
 # holds one module a law), and the render engines their names, before any
 # scenario is read.
 import activeeye_drake.servo  # noqa: E402,F401
-import activeeye_drake.render_engines  # noqa: E402,F401
+import activeeye_drake.rig.render_engines  # noqa: E402,F401

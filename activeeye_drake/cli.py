@@ -10,8 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from activeeye_drake.display import check_renderer_available
-from activeeye_drake.levels import level_of
+from activeeye_drake.fidelity.levels import check_renderer_available, level_of
 from activeeye_drake.plugins import load_plugins
 from activeeye_drake.scenario import ScenarioError, load_scenario
 
@@ -81,7 +80,7 @@ def _start_meshcat(scenario, serve: bool):
 
     from pydrake.geometry import StartMeshcat
 
-    from activeeye_drake.viewing import frame_the_scene
+    from activeeye_drake.views.viewing import frame_the_scene
     drake_log = logging.getLogger("drake")
     level = drake_log.level
     if not serve:
@@ -117,7 +116,7 @@ def _view(args: argparse.Namespace) -> int:
     import numpy as np
     from pydrake.systems.analysis import Simulator
 
-    from activeeye_drake.diagram import build_rig
+    from activeeye_drake.rig_diagram import build_rig
 
     scenario = load_scenario(args.scenario, args.scenario_text)
     _refuse_what_the_level_cannot(scenario, {"activeeye view": True})
@@ -136,7 +135,7 @@ def _view(args: argparse.Namespace) -> int:
         rig.meshcat_visualizer.StartRecording()
     simulator.AdvanceTo(duration)
     if args.images is not None:
-        from activeeye_drake.overlay import write_camera_images
+        from activeeye_drake.views.overlay import write_camera_images
         for path in write_camera_images(rig, context, args.images):
             print(f"wrote {path}")
         pseudo = rig.diagram.GetOutputPort("pseudo_image").Eval(context)
@@ -163,7 +162,7 @@ def _trial(args: argparse.Namespace) -> int:
     import json
 
     from activeeye_drake.trial import build_trial, run_trial
-    from activeeye_drake.video import VIDEO_SUFFIXES
+    from activeeye_drake.views.video import VIDEO_SUFFIXES
 
     overrides = [args.scenario_text]
     if args.focal is not None:
@@ -212,8 +211,9 @@ def _trial(args: argparse.Namespace) -> int:
 
 
 def _campaign(args: argparse.Namespace) -> int:
-    from activeeye_drake.campaign import RESULTS_FILE, run_campaign
-    from activeeye_drake.resources import scenario_path
+    from activeeye_drake.campaigns.results import RESULTS_FILE
+    from activeeye_drake.campaigns.campaign import run_campaign
+    from activeeye_drake.rig.resources import scenario_path
 
     path = args.scenario if args.scenario is not None else scenario_path("paper_experiment.yaml")
     scenario = load_scenario(path, args.scenario_text)
@@ -232,7 +232,7 @@ def _campaign(args: argparse.Namespace) -> int:
 
 
 def _diagram(args: argparse.Namespace) -> int:
-    from activeeye_drake.diagram_figure import check_figure_path, write_diagram_figure
+    from activeeye_drake.views.diagram_figure import check_figure_path, write_diagram_figure
     from activeeye_drake.trial import build_trial
 
     scenario = load_scenario(args.scenario, args.scenario_text)
@@ -271,7 +271,7 @@ def trial_summary(record: dict) -> str:
     """One screen about a trial: whether it converged (or why not), whether
     its error is inside the one-pixel bound on each axis, the error, how long
     it took; the rest is in ``--json``."""
-    from activeeye_drake.paper import one_pixel_error_mm
+    from activeeye_drake.referee.paper import one_pixel_error_mm
     # Scored and labelled by what the lens and the head did (records made
     # before they said: by the configuration).
     focal = round(record.get("final_focal_mm") or record["focal_mm"], 1)
@@ -399,7 +399,7 @@ def main(argv: list[str] | None = None) -> int:
     report.set_defaults(run=_report)
     args = parser.parse_args(argv)
     args.command_line = ["activeeye", *(sys.argv[1:] if argv is None else argv)]
-    from activeeye_drake.campaign import CampaignInterrupted
+    from activeeye_drake.campaigns.campaign import CampaignInterrupted
     # `kill` stops a run as Ctrl-C does: a campaign stops its workers and
     # keeps its finished trials.
     signal.signal(signal.SIGTERM, _interrupt)

@@ -23,9 +23,9 @@ from pathlib import Path
 
 import yaml
 
-from activeeye_drake.campaign import RESULTS_FILE, rewrite_results, read_results
-from activeeye_drake.provenance import (campaign_scenario_yaml, read_manifest, scenario_hash,
-                                        source_revision, write_manifest)
+from activeeye_drake.campaigns.results import RESULTS_FILE, rewrite_results, read_results
+from activeeye_drake.campaigns.provenance import (campaign_scenario_yaml, read_manifest,
+                                                  scenario_hash, source_revision, write_manifest)
 from activeeye_drake.scenario import MOVED_SERVO_KEYS, ScenarioError, TagsAsKeys, load_scenario
 
 # An untagged law in a scenario written before the law's knobs moved: the

@@ -6,7 +6,7 @@ class knowing what it adds to the Diagram and how its trial is run:
   the servo's flange command and the arm, a Simulator advancing it all;
 - :class:`IdealMotion` (``ideal``): no servos and no differential IK, each
   move exact along a joint-space profile, the trial advanced from one event
-  to the next by :class:`activeeye_drake.kinematic.KinematicRunner`.
+  to the next by :class:`activeeye_drake.fidelity.kinematic.KinematicRunner`.
 
 ``motion_of(level)`` gives a level's; a third motion is one class more,
 registered by its name.
@@ -24,8 +24,8 @@ from pydrake.systems.analysis import Simulator, SimulatorStatus
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
-from activeeye_drake.kinematic import KinematicRunner
-from activeeye_drake.levels import Level
+from activeeye_drake.fidelity.kinematic import KinematicRunner
+from activeeye_drake.fidelity.levels import Level
 from activeeye_drake.systems.arm_effects import ArmEffects, EncoderReadout
 
 # Differential IK's own step, s.

@@ -17,12 +17,13 @@ from pydrake.systems.framework import Context, EventStatus
 # beside run_trial, as the one place a trial is made and run.
 from activeeye_drake.diagram import (ELBOW, Trial, build_trial, initial_memory,  # noqa: F401
                                      servo_joint_limits)
-from activeeye_drake.ground_truth import frame_position_in_world, teach_pendant_error_m, true_jacobian
-from activeeye_drake.overlay import write_camera_images
-from activeeye_drake.paper import final_check
-from activeeye_drake.video import write_video
+from activeeye_drake.referee.ground_truth import (frame_position_in_world, teach_pendant_error_m,
+                                                  true_jacobian)
+from activeeye_drake.views.overlay import write_camera_images
+from activeeye_drake.referee.paper import final_check
+from activeeye_drake.views.video import write_video
 from activeeye_drake.scenario import MountingImperfections
-from activeeye_drake.scene import imperfection_transform
+from activeeye_drake.rig.scene import imperfection_transform
 from activeeye_drake.servo import DONE, FAILED, TIMEOUT, Memory
 from activeeye_drake.servo.protocol import Failure
 from activeeye_drake.timing import trial_breakdown

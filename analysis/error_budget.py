@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from activeeye_drake.analysis.statistics import learns_jacobian
-from activeeye_drake.pseudo_image import compute_pseudo_image
+from activeeye_drake.rig.pseudo_image import compute_pseudo_image
 
 AXES = ("X", "Y", "Z")
 CAMERAS = ("left_camera", "right_camera")
@@ -162,7 +162,7 @@ def measured_rms_mm(records: list[dict], head: str, focal_mm: float) -> tuple[np
 
 def end_geometry(trial, context) -> dict:
     """J (the trial's final estimate), J_true and G where the corners are."""
-    from activeeye_drake.ground_truth import frame_pixel, true_jacobian
+    from activeeye_drake.referee.ground_truth import frame_pixel, true_jacobian
     from activeeye_drake.trial import supervisor_memory
 
     rig = trial.rig

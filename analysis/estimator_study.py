@@ -15,7 +15,7 @@ from activeeye_drake.analysis.statistics import (AXES, record_estimator, holm_ad
                                                  paired_rms_test, learns_jacobian,
                                                  record_estimator_name, record_estimator_tag,
                                                  estimators_in, primary_method)
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.scenario import HEADS
 
 

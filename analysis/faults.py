@@ -314,7 +314,7 @@ def missing_tests(faults=TRIAL_FAULTS, tests_dir: Path = ROOT / "tests") -> list
 def run_command_fault(fault: CommandFault, scratch: Path) -> tuple[int, str, float]:
     """Runs ``activeeye ARGS`` from the repository root: (exit status, the
     last line it printed on stderr, seconds to refuse)."""
-    from activeeye_drake.campaign_lock import CampaignLock
+    from activeeye_drake.campaigns.campaign_lock import CampaignLock
     for name, text in fault.files:
         (scratch / name).parent.mkdir(parents=True, exist_ok=True)
         (scratch / name).write_text(text)

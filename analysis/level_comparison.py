@@ -11,7 +11,7 @@ from activeeye_drake.analysis.pages import campaign_level, fidelity_level, scena
 from activeeye_drake.analysis.statistics import (record_estimator, record_method, holm_adjusted,
                                                  paired_rms_test, learns_jacobian,
                                                  record_estimator_name)
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.scenario import HEADS
 
 

@@ -11,7 +11,7 @@ from activeeye_drake.analysis.formatting import AXIS_NAMES
 from activeeye_drake.analysis.pages import scenario_number
 from activeeye_drake.analysis.statistics import (AXES, record_method, learns_jacobian,
                                                  method_order, primary_method)
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.scenario import law_of_method, law_variant
 
 

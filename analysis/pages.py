@@ -16,9 +16,9 @@ import shlex
 import sys
 from pathlib import Path
 
-from activeeye_drake.levels import (Level, level_of_tree, without_implied_keys,
-                                    without_level_keys)
-from activeeye_drake.provenance import package_version, read_manifest
+from activeeye_drake.fidelity.levels import (Level, level_of_tree, without_implied_keys,
+                                             without_level_keys)
+from activeeye_drake.campaigns.provenance import package_version, read_manifest
 import yaml
 from activeeye_drake.scenario import TagsAsKeys
 

@@ -29,21 +29,19 @@ from activeeye_drake.analysis.statistics import (AXES, CellStatistics, record_es
                                                  record_method, learns_jacobian,
                                                  record_estimator_name, record_estimator_tag,
                                                  record_final_check, seen_apart,
-                                                 as_the_paper_read_them,
-                                                 campaign_statistics, estimator_comparison,
-                                                 estimators_in, method_comparison, method_order,
-                                                 primary_method)
-from activeeye_drake.analysis.sweeps import (curve_outcome, focal_length_markdown,
-                                             parameter_label, sweep_figure,
-                                             sweep_figure_name, sweep_findings, sweep_intro,
-                                             paper_reading_markdown, sweep_markdown, sweep_statistics,
-                                             validation_markdown)
+                                                 as_the_paper_read_them, campaign_statistics,
+                                                 estimator_comparison, estimators_in,
+                                                 method_comparison, method_order, primary_method)
+from activeeye_drake.analysis.sweeps import (curve_outcome, focal_length_markdown, parameter_label,
+                                             sweep_figure, sweep_figure_name, sweep_findings,
+                                             sweep_intro, paper_reading_markdown, sweep_markdown,
+                                             sweep_statistics, validation_markdown)
 from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace_bins,
                                                 workspace_markdown, write_workspace_figures)
-from activeeye_drake.campaign import (PARTIAL_LINE_NOTE, RESULTS_FILE, read_results_file,
-                                      say_on_stderr)
-from activeeye_drake.paper import one_pixel_error_mm
-from activeeye_drake.provenance import MANIFEST_FILE, read_manifest, scenarios_in
+from activeeye_drake.campaigns.results import PARTIAL_LINE_NOTE, RESULTS_FILE, read_results_file
+from activeeye_drake.campaigns.campaign import say_on_stderr
+from activeeye_drake.referee.paper import one_pixel_error_mm
+from activeeye_drake.campaigns.provenance import MANIFEST_FILE, read_manifest, scenarios_in
 from activeeye_drake.scenario import HEADS, ScenarioError
 
 
@@ -239,7 +237,7 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
               .replace("{laws}", laws_described(records)), ""]
     if effects:
         lines += [f"The arm is not exact: {effects} (`arm_effects`, "
-                  "`activeeye_drake/arm_effects.py`).", ""]
+                  "`activeeye_drake/rig/arm_effects.py`).", ""]
     if kind == "sweep":
         lines += sweep_findings(sweeps)
     if kind == "methods":
@@ -466,7 +464,7 @@ def findings_markdown(records: list[dict], cells: list[CellStatistics]) -> list[
     return (["Each finding twice: scored against the ground truth (where the servo put the "
              "extrapolated corners), and as the paper scored its trials, reading the error by "
              "hand until the rounded corners touch (`error_paper_mm`, "
-             "`activeeye_drake/teach_pendant.py`).", "",
+             "`activeeye_drake/referee/teach_pendant.py`).", "",
              "| finding | ground truth | evidence | the paper's reading | evidence |",
              "|---|---|---|---|---|"]
             + [f"| {a} | **{b}** | {c} | **{b2}** | {c2} |"

@@ -6,7 +6,7 @@ import dataclasses as dc
 
 import numpy as np
 
-from activeeye_drake.paper import final_check, one_pixel_error_mm
+from activeeye_drake.referee.paper import final_check, one_pixel_error_mm
 from activeeye_drake.scenario import HEADS, default_method, method_names
 
 AXES = ("X", "Y", "Z")

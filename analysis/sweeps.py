@@ -9,10 +9,10 @@ import numpy as np
 
 from activeeye_drake.analysis.formatting import AXIS_NAMES, converged_cell, rms_and_inside
 from activeeye_drake.analysis.statistics import (AXES, CellStatistics, as_the_paper_read_them,
-                                                 group_statistics,
-                                                 record_estimator, record_method, learns_jacobian,
-                                                 record_estimator_tag, method_order)
-from activeeye_drake.paper import one_pixel_error_mm
+                                                 group_statistics, record_estimator, record_method,
+                                                 learns_jacobian, record_estimator_tag,
+                                                 method_order)
+from activeeye_drake.referee.paper import one_pixel_error_mm
 
 
 # What a swept scenario number is, with its unit, for a figure's axis (a key
@@ -213,7 +213,7 @@ def paper_reading_markdown(swept: list[dict]) -> str:
     lines = ["", "## As the paper read the errors", "",
              "Per method, final focal length and value, over converged trials: the RMS error "
              "against the ground truth and as the paper scored its trials, by hand until the "
-             "rounded corners touch (`error_paper_mm`, `activeeye_drake/teach_pendant.py`), "
+             "rounded corners touch (`error_paper_mm`, `activeeye_drake/referee/teach_pendant.py`), "
              "X / Y / Z in mm, and how many of each were inside the one-pixel bound on every "
              "axis.", "",
              "| method | focal | value | trials | RMS, ground truth | RMS, the paper's reading | "

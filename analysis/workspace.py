@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from activeeye_drake.analysis.statistics import failure_code, rms_interval, wilson_interval
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.referee.paper import one_pixel_error_mm
 
 DISTANCE_BINS_M = (0.1, 0.2, 0.3, 0.4, 0.5)
 # Horizontal directions of the start from the target, by the azimuth of

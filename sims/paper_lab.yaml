@@ -4,7 +4,7 @@
 # (scenario.ArmEffectsConfig says which), and the disks' corners rounded as
 # the models draw them. Every record also carries the error as the paper
 # read it (error_paper_mm: by hand, with a teach pendant, until the rounded
-# corners touch; activeeye_drake/teach_pendant.py) beside the ground truth.
+# corners touch; activeeye_drake/referee/teach_pendant.py) beside the ground truth.
 arm_effects:
   # ISO 9283 pose repeatability of the LBR iiwa 14 R820 (data sheet, as remembered).
   repeatability_mm: 0.15

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from activeeye_drake.diagram import Rig
-from activeeye_drake.scene import CAMERA_NAMES
+from activeeye_drake.rig_diagram import Rig
+from activeeye_drake.rig.scene import CAMERA_NAMES
 
 # The disks' face colours in models/*.sdf, as the test knows them.
 TARGET_RGB = np.array([0.10, 0.25, 0.85])
@@ -118,8 +118,8 @@ def random_tracking_view(rig: Rig, context, rng: np.random.Generator) -> None:
     """A random view for tracking accuracy: arm and target as random_pose, a
     focal length in 25-45 mm, and each camera turned (with +-0.5 deg jitter)
     towards the midpoint of the two corners, so that both are in view."""
-    from activeeye_drake.optics import pan_tilt_towards
-    from activeeye_drake.scene import TILT_AXIS_HEIGHT_M
+    from activeeye_drake.rig.optics import pan_tilt_towards
+    from activeeye_drake.rig.scene import TILT_AXIS_HEIGHT_M
     random_pose(rig, context, rng, focal_range_mm=(25.0, 45.0))
     plant = rig.plant
     plant_context = plant.GetMyContextFromRoot(context)
@@ -138,7 +138,7 @@ def track_twice(rig: Rig, context, camera: str, config=None):
     in a frame without finely integrated windows, then a frame with the
     camera's windows at the corners, tracked from the first. Returns the
     second observation and its frame."""
-    from activeeye_drake.corner_tracking import TrackerConfig, observe_image
+    from activeeye_drake.rig.corner_tracking import TrackerConfig, observe_image
     config = config or TrackerConfig()
     system = rig.cameras[camera]
     camera_context = system.GetMyContextFromRoot(context)

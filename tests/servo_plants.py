@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from activeeye_drake.pseudo_image import compute_pseudo_image
+from activeeye_drake.rig.pseudo_image import compute_pseudo_image
 from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo import CAMERAS, Look, LookAndMoveExecutor, Memory, new_memory
 from activeeye_drake.servo.estimators import learn

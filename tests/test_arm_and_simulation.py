@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from activeeye_drake.scene import CAMERA_NAMES
+from activeeye_drake.rig.scene import CAMERA_NAMES
 
 # The steady-state error this rig promises for a held joint command (rad);
 # README states the figure measured.
@@ -39,7 +39,7 @@ def test_the_physics_step_moves_and_settles_the_arm_as_a_1khz_plant_does():
     a 0.5-1 degree step on every joint follows the same path (to 2e-3 rad
     while it moves, under a tenth of the step) and is within the hold
     tolerance at the end."""
-    from activeeye_drake.diagram import build_rig
+    from activeeye_drake.rig_diagram import build_rig
     from activeeye_drake.scenario import load_scenario
     paths = {}
     for time_step in (0.001, None):

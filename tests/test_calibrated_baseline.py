@@ -4,7 +4,7 @@ calibrated, worse once the head zooms without re-calibrating."""
 import numpy as np
 import pytest
 
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.scenario import ScenarioError, load_scenario
 from activeeye_drake.servo import CONTACT
 from activeeye_drake.trial import build_trial, run_trial

@@ -12,9 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from activeeye_drake.campaign import RESULTS_FILE, read_results, run_campaign
-from activeeye_drake.campaign_lock import LOCK_FILE, CampaignLock
-from activeeye_drake.provenance import MANIFEST_FILE
+from activeeye_drake.campaigns.results import RESULTS_FILE, read_results
+from activeeye_drake.campaigns.campaign import run_campaign
+from activeeye_drake.campaigns.campaign_lock import LOCK_FILE, CampaignLock
+from activeeye_drake.campaigns.provenance import MANIFEST_FILE
 from activeeye_drake.scenario import ScenarioError, load_scenario
 
 CLI = [sys.executable, "-m", "activeeye_drake.cli"]
@@ -305,8 +306,9 @@ with Path(__file__).with_suffix(".pids").open("a") as f:
 
 
 def test_a_worker_process_is_replaced_after_its_share_of_trials(tmp_path):
-    from activeeye_drake.campaign import (_execute, campaign_scenario_yaml, campaign_tasks,
-                                          trials_per_process_for)
+    from activeeye_drake.campaigns.campaign import (_execute, campaign_scenario_yaml,
+                                                    trials_per_process_for)
+    from activeeye_drake.campaigns.grid import campaign_tasks
     plugin = tmp_path / "pids.py"
     plugin.write_text(_PID_PLUGIN)
     scenario = load_scenario(scenario_text=KINEMATIC_CELL % 7)

@@ -9,8 +9,9 @@ from pydrake.common.yaml import yaml_dump_typed
 
 from activeeye_drake.analysis.pages import records_provenance
 from activeeye_drake.analysis.report import write_report
-from activeeye_drake.campaign import RESULTS_FILE, run_campaign
-from activeeye_drake.provenance import MANIFEST_FILE, first_difference, scenario_hash
+from activeeye_drake.campaigns.results import RESULTS_FILE
+from activeeye_drake.campaigns.campaign import run_campaign
+from activeeye_drake.campaigns.provenance import MANIFEST_FILE, first_difference, scenario_hash
 from activeeye_drake.scenario import ScenarioError, load_scenario
 
 # One projected cell: real trials, about a second each.

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from activeeye_drake.campaign import RESULTS_FILE
+from activeeye_drake.campaigns.results import RESULTS_FILE
 
 CLI = [sys.executable, "-m", "activeeye_drake.cli"]
 PROJECTED_CELL = ("{sensor: {fidelity: projected}, "
@@ -110,7 +110,7 @@ def test_the_wait_for_a_scheduler_is_bounded(monkeypatch):
     """The campaign gives Dask's Client a deadline (SCHEDULER_TIMEOUT_S), and
     a Client that gives up within it is one line naming the scheduler."""
     distributed = pytest.importorskip("distributed")
-    from activeeye_drake import campaign
+    from activeeye_drake.campaigns import campaign
     from activeeye_drake.scenario import ScenarioError
     asked = []
 

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from activeeye_drake.analysis.report import write_report
-from activeeye_drake.campaign import RESULTS_FILE, campaign_tasks, run_campaign
+from activeeye_drake.campaigns.results import RESULTS_FILE
+from activeeye_drake.campaigns.grid import campaign_tasks
+from activeeye_drake.campaigns.campaign import run_campaign
 from activeeye_drake.scenario import (ControlLaw, ScenarioError, control_laws, load_scenario,
                                       method_names, register_control_law)
 from activeeye_drake.servo.protocol import ControllerSummary, Done, LookAgain

@@ -5,12 +5,12 @@ import pytest
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 
-from activeeye_drake.corner_tracking import TrackerConfig, observe_image
-from activeeye_drake.diagram import build_rig
-from activeeye_drake.ground_truth import frame_pixel
-from activeeye_drake.pseudo_image import compute_pseudo_image
+from activeeye_drake.rig.corner_tracking import TrackerConfig, observe_image
+from activeeye_drake.rig_diagram import build_rig
+from activeeye_drake.referee.ground_truth import frame_pixel
+from activeeye_drake.rig.pseudo_image import compute_pseudo_image
 from activeeye_drake.scenario import load_scenario
-from activeeye_drake.scene import CAMERA_NAMES
+from activeeye_drake.rig.scene import CAMERA_NAMES
 from rig_helpers import random_tracking_view, render, track_twice
 
 

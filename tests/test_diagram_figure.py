@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from activeeye_drake.diagram_figure import write_diagram_figure
+from activeeye_drake.views.diagram_figure import write_diagram_figure
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.trial import build_trial
 

@@ -4,7 +4,7 @@ searched for again, so the trial converges inside the one-pixel bound."""
 
 import numpy as np
 
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.trial import build_trial, run_trial
 

@@ -11,8 +11,9 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 import activeeye_drake.systems.tracker as tracker_module
 from activeeye_drake.scenario import load_scenario
-from activeeye_drake.servo import (CONTACT, LENS_SHORT, LOST_TRACK, NO_FRAMES, NON_FINITE, Look)
-from activeeye_drake.task_contact import bounding_radius_m, displacement_bound_m, name_task_contact
+from activeeye_drake.servo import CONTACT, LENS_SHORT, LOST_TRACK, NO_FRAMES, NON_FINITE, Look
+from activeeye_drake.rig.task_contact import (bounding_radius_m, displacement_bound_m,
+                                              name_task_contact)
 from activeeye_drake.trial import build_trial, run_trial, supervisor_memory
 
 PROJECTED = "{sensor: {fidelity: projected}}"

@@ -8,10 +8,10 @@ import pytest
 from activeeye_drake.analysis.formatting import percent
 from activeeye_drake.analysis.report import write_report
 from activeeye_drake.analysis.workspace import failure_reasons, workspace_markdown
-from activeeye_drake.campaign import run_campaign
+from activeeye_drake.campaigns.campaign import run_campaign
 from activeeye_drake.cli import trial_summary
-from activeeye_drake.paper import final_check, one_pixel_error_mm
-from activeeye_drake.resources import scenario_path
+from activeeye_drake.referee.paper import final_check, one_pixel_error_mm
+from activeeye_drake.rig.resources import scenario_path
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.trial import build_trial, run_trial
 

@@ -14,9 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from activeeye_drake.campaign import campaign_tasks, run_task
-from activeeye_drake.provenance import MANIFEST_FILE, campaign_scenario_yaml, scenario_hash
-from activeeye_drake.resources import scenario_path
+from activeeye_drake.campaigns.grid import campaign_tasks
+from activeeye_drake.campaigns.campaign import run_task
+from activeeye_drake.campaigns.provenance import (MANIFEST_FILE, campaign_scenario_yaml,
+                                                  scenario_hash)
+from activeeye_drake.rig.resources import scenario_path
 from activeeye_drake.scenario import load_scenario
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"

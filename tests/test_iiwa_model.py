@@ -5,7 +5,7 @@ import pytest
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from activeeye_drake.resources import model_path
+from activeeye_drake.rig.resources import model_path
 
 # Published joint-origin heights at q = 0 (joints 1..7), and the flange.
 HEIGHTS_M = np.array([0.1575, 0.36, 0.5645, 0.78, 0.9645, 1.18, 1.261])

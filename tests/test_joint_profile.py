@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from activeeye_drake.joint_profile import synchronised_profile
+from activeeye_drake.fidelity.joint_profile import synchronised_profile
 
 V = np.array([1.0, 1.0, 2.0])
 A = np.array([4.0, 4.0, 8.0])

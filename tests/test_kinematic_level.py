@@ -8,9 +8,9 @@ from pydrake.math import RigidTransform
 
 from rig_helpers import move_target
 
-from activeeye_drake.ideal_motion import ARM_LIMIT_SHARE, arm_move, solve_flange_pose
-from activeeye_drake.kinematic import KinematicRunner, _Move, next_on_grid
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.fidelity.ideal_motion import ARM_LIMIT_SHARE, arm_move, solve_flange_pose
+from activeeye_drake.fidelity.kinematic import KinematicRunner, _Move, next_on_grid
+from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.servo import JOINT_LIMIT
 from activeeye_drake.trial import (build_trial, draw_setup, run_trial, servo_joint_limits,

@@ -15,9 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from activeeye_drake.diagram import RENDERER_NAME, build_rig, build_trial
-from activeeye_drake.levels import Level, level_of, level_of_tree
-from activeeye_drake.provenance import campaign_scenario_yaml, read_manifest, scenario_hash
+from activeeye_drake.diagram import build_trial
+from activeeye_drake.rig_diagram import RENDERER_NAME, build_rig
+from activeeye_drake.fidelity.levels import Level, level_of, level_of_tree
+from activeeye_drake.campaigns.provenance import (campaign_scenario_yaml, read_manifest,
+                                                  scenario_hash)
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.trial import run_trial
 
@@ -110,8 +112,8 @@ def test_both_engines_render_the_same_scene_in_one_process():
 
 _CHILD = """
 import json, os, sys
-from activeeye_drake.diagram import build_rig
-from activeeye_drake.display import virtual_display_pid
+from activeeye_drake.rig_diagram import build_rig
+from activeeye_drake.rig.display import virtual_display_pid
 from activeeye_drake.scenario import load_scenario
 rig = build_rig(load_scenario(scenario_text="{sensor: {renderer: gl}}"))
 context = rig.diagram.CreateDefaultContext()
@@ -153,7 +155,7 @@ def test_without_a_display_a_process_starts_its_own_and_it_ends_with_it(ending):
 
 
 def _display_of_a_child(queue) -> None:
-    from activeeye_drake.display import ensure_gl_display, virtual_display_pid
+    from activeeye_drake.rig.display import ensure_gl_display, virtual_display_pid
     queue.put((ensure_gl_display(), virtual_display_pid()))
 
 
@@ -162,7 +164,7 @@ def test_a_worker_of_a_process_with_a_virtual_display_gets_its_own():
     code = ("import multiprocessing as mp, sys\n"
             "sys.path.insert(0, %r)\n"
             "from test_levels_and_engines import _display_of_a_child\n"
-            "from activeeye_drake.display import ensure_gl_display, virtual_display_pid\n"
+            "from activeeye_drake.rig.display import ensure_gl_display, virtual_display_pid\n"
             "mine = (ensure_gl_display(), virtual_display_pid())\n"
             "q = mp.get_context('spawn').Queue()\n"
             "p = mp.get_context('spawn').Process(target=_display_of_a_child, args=(q,))\n"

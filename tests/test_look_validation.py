@@ -4,10 +4,9 @@ each check rejects the outlier it is for, and a change seen twice is believed.""
 import numpy as np
 import pytest
 
-from activeeye_drake.pseudo_image import pseudo_image_vector, relative_stereo_disparity
-from activeeye_drake.servo.look_validation import (CONFIRMED, OFF_PREDICTION,
-                                                   STEREO_DISAGREEMENT, TARGET_MOVED,
-                                                   ValidationLimits, ValidationState,
+from activeeye_drake.rig.pseudo_image import pseudo_image_vector, relative_stereo_disparity
+from activeeye_drake.servo.look_validation import (CONFIRMED, OFF_PREDICTION, STEREO_DISAGREEMENT,
+                                                   TARGET_MOVED, ValidationLimits, ValidationState,
                                                    relative_vertical_disparity, validate)
 from activeeye_drake.servo.protocol import Look
 

@@ -6,9 +6,10 @@ import json
 
 import yaml
 
-from activeeye_drake.campaign import RESULTS_FILE, run_campaign
+from activeeye_drake.campaigns.results import RESULTS_FILE
+from activeeye_drake.campaigns.campaign import run_campaign
 from activeeye_drake.migrations import migrate_campaign, yaml_text
-from activeeye_drake.provenance import MANIFEST_FILE, scenario_hash
+from activeeye_drake.campaigns.provenance import MANIFEST_FILE, scenario_hash
 from activeeye_drake.scenario import MOVED_SERVO_KEYS, TagsAsKeys, load_scenario
 
 CELL = ("{sensor: {fidelity: kinematic}, campaign: {methods: [!Uncalibrated {}, "

@@ -5,8 +5,8 @@ pinhole prediction from the same head without it."""
 import numpy as np
 import pytest
 
-from activeeye_drake.diagram import build_rig
-from activeeye_drake.ground_truth import frame_pixel
+from activeeye_drake.rig_diagram import build_rig
+from activeeye_drake.referee.ground_truth import frame_pixel
 from activeeye_drake.scenario import load_scenario
 from rig_helpers import REFERENCE_RGB, TARGET_RGB, detect_corner, face_mask, render
 

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from activeeye_drake.optics import (centred_from_pixel, focal_length_px, intrinsics_matrix,
-                                    pan_tilt_towards, pixel_from_centred, principal_point_px,
-                                    project_points, step_focal_length)
-from activeeye_drake.sensor import integrate_pixels, render_camera_info
+from activeeye_drake.rig.optics import (centred_from_pixel, focal_length_px, intrinsics_matrix,
+                                        pan_tilt_towards, pixel_from_centred, principal_point_px,
+                                        project_points, step_focal_length)
+from activeeye_drake.rig.sensor import integrate_pixels, render_camera_info
 
 
 def test_intrinsics_of_the_default_sensor():

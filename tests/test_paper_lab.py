@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from pydrake.math import RollPitchYaw, RotationMatrix
 
-from activeeye_drake.arm_effects import (RP_PER_SIGMA, backlash, repeatability_offset_m,
-                                         joint_offsets_rad)
+from activeeye_drake.rig.arm_effects import (RP_PER_SIGMA, backlash, repeatability_offset_m,
+                                             joint_offsets_rad)
 from activeeye_drake.scenario import ScenarioError, load_scenario
-from activeeye_drake.scene import model_text, rounded_disk_text
-from activeeye_drake.teach_pendant import teach_pendant_reading
+from activeeye_drake.rig.scene import model_text, rounded_disk_text
+from activeeye_drake.referee.teach_pendant import teach_pendant_reading
 
 # The corners the servo brings together, in their disks' frames (models/*_disk.sdf):
 # the target's top right, the reference's bottom left, on the faces.

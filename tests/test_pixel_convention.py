@@ -9,9 +9,9 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from activeeye_drake.diagram import make_render_engine
-from activeeye_drake.optics import intrinsics_matrix, project_points
-from activeeye_drake.sensor import integrate_pixels, render_camera_info
+from activeeye_drake.rig_diagram import make_render_engine
+from activeeye_drake.rig.optics import intrinsics_matrix, project_points
+from activeeye_drake.rig.sensor import integrate_pixels, render_camera_info
 
 # Fronto-parallel squares (side 20 mm) 1.5 m in front of a camera at the world
 # origin looking along +z; their images are similar squares, so the

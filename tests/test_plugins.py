@@ -128,7 +128,7 @@ def test_the_mean_interaction_matrix_is_the_mean_of_the_two_ends():
 
 def test_dask_workers_import_the_plugin_too(tmp_path):
     distributed = pytest.importorskip("distributed")
-    from activeeye_drake.campaign import run_campaign
+    from activeeye_drake.campaigns.campaign import run_campaign
     from activeeye_drake.plugins import load_plugins
     from activeeye_drake.scenario import load_scenario
     plugins = load_plugins([str(EXAMPLE)])

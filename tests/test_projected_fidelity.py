@@ -4,11 +4,11 @@ the configured error model, with the rendered tracker's failure reasons."""
 import numpy as np
 import pytest
 
-from activeeye_drake.corner_tracking import TrackerConfig
-from activeeye_drake.ground_truth import frame_pixel
-from activeeye_drake.projected_tracking import project_disk, project_observation
+from activeeye_drake.rig.corner_tracking import TrackerConfig
+from activeeye_drake.referee.ground_truth import frame_pixel
+from activeeye_drake.fidelity.projected_tracking import project_disk, project_observation
 from activeeye_drake.scenario import DiskErrorModel, TrackerErrorModel, load_scenario
-from activeeye_drake.sensor import ProjectedFace
+from activeeye_drake.rig.sensor import ProjectedFace
 from activeeye_drake.trial import build_trial, run_trial
 
 

@@ -6,9 +6,9 @@ applied as rotations and offsets), independent of the package's optics."""
 import numpy as np
 import pytest
 
-from activeeye_drake.pseudo_image import (COMMON_SCALE, PAPER, compute_pseudo_image,
-                                          pseudo_image_vector, relative_stereo_disparity,
-                                          relative_stereo_disparity_common_scale)
+from activeeye_drake.rig.pseudo_image import (COMMON_SCALE, PAPER, compute_pseudo_image,
+                                              pseudo_image_vector, relative_stereo_disparity,
+                                              relative_stereo_disparity_common_scale)
 
 
 def rot(axis: str, angle: float) -> np.ndarray:

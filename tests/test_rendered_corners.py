@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from activeeye_drake.ground_truth import frame_pixel
-from activeeye_drake.scene import CAMERA_NAMES
+from activeeye_drake.referee.ground_truth import frame_pixel
+from activeeye_drake.rig.scene import CAMERA_NAMES
 from rig_helpers import REFERENCE_RGB, TARGET_RGB, detect_corner, face_mask, random_pose, render
 
 

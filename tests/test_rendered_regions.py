@@ -5,12 +5,12 @@ as in a frame rendered whole."""
 import numpy as np
 import pytest
 
-from activeeye_drake.corner_tracking import observe_image, tracker_config_for
-from activeeye_drake.ground_truth import frame_pixel
-from activeeye_drake.scene import CAMERA_NAMES
-from activeeye_drake.optics import intrinsics_matrix
-from activeeye_drake.sensor import (PixelWindow, TrackedFace, bounding_window, edge_windows,
-                                    project_tracked_face, render_regions)
+from activeeye_drake.rig.corner_tracking import observe_image, tracker_config_for
+from activeeye_drake.referee.ground_truth import frame_pixel
+from activeeye_drake.rig.scene import CAMERA_NAMES
+from activeeye_drake.rig.optics import intrinsics_matrix
+from activeeye_drake.rig.sensor import (PixelWindow, TrackedFace, bounding_window, edge_windows,
+                                        project_tracked_face, render_regions)
 from rig_helpers import random_tracking_view
 
 
@@ -120,8 +120,8 @@ def test_a_blurred_or_noisy_frame_renders_only_the_tracked_rectangles_and_measur
     but for a few that point sampling puts differently when the principal
     point shifts (with the rectangles not grown, about 10 % of them differ
     at 3 px of blur)."""
-    from activeeye_drake.diagram import build_rig
-    from activeeye_drake.resources import scenario_path
+    from activeeye_drake.rig_diagram import build_rig
+    from activeeye_drake.rig.resources import scenario_path
     from activeeye_drake.scenario import load_scenario
     rig = build_rig(load_scenario(scenario_path("default.yaml"), effects))
     context = rig.diagram.CreateDefaultContext()

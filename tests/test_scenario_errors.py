@@ -6,8 +6,8 @@ import sys
 import pytest
 from pydrake.common.yaml import yaml_dump_typed
 
-from activeeye_drake.diagram import build_rig
-from activeeye_drake.resources import scenario_path
+from activeeye_drake.rig_diagram import build_rig
+from activeeye_drake.rig.resources import scenario_path
 from activeeye_drake.scenario import ScenarioError, load_scenario
 
 

@@ -6,9 +6,9 @@ import dataclasses as dc
 import numpy as np
 import pytest
 
-from activeeye_drake.campaign import check_cells, campaign_tasks
+from activeeye_drake.campaigns.grid import check_cells, campaign_tasks
 from activeeye_drake.cli import trial_summary
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.scenario import ControlLaw, ScenarioError, load_scenario, register_control_law
 from activeeye_drake.servo.protocol import ControllerSummary, Done, LookAgain
 from activeeye_drake.trial import build_trial, run_trial

@@ -12,7 +12,7 @@ import pytest
 
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.systems.frustum_visualizer import frustum_segments
-from activeeye_drake.viewing import framing_camera_pose, in_view, scene_points
+from activeeye_drake.views.viewing import framing_camera_pose, in_view, scene_points
 
 PROJECTED = "{sensor: {fidelity: projected}}"
 

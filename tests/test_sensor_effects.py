@@ -6,11 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from activeeye_drake.optics import intrinsics_matrix
+from activeeye_drake.rig.optics import intrinsics_matrix
 from activeeye_drake.scenario import ScenarioError, load_scenario
-from activeeye_drake.sensor_effects import (add_sensor_noise, apply_psf, distort_image,
-                                            psf_reach_px,
-                                            distort_pixels)
+from activeeye_drake.rig.sensor_effects import (add_sensor_noise, apply_psf, distort_image,
+                                                psf_reach_px, distort_pixels)
 
 K25 = intrinsics_matrix(25.0, 0.010, 640, 480)
 
@@ -93,8 +92,8 @@ def test_the_projected_level_sees_each_corner_where_the_lens_puts_it():
     projection moved by the lens formula (within the error model)."""
     from pydrake.systems.analysis import Simulator
 
-    from activeeye_drake.ground_truth import camera_intrinsics, frame_pixel
-    from activeeye_drake.optics import centred_from_pixel
+    from activeeye_drake.referee.ground_truth import camera_intrinsics, frame_pixel
+    from activeeye_drake.rig.optics import centred_from_pixel
     from activeeye_drake.trial import build_trial, draw_setup, set_up_context
     trial = build_trial(load_scenario(scenario_text=(
         "{sensor: {fidelity: projected, distortion_k1: -0.8, distortion_k2: 0.4}}")))

@@ -13,8 +13,9 @@ from activeeye_drake.analysis.faults import COMMAND_FAULTS, TRIAL_FAULTS, missin
 from activeeye_drake.analysis.report import write_report
 from activeeye_drake.analysis.statistics import (holm_adjusted, paired_rms_difference,
                                                  paired_rms_test, rms_interval, wilson_interval)
-from activeeye_drake.campaign import RESULTS_FILE
-from activeeye_drake.provenance import campaign_scenario_yaml, new_manifest, write_manifest
+from activeeye_drake.campaigns.results import RESULTS_FILE
+from activeeye_drake.campaigns.provenance import (campaign_scenario_yaml, new_manifest,
+                                                  write_manifest)
 from activeeye_drake.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -366,8 +367,8 @@ def test_the_numbers_table_gives_spreads_unsigned_and_no_extreme_of_a_missing_si
 
 
 def test_the_legend_names_the_windows_it_draws():
-    from activeeye_drake.corner_tracking import CameraObservation, DiskObservation
-    from activeeye_drake.overlay import LEGEND_ROW_PX, tracking_legend
+    from activeeye_drake.rig.corner_tracking import CameraObservation, DiskObservation
+    from activeeye_drake.views.overlay import LEGEND_ROW_PX, tracking_legend
     lost = DiskObservation(found=False, reason="out_of_view")
     observation = CameraObservation(0.0, np.array([320.0, 240.0]), lost, lost)
     assert tracking_legend(observation, 320).shape[0] == 2 * LEGEND_ROW_PX + 6

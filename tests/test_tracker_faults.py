@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from activeeye_drake.corner_tracking import CameraObservation, DiskObservation
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.rig.corner_tracking import CameraObservation, DiskObservation
+from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.scenario import ScenarioError, load_scenario
 from activeeye_drake.systems.tracker import displace_corner
 from activeeye_drake.trial import build_trial, draw_setup, run_trial, set_up_context

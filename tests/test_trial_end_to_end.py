@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.trial import build_trial, run_trial
 

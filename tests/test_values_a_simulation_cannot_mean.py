@@ -93,7 +93,7 @@ def _revision_of(package_root: Path) -> str:
     """source_revision() as an import of the package under ``package_root``
     (not a git checkout) gives it."""
     return subprocess.run(
-        [sys.executable, "-c", "from activeeye_drake.provenance import source_revision; "
+        [sys.executable, "-c", "from activeeye_drake.campaigns.provenance import source_revision; "
                                "print(source_revision())"],
         cwd=package_root, capture_output=True, text=True, timeout=120, check=True,
         env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(package_root)}).stdout.strip()

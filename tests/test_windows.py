@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 
-from activeeye_drake.diagram import build_rig
-from activeeye_drake.ground_truth import frame_pixel
-from activeeye_drake.optics import intrinsics_matrix, project_points
+from activeeye_drake.rig_diagram import build_rig
+from activeeye_drake.referee.ground_truth import frame_pixel
+from activeeye_drake.rig.optics import intrinsics_matrix, project_points
 from activeeye_drake.scenario import load_scenario
-from activeeye_drake.sensor import (ImageLine, PixelWindow, composite_windows, window_camera,
-                                    window_sample_map, window_sampling)
+from activeeye_drake.rig.sensor import (ImageLine, PixelWindow, composite_windows, window_camera,
+                                        window_sample_map, window_sampling)
 
 ALONG_X = ImageLine((0.0, 0.0), (1.0, 0.0))
 

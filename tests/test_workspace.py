@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from activeeye_drake.analysis.workspace import start_direction, start_draws_by_direction
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.scenario import ScenarioError, load_scenario
 from activeeye_drake.servo import LOST_TRACK, REFERENCE_OUT_OF_VIEW
 from activeeye_drake.servo.gaze import pair_centre, pair_point
 from activeeye_drake.servo.protocol import Look
-from activeeye_drake.scene import make_arm_control_plant
+from activeeye_drake.rig.scene import make_arm_control_plant
 from activeeye_drake.motions import MAX_REST_RESETS, advance_to
 from activeeye_drake.trial import START_ELBOW_MARGIN_DEG, build_trial, draw_setup, run_trial
 

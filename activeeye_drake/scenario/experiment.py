@@ -7,12 +7,10 @@ import math
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from activeeye_drake.field_checks import (Check, at_least, checked, each_of, integer_at_least,
-                                          number_range, one_of, positive, positive_integer,
-                                          within)
+                                          number_range, one_of, positive, positive_integer, within)
 from activeeye_drake.registry import ControlLaw, JacobianEstimatorConfig, default_control_law
 from activeeye_drake.scenario.rig import (ArmEffectsConfig, DiskConfig, HeadConfig, IiwaConfig,
-                                          LensConfig, PerceptionConfig, PoseConfig,
-                                          SensorConfig)
+                                          LensConfig, PerceptionConfig, PoseConfig, SensorConfig)
 from activeeye_drake.scenario.servo_config import ServoConfig
 
 # Campaign head modes.
@@ -126,7 +124,7 @@ class Scenario:
     # How the arm, head and lenses move: "dynamic" (the MultibodyPlant's
     # dynamics under the joints' PD servos, integrated step by step) or
     # "ideal" (each move exact, along a joint-space profile at the joints'
-    # limits, simulated from one event to the next: activeeye_drake/kinematic.py).
+    # limits, simulated from one event to the next: activeeye_drake/fidelity/kinematic.py).
     # Images are rendered with either (sensor.fidelity).
     motion: str = one_of("dynamic", MOTIONS)
     # The physics: a discrete plant at 200 Hz with SAP (needed for plant PD:

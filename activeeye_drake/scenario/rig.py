@@ -93,12 +93,12 @@ class SensorConfig:
     # perception.error_model (much faster, for large studies). How the arm,
     # head and lenses move is the scenario's own choice (``motion``);
     # "kinematic" is the shorthand for projected observations with
-    # ``motion: ideal`` (see activeeye_drake/levels.py).
+    # ``motion: ideal`` (see activeeye_drake/fidelity/levels.py).
     fidelity: str = one_of("rendered", FIDELITY_LEVELS)
     # Which of Drake's render engines draws the images: "vtk"
     # (RenderEngineVtk, through EGL) or "gl" (RenderEngineGl, through an X
     # display: where none is set, a virtual one is started, Xvfb through
-    # pyvirtualdisplay; see activeeye_drake/display.py). Lights and colours
+    # pyvirtualdisplay; see activeeye_drake/rig/display.py). Lights and colours
     # are the same for both.
     renderer: str = registered_name("vtk", render_engine_names)
     # Which pixels a frame renders: "tracked" (the rectangles holding the
@@ -170,7 +170,7 @@ class IiwaConfig:
 
 @dc.dataclass
 class ArmEffectsConfig:
-    """What makes the arm inexact (activeeye_drake/arm_effects.py), all off
+    """What makes the arm inexact (activeeye_drake/rig/arm_effects.py), all off
     by default; sims/paper_lab.yaml sets each to the magnitude named here."""
 
     # ISO 9283 pose repeatability RP of the flange, mm: each distinct command

@@ -42,7 +42,7 @@ import dataclasses as dc
 
 import numpy as np
 
-from activeeye_drake.pseudo_image import PAPER, compute_pseudo_image, relative_stereo_disparity
+from activeeye_drake.rig.pseudo_image import PAPER, compute_pseudo_image, relative_stereo_disparity
 from activeeye_drake.servo.protocol import CAMERAS, Look
 from activeeye_drake.values import CopiesContainers
 

@@ -7,14 +7,14 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from activeeye_drake.arm_effects import (backlash, flange_translational_jacobian,
-                                         joint_offsets_rad, repeatability_offset_m,
-                                         scatter_in_joints)
+from activeeye_drake.rig.arm_effects import (backlash, flange_translational_jacobian,
+                                             joint_offsets_rad, repeatability_offset_m,
+                                             scatter_in_joints)
 from activeeye_drake.scenario import ArmEffectsConfig
 
 
 class ArmEffects(LeafSystem):
-    """Sits between differential IK and the arm (see activeeye_drake.arm_effects).
+    """Sits between differential IK and the arm (see activeeye_drake.rig.arm_effects).
 
     Inputs: ``X_WE_desired`` (the supervisor's flange command: which scatter
     the move ends with), ``joint_positions`` (7, differential IK's joint

@@ -14,15 +14,14 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from activeeye_drake.registry import render_engine
-from activeeye_drake.optics import intrinsics_matrix, principal_point_px
+from activeeye_drake.rig.optics import intrinsics_matrix, principal_point_px
 from activeeye_drake.scenario import SensorConfig
-from activeeye_drake.sensor_effects import (add_sensor_noise, apply_psf, distort_face,
-                                            distortion_maps, psf_reach_px, remap)
-from activeeye_drake.sensor import (PixelWindow, ProjectedFace, TrackedFace, bounding_window,
-                                    composite_windows, edge_windows, integrate_pixels,
-                                    integrate_window, project_tracked_face,
-                                    render_camera_info, render_regions, window_camera,
-                                    window_homography)
+from activeeye_drake.rig.sensor_effects import (add_sensor_noise, apply_psf, distort_face,
+                                                distortion_maps, psf_reach_px, remap)
+from activeeye_drake.rig.sensor import (PixelWindow, ProjectedFace, TrackedFace, bounding_window,
+                                        composite_windows, edge_windows, integrate_pixels,
+                                        integrate_window, project_tracked_face, render_camera_info,
+                                        render_regions, window_camera, window_homography)
 from activeeye_drake.timing import TimeAccount
 from activeeye_drake.values import SharedOnCopy, frozen_array
 

@@ -6,7 +6,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import LeafSystem
 
-from activeeye_drake.task_contact import name_task_contact
+from activeeye_drake.rig.task_contact import name_task_contact
 
 
 class TaskContactMonitor(LeafSystem):

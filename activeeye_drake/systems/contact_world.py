@@ -19,7 +19,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem
 
-from activeeye_drake.task_contact import bounding_radius_m
+from activeeye_drake.rig.task_contact import bounding_radius_m
 
 
 class TaskBodyTwins(LeafSystem):

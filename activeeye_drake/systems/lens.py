@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from activeeye_drake.optics import step_focal_length
+from activeeye_drake.rig.optics import step_focal_length
 from activeeye_drake.scenario import LensConfig
 
 

@@ -6,7 +6,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from activeeye_drake.video import look_caption, look_frame
+from activeeye_drake.views.video import look_caption, look_frame
 
 
 class LookRecorder(LeafSystem):

@@ -6,7 +6,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from activeeye_drake.pseudo_image import PseudoImage, compute_pseudo_image
+from activeeye_drake.rig.pseudo_image import PseudoImage, compute_pseudo_image
 
 
 class PseudoImageSystem(LeafSystem):

@@ -8,9 +8,9 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from activeeye_drake.corner_tracking import (CameraObservation, TrackerConfig, no_observation,
-                                             observe_image)
-from activeeye_drake.projected_tracking import project_observation
+from activeeye_drake.rig.corner_tracking import (CameraObservation, TrackerConfig, no_observation,
+                                                 observe_image)
+from activeeye_drake.fidelity.projected_tracking import project_observation
 from activeeye_drake.scenario import TrackerErrorModel
 from activeeye_drake.timing import TimeAccount
 from activeeye_drake.values import frozen_array

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from activeeye_drake.paper import one_pixel_error_mm
+from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.analysis.report import load_campaign
 from activeeye_drake.analysis.statistics import campaign_statistics
 

@@ -25,8 +25,8 @@ def run(trials_per_cell: int, fidelity: str, workers: int, dask: bool,
     code = f"""
 import os, sys, time
 from pathlib import Path
-from activeeye_drake.campaign import run_campaign
-from activeeye_drake.resources import scenario_path
+from activeeye_drake.campaigns.campaign import run_campaign
+from activeeye_drake.rig.resources import scenario_path
 from activeeye_drake.scenario import load_scenario
 scenario = load_scenario(scenario_path("paper_experiment.yaml"),
     "{{sensor: {{fidelity: {fidelity}}}, campaign: {{focal_lengths_mm: [25.0, 45.0]}}}}")

@@ -20,8 +20,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from activeeye_drake.optics import intrinsics_matrix, project_points
-from activeeye_drake.sensor import integrate_pixels, render_camera_info
+from activeeye_drake.rig.optics import intrinsics_matrix, project_points
+from activeeye_drake.rig.sensor import integrate_pixels, render_camera_info
 
 
 def main():

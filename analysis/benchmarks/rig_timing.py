@@ -10,8 +10,8 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from activeeye_drake.diagram import build_rig
-from activeeye_drake.resources import scenario_path
+from activeeye_drake.rig_diagram import build_rig
+from activeeye_drake.rig.resources import scenario_path
 from activeeye_drake.scenario import load_scenario
 
 

@@ -21,11 +21,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests"))
 
-from activeeye_drake.corner_tracking import observe_image, tracker_config_for  # noqa: E402
-from activeeye_drake.diagram import build_rig  # noqa: E402
-from activeeye_drake.ground_truth import frame_pixel  # noqa: E402
+from activeeye_drake.rig.corner_tracking import observe_image, tracker_config_for  # noqa: E402
+from activeeye_drake.rig_diagram import build_rig  # noqa: E402
+from activeeye_drake.referee.ground_truth import frame_pixel  # noqa: E402
 from activeeye_drake.scenario import load_scenario  # noqa: E402
-from activeeye_drake.scene import CAMERA_NAMES  # noqa: E402
+from activeeye_drake.rig.scene import CAMERA_NAMES  # noqa: E402
 from rig_helpers import random_tracking_view  # noqa: E402
 
 
@@ -244,7 +244,7 @@ def errors_in_trials(seeds: int, engine: str = "vtk") -> list[str]:
     between simulator advances: a look is the two trackers' observations of
     the frames each camera holds, both taken at one time), printed and as the
     tracking page's table rows."""
-    from activeeye_drake.resources import scenario_path
+    from activeeye_drake.rig.resources import scenario_path
     from activeeye_drake.trial import build_trial, run_trial
     rows = []
     for focal in (25.0, 45.0):

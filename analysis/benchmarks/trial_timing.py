@@ -30,11 +30,11 @@ from pydrake.geometry import ClippingRange, ColorRenderCamera, RenderCameraCore
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 
-from activeeye_drake.diagram import RENDERER_NAME, build_rig
+from activeeye_drake.rig_diagram import RENDERER_NAME, build_rig
 from activeeye_drake.registry import render_engine
-from activeeye_drake.resources import scenario_path
+from activeeye_drake.rig.resources import scenario_path
 from activeeye_drake.scenario import load_scenario
-from activeeye_drake.sensor import render_camera_info
+from activeeye_drake.rig.sensor import render_camera_info
 from activeeye_drake.timing import PARTS
 from activeeye_drake import trial as trial_module
 from activeeye_drake.trial import build_trial, draw_setup, run_trial, set_up_context
@@ -345,7 +345,7 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
              f"{', '.join(args.focals.split(','))} mm, static and fixating, once at each "
              "level. Each record's `timing_s` splits its wall time into parts "
              "that add up to it; the table gives each part's median.", "",
-             "The columns (`activeeye_drake/levels.py`): the rendered level as published "
+             "The columns (`activeeye_drake/fidelity/levels.py`): the rendered level as published "
              "(VTK, the plant's dynamics); with Drake's GL engine (`{sensor: {renderer: gl}}`); "
              "on ideal motion (`{motion: ideal}`: the arm, head and lenses posed from event to "
              "event, each capture rendered at the instant the runner poses the rig); both; "
@@ -438,7 +438,7 @@ def speed_page(command: str, args, limits: dict, levels: dict, ratios: dict, cei
               "the simulator itself when the trial ends.",
               "- The contact check queries a SceneGraph of the disks' twins alone: a query on "
               "the rig's SceneGraph also poses every visual in the renderer.",
-              "- Ideal motion (`activeeye_drake/kinematic.py`) steps nothing: it runs the "
+              "- Ideal motion (`activeeye_drake/fidelity/kinematic.py`) steps nothing: it runs the "
               "systems' updates only at the instants where one of them has work (a capture, an "
               "observation, a tick that can act, a learning step), poses the arm and head "
               "along their profiles there, and checks contact at a move's ticks only where "

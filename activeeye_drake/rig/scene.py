@@ -14,10 +14,10 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, PdControllerGains
 
-from activeeye_drake.optics import pan_tilt_towards
-from activeeye_drake.resources import model_path
+from activeeye_drake.rig.optics import pan_tilt_towards
+from activeeye_drake.rig.resources import model_path
 from activeeye_drake.scenario import MountingImperfections, Scenario
-from activeeye_drake.sensor import TrackedFace
+from activeeye_drake.rig.sensor import TrackedFace
 
 CAMERA_NAMES = ("left_camera", "right_camera")
 # Pan-tilt unit geometry, from models/pan_tilt_unit.sdf: the tilt axis (and the

@@ -9,9 +9,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from activeeye_drake.corner_tracking import CameraObservation
-from activeeye_drake.overlay import annotated_view
-from activeeye_drake.sensor import PixelWindow
+from activeeye_drake.rig.corner_tracking import CameraObservation
+from activeeye_drake.views.overlay import annotated_view
+from activeeye_drake.rig.sensor import PixelWindow
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 

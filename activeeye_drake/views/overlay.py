@@ -7,8 +7,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from activeeye_drake.corner_tracking import CameraObservation, DiskObservation
-from activeeye_drake.sensor import PixelWindow
+from activeeye_drake.rig.corner_tracking import CameraObservation, DiskObservation
+from activeeye_drake.rig.sensor import PixelWindow
 
 
 # The colours the overlay draws each disk's fitted outline and corner in.
@@ -89,7 +89,7 @@ def write_camera_images(rig, root_context, directory) -> list[Path]:
     frame, as PNG files in ``directory``; returns their paths. The view is
     rendered whole now (a captured frame may hold only the tracked regions),
     from the state the last frame was taken in or a later one."""
-    from activeeye_drake.scene import CAMERA_NAMES
+    from activeeye_drake.rig.scene import CAMERA_NAMES
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     written = []

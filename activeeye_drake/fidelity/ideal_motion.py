@@ -16,7 +16,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
 
-from activeeye_drake.joint_profile import JointProfile, synchronised_profile
+from activeeye_drake.fidelity.joint_profile import JointProfile, synchronised_profile
 
 # The share of each arm joint's speed and acceleration limits a move uses
 # (the share of the speed limits the other levels' differential IK is given).

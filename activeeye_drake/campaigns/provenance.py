@@ -21,7 +21,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
-from activeeye_drake.levels import without_implied_keys
+from activeeye_drake.fidelity.levels import without_implied_keys
 from activeeye_drake.scenario import Scenario, ScenarioError, TagsAsKeys, law_schema
 
 MANIFEST_FILE = "campaign.json"
@@ -99,6 +99,8 @@ def package_version(name: str) -> str | None:
 # What an installed package's source is, for its hash: the code, the models
 # and the scenarios it ships.
 SOURCE_SUFFIXES = (".py", ".sdf", ".yaml")
+# The package's own folder (activeeye_drake/), two above this file.
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
 SOURCE_HASH_PREFIX = "sha256:"
 
 
@@ -113,7 +115,7 @@ def source_revision() -> str:
 def git_revision() -> str | None:
     """The git commit of the checkout the package was imported from (with
     ``+dirty``), or None when it is not a git checkout's."""
-    root = Path(__file__).resolve().parent.parent
+    root = PACKAGE_DIR.parent
     try:
         def git(*args):
             return subprocess.run(["git", "-C", str(root), *args], capture_output=True,
@@ -131,7 +133,7 @@ def package_source_hash(package_dir: Path | None = None) -> str:
     """The SHA-256 (hex) of an installed package's source files: each file's
     path relative to the package and its bytes, in path order (compiled
     caches left out), so two installs of the same source hash alike."""
-    root = Path(__file__).resolve().parent if package_dir is None else Path(package_dir)
+    root = PACKAGE_DIR if package_dir is None else Path(package_dir)
     digest = hashlib.sha256()
     for path in sorted(p for p in root.rglob("*") if p.is_file()
                        and p.suffix in SOURCE_SUFFIXES and "__pycache__" not in p.parts):

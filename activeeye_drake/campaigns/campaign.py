@@ -10,9 +10,6 @@ Context for every trial.
 from __future__ import annotations
 
 import concurrent.futures as cf
-import copy
-import dataclasses as dc
-import json
 import multiprocessing
 import os
 import signal
@@ -23,20 +20,21 @@ import traceback
 from collections import deque
 from pathlib import Path
 
-from activeeye_drake.campaign_lock import CampaignLock
-from activeeye_drake.display import check_renderer_available
-from activeeye_drake.levels import level_of
+from activeeye_drake.campaigns.campaign_lock import CampaignLock
+from activeeye_drake.campaigns.grid import (TrialTask, normal_key, campaign_tasks, cell_scenario,
+                                            check_cells)
+from activeeye_drake.campaigns.results import (RESULTS_FILE, append_record, read_results,
+                                               read_results_file, repair_tail, rewrite_results)
+from activeeye_drake.fidelity.levels import level_of
 from activeeye_drake.plugins import Plugin, check_same_plugins, load_plugins
 from activeeye_drake.registry import render_engine
-from activeeye_drake.provenance import (campaign_scenario_yaml, check_same_scenario,
-                                        new_manifest, new_run, read_manifest,
-                                        scenario_hash, source_revision,
-                                        scenarios_in, write_manifest)
-from activeeye_drake.scenario import (Scenario, ScenarioError, SweepConfig,
-                                      load_scenario, set_scenario_number, validate_scenario)
+from activeeye_drake.campaigns.provenance import (campaign_scenario_yaml, check_same_scenario,
+                                                  new_manifest, new_run, read_manifest,
+                                                  scenario_hash, source_revision, scenarios_in,
+                                                  write_manifest)
+from activeeye_drake.scenario import Scenario, ScenarioError, load_scenario
 from activeeye_drake.servo.protocol import CRASHED, Failure
 
-RESULTS_FILE = "trials.jsonl"
 # A record's status: the trial ran (converged or failed by name), or it
 # raised (its traceback kept): a crashed trial is run again by the next run.
 FINISHED_STATUS, CRASHED_STATUS = "finished", "crashed"
@@ -57,202 +55,9 @@ class CampaignInterrupted(Exception):
         self.done, self.total = done, total
 
 
-@dc.dataclass(frozen=True)
-class TrialTask:
-    """One trial of a campaign: a cell of the grid and a seed."""
-
-    head: str            # "static", "fixating", "turned" or "passive"
-    focal_mm: float
-    seed: int
-    # The control law's name (its method_name(): keys, records, reports) and
-    # its index into campaign.methods (-1: servo.controller). A worker takes
-    # the law from the scenario it reads: the task carries plain data only,
-    # so that a plugin's law class need not be unpickled before the worker
-    # has imported its plugin.
-    method: str
-    law_index: int = -1
-    # Index into campaign.estimators (-1: servo.estimator), and its label.
-    estimator_index: int = -1
-    estimator: str = ""
-    # The value of campaign.sweep.parameter this trial runs at (None: no sweep).
-    sweep_value: float | None = None
-    sweep_parameter: str = ""
-
-    @property
-    def key(self) -> tuple:
-        """Every campaign key has this one shape."""
-        return (self.method, self.estimator, self.head, float(self.focal_mm), int(self.seed),
-                None if self.sweep_value is None else float(self.sweep_value))
-
-
-def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialTask]:
-    """Every trial of the scenario's grid, cell by cell (first ``trials`` per
-    cell if given)."""
-    c = scenario.campaign
-    n = c.trials_per_cell if trials is None else trials
-    estimators = (list(enumerate(c.estimators)) if c.estimators
-                  else [(-1, scenario.servo.estimator)])
-    tasks = []
-    for law_index, law in enumerate(c.methods):
-        count = n if trials is not None else c.trials_per_law.get(type(law).__name__, n)
-        # Each estimator for a law that learns J; the head modes the law can
-        # run (a law that does not fixate on servo.fixate, or needs an active
-        # head, runs with a still head: static, or turned behind its back).
-        variants = ([(i, e.label()) for i, e in estimators] if law.learns_jacobian
-                    else [(-1, "")])
-        heads = [h for h in c.heads if (h != "fixating" or law.fixates)
-                 and (h != "passive" or law.fixed_head)] or ["static"]
-        values = [float(v) for v in c.sweep.values] if c.sweep.parameter else [None]
-        tasks += [TrialTask(head, float(focal), c.first_seed + i, law.method_name(), law_index,
-                            index, label, value, c.sweep.parameter if value is not None else "")
-                  for value in values for index, label in variants for head in heads
-                  for focal in c.focal_lengths_mm for i in range(count)]
-    return tasks
-
-
-def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:
-    """The scenario of a task's cell, validated again."""
-    cell = copy.deepcopy(scenario)
-    servo = cell.servo
-    servo.final_focal_length_mm = task.focal_mm
-    servo.fixate = task.head == "fixating"
-    if task.head == "passive":
-        # A fixed head: the lenses set at the cell's focal length from the start.
-        servo.active_head = False
-        cell.lens.initial_focal_length_mm = task.focal_mm
-    if task.head != "turned":
-        cell.trial.head_turn.turn_deg = [0.0, 0.0]
-    if task.law_index >= 0:
-        servo.controller = copy.deepcopy(cell.campaign.methods[task.law_index])
-    if task.estimator_index >= 0:
-        servo.estimator = cell.campaign.estimators[task.estimator_index]
-    if task.sweep_value is not None:
-        set_scenario_number(cell, cell.campaign.sweep.parameter, task.sweep_value)
-    # The cell's own one-cell grid.
-    cell.campaign.methods, cell.campaign.heads = [copy.deepcopy(servo.controller)], [task.head]
-    cell.campaign.focal_lengths_mm, cell.campaign.estimators = [task.focal_mm], []
-    cell.campaign.sweep, cell.campaign.trials_per_law = SweepConfig(), {}
-    validate_scenario(cell)
-    return cell
-
-
-_MENDING = "delete that line, and rerun the campaign's command to run its trial again"
-
-
-@dc.dataclass(frozen=True)
-class ResultsFile:
-    """What a results file holds: its records (one per campaign key) and
-    whether its last line was cut short (a run killed while writing it)."""
-
-    records: list[dict]
-    partial_last_line: bool = False
-
-
-PARTIAL_LINE_NOTE = ("1 partial line at the end ignored: a run was killed while writing; "
-                     "rerunning the campaign completes it")
-
-
-def key_text(key, value_name: str = "value") -> str:
-    """A campaign key as a person reads it (its swept value as
-    ``value_name = v``, or ``value v``)."""
-    return ", ".join([*_cell_parts(key, value_name), f"seed {_key(key)[4]}"])
-
-
-def _cell_parts(key, value_name: str) -> list[str]:
-    method, estimator, head, focal, _, value = _key(key)
-    parts = [f"method {method}"] + ([f"estimator {estimator}"] if estimator else [])
-    parts += [f"head {head}", f"{focal:g} mm"]
-    if value is not None:
-        parts.append(f"value {value:g}" if value_name == "value" else f"{value_name} = {value:g}")
-    return parts
-
-
 def say_on_stderr(message: str) -> None:
     """What a command tells its user beside its output: one line on stderr."""
     print(f"activeeye: {message}", file=sys.stderr, flush=True)
-
-
-def read_results_file(path: Path) -> ResultsFile:
-    """The records in a results file. A last line cut short by a crash is
-    set aside (it is rerun) and said; any other unreadable line, or a second
-    record of one campaign key, is an error naming the lines."""
-    path = Path(path)
-    if not path.exists():
-        return ResultsFile([])
-    lines = path.read_text().splitlines()
-    records, line_of = [], {}
-    partial = False
-    for number, line in enumerate(lines, start=1):
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
-            if number == len(lines):
-                partial = True
-                break
-            raise ScenarioError(f"{path}: line {number} is not a JSON record; {_MENDING}") \
-                from None
-        if not isinstance(record, dict) or "campaign_key" not in record:
-            raise ScenarioError(f"{path}: line {number} is not a campaign trial record; "
-                                f"{_MENDING}")
-        key = _key(record["campaign_key"])
-        if key in line_of:
-            raise ScenarioError(f"{path}: lines {line_of[key]} and {number} are both the record "
-                                f"of one trial ({key_text(key)}); a campaign holds one record "
-                                "a trial: delete one of them")
-        line_of[key] = number
-        records.append(record)
-    return ResultsFile(records, partial)
-
-
-def read_results(path: Path) -> list[dict]:
-    """The records in a results file (see read_results_file)."""
-    return read_results_file(path).records
-
-
-def _append(path: Path, record: dict) -> None:
-    # One write per line, flushed and synced: a crash leaves whole lines.
-    with path.open("a") as f:
-        f.write(json.dumps(record) + "\n")
-        f.flush()
-        os.fsync(f.fileno())
-
-
-def rewrite_results(path: Path, records: list[dict]) -> None:
-    """Replaces a results file by ``records`` at once: written beside it,
-    synced, then renamed over it, so a crash leaves the old file or the new."""
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with temporary.open("w") as f:
-        f.writelines(json.dumps(r) + "\n" for r in records)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(temporary, path)
-
-
-def _repair_tail(path: Path) -> None:
-    """Drops a last line cut short by a crash, so appends start on a new line."""
-    if path.exists():
-        text = path.read_text()
-        if text and not text.endswith("\n"):
-            path.write_text(text[: text.rfind("\n") + 1])
-
-
-def check_cells(scenario: Scenario, tasks: list[TrialTask]) -> None:
-    """Validates the scenario of every cell of the grid (each method,
-    estimator, head, focal length and swept value) before any trial runs;
-    the first bad one is a ScenarioError naming the cell and the value."""
-    seen = set()
-    for task in tasks:
-        cell = task.key[:4] + task.key[5:]
-        if cell in seen:
-            continue
-        seen.add(cell)
-        try:
-            check_renderer_available(level_of(cell_scenario(scenario, task)))
-        except ScenarioError as e:
-            where = ", ".join(_cell_parts(task.key, task.sweep_parameter or "value"))
-            raise ScenarioError(f"the campaign's cell ({where}) cannot be run: {e}") from None
 
 
 # ---- the worker side -----------------------------------------------------
@@ -306,7 +111,7 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
     Before any work: every cell of the grid is validated (check_cells), and
     the directory's lock is taken (campaign_lock: one writer a directory; a
     campaign already writing it is a ScenarioError naming it). Then
-    ``out_dir/campaign.json`` (:mod:`activeeye_drake.provenance`) is
+    ``out_dir/campaign.json`` (:mod:`activeeye_drake.campaigns.provenance`) is
     written; a directory started with another scenario is refused
     (ScenarioError), and so is a scheduler that does not answer within
     SCHEDULER_TIMEOUT_S. Trials recorded as crashed are run again, their
@@ -361,12 +166,12 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
     if foreign:
         raise ScenarioError(f"{path} holds {sum(foreign.values())} records of other scenarios "
                             f"({', '.join(map(str, foreign))}): give a new --out")
-    _repair_tail(path)
+    repair_tail(path)
     # A crashed trial is run again: its record leaves the file (its
     # traceback goes to this run's log) and the new one takes its place.
     crashed = [r for r in previous if r.get("status") == CRASHED_STATUS]
-    done = {_key(r["campaign_key"]): r for r in previous if r.get("status") != CRASHED_STATUS}
-    tasks = [t for t in grid if _key(t.key) not in done]
+    done = {normal_key(r["campaign_key"]): r for r in previous if r.get("status") != CRASHED_STATUS}
+    tasks = [t for t in grid if normal_key(t.key) not in done]
     fresh = manifest is None
     if fresh:
         manifest = new_manifest(scenario_yaml, command_line)
@@ -398,7 +203,7 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
         for record in finished:
             record["scenario_hash"] = this_hash
             record["source_revision"] = revision
-            _append(path, record)
+            append_record(path, record)
             records.append(record)
             failures += 0 if record.get("converged") else 1
             if bar is not None:
@@ -427,16 +232,6 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
     if bar is not None:
         bar.close()
     return records
-
-
-def _key(key) -> tuple:
-    if len(key) != 6:
-        raise ScenarioError(f"campaign key {key} is not (method, estimator, head, focal, seed, "
-                            "sweep value): a results file from an older version; run it into "
-                            "a new --out")
-    method, estimator, head, focal, seed, value = key
-    return (method, estimator, head, float(focal), int(seed),
-            None if value is None else float(value))
 
 
 def _progress_bar(total: int, already: int, enabled: bool):

@@ -19,7 +19,7 @@ import dataclasses as dc
 import cv2
 import numpy as np
 
-from activeeye_drake.sensor import PixelWindow
+from activeeye_drake.rig.sensor import PixelWindow
 from activeeye_drake.values import SharedOnCopy
 
 # Quad vertex order used throughout.

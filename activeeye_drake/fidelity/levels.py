@@ -8,7 +8,7 @@ lenses move, two choices, decided here and nowhere else.
 - Motion (the scenario's ``motion``): ``dynamic``, the MultibodyPlant's
   dynamics under the joints' PD servos and differential IK, integrated by a
   Simulator; or ``ideal``, each move exact along a joint-space profile,
-  simulated from one event to the next (:mod:`activeeye_drake.kinematic`).
+  simulated from one event to the next (:mod:`activeeye_drake.fidelity.kinematic`).
 
 ``sensor.fidelity: kinematic`` is the shorthand for projected observations on
 ideal motion, the level of the studies of thousands of trials; every level
@@ -21,7 +21,8 @@ from __future__ import annotations
 
 import dataclasses as dc
 
-from activeeye_drake.scenario import Scenario
+from activeeye_drake.registry import render_engine
+from activeeye_drake.scenario import Scenario, ScenarioError
 from activeeye_drake.scenario.rig import SHORTHAND_FIDELITY, expand_fidelity
 
 # Keys the scenario gained after campaigns were published, with the value
@@ -119,6 +120,16 @@ class Level:
             return "kinematic" if self.ideal_motion else "projected"
         engine = "" if self.renderer == "vtk" else f" ({self.renderer})"
         return f"rendered{engine}" + (", ideal motion" if self.ideal_motion else "")
+
+
+def check_renderer_available(level: Level) -> None:
+    """Raises ScenarioError (one line) where the level renders and this
+    machine cannot render with its engine (the GL engine with no display):
+    before any work."""
+    if level.has_renderer:
+        problem = render_engine(level.renderer).problem()
+        if problem is not None:
+            raise ScenarioError(problem)
 
 
 def level_of(scenario: Scenario) -> Level:

@@ -35,11 +35,11 @@ import math
 
 import numpy as np
 
-from activeeye_drake.arm_effects import IdealArmEffects, flange_translational_jacobian
-from activeeye_drake.ideal_motion import arm_move, pan_tilt_move, solve_flange_pose
-from activeeye_drake.joint_profile import JointProfile
-from activeeye_drake.scene import CAMERA_NAMES
-from activeeye_drake.task_contact import displacement_bound_m
+from activeeye_drake.rig.arm_effects import IdealArmEffects, flange_translational_jacobian
+from activeeye_drake.fidelity.ideal_motion import arm_move, pan_tilt_move, solve_flange_pose
+from activeeye_drake.fidelity.joint_profile import JointProfile
+from activeeye_drake.rig.scene import CAMERA_NAMES
+from activeeye_drake.rig.task_contact import displacement_bound_m
 
 # Times closer than this are one instant, s.
 SAME_INSTANT_S = 1e-9

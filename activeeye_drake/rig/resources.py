@@ -10,7 +10,7 @@ from pathlib import Path
 
 
 def _data_file(kind: str, filename: str) -> Path:
-    beside_package = Path(__file__).resolve().parent.parent / kind
+    beside_package = Path(__file__).resolve().parents[2] / kind
     if beside_package.is_dir():
         path = beside_package / filename
     else:

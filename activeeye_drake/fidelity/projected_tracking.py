@@ -20,11 +20,10 @@ import functools
 import cv2
 import numpy as np
 
-from activeeye_drake.corner_tracking import (BOTTOM_RIGHT, TOP_RIGHT,
-                                             CameraObservation, DiskObservation, TrackerConfig,
-                                             order_quad)
+from activeeye_drake.rig.corner_tracking import (BOTTOM_RIGHT, TOP_RIGHT, CameraObservation,
+                                                 DiskObservation, TrackerConfig, order_quad)
 from activeeye_drake.scenario import DiskErrorModel, TrackerErrorModel
-from activeeye_drake.sensor import ProjectedFace
+from activeeye_drake.rig.sensor import ProjectedFace
 from activeeye_drake.values import frozen_array
 
 # The rendered tracker calls a face occluded when its outline covers less

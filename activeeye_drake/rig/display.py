@@ -33,8 +33,6 @@ import shutil
 import subprocess
 import sys
 
-from activeeye_drake.levels import Level
-from activeeye_drake.registry import render_engine
 from activeeye_drake.scenario import ScenarioError
 
 # The pid of the process whose virtual display ``DISPLAY`` names, where it
@@ -58,16 +56,6 @@ _display = None
 _display_owner = None
 _watcher = None
 _egl = None
-
-
-def check_renderer_available(level: Level) -> None:
-    """Raises ScenarioError (one line) where the level renders and this
-    machine cannot render with its engine (the GL engine with no display):
-    before any work."""
-    if level.has_renderer:
-        problem = render_engine(level.renderer).problem()
-        if problem is not None:
-            raise ScenarioError(problem)
 
 
 def gl_display_problem() -> str | None:

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import Context
 
-from activeeye_drake.diagram import Rig
-from activeeye_drake.optics import centred_from_pixel, project_points
-from activeeye_drake.pseudo_image import pseudo_image_vector, relative_stereo_disparity
-from activeeye_drake.teach_pendant import teach_pendant_reading
+from activeeye_drake.rig_diagram import Rig
+from activeeye_drake.rig.optics import centred_from_pixel, project_points
+from activeeye_drake.rig.pseudo_image import pseudo_image_vector, relative_stereo_disparity
+from activeeye_drake.referee.teach_pendant import teach_pendant_reading
 
 
 def camera_pose_in_world(rig: Rig, root_context: Context, camera: str) -> np.ndarray:

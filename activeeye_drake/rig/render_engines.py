@@ -1,6 +1,6 @@
 """Drake's render engines as ``sensor.renderer`` names them, registered as a
 plugin's would be: ``vtk`` (``RenderEngineVtk``, headless through EGL) and
-``gl`` (``RenderEngineGl``, on an X display that activeeye_drake.display
+``gl`` (``RenderEngineGl``, on an X display that activeeye_drake.rig.display
 starts where none is set)."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from __future__ import annotations
 from pydrake.geometry import (MakeRenderEngineGl, MakeRenderEngineVtk, RenderEngineGlParams,
                               RenderEngineVtkParams, Rgba)
 
-from activeeye_drake.display import ensure_gl_display, gl_display_problem, release_egl_context
+from activeeye_drake.rig.display import ensure_gl_display, gl_display_problem, release_egl_context
 from activeeye_drake.registry import RenderEngine, register_render_engine
 
 

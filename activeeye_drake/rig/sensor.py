@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 from pydrake.systems.sensors import CameraInfo
 
-from activeeye_drake.optics import project_points
+from activeeye_drake.rig.optics import project_points
 from activeeye_drake.values import SharedOnCopy, frozen_array
 
 # Where the renderer puts the optical axis, relative to CameraInfo's principal
