@@ -16,6 +16,7 @@ from activeeye_drake.analysis.statistics import (AXES, record_estimator, holm_ad
                                                  record_estimator_name, record_estimator_tag,
                                                  estimators_in, primary_method)
 from activeeye_drake.referee.paper import one_pixel_error_mm
+from activeeye_drake.registry import jacobian_estimators
 from activeeye_drake.scenario import HEADS
 
 
@@ -265,3 +266,19 @@ def estimator_figure(estimators: dict, path: Path, records=()) -> None:
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def estimators_legend(labels: list[str], names: dict[str, str],
+                      records: list[dict]) -> list[str]:
+    """The page's lines under its estimator table: each estimator's short
+    name and its configuration in full, then what each is, as the estimator
+    itself says (``JacobianEstimatorConfig.description``), a bullet a tag in
+    campaign order (one not registered here, a plugin the report was not
+    given, says so)."""
+    known = {cls.__name__: cls for cls in jacobian_estimators()}
+    tags = list(dict.fromkeys(record_estimator_tag(r) for r in records if learns_jacobian(r)))
+    bullets = [f"- `{tag}`: {known[tag].description}" if tag in known and known[tag].description
+               else f"- `{tag}` (an estimator this report does not know: give its --plugin)"
+               if tag not in known else f"- `{tag}`" for tag in tags]
+    return ["", "Estimators: " + "; ".join(f"{names[e]} = `{e}`" for e in labels), "",
+            *bullets]

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from activeeye_drake.analysis.estimator_study import (JACOBIAN_TRACE_FIGURE, estimator_figure,
+                                                      estimators_legend,
                                                       estimator_findings_compared,
                                                       estimator_pairs_markdown,
                                                       jacobian_trace_figure,
@@ -299,12 +300,12 @@ def _write_collection(directory: Path, out_dir: Path, command: str, say) -> Path
                      sorted({float(r["focal_mm"]) for r in records}), records))
     methods.sort(key=method_order)
     lines = ["# Robustness sweeps", "", written_by(command), "",
-             f"Each sweep varies one number of the scenario and runs every method on the "
+             "Each sweep varies one number of the scenario and runs every method on the "
              "same seeds at each value. A cell gives the trials converged at each value, in "
              "the order of the values; where converged trials ended outside the one-pixel "
              "bound (on any axis) their count follows in parentheses (value: count), or "
-             "`none inside` where none ended inside. Each "
-             "sweep's page has its figures, tables, failures and provenance.", "",
+             "`none inside` where none ended inside. Each sweep's page has its figures, "
+             "tables, failures and provenance.", "",
              "| sweep (page) | values | level | " + " | ".join(f"`{m}`" for m in methods)
              + " |", "|---|---|---|" + "---|" * len(methods)]
     for name, parameter, values, fidelity, outcome, focals, records in rows:
@@ -543,7 +544,7 @@ def _markdown(records, cells, comparison=None, estimators=None, kind="paper") ->
                 lines.append(f"| {names[estimator]} | {c.head} | {c.focal_mm:g} mm | "
                              f"{converged_cell(c)} | {c.mean_looks:.1f} | "
                              f"{rms_and_inside(c)} | {c.median_jacobian_error:.3f} |")
-        lines += ["", "Estimators: " + "; ".join(f"{names[e]} = `{e}`" for e in estimators)]
+        lines += estimators_legend(list(estimators), names, records)
     return "\n".join(lines) + "\n"
 
 

@@ -210,6 +210,9 @@ def test_the_example_estimator_runs_beside_broyden_in_a_campaign_and_its_page(st
     assert all(np.all(np.abs(r["error_mm"]) < [0.993, 0.456, 0.456]) for r in memory)
     page = (study / "page" / "report.md").read_text()
     assert "MemoryJacobian(neighbours=8)" in page and "Broyden" in page
+    # What each estimator is, as it says itself.
+    assert "- `MemoryJacobian`: A memory of (joints, move, image change) samples" in page
+    assert "- `Broyden`: Broyden's rank-one update of J after each step, guarded." in page
     manifest = json.loads((study / "c" / "campaign.json").read_text())
     assert [Path(p["path"]).name for p in manifest["plugins"]] == ["memory_jacobian.py"]
 
