@@ -21,7 +21,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from activeeye_drake.fidelity.ideal_motion import ARM_LIMIT_SHARE
 from activeeye_drake.fidelity.levels import Level, level_of
-from activeeye_drake.motions import ArmWiring, Motion, motion_of
+from activeeye_drake.motions import ArmWiring, Motion
+from activeeye_drake.observations import Observations
 from activeeye_drake.scenario import Scenario, ServoConfig
 from activeeye_drake.rig.scene import CAMERA_NAMES, make_arm_control_plant
 from activeeye_drake.servo import Controller, Memory, make_controller, new_memory
@@ -64,10 +65,12 @@ class Trial:
     scenario: Scenario
     # Where each trial's wall time goes (reset by run_trial).
     timing: TimeAccount
-    # The level it was built at (levels.level_of, decided once here), and
-    # the motion that level's trials run with (how run_trial advances it).
+    # The level it was built at (levels.level_of, decided once here), the
+    # motion that level's trials run with (how run_trial advances it) and
+    # what its trackers see.
     level: Level
     motion: Motion
+    observations: Observations
     # The control law the supervisor's executor runs.
     controller: Controller
     # The turn behind the method's back (None unless trial.head_turn is set).
@@ -95,10 +98,11 @@ class TrialParts:
 
     scenario: Scenario
     level: Level
-    motion: Motion
     timing: TimeAccount
     meshcat: Meshcat | None
     video: bool
+    # How the arm and head move: the rig's (None until it is built).
+    motion: Motion | None = None
     builder: DiagramBuilder = dc.field(default_factory=DiagramBuilder)
     rig: Rig | None = None
     # The arm's model the servo plans with (differential IK, the start's IK).
@@ -117,7 +121,9 @@ class TrialParts:
 
 
 def _add_the_rig(p: TrialParts) -> None:
+    """The rig at the trial's level; its motion is the trial's."""
     p.rig = build_rig(p.scenario, meshcat=p.meshcat, timing=p.timing, level=p.level)
+    p.motion = p.rig.motion
     p.builder.AddNamedSystem("rig", p.rig.diagram)
 
 
@@ -246,8 +252,8 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
     scenario's level, decided here once; build once, randomise per trial.
     With ``video`` a LookRecorder keeps a side-by-side frame per look."""
     level = level_of(scenario)
-    parts = TrialParts(scenario=scenario, level=level, motion=motion_of(level),
-                       timing=TimeAccount(), meshcat=meshcat, video=video)
+    parts = TrialParts(scenario=scenario, level=level, timing=TimeAccount(), meshcat=meshcat,
+                       video=video)
     for step in TRIAL_STEPS:
         step(parts)
     diagram = parts.builder.Build()
@@ -255,7 +261,8 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
     return Trial(diagram=diagram, rig=parts.rig, supervisor=parts.supervisor,
                  diff_ik=parts.diff_ik, control_plant=parts.control_plant,
                  capture_log=parts.capture_log, scenario=scenario, timing=parts.timing,
-                 level=level, motion=parts.motion, controller=parts.controller,
+                 level=level, motion=parts.motion, observations=parts.rig.observations,
+                 controller=parts.controller,
                  head_turn=parts.head_turn, look_recorder=parts.look_recorder,
                  jacobian_estimator=parts.jacobian_estimator, q_limits=parts.q_limits,
                  reference_in_flange=_reference_in_flange(parts.rig),

@@ -39,6 +39,7 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from activeeye_drake.rig.corner_tracking import tracker_config_for
 from activeeye_drake.fidelity.levels import Level, level_of
 from activeeye_drake.motions import Motion, motion_of
+from activeeye_drake.observations import Observations, observations_of
 from activeeye_drake.registry import render_engine
 from activeeye_drake.scenario import Scenario, ScenarioError
 from activeeye_drake.rig.scene import (CAMERA_NAMES, IIWA_JOINTS, TASK_BODIES, TRACKED_CORNERS,
@@ -94,6 +95,11 @@ class Rig:
     scenario: Scenario
     timing: TimeAccount
     meshcat_visualizer: MeshcatVisualizer | None = None
+    # The level it was built at, how its arm and head move and what its
+    # trackers see (each decided once, in build_rig).
+    level: Level | None = None
+    motion: Motion | None = None
+    observations: Observations | None = None
 
     def initial_commands(self) -> dict[str, np.ndarray]:
         """The command of every exported input port that holds the rig still at
@@ -161,6 +167,7 @@ class RigParts:
     scenario: Scenario
     level: Level
     motion: Motion
+    observations: Observations
     timing: TimeAccount
     meshcat: Meshcat | None
     builder: DiagramBuilder = dc.field(default_factory=DiagramBuilder)
@@ -245,7 +252,7 @@ def _add_cameras(p: RigParts) -> None:
             window_reach_px=tracker_config.edge_max_length_px,
             window_margin_px=tracker_config.profile_half_width_px + 3.0,
             background_rgb=tuple(int(round(255 * c)) for c in CLEAR_COLOUR), timing=p.timing,
-            stream=CAMERA_NAMES.index(name), renders=p.level.renders))
+            stream=CAMERA_NAMES.index(name), renders=p.observations.renders))
         builder.Connect(p.scene_graph.get_query_output_port(),
                         camera.GetInputPort("geometry_query"))
         builder.Connect(lens.GetOutputPort("focal_length_mm"),
@@ -261,7 +268,7 @@ def _add_cameras(p: RigParts) -> None:
         tracker = builder.AddNamedSystem(f"{name}.tracker", CornerTracker(
             tracker_config, scenario.sensor.frame_period_s, perception.tracker_delay_s,
             camera.principal_point(), timing=p.timing,
-            error_model=None if p.level.renders else perception.error_model,
+            error_model=p.observations.tracker_error_model(perception),
             image_size_px=(scenario.sensor.width_px, scenario.sensor.height_px),
             stream=CAMERA_NAMES.index(name), latency_frames=perception.latency_frames,
             outliers=(perception.outlier_fraction, perception.outlier_px),
@@ -311,6 +318,7 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
     has decided it already."""
     level = level if level is not None else level_of(scenario)
     parts = RigParts(scenario=scenario, level=level, motion=motion_of(level),
+                     observations=observations_of(level),
                      timing=timing if timing is not None else TimeAccount(), meshcat=meshcat)
     for step in RIG_STEPS:
         step(parts)
@@ -327,7 +335,8 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
     return Rig(diagram=diagram, plant=parts.plant, scene_graph=parts.scene_graph,
                models=parts.models, cameras=parts.cameras, lenses=parts.lenses,
                trackers=parts.trackers, scenario=scenario, timing=parts.timing,
-               meshcat_visualizer=parts.visualizer)
+               meshcat_visualizer=parts.visualizer, level=level, motion=parts.motion,
+               observations=parts.observations)
 
 
 def _check_joint_limits(plant: MultibodyPlant, models: RigModels, scenario: Scenario) -> None:
