@@ -101,6 +101,9 @@ COMMAND_FAULTS = (
     CommandFault("a swept value one cell cannot run",
                  ("campaign", "--out", "{tmp}/gain", "--scenario_text",
                   "{campaign: {sweep: {parameter: servo.gain, values: [0.5, 2.0]}}}")),
+    CommandFault("a grid entry named twice (a head, a focal length, a law, an estimator, a "
+                 "swept value)", ("campaign", "--out", "{tmp}/twice_grid", "--scenario_text",
+                                  "{campaign: {heads: [static, static]}}")),
     CommandFault("a plugin that is not there", ("trial", "--plugin", "{tmp}/my_law.py")),
     CommandFault("a plugin that does not compile", ("trial", "--plugin", "{tmp}/broken.py"),
                  files=(("broken.py", "def law(:\n"),)),
@@ -150,6 +153,16 @@ TRIAL_FAULTS = (
                "the turn reaches its `refine3d` servo",
                ("test_calibrated_baseline.py::"
                 "test_a_head_turn_after_the_last_calibration_reaches_the_baseline",)),
+    TrialFault("a law (or its estimator) that commands a NaN or infinite move, turn or zoom",
+               "`non_finite_command (MoveArm move_m = [0.01, nan, 0.0])`, the command refused "
+               "before it reaches the arm or the head; a campaign records it and goes on",
+               ("test_bad_commands.py::"
+                "test_a_bad_command_fails_the_trial_by_name_before_it_reaches_the_rig",
+                "test_bad_commands.py::test_a_campaign_records_the_bad_commands_trials_and_goes_on")),
+    TrialFault("a law that answers a look with something that is not an action",
+               "`not_an_action (the controller returned 42)`",
+               ("test_bad_commands.py::"
+                "test_a_bad_command_fails_the_trial_by_name_before_it_reaches_the_rig",)),
     TrialFault("unusable looks in a row", "`lost_track (why)` after `servo.lost_track_looks`",
                ("test_servo_controllers.py::test_unusable_looks_in_a_row_are_lost_track",)),
     TrialFault("cameras too close together to see depth", "`ill_conditioned_jacobian (…)`",

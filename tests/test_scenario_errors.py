@@ -68,6 +68,15 @@ def test_default_file_equals_built_in_defaults():
     # Seeds are non-negative integers (numpy's generators refuse the rest).
     ("{random_seed: -3}", "random_seed = -3 must be an integer >= 0"),
     ("{campaign: {first_seed: -1}}", "campaign.first_seed = -1 must be an integer >= 0"),
+    # A grid is a set: an entry named twice would write one trial's record twice.
+    ("{campaign: {heads: [static, static]}}", "campaign.heads names 'static' twice"),
+    ("{campaign: {sweep: {parameter: servo.gain, values: [0.5, 0.50]}}}",
+     "campaign.sweep.values names 0.5 twice"),
+    ("{campaign: {methods: [!Ibvs {}, !Ibvs {condition: as_calibrated}]}}",
+     "campaign.methods names 'ibvs:as_calibrated' twice"),
+    ("{campaign: {focal_lengths_mm: [25, 35, 25.0]}}", "campaign.focal_lengths_mm names 25 twice"),
+    ("{campaign: {estimators: [!Rls {}, !Rls {forgetting: 0.9}]}}",
+     "campaign.estimators names 'Rls.forgetting=0.9, min_step_m=0.0015.' twice"),
     # A YAML syntax error keeps PyYAML's line and column.
     ("{servo:\n  {gain: 0.5\n  bad: 1}", "YAML syntax error at line 3, column 6"),
 ])

@@ -81,6 +81,8 @@ def validate_scenario(s: "Scenario") -> None:
                  f"campaign.sweep.values = {sweep.values} must be finite numbers")
     else:
         require(not sweep.values, f"campaign.sweep.values = {sweep.values} needs a parameter")
+    repeated = repeated_grid_entry(campaign)
+    require(repeated is None, f"{repeated}: a campaign's grid is a set; give each entry once")
     tags = [type(law).__name__ for law in campaign.methods]
     for tag, count in campaign.trials_per_law.items():
         require(tag in tags, f"campaign.trials_per_law names {tag!r}, not a law of "
@@ -97,3 +99,23 @@ def validate_scenario(s: "Scenario") -> None:
              f"servo.zoom_travel_margin = {s.servo.zoom_travel_margin} must cover the right "
              f"lens's focal mismatch ({mismatch:g}: head.imperfections.focal_mismatch plus "
              "trial.randomization.focal_mismatch), or a zoom is looked at before it ends")
+
+
+def repeated_grid_entry(campaign) -> str | None:
+    """The first entry a campaign's grid names twice (the same law as its
+    records name it, the same estimator configuration, head, focal length or
+    swept value), said as ``campaign.heads names 'static' twice``; None if
+    every entry is there once."""
+    lists = (("campaign.methods", [law.method_name() for law in campaign.methods]),
+             ("campaign.estimators", [e.label() for e in campaign.estimators]),
+             ("campaign.heads", list(campaign.heads)),
+             ("campaign.focal_lengths_mm", [float(f) for f in campaign.focal_lengths_mm]),
+             ("campaign.sweep.values", [float(v) for v in campaign.sweep.values]))
+    for key, entries in lists:
+        seen = set()
+        for entry in entries:
+            if entry in seen:
+                shown = f"{entry:g}" if isinstance(entry, float) else repr(entry)
+                return f"{key} names {shown} twice"
+            seen.add(entry)
+    return None

@@ -25,7 +25,8 @@ from activeeye_drake.servo.protocol import (CONTACT, DONE, FAILED, JOINT_LIMIT, 
                                             LOST_TRACK, NO_FRAMES, NON_FINITE, OUT_OF_REACH,
                                             TIMEOUT, Action, Controller, Done, Fail,
                                             Failure, JacobianModel, Learn, LearningRequest, Look,
-                                            LookAgain, MoveArm, Situation, TurnHead, Zoom)
+                                            LookAgain, MoveArm, Situation, TurnHead, Zoom,
+                                            action_problem)
 from activeeye_drake.servo_math import zoom_factor
 from activeeye_drake.values import CopiesContainers, frozen_array
 
@@ -247,6 +248,9 @@ class LookAndMoveExecutor:
         """Carries out a controller's ``action`` at time ``t``; ``q``: the
         arm's joint positions as measured now (a learning step is stamped
         with them)."""
+        problem = action_problem(action)
+        if problem is not None:
+            return self._fail(m, t, *problem)
         if isinstance(action, Fail):
             return self._fail(m, t, action.code, action.detail)
         self._set_stage(m, t, action.stage)

@@ -31,6 +31,11 @@ REFERENCE_OUT_OF_VIEW = "reference_out_of_view"
 TIMEOUT = "timeout"
 NO_FRAMES = "no_frames"
 NON_FINITE = "non_finite_observation"
+# A controller's command that is not a finite number where one is needed (a
+# move, a turn, a zoom): refused before it reaches the arm or the head.
+NON_FINITE_COMMAND = "non_finite_command"
+# What a controller returned is not an action.
+NOT_AN_ACTION = "not_an_action"
 LENS_SHORT = "lens_short_of_command"
 CONTACT = "contact"
 # A campaign trial that raised (the campaign records it and goes on).
@@ -242,6 +247,27 @@ class Fail:
 
 
 Action = MoveArm | TurnHead | Zoom | LookAgain | Learn | Done | Fail
+
+
+def action_problem(action) -> tuple[str, str] | None:
+    """Why a controller's ``action`` cannot be carried out, as (failure code,
+    detail naming the command), or None: not an action at all, or a move, a
+    turn or a zoom that is not finite (NaN reaching the plant would stop the
+    whole process in Drake's own checks, not fail the trial)."""
+    if not isinstance(action, (MoveArm, TurnHead, Zoom, LookAgain, Learn, Done, Fail)):
+        return NOT_AN_ACTION, f"the controller returned {action!r:.60}"
+    if isinstance(action, MoveArm):
+        move = np.asarray(action.move_m, float)
+        if move.shape != (3,) or not np.all(np.isfinite(move)):
+            return NON_FINITE_COMMAND, f"MoveArm move_m = {move.tolist()}"
+    if isinstance(action, TurnHead):
+        for camera, turn in action.turn_rad.items():
+            turn = np.asarray(turn, float)
+            if turn.shape != (2,) or not np.all(np.isfinite(turn)):
+                return NON_FINITE_COMMAND, f"TurnHead {camera} turn_rad = {turn.tolist()}"
+    if isinstance(action, Zoom) and not np.isfinite(float(action.to_mm)):
+        return NON_FINITE_COMMAND, f"Zoom to_mm = {action.to_mm}"
+    return None
 
 
 def final_look_u(look: Look) -> np.ndarray | None:
