@@ -307,3 +307,27 @@ def test_report_draws_a_sweep_per_method_against_its_values(tmp_path):
     assert float(rows[("calibrated:after_zoom", "2")][6]) > 0.456 > float(
         rows[("uncalibrated", "2")][6])
     assert rows[("calibrated:after_zoom", "0")][7].endswith("100 %")
+
+
+@pytest.mark.parametrize("bad_last_line", ["garbage\n", '{"seed": 2, "campaign_key": [\n',
+                                           '{"seed": 2, "camp'])
+def test_a_bad_last_line_with_or_without_its_newline_is_repaired_on_resume(tmp_path,
+                                                                            bad_last_line):
+    kinematic = ("{sensor: {fidelity: kinematic}, campaign: {heads: [static], "
+                 "focal_lengths_mm: [25.0], trials_per_cell: %d}}")
+    run_campaign(load_scenario(scenario_text=kinematic % 2), tmp_path, workers=1,
+                 progress=False)
+    results = tmp_path / RESULTS_FILE
+    before = results.read_text()
+    results.write_text(before + bad_last_line)
+    run_campaign(load_scenario(scenario_text=kinematic % 3), tmp_path, workers=1,
+                 progress=False, say=lambda _: None)
+    text = results.read_text()
+    # The two records kept byte for byte, the bad line gone, the third after them.
+    assert text.startswith(before) and bad_last_line not in text
+    assert [k[4] for k in keys(results)] == [0, 1, 2]
+    # And the file reads back whole: a third run has nothing to do and says nothing.
+    said = []
+    run_campaign(load_scenario(scenario_text=kinematic % 3), tmp_path, workers=1,
+                 progress=False, say=said.append)
+    assert results.read_text() == text and said == []

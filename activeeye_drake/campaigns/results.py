@@ -88,8 +88,28 @@ def rewrite_results(path: Path, records: list[dict]) -> None:
 
 
 def repair_tail(path: Path) -> None:
-    """Drops a last line cut short by a crash, so appends start on a new line."""
-    if path.exists():
-        text = path.read_text()
-        if text and not text.endswith("\n"):
-            path.write_text(text[: text.rfind("\n") + 1])
+    """Drops a last line that is not a JSON record (cut short by a crash,
+    with or without its newline), so appends start on a whole line after the
+    last whole record; the file is rewritten beside and renamed."""
+    if not path.exists():
+        return
+    text = path.read_text()
+    body = text.rstrip("\n")
+    start = body.rfind("\n") + 1
+    last = body[start:]
+    try:
+        whole = not last.strip() or isinstance(json.loads(last), dict)
+    except json.JSONDecodeError:
+        whole = False
+    if whole:
+        # (A whole record whose newline was not written reads as a record.)
+        kept = text if not text or text.endswith("\n") else text + "\n"
+    else:
+        kept = text[:start]
+    if kept != text:
+        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        with temporary.open("w") as f:
+            f.write(kept)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(temporary, path)
