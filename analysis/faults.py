@@ -227,8 +227,17 @@ TRIAL_FAULTS = (
                ("test_servo_controllers.py::test_the_zoom_wait_covers_a_lens_that_travels_further",)),
     TrialFault("the simulation itself fails", "one line, exit 1",
                ("test_trial_end_to_end.py::test_a_simulation_that_fails_exits_1_with_one_line",)),
-    TrialFault("a trial that crashes in a campaign", "recorded `crashed (…)`, the campaign goes on",
-               ("test_campaign.py::test_a_crashed_trial_is_recorded_and_the_campaign_goes_on",)),
+    TrialFault("a trial that crashes in a campaign", "recorded `crashed (…)` with its "
+               "traceback, the campaign goes on; a rerun runs it again",
+               ("test_campaign.py::"
+                "test_a_crashed_trial_is_recorded_and_a_run_of_crashes_alone_says_so",
+                "test_campaign_integrity.py::"
+                "test_a_crashed_trial_is_retried_and_its_record_replaced")),
+    TrialFault("a run of fewer than 8 trials that all crash (a start no arm pose reaches, say)",
+               "`every one of the N trials of this run crashed (the last: …)`, exit 2, their "
+               "records kept",
+               ("test_campaign.py::"
+                "test_a_crashed_trial_is_recorded_and_a_run_of_crashes_alone_says_so",)),
     TrialFault("a campaign worker that dies under a trial (a segfault)",
                "that trial recorded `crashed (the worker process died while running it (killed "
                "by SIGSEGV))`, the worker replaced, the campaign goes on; a rerun runs it again",

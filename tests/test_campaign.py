@@ -146,16 +146,20 @@ def test_local_cluster_gives_the_pools_results(tmp_path):
             assert record[key] == twin[key], key
 
 
-def test_a_crashed_trial_is_recorded_and_the_campaign_goes_on(tmp_path):
+def test_a_crashed_trial_is_recorded_and_a_run_of_crashes_alone_says_so(tmp_path):
     # An arm that cannot start where the seed asks (no IK solution) crashes the
     # trial's set-up; the campaign records it and runs the next.
     scenario = load_scenario(scenario_text=(
         "{campaign: {heads: [static], focal_lengths_mm: [25.0], trials_per_cell: 1},"
         " trial: {randomization: {reference_distance_m: [2.0, 2.0]}}}"))
-    records = run_campaign(scenario, tmp_path, workers=1, progress=False)
-    assert len(records) == 1
-    assert records[0]["status"] == "crashed" and not records[0]["converged"]
-    assert "no arm pose" in records[0]["reason"]
+    # Its only trial crashed: the run says so (not a success), its record kept.
+    with pytest.raises(ScenarioError, match=r"^every one of the 1 trials of this run crashed "
+                       r"\(the last: crashed \(RuntimeError: no arm pose.*their records and "
+                       r"tracebacks are in .*trials.jsonl$"):
+        run_campaign(scenario, tmp_path, workers=1, progress=False)
+    [record] = [json.loads(line) for line in (tmp_path / RESULTS_FILE).read_text().splitlines()]
+    assert record["status"] == "crashed" and not record["converged"]
+    assert "no arm pose" in record["reason"]
     assert keys(tmp_path / RESULTS_FILE) == [("uncalibrated", BROYDEN, "static", 25.0, 0, None)]
 
 

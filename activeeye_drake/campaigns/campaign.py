@@ -231,6 +231,11 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
         raise CampaignInterrupted(len(read_results_file(path).records), total) from None
     if bar is not None:
         bar.close()
+    if tasks and crashed_from_start == len(tasks):
+        # Fewer trials than FIRST_CRASHES_STOP, every one crashed: not a success.
+        reason = str(records[-1].get("reason", "")).splitlines()[0][:200]
+        raise ScenarioError(f"every one of the {len(tasks)} trials of this run crashed (the "
+                            f"last: {reason}); their records and tracebacks are in {path}")
     return records
 
 
