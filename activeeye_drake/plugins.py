@@ -136,6 +136,9 @@ def load_plugin(spec: str) -> Plugin:
     except Exception as e:  # a plugin's own failure, named for the user
         raise ScenarioError(f"--plugin {spec}: importing it raised {type(e).__name__}: {e}") \
             from None
+    except SystemExit as e:  # a plugin that ends the process on import
+        raise ScenarioError(f"--plugin {spec}: importing it called sys.exit({e.code!r})") \
+            from None
     _LOADED[key] = plugin
     return plugin
 

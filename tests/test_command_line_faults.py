@@ -174,3 +174,16 @@ def test_ctrl_c_or_kill_stops_a_campaign_in_one_line_keeping_its_trials(tmp_path
     assert finished.returncode == 0, finished.stderr
     seeds = sorted(json.loads(line)["seed"] for line in results.read_text().splitlines())
     assert seeds == list(range(8))
+
+
+@pytest.mark.parametrize("name, named", [
+    (RESULTS_FILE, "trials.jsonl is a directory, not a campaign's results file"),
+    ("campaign.lock", "campaign.lock is a directory, not a campaign's lock file"),
+])
+def test_a_directory_where_a_campaign_keeps_a_file_is_one_line(tmp_path, name, named):
+    (tmp_path / "c" / name).mkdir(parents=True)
+    result = run_cli_without_diagrams("campaign", "--out", str(tmp_path / "c"),
+                                      "--scenario_text", PROJECTED_CELL % 1)
+    assert_one_line(result, named)
+    assert DIAGRAM_BUILT not in result.stderr
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == [name]

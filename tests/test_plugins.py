@@ -97,6 +97,7 @@ def test_a_rerun_with_the_plugin_changed_or_missing_is_refused(campaign, tmp_pat
     ("def broken(:\n", "--plugin {path}: syntax error at line 1"),
     ("raise RuntimeError('no licence')\n",
      "--plugin {path}: importing it raised RuntimeError: no licence"),
+    ("import sys\nsys.exit(3)\n", "--plugin {path}: importing it called sys.exit(3)"),
     ("import dataclasses as dc\n"
      "from activeeye_drake.scenario import ControlLaw, register_control_law\n"
      "@register_control_law\n@dc.dataclass\nclass Ibvs(ControlLaw):\n    pass\n",

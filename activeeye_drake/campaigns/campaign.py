@@ -133,7 +133,9 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
     scenario_yaml = campaign_scenario_yaml(scenario)
     if manifest is not None:
         check_same_scenario(out_dir, manifest, scenario_yaml)
-    # A scheduler that does not answer leaves nothing behind.
+    # Nothing is written where the results file cannot be read (a directory
+    # in its place), nor when a scheduler does not answer.
+    read_results_file(out_dir / RESULTS_FILE)
     client = _connect(scheduler) if scheduler is not None and grid else None
     try:
         out_dir.mkdir(parents=True, exist_ok=True)

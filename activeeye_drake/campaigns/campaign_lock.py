@@ -65,6 +65,9 @@ class CampaignLock:
     def acquire(self) -> "CampaignLock":
         """Takes the lock, or raises ScenarioError naming the campaign that
         holds it. The directory must exist."""
+        if self.path.is_dir():
+            raise ScenarioError(f"{self.path} is a directory, not a campaign's lock file: "
+                                "move it away to write this campaign")
         fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -36,6 +36,8 @@ def read_results_file(path: Path) -> ResultsFile:
     path = Path(path)
     if not path.exists():
         return ResultsFile([])
+    if path.is_dir():
+        raise ScenarioError(f"{path} is a directory, not a campaign's results file")
     lines = path.read_text().splitlines()
     records, line_of = [], {}
     partial = False
