@@ -23,8 +23,9 @@ from pathlib import Path
 from activeeye_drake.campaigns.campaign_lock import CampaignLock
 from activeeye_drake.campaigns.grid import (TrialTask, normal_key, campaign_tasks, cell_scenario,
                                             check_cells)
-from activeeye_drake.campaigns.results import (RESULTS_FILE, append_record, read_results,
-                                               read_results_file, repair_tail, rewrite_results)
+from activeeye_drake.campaigns.results import (RESULTS_FILE, append_record, check_results_path,
+                                               read_results, read_results_file, repair_tail,
+                                               rewrite_results)
 from activeeye_drake.fidelity.levels import level_of
 from activeeye_drake.plugins import Plugin, check_same_plugins, load_plugins
 from activeeye_drake.registry import render_engine
@@ -135,7 +136,7 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
         check_same_scenario(out_dir, manifest, scenario_yaml)
     # Nothing is written where the results file cannot be read (a directory
     # in its place), nor when a scheduler does not answer.
-    read_results_file(out_dir / RESULTS_FILE)
+    check_results_path(out_dir / RESULTS_FILE)
     client = _connect(scheduler) if scheduler is not None and grid else None
     try:
         out_dir.mkdir(parents=True, exist_ok=True)

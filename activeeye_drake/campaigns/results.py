@@ -29,6 +29,12 @@ PARTIAL_LINE_NOTE = ("1 partial line at the end ignored: a run was killed while 
                      "rerunning the campaign completes it")
 
 
+def check_results_path(path: Path) -> None:
+    """ScenarioError where a directory stands in the results file's place."""
+    if Path(path).is_dir():
+        raise ScenarioError(f"{path} is a directory, not a campaign's results file")
+
+
 def read_results_file(path: Path) -> ResultsFile:
     """The records in a results file. A last line cut short by a crash is
     set aside (it is rerun) and said; any other unreadable line, or a second
@@ -36,8 +42,7 @@ def read_results_file(path: Path) -> ResultsFile:
     path = Path(path)
     if not path.exists():
         return ResultsFile([])
-    if path.is_dir():
-        raise ScenarioError(f"{path} is a directory, not a campaign's results file")
+    check_results_path(path)
     lines = path.read_text().splitlines()
     records, line_of = [], {}
     partial = False
@@ -81,9 +86,14 @@ def append_record(path: Path, record: dict) -> None:
 def rewrite_results(path: Path, records: list[dict]) -> None:
     """Replaces a results file by ``records`` at once: written beside it,
     synced, then renamed over it, so a crash leaves the old file or the new."""
+    _replace(path, "".join(json.dumps(r) + "\n" for r in records))
+
+
+def _replace(path: Path, text: str) -> None:
+    """``path`` holding ``text``: written beside it, synced, renamed over it."""
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     with temporary.open("w") as f:
-        f.writelines(json.dumps(r) + "\n" for r in records)
+        f.write(text)
         f.flush()
         os.fsync(f.fileno())
     os.replace(temporary, path)
@@ -109,9 +119,4 @@ def repair_tail(path: Path) -> None:
     else:
         kept = text[:start]
     if kept != text:
-        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        with temporary.open("w") as f:
-            f.write(kept)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(temporary, path)
+        _replace(path, kept)

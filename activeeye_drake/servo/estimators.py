@@ -11,6 +11,7 @@ estimator).
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 import inspect
 
 import numpy as np
@@ -199,13 +200,26 @@ def make_estimator(config: JacobianEstimatorConfig) -> JacobianEstimator:
     return config.make_estimator()
 
 
-def takes_the_step(method) -> bool:
-    """Whether an estimator's method takes the learning step itself (a
-    ``step`` keyword: its time, the arm's joints) beside its numbers."""
+def _signature_has_step(method) -> bool:
     try:
         return "step" in inspect.signature(method).parameters
     except (TypeError, ValueError):
         return False
+
+
+@functools.cache
+def _takes_the_step(kind: type, name: str) -> bool:
+    return _signature_has_step(getattr(kind, name))
+
+
+def takes_the_step(method) -> bool:
+    """Whether an estimator's method takes the learning step itself (a
+    ``step`` keyword: its time, the arm's joints) beside its numbers; read
+    once per estimator class and method."""
+    owner = getattr(method, "__self__", None)
+    if owner is None or not hasattr(type(owner), method.__name__):
+        return _signature_has_step(method)
+    return _takes_the_step(type(owner), method.__name__)
 
 
 def learn(estimator: JacobianEstimator, estimate: JacobianEstimate | None,
