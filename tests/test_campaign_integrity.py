@@ -3,6 +3,7 @@ trial, workers that end with their driver, every cell checked before work."""
 
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -174,6 +175,61 @@ def test_workers_exit_within_10_s_of_their_driver_killed_outright(tmp_path):
     assert finished.returncode == 0, finished.stderr
     assert sorted(json.loads(line)["seed"] for line in results.read_text().splitlines()) \
         == list(range(8))
+
+
+def _marked(marker: str) -> list[int]:
+    """The live pids whose environment holds ``marker`` (a process and all
+    it started, Xvfb included, inherit it)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit() and int(entry.name) != os.getpid():
+            try:
+                environment = (entry / "environ").read_bytes()
+            except OSError:
+                continue
+            if marker.encode() in environment.split(b"\0") and _alive(int(entry.name)):
+                found.append(int(entry.name))
+    return found
+
+
+def _kill_at(command: list[str], after_s: float, marker: str) -> list[int]:
+    """Kills a campaign's driver outright ``after_s`` after it starts; the
+    processes it left that are still alive 15 s later."""
+    environment = dict(os.environ, ACTIVEEYE_TEST_MARK=marker)
+    driver = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              env=environment)
+    time.sleep(after_s)
+    driver.send_signal(signal.SIGKILL)
+    driver.wait()
+    deadline = time.time() + 15
+    while time.time() < deadline and _marked(f"ACTIVEEYE_TEST_MARK={marker}"):
+        time.sleep(0.2)
+    return _marked(f"ACTIVEEYE_TEST_MARK={marker}")
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads process environments from /proc")
+@pytest.mark.parametrize("after_s", [0.4, 0.8, 1.6, 2.6])
+def test_nothing_outlives_a_driver_killed_while_its_workers_start(tmp_path, after_s):
+    # Killed while its workers import, run their initializer or take their
+    # first trial: they (and the resource tracker) end within seconds, not
+    # after running their queues.
+    left = _kill_at(campaign_command(tmp_path, PROJECTED_CELL % 8, workers=2), after_s,
+                    f"start-{after_s}-{os.getpid()}")
+    assert left == []
+
+
+GL_CELL = ("{sensor: {renderer: gl}, motion: ideal, "
+           "campaign: {heads: [static], focal_lengths_mm: [25.0], trials_per_cell: 4}}")
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir() or shutil.which("Xvfb") is None,
+                    reason="needs /proc and Xvfb")
+@pytest.mark.parametrize("after_s", [3.0, 6.0])
+def test_nothing_outlives_a_driver_killed_while_gl_workers_start_xvfb_included(tmp_path,
+                                                                                after_s):
+    left = _kill_at(campaign_command(tmp_path, GL_CELL, workers=2), after_s,
+                    f"gl-{after_s}-{os.getpid()}")
+    assert left == []
 
 
 def test_every_cell_is_checked_before_the_first_trial(tmp_path):

@@ -154,6 +154,32 @@ def test_without_a_display_a_process_starts_its_own_and_it_ends_with_it(ending):
     assert not _is_running_xvfb(seen["xvfb"])
 
 
+_GROUP_CHILD = """
+import os, signal, time
+from activeeye_drake.rig_diagram import build_rig
+from activeeye_drake.scenario import load_scenario
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+rig = build_rig(load_scenario(scenario_text="{sensor: {renderer: gl}}"))
+context = rig.diagram.CreateDefaultContext()
+rig.hold_commands(context)
+camera = rig.cameras["left_camera"]
+camera.render(camera.GetMyContextFromRoot(context), full_frame=True)
+os.killpg(0, signal.SIGINT)       # Ctrl-C, as a terminal sends it to its group
+time.sleep(0.5)
+image = camera.render(camera.GetMyContextFromRoot(context), full_frame=True).rgb
+print(float(image.mean()), flush=True)
+"""
+
+
+def test_a_signal_to_the_process_group_does_not_stop_its_virtual_display():
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    result = subprocess.run([sys.executable, "-c", _GROUP_CHILD], env=env,
+                            capture_output=True, text=True, timeout=120,
+                            start_new_session=True)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert float(result.stdout.split()[-1]) > 20
+
+
 def _display_of_a_child(queue) -> None:
     from activeeye_drake.rig.display import ensure_gl_display, virtual_display_pid
     queue.put((ensure_gl_display(), virtual_display_pid()))

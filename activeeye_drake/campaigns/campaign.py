@@ -282,7 +282,8 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
 
     def new_pool() -> cf.ProcessPoolExecutor:
         return cf.ProcessPoolExecutor(max_workers=1, mp_context=context,
-                                      initializer=_start_worker, initargs=(threads,))
+                                      initializer=_start_worker,
+                                      initargs=(threads, os.getpid()))
 
     workers = max(workers, 1)
     pools = [new_pool() for _ in range(workers)]
@@ -420,21 +421,31 @@ def render_threads_per_worker(workers: int) -> int:
 DRIVER_CHECK_PERIOD_S = 0.5
 
 
-def _start_worker(threads: int) -> None:
+def _start_worker(threads: int, driver: int) -> None:
     # Ctrl-C reaches every process of the terminal's group: the driver
     # handles it (and stops the workers), so a worker ignores it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # Read by Mesa when a process first renders; a user's own setting wins.
     os.environ.setdefault("LP_NUM_THREADS", str(threads))
-    exit_with_parent()
+    exit_with_parent(driver)
 
 
-def exit_with_parent(period_s: float = DRIVER_CHECK_PERIOD_S) -> threading.Thread:
-    """Ends this process once its parent is gone: a driver killed outright
-    (SIGKILL) cannot stop its workers, and a worker busy with a trial would
-    otherwise run on, orphaned. A daemon thread watches the parent's pid
-    (a process whose parent dies is adopted, so its parent pid changes)."""
-    parent = os.getppid()
+# Linux's prctl option: the signal this process gets when its parent dies.
+_PR_SET_PDEATHSIG = 1
+
+
+def exit_with_parent(parent: int, period_s: float = DRIVER_CHECK_PERIOD_S) -> threading.Thread:
+    """Ends this process once ``parent`` (the pid of the process that started
+    it) is gone: a driver killed outright (SIGKILL) cannot stop its workers,
+    and a worker busy with a trial would otherwise run on, orphaned. On
+    Linux the kernel sends SIGKILL when the parent dies (prctl's parent-death
+    signal); a parent that died before that was asked for (while this
+    process was starting) shows in the parent pid, which then is not
+    ``parent`` (an orphan is adopted), and this process ends at once. A
+    daemon thread watches the parent pid too, where prctl is not had."""
+    _ask_parent_death_signal()
+    if os.getppid() != parent:
+        os._exit(1)
 
     def watch() -> None:
         while os.getppid() == parent:
@@ -444,6 +455,19 @@ def exit_with_parent(period_s: float = DRIVER_CHECK_PERIOD_S) -> threading.Threa
     thread = threading.Thread(target=watch, name="exit_with_parent", daemon=True)
     thread.start()
     return thread
+
+
+def _ask_parent_death_signal() -> bool:
+    """Asks the kernel for SIGKILL when this process's parent dies (Linux);
+    False where it cannot."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 def _connect(scheduler):

@@ -2,10 +2,13 @@
 
 RenderEngineGl opens its OpenGL context through GLX, so it needs an X
 server even off screen (Drake issue #21050). Where ``DISPLAY`` names one,
-it is used. Otherwise the process starts its own virtual one, Xvfb through
-pyvirtualdisplay, once, on first use; a process started by one that made a
-display (a campaign's worker) makes its own, so no worker renders through
-another's server or outlives it.
+it is used. Otherwise the process starts its own virtual one, Xvfb, once, on
+first use (Xvfb picks a free display number and writes it to a pipe,
+``-displayfd``); a process started by one that made a display (a campaign's
+worker) makes its own, so no worker renders through another's server or
+outlives it. The server runs in a session (and so a process group) of its
+own: a signal sent to the terminal's group (Ctrl-C), which a campaign's
+driver handles for its workers, does not reach it.
 
 The server must outlive every engine drawing through it: a server stopped
 while an engine still holds its context ends the process with Xlib's "XIO:
@@ -29,9 +32,12 @@ from __future__ import annotations
 
 import ctypes
 import os
+import select
 import shutil
 import subprocess
 import sys
+import tempfile
+import time
 
 from activeeye_drake.scenario import ScenarioError
 
@@ -40,6 +46,8 @@ from activeeye_drake.scenario import ScenarioError
 OWNER_VARIABLE = "ACTIVEEYE_VIRTUAL_DISPLAY_PID"
 # Xvfb's screen: GL renders into its own framebuffers, never to the screen.
 SCREEN_SIZE = (64, 64)
+# How long Xvfb may take to say which display it serves, s.
+XVFB_START_TIMEOUT_S = 20.0
 
 _WATCHER = """
 import os, signal, sys
@@ -50,8 +58,8 @@ except ProcessLookupError:
     pass
 """
 
-# This process's own virtual display, and the pid that started it (a forked
-# child holds its parent's objects and must not use them).
+# This process's own virtual display (the Xvfb process), and the pid that
+# started it (a forked child holds its parent's objects and must not use them).
 _display = None
 _display_owner = None
 _watcher = None
@@ -65,11 +73,6 @@ def gl_display_problem() -> str | None:
     if shutil.which("Xvfb") is None:
         return ("sensor.renderer: gl needs an X display: DISPLAY is not set and Xvfb is not "
                 "installed (Debian: apt-get install xvfb), or use sensor.renderer: vtk")
-    try:
-        import pyvirtualdisplay  # noqa: F401
-    except ImportError:
-        return ("sensor.renderer: gl needs an X display: DISPLAY is not set and "
-                "pyvirtualdisplay is not installed (pip install pyvirtualdisplay)")
     return None
 
 
@@ -83,10 +86,7 @@ def ensure_gl_display() -> str:
     problem = gl_display_problem()
     if problem is not None:
         raise ScenarioError(problem)
-    from pyvirtualdisplay import Display
-
-    display = Display(backend="xvfb", visible=False, size=SCREEN_SIZE)
-    display.start()
+    display, number = start_xvfb()
     # The pipe's write end is a bare descriptor, closed by the kernel when
     # this process ends and never by Python's shutdown (which destroys
     # objects, a Popen's pipe among them, while engines still live).
@@ -95,9 +95,48 @@ def ensure_gl_display() -> str:
                      start_new_session=True)
     os.close(read_end)
     _watcher = write_end
+    os.environ["DISPLAY"] = f":{number}"
     os.environ[OWNER_VARIABLE] = str(os.getpid())
     _display, _display_owner = display, os.getpid()
     return os.environ["DISPLAY"]
+
+
+def start_xvfb() -> tuple[subprocess.Popen, int]:
+    """A new Xvfb server, in a session of its own, and the display number it
+    serves. Raises ScenarioError (one line, with Xvfb's last words) where it
+    does not start in XVFB_START_TIMEOUT_S."""
+    width, height = SCREEN_SIZE
+    read_end, write_end = os.pipe()
+    log = tempfile.TemporaryFile()
+    server = subprocess.Popen(
+        ["Xvfb", "-displayfd", str(write_end), "-screen", "0", f"{width}x{height}x24",
+         "-nolisten", "tcp", "-br"],
+        pass_fds=[write_end], stdin=subprocess.DEVNULL, stdout=log, stderr=log,
+        start_new_session=True)
+    os.close(write_end)
+    text = b""
+    try:
+        deadline = time.monotonic() + XVFB_START_TIMEOUT_S
+        while not text.endswith(b"\n"):
+            wait_s = deadline - time.monotonic()
+            if wait_s <= 0 or not select.select([read_end], [], [], wait_s)[0]:
+                break
+            chunk = os.read(read_end, 64)
+            if not chunk:               # Xvfb exited
+                break
+            text += chunk
+    finally:
+        os.close(read_end)
+    if not text.strip().isdigit():
+        server.kill()
+        server.wait()
+        log.seek(0)
+        said = [line for line in log.read().decode(errors="replace").splitlines()
+                if line.strip()]
+        raise ScenarioError("sensor.renderer: gl: Xvfb did not start a display"
+                            + (f" ({said[-1].strip()})" if said else ""))
+    log.close()
+    return server, int(text)
 
 
 def virtual_display_pid() -> int | None:

@@ -97,8 +97,8 @@ class SensorConfig:
     fidelity: str = one_of("rendered", FIDELITY_LEVELS)
     # Which of Drake's render engines draws the images: "vtk"
     # (RenderEngineVtk, through EGL) or "gl" (RenderEngineGl, through an X
-    # display: where none is set, a virtual one is started, Xvfb through
-    # pyvirtualdisplay; see activeeye_drake/rig/display.py). Lights and colours
+    # display: where none is set, a virtual one is started, Xvfb; see
+    # activeeye_drake/rig/display.py). Lights and colours
     # are the same for both.
     renderer: str = registered_name("vtk", render_engine_names)
     # Which pixels a frame renders: "tracked" (the rectangles holding the
