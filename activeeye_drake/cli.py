@@ -10,6 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from activeeye_drake.durable_files import replace_whole
 from activeeye_drake.fidelity.levels import check_renderer_available, level_of
 from activeeye_drake.plugins import load_plugins
 from activeeye_drake.scenario import ScenarioError, load_scenario
@@ -159,8 +160,7 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _trial(args: argparse.Namespace) -> int:
-    import json
-
+    from activeeye_drake.campaigns.results import json_text
     from activeeye_drake.trial import build_trial, run_trial
     from activeeye_drake.views.video import VIDEO_SUFFIXES
 
@@ -193,7 +193,7 @@ def _trial(args: argparse.Namespace) -> int:
         visualizer.StopRecording()
         visualizer.PublishRecording()
         args.record.parent.mkdir(parents=True, exist_ok=True)
-        args.record.write_text(meshcat.StaticHtml())
+        replace_whole(args.record, meshcat.StaticHtml())
     print(trial_summary(record))
     if args.images:
         print(f"wrote the last frames to {args.images}/")
@@ -203,7 +203,7 @@ def _trial(args: argparse.Namespace) -> int:
         print(f"wrote {args.record}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(record, indent=1) + "\n")
+        replace_whole(args.json, json_text(record, indent=1) + "\n")
         print(f"wrote {args.json}")
     # A script tells a converged trial (0) from a failed one (1) and from
     # bad input (2).
@@ -400,6 +400,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.command_line = ["activeeye", *(sys.argv[1:] if argv is None else argv)]
     from activeeye_drake.campaigns.campaign import CampaignInterrupted
+    from activeeye_drake.durable_files import DiskFull
     # `kill` stops a run as Ctrl-C does: a campaign stops its workers and
     # keeps its finished trials.
     signal.signal(signal.SIGTERM, _interrupt)
@@ -413,6 +414,9 @@ def main(argv: list[str] | None = None) -> int:
     except CampaignInterrupted as e:
         print(f"activeeye: {e}", file=sys.stderr)
         return 130
+    except DiskFull as e:
+        print(f"activeeye: error: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("activeeye: interrupted", file=sys.stderr)
         return 130

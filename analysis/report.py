@@ -6,8 +6,6 @@ campaign's records, with the sections of its kind of study (``sweeps``,
 from __future__ import annotations
 
 import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +39,7 @@ from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace
                                                 workspace_markdown, write_workspace_figures)
 from activeeye_drake.campaigns.results import PARTIAL_LINE_NOTE, RESULTS_FILE, read_results_file
 from activeeye_drake.campaigns.campaign import say_on_stderr
+from activeeye_drake.durable_files import staged_directory
 from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.campaigns.provenance import MANIFEST_FILE, read_manifest, scenarios_in
 from activeeye_drake.scenario import HEADS, ScenarioError
@@ -158,19 +157,11 @@ def write_report(results_dir: Path, out_dir: Path, compare_dir: Path | None = No
     results_dir, out_dir = Path(results_dir), Path(out_dir)
     refuse_inside_a_campaign(out_dir)
     say = say or say_on_stderr
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
+    with staged_directory(out_dir, "the report") as staging:
         if not (results_dir / RESULTS_FILE).is_file() and _campaigns_under(results_dir):
             page = _write_collection(results_dir, staging, command, say)
         else:
             page = _write_page(results_dir, staging, compare_dir, command, recheck, say)
-        for staged in sorted(p for p in staging.rglob("*") if p.is_file()):
-            target = out_dir / staged.relative_to(staging)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(staged, target)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
     return out_dir / page.relative_to(staging)
 
 

@@ -24,8 +24,9 @@ from activeeye_drake.campaigns.campaign_lock import CampaignLock
 from activeeye_drake.campaigns.grid import (TrialTask, normal_key, campaign_tasks, cell_scenario,
                                             check_cells)
 from activeeye_drake.campaigns.results import (RESULTS_FILE, append_record, check_results_path,
-                                               read_results, read_results_file, repair_tail,
-                                               rewrite_results)
+                                               read_results, read_results_file, record_line,
+                                               repair_tail, rewrite_results)
+from activeeye_drake.durable_files import DiskFull
 from activeeye_drake.fidelity.levels import level_of
 from activeeye_drake.plugins import Plugin, check_same_plugins, load_plugins
 from activeeye_drake.registry import render_engine
@@ -202,11 +203,20 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
     finished = _execute(scenario_yaml, tasks, workers, client,
                         tuple(p.importable for p in plugins), trials_per_process)
     crashed_from_start = 0
+    written = 0
     try:
         for record in finished:
             record["scenario_hash"] = this_hash
             record["source_revision"] = revision
-            append_record(path, record)
+            try:
+                append_record(path, record)
+            except DiskFull as full:
+                finished.close()
+                if bar is not None:
+                    bar.close()
+                raise _campaign_disk_full(full, record, written, len(tasks), len(records)) \
+                    from None
+            written += 1
             records.append(record)
             failures += 0 if record.get("converged") else 1
             if bar is not None:
@@ -240,6 +250,16 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
         raise ScenarioError(f"every one of the {len(tasks)} trials of this run crashed (the "
                             f"last: {reason}); their records and tracebacks are in {path}")
     return records
+
+
+def _campaign_disk_full(full: DiskFull, record: dict, written: int, tasks: int,
+                        kept: int) -> DiskFull:
+    """The full disk a campaign met writing ``record``, said with the room
+    its unwritten trials need (at this record's size) and what is kept."""
+    left = tasks - written
+    return DiskFull(full.path, len(record_line(record)) * left, "about" if left > 1 else "",
+                    detail=f"{left} trial(s) unwritten; the {kept} record(s) before are kept "
+                           "and the same command resumes once there is room")
 
 
 def _progress_bar(total: int, already: int, enabled: bool):

@@ -22,6 +22,7 @@ import os
 import socket
 from pathlib import Path
 
+from activeeye_drake.durable_files import DiskFull, is_no_room
 from activeeye_drake.scenario import ScenarioError
 
 LOCK_FILE = "campaign.lock"
@@ -68,7 +69,13 @@ class CampaignLock:
         if self.path.is_dir():
             raise ScenarioError(f"{self.path} is a directory, not a campaign's lock file: "
                                 "move it away to write this campaign")
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        who = json.dumps(dc.asdict(Writer.this_process())).encode() + b"\n"
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as e:
+            if is_no_room(e):
+                raise DiskFull(self.path, len(who)) from None
+            raise
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -85,9 +92,15 @@ class CampaignLock:
                 f"{self.path.parent} is locked by a campaign on another host ({previous}), "
                 f"which this host cannot check; if it has stopped, delete {self.path}")
         self.took_over = previous
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, json.dumps(dc.asdict(Writer.this_process())).encode() + b"\n", 0)
-        os.fsync(fd)
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, who, 0)
+            os.fsync(fd)
+        except OSError as e:
+            os.close(fd)        # (the lock goes with it)
+            if is_no_room(e):
+                raise DiskFull(self.path, len(who)) from None
+            raise
         self._fd = fd
         return self
 

@@ -132,5 +132,12 @@ def normal_key(key) -> tuple:
                             "sweep value): a results file from an older version; run it into "
                             "a new --out")
     method, estimator, head, focal, seed, value = key
-    return (method, estimator, head, float(focal), int(seed),
-            None if value is None else float(value))
+    try:
+        if isinstance(seed, float) and not seed.is_integer():
+            raise ValueError(seed)
+        return (method, estimator, head, float(focal), int(seed),
+                None if value is None else float(value))
+    except (TypeError, ValueError):
+        raise ScenarioError(f"campaign key {key} is not (method, estimator, head, focal, seed, "
+                            "sweep value): its focal length, seed or swept value is not a "
+                            "number") from None

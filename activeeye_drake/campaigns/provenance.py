@@ -21,6 +21,8 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
+from activeeye_drake.campaigns.results import json_text
+from activeeye_drake.durable_files import replace_whole
 from activeeye_drake.fidelity.levels import without_implied_keys
 from activeeye_drake.scenario import Scenario, ScenarioError, TagsAsKeys, law_schema
 
@@ -195,8 +197,8 @@ def check_same_scenario(out_dir: Path, manifest: dict, scenario_yaml: str) -> No
 
 
 def write_manifest(out_dir: Path, manifest: dict) -> None:
-    path = Path(out_dir) / MANIFEST_FILE
-    path.write_text(json.dumps(manifest, indent=1) + "\n")
+    """Replaces the manifest whole (a crash or a full disk leaves the old)."""
+    replace_whole(Path(out_dir) / MANIFEST_FILE, json_text(manifest, indent=1) + "\n")
 
 
 def scenarios_in(records: list[dict]) -> dict[str | None, int]:

@@ -1,15 +1,22 @@
 """A campaign's results file (``trials.jsonl``): one JSON record a line,
 appended as each trial finishes, read back with a cut last line set aside,
-rewritten whole only beside-and-renamed."""
+rewritten whole only beside-and-renamed.
+
+Records are strict JSON: a number that is not finite (an undefined
+condition number, say) is written ``null``, since JSON has no NaN and strict
+readers refuse one. Files written before, with ``NaN`` or ``Infinity``, read
+as they did.
+"""
 
 from __future__ import annotations
 
 import dataclasses as dc
 import json
-import os
+import math
 from pathlib import Path
 
 from activeeye_drake.campaigns.grid import normal_key, key_text
+from activeeye_drake.durable_files import append_whole, replace_whole
 from activeeye_drake.scenario import ScenarioError
 
 RESULTS_FILE = "trials.jsonl"
@@ -60,7 +67,10 @@ def read_results_file(path: Path) -> ResultsFile:
         if not isinstance(record, dict) or "campaign_key" not in record:
             raise ScenarioError(f"{path}: line {number} is not a campaign trial record; "
                                 f"{_MENDING}")
-        key = normal_key(record["campaign_key"])
+        try:
+            key = normal_key(record["campaign_key"])
+        except ScenarioError as e:
+            raise ScenarioError(f"{path}: line {number}: {e}") from None
         if key in line_of:
             raise ScenarioError(f"{path}: lines {line_of[key]} and {number} are both the record "
                                 f"of one trial ({key_text(key)}); a campaign holds one record "
@@ -75,28 +85,37 @@ def read_results(path: Path) -> list[dict]:
     return read_results_file(path).records
 
 
+def strict_json(value):
+    """``value`` (plain data) with every non-finite float as None, so that
+    ``json.dumps(..., allow_nan=False)`` writes it."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value
+
+
+def json_text(value, **dumps) -> str:
+    """``value`` as strict JSON text (non-finite numbers as null)."""
+    return json.dumps(strict_json(value), allow_nan=False, **dumps)
+
+
+def record_line(record: dict) -> str:
+    return json_text(record) + "\n"
+
+
 def append_record(path: Path, record: dict) -> None:
-    # One write per line, flushed and synced: a crash leaves whole lines.
-    with path.open("a") as f:
-        f.write(json.dumps(record) + "\n")
-        f.flush()
-        os.fsync(f.fileno())
+    """One line, appended whole and synced: a crash or a full disk
+    (durable_files.DiskFull) leaves whole lines."""
+    append_whole(path, record_line(record))
 
 
 def rewrite_results(path: Path, records: list[dict]) -> None:
     """Replaces a results file by ``records`` at once: written beside it,
     synced, then renamed over it, so a crash leaves the old file or the new."""
-    _replace(path, "".join(json.dumps(r) + "\n" for r in records))
-
-
-def _replace(path: Path, text: str) -> None:
-    """``path`` holding ``text``: written beside it, synced, renamed over it."""
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with temporary.open("w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(temporary, path)
+    replace_whole(path, "".join(record_line(r) for r in records))
 
 
 def repair_tail(path: Path) -> None:
@@ -119,4 +138,4 @@ def repair_tail(path: Path) -> None:
     else:
         kept = text[:start]
     if kept != text:
-        _replace(path, kept)
+        replace_whole(path, kept)
