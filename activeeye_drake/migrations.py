@@ -2,7 +2,8 @@
 keys: the manifest's resolved scenario rewritten, its hash recomputed (and
 every record's with it), the migration logged in the manifest. The trials
 themselves are not touched: only where a key is written moved, not what a
-trial did.
+trial did. Records written before records were strict JSON have their NaN
+and Infinity written null (which reads back as an undefined number).
 
     python -m activeeye_drake.migrations DIR [DIR ...]
 
@@ -23,7 +24,8 @@ from pathlib import Path
 
 import yaml
 
-from activeeye_drake.campaigns.results import RESULTS_FILE, rewrite_results, read_results
+from activeeye_drake.campaigns.results import (RESULTS_FILE, read_results, rewrite_results,
+                                               strict_json)
 from activeeye_drake.campaigns.provenance import (campaign_scenario_yaml, read_manifest,
                                                   scenario_hash, source_revision, write_manifest)
 from activeeye_drake.scenario import MOVED_SERVO_KEYS, ScenarioError, TagsAsKeys, load_scenario
@@ -77,32 +79,42 @@ def yaml_text(value) -> str:
 
 
 def migrate_campaign(directory: Path) -> list[str]:
-    """Brings one campaign directory to today's keys; returns what moved
-    (empty: nothing to do). Raises ScenarioError when its scenario does not
-    load even so."""
+    """Brings one campaign directory to today's keys and to strict JSON
+    records; returns what changed (empty: nothing to do). Raises
+    ScenarioError when its scenario does not load even so."""
     directory = Path(directory)
     manifest = read_manifest(directory)
     if manifest is None:
         raise ScenarioError(f"{directory}: no campaign manifest (campaign.json) to migrate")
     tree = yaml.load(manifest["scenario"], Loader=TagsAsKeys) or {}
     tree, moved = moved_keys_tree(tree)
-    if not moved:
-        return []
-    new_yaml = campaign_scenario_yaml(load_scenario(scenario_text=yaml_text(tree)))
-    old_hash, new_hash = manifest["scenario_hash"], scenario_hash(new_yaml)
     path = directory / RESULTS_FILE
     records = read_results(path)
-    for r in records:
-        if r.get("scenario_hash") == old_hash:
-            r["scenario_hash"] = new_hash
-    manifest.update(scenario=new_yaml, scenario_hash=new_hash)
-    manifest.setdefault("migrations", []).append(dict(
+    # Records written before they were strict JSON: NaN and Infinity become
+    # null (the reader takes either); no other value changes.
+    loose = sum(1 for r in records if strict_json(r) != r)
+    if not moved and not loose:
+        return []
+    migration = dict(
         date=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        source_revision=source_revision(), from_hash=old_hash, to_hash=new_hash, moved=moved))
+        source_revision=source_revision())
+    if moved:
+        new_yaml = campaign_scenario_yaml(load_scenario(scenario_text=yaml_text(tree)))
+        old_hash, new_hash = manifest["scenario_hash"], scenario_hash(new_yaml)
+        for r in records:
+            if r.get("scenario_hash") == old_hash:
+                r["scenario_hash"] = new_hash
+        manifest.update(scenario=new_yaml, scenario_hash=new_hash)
+        migration.update(from_hash=old_hash, to_hash=new_hash, moved=moved)
+    said = list(moved)
+    if loose:
+        migration["strict_json_records"] = loose
+        said.append(f"{loose} record(s) with NaN or Infinity written as strict JSON (null)")
+    manifest.setdefault("migrations", []).append(migration)
     if records:
         rewrite_results(path, records)
     write_manifest(directory, manifest)
-    return moved
+    return said
 
 
 def main(argv=None) -> int:
@@ -112,8 +124,7 @@ def main(argv=None) -> int:
     try:
         for directory in args.directories:
             moved = migrate_campaign(directory)
-            print(f"{directory}: " + (f"{len(moved)} key(s) moved: " + "; ".join(moved)
-                                      if moved else "already in today's keys"))
+            print(f"{directory}: " + ("; ".join(moved) if moved else "already in today's keys"))
     except ScenarioError as e:
         print(f"migrations: error: {e}", file=sys.stderr)
         return 2

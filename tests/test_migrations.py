@@ -59,3 +59,22 @@ def test_an_old_campaign_is_migrated_and_resumes(tmp_path):
     more = run_campaign(load_scenario(scenario_text=CELL % 2), tmp_path, workers=1,
                         progress=False)
     assert len(more) == 2 * len(records)
+
+
+def test_records_with_nan_are_migrated_to_strict_json_values_unchanged(tmp_path):
+    run_campaign(load_scenario(scenario_text=CELL % 1), tmp_path, workers=1, progress=False)
+    strict_lines = (tmp_path / RESULTS_FILE).read_text().splitlines()
+    # As records were written before: NaN where a number is undefined.
+    loose = [json.loads(line) for line in strict_lines]
+    for r in loose:
+        r["jacobian_condition"] = float("nan") if r["jacobian_condition"] is None \
+            else r["jacobian_condition"]
+    (tmp_path / RESULTS_FILE).write_text("".join(json.dumps(r) + "\n" for r in loose))
+    assert "NaN" in (tmp_path / RESULTS_FILE).read_text()
+    said = migrate_campaign(tmp_path)
+    assert said == ["1 record(s) with NaN or Infinity written as strict JSON (null)"]
+    assert (tmp_path / RESULTS_FILE).read_text().splitlines() == strict_lines
+    manifest = json.loads((tmp_path / MANIFEST_FILE).read_text())
+    assert manifest["migrations"][-1]["strict_json_records"] == 1
+    assert manifest["scenario_hash"] == json.loads(strict_lines[0])["scenario_hash"]
+    assert migrate_campaign(tmp_path) == []
