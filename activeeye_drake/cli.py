@@ -12,8 +12,9 @@ from pathlib import Path
 
 from activeeye_drake.durable_files import replace_whole
 from activeeye_drake.fidelity.levels import check_renderer_available, level_of
-from activeeye_drake.plugins import load_plugins
+from activeeye_drake.plugins import load_plugins, plugin_frame
 from activeeye_drake.scenario import ScenarioError, load_scenario
+from activeeye_drake.wall_clock import WallTimeLimit, wall_time_limit
 
 
 def check_output_file(path: Path | None, flag: str) -> None:
@@ -188,7 +189,20 @@ def _trial(args: argparse.Namespace) -> int:
     if args.record:
         visualizer.StartRecording()
     seed = scenario.random_seed if args.seed is None else args.seed
-    record = run_trial(trial, seed, images_dir=args.images, video_path=args.video)
+    try:
+        with wall_time_limit(scenario.trial.wall_time_limit_s):
+            record = run_trial(trial, seed, images_dir=args.images, video_path=args.video)
+    except WallTimeLimit as e:
+        print(f"activeeye: error: {e}: stopped", file=sys.stderr)
+        return 1
+    except Exception as e:
+        # A user's own code that raised is named in one line, where it raised.
+        where = plugin_frame(e, args.plugins)
+        if where is None:
+            raise
+        print(f"activeeye: error: the plugin raised {type(e).__name__}: {_first_line(e)} "
+              f"(at {where})", file=sys.stderr)
+        return 1
     if args.record:
         visualizer.StopRecording()
         visualizer.PublishRecording()
@@ -427,9 +441,13 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as e:
         # Drake's own failures (a contact solver that does not converge at
         # too large a plant_config.time_step, say): one line, not a traceback.
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        print(f"activeeye: error: the simulation failed: {first}", file=sys.stderr)
+        print(f"activeeye: error: the simulation failed: {_first_line(e)}", file=sys.stderr)
         return 1
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0][:300] if text else type(error).__name__
 
 
 def _interrupt(signum, frame):

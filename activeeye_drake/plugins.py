@@ -37,7 +37,9 @@ import hashlib
 import importlib
 import importlib.metadata
 import importlib.util
+import os
 import sys
+import traceback
 from pathlib import Path
 
 from activeeye_drake.field_checks import (at_least, integer_at_least, one_of,  # noqa: F401
@@ -90,6 +92,17 @@ class Plugin:
 # Loaded plugins by file, so that a worker (or a test) loading the same one
 # twice imports it once.
 _LOADED: dict[str, Plugin] = {}
+
+
+def plugin_frame(error: BaseException, plugins: list[Plugin]) -> str | None:
+    """Where in a plugin's own file ``error`` was raised (its innermost frame
+    there), as ``FILE:LINE in FUNCTION``; None where no plugin's code raised."""
+    files = {os.path.realpath(p.path) for p in plugins if p.path}
+    where = None
+    for frame in traceback.extract_tb(error.__traceback__):
+        if os.path.realpath(frame.filename) in files:
+            where = f"{frame.filename}:{frame.lineno} in {frame.name}"
+    return where
 
 
 def file_sha256(path: Path) -> str:

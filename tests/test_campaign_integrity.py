@@ -362,7 +362,8 @@ with Path(__file__).with_suffix(".pids").open("a") as f:
 
 
 def test_a_worker_process_is_replaced_after_its_share_of_trials(tmp_path):
-    from activeeye_drake.campaigns.campaign import (_execute, campaign_scenario_yaml,
+    from activeeye_drake.campaigns.campaign import (WorkerLimits, _execute,
+                                                    campaign_scenario_yaml,
                                                     trials_per_process_for)
     from activeeye_drake.campaigns.grid import campaign_tasks
     plugin = tmp_path / "pids.py"
@@ -370,7 +371,7 @@ def test_a_worker_process_is_replaced_after_its_share_of_trials(tmp_path):
     scenario = load_scenario(scenario_text=KINEMATIC_CELL % 7)
     tasks = campaign_tasks(scenario)
     records = list(_execute(campaign_scenario_yaml(scenario), tasks, 2, None, (str(plugin),),
-                            trials_per_process=2))
+                            WorkerLimits(trials_per_process=2)))
     assert sorted(r["seed"] for r in records) == list(range(7))
     assert all(r["status"] == "finished" for r in records)
     # Each process imports the plugin once: 7 trials on 2 workers, 2 a
@@ -381,7 +382,7 @@ def test_a_worker_process_is_replaced_after_its_share_of_trials(tmp_path):
     # does not run trials itself.
     plugin.with_suffix(".pids").unlink()
     records = list(_execute(campaign_scenario_yaml(scenario), tasks[:3], 1, None,
-                            (str(plugin),), trials_per_process=2))
+                            (str(plugin),), WorkerLimits(trials_per_process=2)))
     pids = plugin.with_suffix(".pids").read_text().split()
     assert len(records) == 3 and len(set(pids)) == 2 and str(os.getpid()) not in pids
     # The GL engine's processes get a share; the others none.

@@ -10,6 +10,7 @@ Context for every trial.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import dataclasses as dc
 import multiprocessing
 import os
 import signal
@@ -35,13 +36,17 @@ from activeeye_drake.campaigns.provenance import (campaign_scenario_yaml, check_
                                                   scenario_hash, source_revision, scenarios_in,
                                                   write_manifest)
 from activeeye_drake.scenario import Scenario, ScenarioError, load_scenario
-from activeeye_drake.servo.protocol import CRASHED, Failure
+from activeeye_drake.servo.protocol import CRASHED, WALL_TIME_LIMIT, Failure
+from activeeye_drake.wall_clock import WallTimeLimit, wall_time_limit
 
 # A record's status: the trial ran (converged or failed by name), or it
 # raised (its traceback kept): a crashed trial is run again by the next run.
 FINISHED_STATUS, CRASHED_STATUS = "finished", "crashed"
 # How long a campaign waits for a Dask scheduler to answer, s.
 SCHEDULER_TIMEOUT_S = 5
+# A worker whose trial has run this long past its wall-clock limit (times
+# the limit, plus seconds) is killed by the driver and replaced.
+KILL_AFTER_LIMIT_FACTOR, KILL_AFTER_LIMIT_S = 1.25, 5.0
 # A run whose first this many trials all crash stops (its records kept):
 # the rest would crash alike.
 FIRST_CRASHES_STOP = 8
@@ -70,19 +75,26 @@ _SCENARIOS: dict = {}
 def run_task(scenario_yaml: str, task: TrialTask, plugins: tuple[str, ...] = ()) -> dict:
     """Runs one campaign trial in this process (building its cell's trial
     Diagram on first use, after importing the campaign's ``plugins``, files
-    by path) and returns its record; never raises."""
+    by path) and returns its record; never raises. A trial that runs past
+    its ``trial.wall_time_limit_s`` is stopped and recorded as failing so
+    (its cell's Diagram built again for the next)."""
+    cell = (scenario_yaml, task.head, task.focal_mm, task.method, task.estimator_index,
+            task.sweep_value)
     try:
         from activeeye_drake.trial import build_trial, run_trial
         load_plugins(plugins)
-        cell = (scenario_yaml, task.head, task.focal_mm, task.method, task.estimator_index,
-                task.sweep_value)
         if cell not in _TRIALS:
             # Read once a worker; cell_scenario copies it.
             if scenario_yaml not in _SCENARIOS:
                 _SCENARIOS[scenario_yaml] = load_scenario(scenario_text=scenario_yaml)
             _TRIALS[cell] = build_trial(cell_scenario(_SCENARIOS[scenario_yaml], task))
-        record = run_trial(_TRIALS[cell], task.seed)
+        trial = _TRIALS[cell]
+        with wall_time_limit(trial.scenario.trial.wall_time_limit_s):
+            record = run_trial(trial, task.seed)
         record["status"] = FINISHED_STATUS
+    except WallTimeLimit as e:
+        _TRIALS.pop(cell, None)
+        return limited_record(task, e.limit_s)
     except Exception as e:  # a crashed trial is recorded, the campaign goes on
         return crashed_record(task, f"{type(e).__name__}: {e}", traceback.format_exc(limit=5))
     return _keyed(record, task)
@@ -93,6 +105,15 @@ def crashed_record(task: TrialTask, why: str, trace: str = "") -> dict:
     return _keyed(dict(seed=task.seed, focal_mm=task.focal_mm, fixate=task.head == "fixating",
                        converged=False, **Failure(CRASHED, why).record(),
                        status=CRASHED_STATUS, traceback=trace), task)
+
+
+def limited_record(task: TrialTask, limit_s: float, how: str = "stopped") -> dict:
+    """The record of a trial stopped at its wall-clock limit: a failure by
+    that name (kept by a rerun, as any failure is)."""
+    return _keyed(dict(seed=task.seed, focal_mm=task.focal_mm, fixate=task.head == "fixating",
+                       converged=False,
+                       **Failure(WALL_TIME_LIMIT, f"{how} after {limit_s:g} s of wall time"
+                                 ).record(), status=FINISHED_STATUS), task)
 
 
 def _keyed(record: dict, task: TrialTask) -> dict:
@@ -146,7 +167,7 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
                 say(f"took over {lock.path} from {lock.took_over}: that process is gone")
             return _run_locked(scenario_yaml, grid, out_dir, workers, client,
                                progress, command_line, list(plugins),
-                               trials_per_process_for(scenario))
+                               worker_limits_for(scenario))
     finally:
         if client is not None:
             client.close()
@@ -155,7 +176,7 @@ def run_campaign(scenario: Scenario, out_dir: Path, trials: int | None = None,
 def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
                 workers: int, client, progress: bool,
                 command_line: list[str] | None, plugins: list[Plugin],
-                trials_per_process: int | None = None) -> list[dict]:
+                limits: WorkerLimits | None = None) -> list[dict]:
     path = out_dir / RESULTS_FILE
     this_hash = scenario_hash(scenario_yaml)
     manifest = read_manifest(out_dir)
@@ -201,7 +222,7 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
     bar = _progress_bar(len(tasks), len(done), progress)
     failures = sum(1 for r in records if not r.get("converged"))
     finished = _execute(scenario_yaml, tasks, workers, client,
-                        tuple(p.importable for p in plugins), trials_per_process)
+                        tuple(p.importable for p in plugins), limits or WorkerLimits())
     crashed_from_start = 0
     written = 0
     try:
@@ -269,6 +290,25 @@ def _progress_bar(total: int, already: int, enabled: bool):
     return tqdm(total=total, desc=f"trials ({already} already done)", unit="trial")
 
 
+@dc.dataclass(frozen=True)
+class WorkerLimits:
+    """What bounds a local worker process: the trials it runs before it is
+    replaced (None: as many as it is given), and the wall-clock time one
+    trial may hold it before the driver kills and replaces it (None: no
+    limit). A trial stops itself at its ``trial.wall_time_limit_s``; the
+    driver's limit, later, is for a trial stuck where that cannot reach (in
+    C code)."""
+
+    trials_per_process: int | None = None
+    kill_after_s: float | None = None
+
+
+def worker_limits_for(scenario: Scenario) -> WorkerLimits:
+    limit_s = scenario.trial.wall_time_limit_s
+    return WorkerLimits(trials_per_process_for(scenario),
+                        limit_s * KILL_AFTER_LIMIT_FACTOR + KILL_AFTER_LIMIT_S)
+
+
 def trials_per_process_for(scenario: Scenario) -> int | None:
     """How many trials a local worker process runs before it is replaced
     (None: as many as it is given): as its render engine asks, where the
@@ -278,17 +318,20 @@ def trials_per_process_for(scenario: Scenario) -> int | None:
 
 
 def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
-             plugins: tuple[str, ...] = (), trials_per_process: int | None = None):
+             plugins: tuple[str, ...] = (), limits: WorkerLimits = WorkerLimits()):
     """The tasks' records as they finish: on ``client`` (a Dask Client), in
     ``workers`` local processes, or in this one. Each local process runs
-    at most ``trials_per_process`` trials and is then replaced (with a limit,
-    one worker is a process of its own, not this one). Closing the
-    generator (as run_campaign does on Ctrl-C) stops the workers."""
+    at most ``limits.trials_per_process`` trials and is then replaced (with
+    a limit, one worker is a process of its own, not this one), and one
+    whose trial has held it ``limits.kill_after_s`` is killed, the trial
+    recorded as stopped at its limit. Closing the generator (as
+    run_campaign does on Ctrl-C) stops the workers."""
     if not tasks:
         return
     if client is not None:
         yield from _execute_dask(scenario_yaml, tasks, client, plugins)
         return
+    trials_per_process = limits.trials_per_process
     if workers <= 1 and trials_per_process is None:
         for task in tasks:
             yield run_task(scenario_yaml, task, plugins)
@@ -312,8 +355,10 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
     processes: dict = {}
     retired: list = []
     queues = deal_by_seed(tasks, workers)
-    # Each worker's tasks in flight, in the order it runs them.
+    # Each worker's tasks in flight, in the order it runs them, and when
+    # the first of them started (the worker's process runs them in turn).
     in_flight: dict = {}
+    started: dict = {}
 
     submitted = iter(range(1 << 62))
 
@@ -340,6 +385,8 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
                 own.appendleft(task)
                 return False
             replace(worker)
+        if not held(worker):
+            started[worker] = time.monotonic()
         future = pools[worker].submit(run_task, scenario_yaml, task, plugins)
         given[worker] += 1
         in_flight[future] = (worker, task, next(submitted))
@@ -353,17 +400,57 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
         while held(worker) < 2 and submit(worker):
             pass
 
+    def take_back(worker: int) -> list[TrialTask]:
+        """The worker's tasks in flight, in order, no longer in flight."""
+        mine = sorted(((o, t, f) for f, (w, t, o) in in_flight.items() if w == worker),
+                      key=lambda x: x[0])
+        for _, _, f in mine:
+            del in_flight[f]
+        return [t for _, t, _ in mine]
+
+    def restart(worker: int, waiting: list[TrialTask]) -> None:
+        replace(worker)
+        for task in waiting:
+            submit(worker, task)
+
+    def next_deadline() -> float | None:
+        """Seconds until the first running trial reaches limits.kill_after_s."""
+        if limits.kill_after_s is None:
+            return None
+        busy = {w for w, _, _ in in_flight.values()}
+        if not busy:
+            return None
+        return max(0.0, min(started[w] for w in busy) + limits.kill_after_s - time.monotonic())
+
     try:
         for worker in range(workers):
             top_up(worker)
         while in_flight:
-            finished, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
+            finished, _ = cf.wait(in_flight, timeout=next_deadline(),
+                                  return_when=cf.FIRST_COMPLETED)
+            if not finished:
+                # A trial stuck past its limit where its own timer cannot
+                # reach: its process is killed, the trial recorded, and the
+                # worker's other tasks run on a new one.
+                now = time.monotonic()
+                for worker in sorted({w for w, _, _ in in_flight.values()}):
+                    if now - started[worker] < limits.kill_after_s:
+                        continue
+                    stuck, *waiting = take_back(worker)
+                    for process in processes.get(worker, []):
+                        if process.is_alive():
+                            process.kill()
+                    restart(worker, waiting)
+                    top_up(worker)
+                    yield limited_record(stuck, limits.kill_after_s, "killed by the campaign")
+                continue
             for future in finished:
                 if future not in in_flight:
                     continue
                 worker, task, order = in_flight.pop(future)
                 try:
                     record = future.result()
+                    started[worker] = time.monotonic()
                 except cf.process.BrokenProcessPool:
                     # The worker process died under a trial (a signal: a C
                     # library's segfault, the kernel's OOM killer): the one
@@ -372,13 +459,10 @@ def _execute(scenario_yaml: str, tasks: list[TrialTask], workers: int, client,
                     # behind it run on the new one.
                     mine = sorted([(order, task)] + [(o, t) for f, (w, t, o) in in_flight.items()
                                                      if w == worker], key=lambda x: x[0])
-                    for f in [f for f, (w, _, _) in in_flight.items() if w == worker]:
-                        del in_flight[f]
+                    take_back(worker)
                     record = crashed_record(mine[0][1], "the worker process died while running "
                                             f"it ({_exit_status(processes.get(worker, []))})")
-                    replace(worker)
-                    for _, waiting in mine[1:]:
-                        submit(worker, waiting)
+                    restart(worker, [t for _, t in mine[1:]])
                 top_up(worker)
                 yield record
     finally:

@@ -32,7 +32,8 @@ ADDED_KEYS_AT_THEIR_DEFAULT = ((("motion",), "dynamic"), (("sensor", "renderer")
                                (("disk", "corner_radius_mm"), 2.5),
                                (("arm_effects", "repeatability_mm"), 0.0),
                                (("arm_effects", "joint_offset_deg"), 0.0),
-                               (("arm_effects", "backlash_deg"), 0.0))
+                               (("arm_effects", "backlash_deg"), 0.0),
+                               (("trial", "wall_time_limit_s"), 600.0))
 
 
 def without_implied_keys(tree: dict) -> dict:

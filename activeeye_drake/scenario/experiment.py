@@ -71,6 +71,10 @@ class TrialConfig:
     head_turn: HeadTurnConfig = dc.field(default_factory=HeadTurnConfig)
     # Simulated time after which a trial that has not ended fails, s.
     max_sim_time_s: float = positive(90.0)
+    # Wall-clock time after which a trial is stopped and fails as
+    # "wall_time_limit" (a plugin's step that never returns, say), s. A
+    # trial takes seconds: the limit is for what never ends.
+    wall_time_limit_s: float = positive(600.0)
 
 
 @dc.dataclass

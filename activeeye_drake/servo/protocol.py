@@ -40,6 +40,8 @@ LENS_SHORT = "lens_short_of_command"
 CONTACT = "contact"
 # A campaign trial that raised (the campaign records it and goes on).
 CRASHED = "crashed"
+# A trial stopped at trial.wall_time_limit_s of wall-clock time.
+WALL_TIME_LIMIT = "wall_time_limit"
 
 
 @dc.dataclass(frozen=True)
