@@ -413,7 +413,7 @@ def main(argv: list[str] | None = None) -> int:
     report.set_defaults(run=_report)
     args = parser.parse_args(argv)
     args.command_line = ["activeeye", *(sys.argv[1:] if argv is None else argv)]
-    from activeeye_drake.campaigns.campaign import CampaignInterrupted
+    from activeeye_drake.campaigns.campaign import CampaignInterrupted, ClusterFailed
     from activeeye_drake.durable_files import DiskFull
     # `kill` stops a run as Ctrl-C does: a campaign stops its workers and
     # keeps its finished trials.
@@ -428,7 +428,7 @@ def main(argv: list[str] | None = None) -> int:
     except CampaignInterrupted as e:
         print(f"activeeye: {e}", file=sys.stderr)
         return 130
-    except DiskFull as e:
+    except (DiskFull, ClusterFailed) as e:
         print(f"activeeye: error: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
