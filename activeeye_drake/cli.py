@@ -14,6 +14,7 @@ from activeeye_drake.durable_files import replace_whole
 from activeeye_drake.fidelity.levels import check_renderer_available, level_of
 from activeeye_drake.plugins import load_plugins, plugin_frame
 from activeeye_drake.scenario import ScenarioError, load_scenario
+from activeeye_drake.scenario.errors import one_line_message
 from activeeye_drake.wall_clock import WallTimeLimit, wall_time_limit
 
 
@@ -423,7 +424,7 @@ def main(argv: list[str] | None = None) -> int:
         args.plugins = load_plugins(args.plugin)
         return args.run(args)
     except ScenarioError as e:
-        print(f"activeeye: error: {e}", file=sys.stderr)
+        print(f"activeeye: error: {one_line_message(e)}", file=sys.stderr)
         return 2
     except CampaignInterrupted as e:
         print(f"activeeye: {e}", file=sys.stderr)

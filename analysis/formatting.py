@@ -11,6 +11,12 @@ from activeeye_drake.analysis.statistics import CellStatistics
 AXIS_NAMES = {"X": "X (depth)", "Y": "Y (lateral)", "Z": "Z (vertical)"}
 
 
+def page_text(text: str) -> str:
+    """``text`` as a UTF-8 page can hold it: a path's bytes that are not
+    UTF-8 (read by Python as surrogates) shown as ``\\xff`` escapes."""
+    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 def signed_mm(v) -> str:
     """A signed error, mm."""
     return "n/a" if not np.isfinite(v) else f"{v:+.3f}"

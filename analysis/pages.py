@@ -18,6 +18,7 @@ from pathlib import Path
 
 from activeeye_drake.fidelity.levels import (Level, level_of_tree, without_implied_keys,
                                              without_level_keys)
+from activeeye_drake.campaigns.campaign_lock import running_writer
 from activeeye_drake.campaigns.provenance import package_version, read_manifest
 import yaml
 from activeeye_drake.scenario import TagsAsKeys
@@ -54,7 +55,8 @@ def records_provenance(results_dir: Path, records: list[dict], what: str = "Reco
             f"revision `{_short(revision)}`); "
             f"scenario hash `{manifest.get('scenario_hash')}` (the resolved scenario is in "
             "its `campaign.json`).")
-    migrations = manifest.get("migrations") or []
+    # (A migration that wrote records as strict JSON changed no value.)
+    migrations = [m for m in manifest.get("migrations") or [] if "to_hash" in m]
     if migrations:
         text += (f" Its scenario was brought to today's keys on "
                  f"{str(migrations[-1].get('date', '?'))[:10]}, the trials untouched "
@@ -66,6 +68,10 @@ def records_provenance(results_dir: Path, records: list[dict], what: str = "Reco
     for r in records:
         key = r.get("source_revision") or revision
         made_by[key] = made_by.get(key, 0) + 1
+    writer = running_writer(results_dir)
+    if writer is not None:
+        text += (f" **The campaign was still running when this page was written** ({writer}): "
+                 f"the page shows the {len(records)} trials finished then.")
     if len(made_by) > 1:
         runs = {run.get("source_revision"): run for run in manifest.get("runs", [])}
         parts = []

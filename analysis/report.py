@@ -18,8 +18,8 @@ from activeeye_drake.analysis.estimator_study import (JACOBIAN_TRACE_FIGURE, est
                                                       jacobian_trace_markdown, jacobian_traces,
                                                       short_names)
 from activeeye_drake.analysis.formatting import (AXIS_NAMES, apart_note, converged_cell,
-                                                 extreme_mm, one_decimal, percent, rms_and_inside,
-                                                 signed_mm, unsigned_mm)
+                                                 extreme_mm, one_decimal, page_text, percent,
+                                                 rms_and_inside, signed_mm, unsigned_mm)
 from activeeye_drake.analysis.level_comparison import level_comparison, recheck_differences
 from activeeye_drake.analysis.methods_study import laws_described, method_figure, methods_findings
 from activeeye_drake.analysis.pages import (fidelity_level, records_provenance, scenario_tree,
@@ -39,6 +39,7 @@ from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace
                                                 workspace_markdown, write_workspace_figures)
 from activeeye_drake.campaigns.results import PARTIAL_LINE_NOTE, RESULTS_FILE, read_results_file
 from activeeye_drake.campaigns.campaign import say_on_stderr
+from activeeye_drake.campaigns.campaign_lock import running_writer
 from activeeye_drake.durable_files import staged_directory
 from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.campaigns.provenance import MANIFEST_FILE, read_manifest, scenarios_in
@@ -63,6 +64,10 @@ def load_campaign(results_dir: Path, say=None) -> list[dict]:
     records = results.records
     if results.partial_last_line and say is not None:
         say(f"{path}: {PARTIAL_LINE_NOTE}")
+    writer = running_writer(results_dir)
+    if writer is not None and say is not None:
+        say(f"{results_dir} is still being written by a campaign ({writer}): the page shows "
+            f"the {len(records)} trials finished so far, and says so")
     if not records:
         raise ScenarioError(f"{path} holds no trial records")
     scenarios = scenarios_in(records)
@@ -256,7 +261,7 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
         text += workspace_markdown(records, bins)
     text += _seen_apart_markdown(records) + _failures_markdown(records)
     report = out_dir / "report.md"
-    report.write_text(text)
+    report.write_text(page_text(text))
     return report
 
 
@@ -307,7 +312,7 @@ def _write_collection(directory: Path, out_dir: Path, command: str, say) -> Path
                      f"({seeds} seeds, {', '.join(f'{f:g}' for f in focals)} mm) | {fidelity} | "
                      + " | ".join(cells) + " |")
     index = out_dir / "report.md"
-    index.write_text("\n".join(lines) + "\n")
+    index.write_text(page_text("\n".join(lines) + "\n"))
     return index
 
 

@@ -119,5 +119,24 @@ class CampaignLock:
         self.release()
 
 
+def running_writer(out_dir: Path) -> Writer | None:
+    """The campaign writing ``out_dir`` now, on this host (its lock held),
+    or None: no campaign holds the directory's lock."""
+    path = Path(out_dir) / LOCK_FILE
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return Writer.parse(_read(fd)) or Writer(0, "?", "?")
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return None
+    finally:
+        os.close(fd)
+
+
 def _read(fd: int) -> str:
     return os.pread(fd, 4096, 0).decode(errors="replace")

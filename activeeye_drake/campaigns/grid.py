@@ -40,9 +40,16 @@ class TrialTask:
                 None if self.sweep_value is None else float(self.sweep_value))
 
 
+# The most trials one campaign's grid may hold: its tasks and records are
+# held in memory, and at a trial a second it is already eleven days.
+MAX_CAMPAIGN_TRIALS = 1_000_000
+
+
 def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialTask]:
     """Every trial of the scenario's grid, cell by cell (first ``trials`` per
-    cell if given)."""
+    cell if given). A grid of more than MAX_CAMPAIGN_TRIALS is a
+    ScenarioError, said before any is made."""
+    check_grid_size(scenario, trials)
     c = scenario.campaign
     n = c.trials_per_cell if trials is None else trials
     estimators = (list(enumerate(c.estimators)) if c.estimators
@@ -63,6 +70,20 @@ def campaign_tasks(scenario: Scenario, trials: int | None = None) -> list[TrialT
                   for value in values for index, label in variants for head in heads
                   for focal in c.focal_lengths_mm for i in range(count)]
     return tasks
+
+
+def check_grid_size(scenario: Scenario, trials: int | None = None) -> None:
+    c = scenario.campaign
+    n = c.trials_per_cell if trials is None else trials
+    cells = len(c.focal_lengths_mm) * max(len(c.sweep.values), 1) * max(len(c.estimators), 1)
+    total = sum((n if trials is not None else c.trials_per_law.get(type(law).__name__, n))
+                * cells * max(len(c.heads), 1) for law in c.methods)
+    if total > MAX_CAMPAIGN_TRIALS:
+        given = f"--trials {trials}" if trials is not None else \
+            f"campaign.trials_per_cell = {c.trials_per_cell}"
+        raise ScenarioError(f"the campaign's grid holds up to {total} trials ({given} a cell); "
+                            f"one campaign runs at most {MAX_CAMPAIGN_TRIALS}: split it by seed "
+                            "(campaign.first_seed) into several")
 
 
 def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:

@@ -71,6 +71,12 @@ def read_results_file(path: Path) -> ResultsFile:
             key = normal_key(record["campaign_key"])
         except ScenarioError as e:
             raise ScenarioError(f"{path}: line {number}: {e}") from None
+        for field, value in (("seed", key[4]), ("focal_mm", key[3])):
+            if field in record and (isinstance(record[field], bool)
+                                    or record[field] != value):
+                raise ScenarioError(f"{path}: line {number}: {field} = "
+                                    f"{json.dumps(record[field])[:80]} is not its campaign "
+                                    f"key's ({value:g}); {_MENDING}")
         if key in line_of:
             raise ScenarioError(f"{path}: lines {line_of[key]} and {number} are both the record "
                                 f"of one trial ({key_text(key)}); a campaign holds one record "

@@ -12,6 +12,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from activeeye_drake.registry import schema_type, tagged_schema
 from activeeye_drake.scenario.errors import ScenarioError
+from activeeye_drake.scenario.errors import shown as shown_value
 from activeeye_drake.scenario.experiment import Scenario
 from activeeye_drake.scenario.rig import SHORTHAND_FIDELITY
 from activeeye_drake.scenario.servo_config import MOVED_SERVO_KEYS
@@ -150,7 +151,7 @@ def _type_problem(value, schema, key: str) -> str | None:
     """What is wrong with the type of a YAML value for ``schema`` (the
     dataclass field's type), naming its dotted ``key``, or an unknown key or
     tag; None if nothing is."""
-    shown = f"{key} = {value!r}"
+    shown = f"{key} = {shown_value(value)}"
     # Drake's bound C++ configs (MultibodyPlantConfig) list their fields too.
     fields = getattr(schema, "__fields__", None)
     if dc.is_dataclass(schema) or fields is not None:
