@@ -43,6 +43,12 @@ _RECORD = ('{"head": "static", "focal_mm": 25.0, "converged": false, "seed": 0, 
            '"campaign_key": ["uncalibrated", "", "static", 25.0, 0, null]}\n')
 
 
+# A YAML alias bomb: each anchor nine of the one before.
+_BOMB = ("campaign: {heads: [[&a0 [lol,lol,lol,lol,lol,lol,lol,lol,lol]"
+         + "".join(f", &a{i} [" + ",".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 7))
+         + "]]}\n")
+
+
 @dataclass(frozen=True)
 class TrialFault:
     what: str
@@ -118,6 +124,13 @@ COMMAND_FAULTS = (
     CommandFault("a results file holding one trial twice",
                  ("report", "{tmp}/twice", "--out", "{tmp}/twice_report"),
                  files=(("twice/trials.jsonl", _RECORD + _RECORD),)),
+    CommandFault("a record edited by hand: a seed that is not its campaign key's",
+                 ("report", "{tmp}/edited", "--out", "{tmp}/edited_report"),
+                 files=(("edited/trials.jsonl", _RECORD.replace('"seed": 0', '"seed": "x"')),)),
+    CommandFault("a YAML alias bomb (300 bytes that expand to 9^7 strings)",
+                 ("trial", "--scenario", "{tmp}/bomb.yaml"), files=(("bomb.yaml", _BOMB),)),
+    CommandFault("a grid of a hundred million trials",
+                 ("campaign", "--out", "{tmp}/huge", "--trials", "100000000")),
     CommandFault("a diagram of an unknown format", ("diagram", "--out", "{tmp}/trial.jpg")),
 )
 
@@ -282,6 +295,72 @@ TRIAL_FAULTS = (
                "watches its parent); the rerun resumes",
                ("test_campaign_integrity.py::"
                 "test_workers_exit_within_10_s_of_their_driver_killed_outright",)),
+    TrialFault("kill -9 of a campaign's driver while its workers start (0.4-2.6 s in)",
+               "nothing outlives it: a worker asks for the kernel's parent-death signal and "
+               "ends at once if its driver is already gone; with GL, its Xvfb goes with it",
+               ("test_campaign_integrity.py::"
+                "test_nothing_outlives_a_driver_killed_while_its_workers_start",
+                "test_campaign_integrity.py::"
+                "test_nothing_outlives_a_driver_killed_while_gl_workers_start_xvfb_included")),
+    TrialFault("Ctrl-C sent to the whole process group of a GL campaign",
+               "the virtual display (Xvfb) runs in a session of its own and keeps serving",
+               ("test_levels_and_engines.py::"
+                "test_a_signal_to_the_process_group_does_not_stop_its_virtual_display",)),
+    TrialFault("a disk that fills during a campaign",
+               "`no space left on the device for DIR/trials.jsonl (about N kB needed); M "
+               "trial(s) unwritten; …`, exit 1: every line whole, the manifest whole (files "
+               "are replaced beside-and-renamed), the same command resumes once there is room",
+               ("test_full_disk.py::"
+                "test_a_campaign_that_fills_the_disk_says_so_in_one_line_and_resumes",
+                "test_full_disk.py::test_a_file_replaced_on_a_full_disk_is_left_as_it_was",
+                "test_full_disk.py::test_an_append_on_a_full_disk_is_cut_back_to_whole_lines",
+                "test_full_disk.py::"
+                "test_a_lock_that_cannot_be_written_is_a_full_disk_not_a_traceback")),
+    TrialFault("a disk that fills while a report is written",
+               "one line, exit 1, nothing of the report left",
+               ("test_full_disk.py::"
+                "test_a_report_that_fills_the_disk_leaves_nothing_and_says_so",)),
+    TrialFault("a plugin's step that never returns",
+               "stopped at `trial.wall_time_limit_s` (600 s): `wall_time_limit (stopped after "
+               "… s of wall time)`; `activeeye trial` says it in one line, exit 1; a campaign "
+               "records it and goes on",
+               ("test_trial_time_limit.py::test_a_trial_that_hangs_is_one_line_and_exit_1",
+                "test_trial_time_limit.py::test_a_campaign_records_a_hung_trial_and_goes_on")),
+    TrialFault("a step stuck in C code, where the trial's timer cannot reach",
+               "the driver kills the worker at 1.25 × the limit + 5 s: `wall_time_limit "
+               "(killed by the campaign after … s of wall time)`, the worker replaced",
+               ("test_trial_time_limit.py::"
+                "test_a_trial_its_timer_cannot_reach_has_its_worker_killed_and_replaced",)),
+    TrialFault("a plugin that raises in its step (`activeeye trial`)",
+               "`the plugin raised ValueError: … (at FILE:LINE in act)`, exit 1; in a campaign "
+               "the trial is `crashed (…)` with its traceback",
+               ("test_trial_time_limit.py::"
+                "test_a_plugin_that_raises_in_its_step_is_one_line_naming_where",)),
+    TrialFault("a Dask scheduler that dies mid-campaign",
+               "`the Dask cluster at ADDRESS stopped running trials (…) after N of this run's "
+               "M; …`, exit 1, the finished trials kept; the rerun resumes",
+               ("test_dask_faults.py::"
+                "test_a_scheduler_that_dies_mid_campaign_is_one_line_and_the_rerun_resumes",)),
+    TrialFault("a Dask cluster left with no worker",
+               "the same line (`no worker for 60 s`) after `CLUSTER_PATIENCE_S`, not a wait "
+               "for ever",
+               ("test_dask_faults.py::"
+                "test_a_cluster_with_no_worker_is_given_up_on_within_its_patience",)),
+    TrialFault("a report of a campaign still running",
+               "said on stderr and on the page (`The campaign was still running when this page "
+               "was written`, with its pid)",
+               ("test_hostile_input.py::"
+                "test_a_report_of_a_campaign_still_running_says_it_is_partial",)),
+    TrialFault("a campaign in (or a report into) a path that is not UTF-8",
+               "reported; the page shows the path's odd bytes as `\\xff` escapes",
+               ("test_hostile_input.py::"
+                "test_a_campaign_under_a_path_that_is_not_utf8_is_reported",)),
+    TrialFault("records read by a strict JSON reader (Node's `JSON.parse`, jq)",
+               "read: an undefined number is written `null`, never `NaN`; files written "
+               "before still read",
+               ("test_strict_json_records.py::"
+                "test_a_calibrated_law_s_records_read_with_a_strict_reader",
+                "test_strict_json_records.py::test_records_written_with_nan_before_still_read")),
     TrialFault("a crashed trial, rerun", "run again; its record replaced (the file rewritten "
                "atomically), the earlier traceback kept in the manifest's run log",
                ("test_campaign_integrity.py::test_a_crashed_trial_is_retried_and_its_record_replaced",)),
