@@ -40,15 +40,21 @@ def campaign(tmp_path_factory):
     return out
 
 
-def test_a_record_whose_seed_is_not_a_number_is_one_line_naming_its_line(campaign, tmp_path):
-    bad = tmp_path / "c"
-    bad.mkdir()
-    (bad / "campaign.json").write_bytes((campaign / "campaign.json").read_bytes())
+def edited_copy(campaign: Path, to: Path, line: int, edit) -> Path:
+    """A copy of ``campaign`` whose record on ``line`` (from 1) ``edit`` changed."""
+    to.mkdir()
+    (to / "campaign.json").write_bytes((campaign / "campaign.json").read_bytes())
     lines = (campaign / RESULTS_FILE).read_text().splitlines()
-    record = json.loads(lines[1])
-    record["campaign_key"][4] = "x"
-    lines[1] = json.dumps(record)
-    (bad / RESULTS_FILE).write_text("\n".join(lines) + "\n")
+    record = json.loads(lines[line - 1])
+    edit(record)
+    lines[line - 1] = json.dumps(record)
+    (to / RESULTS_FILE).write_text("\n".join(lines) + "\n")
+    return to
+
+
+def test_a_record_whose_seed_is_not_a_number_is_one_line_naming_its_line(campaign, tmp_path):
+    bad = edited_copy(campaign, tmp_path / "c", 2,
+                      lambda record: record["campaign_key"].__setitem__(4, "x"))
     result = cli("report", bad, "--out", tmp_path / "page")
     assert result.returncode == 2
     line, = said(result)
@@ -126,14 +132,7 @@ def test_a_report_of_a_campaign_still_running_says_it_is_partial(tmp_path):
 
 
 def test_a_record_whose_seed_field_was_edited_is_one_line(campaign, tmp_path):
-    bad = tmp_path / "c"
-    bad.mkdir()
-    (bad / "campaign.json").write_bytes((campaign / "campaign.json").read_bytes())
-    lines = (campaign / RESULTS_FILE).read_text().splitlines()
-    record = json.loads(lines[2])
-    record["seed"] = "x"
-    lines[2] = json.dumps(record)
-    (bad / RESULTS_FILE).write_text("\n".join(lines) + "\n")
+    bad = edited_copy(campaign, tmp_path / "c", 3, lambda record: record.update(seed="x"))
     result = cli("report", bad, "--out", tmp_path / "page")
     assert result.returncode == 2
     line, = said(result)
