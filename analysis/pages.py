@@ -20,7 +20,6 @@ from activeeye_drake.fidelity.levels import (Level, level_of_tree, without_impli
                                              without_level_keys)
 from activeeye_drake.campaigns.campaign_lock import running_writer
 from activeeye_drake.campaigns.provenance import package_version, read_manifest
-import yaml
 from activeeye_drake.scenario import TagsAsKeys
 
 

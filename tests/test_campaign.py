@@ -12,7 +12,8 @@ import pytest
 
 from activeeye_drake.campaigns.results import RESULTS_FILE
 from activeeye_drake.campaigns.grid import campaign_tasks, cell_scenario
-from activeeye_drake.campaigns.campaign import deal_by_seed, run_campaign
+from activeeye_drake.campaigns.campaign import run_campaign
+from activeeye_drake.campaigns.local_pool import deal_by_seed
 from activeeye_drake.analysis.report import findings, write_report
 from activeeye_drake.analysis.statistics import campaign_statistics
 from activeeye_drake.scenario import ScenarioError, load_scenario

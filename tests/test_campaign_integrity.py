@@ -362,9 +362,9 @@ with Path(__file__).with_suffix(".pids").open("a") as f:
 
 
 def test_a_worker_process_is_replaced_after_its_share_of_trials(tmp_path):
-    from activeeye_drake.campaigns.campaign import (WorkerLimits, _execute,
-                                                    campaign_scenario_yaml,
+    from activeeye_drake.campaigns.campaign import (_execute, campaign_scenario_yaml,
                                                     trials_per_process_for)
+    from activeeye_drake.campaigns.local_pool import WorkerLimits
     from activeeye_drake.campaigns.grid import campaign_tasks
     plugin = tmp_path / "pids.py"
     plugin.write_text(_PID_PLUGIN)

@@ -110,7 +110,7 @@ def test_the_wait_for_a_scheduler_is_bounded(monkeypatch):
     """The campaign gives Dask's Client a deadline (SCHEDULER_TIMEOUT_S), and
     a Client that gives up within it is one line naming the scheduler."""
     distributed = pytest.importorskip("distributed")
-    from activeeye_drake.campaigns import campaign
+    from activeeye_drake.campaigns import dask_cluster
     from activeeye_drake.scenario import ScenarioError
     asked = []
 
@@ -121,8 +121,8 @@ def test_the_wait_for_a_scheduler_is_bounded(monkeypatch):
     monkeypatch.setattr(distributed, "Client", client)
     with pytest.raises(ScenarioError, match=r"--scheduler tcp://10.0.0.1:8786: no Dask "
                                             r"scheduler answered in 5 s"):
-        campaign._connect("tcp://10.0.0.1:8786")
-    assert asked == [f"{campaign.SCHEDULER_TIMEOUT_S}s"] and campaign.SCHEDULER_TIMEOUT_S == 5
+        dask_cluster.connect("tcp://10.0.0.1:8786")
+    assert asked == [f"{dask_cluster.SCHEDULER_TIMEOUT_S}s"] and dask_cluster.SCHEDULER_TIMEOUT_S == 5
 
 
 def test_a_corrupt_results_line_says_which_and_what_to_do(tmp_path):

@@ -14,8 +14,9 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
-from activeeye_drake.campaigns import campaign as campaign_module  # noqa: E402
-from activeeye_drake.campaigns.campaign import ClusterFailed, run_campaign  # noqa: E402
+from activeeye_drake.campaigns import dask_cluster  # noqa: E402
+from activeeye_drake.campaigns.campaign import run_campaign  # noqa: E402
+from activeeye_drake.campaigns.dask_cluster import ClusterFailed  # noqa: E402
 from activeeye_drake.campaigns.results import RESULTS_FILE, read_results  # noqa: E402
 from activeeye_drake.scenario import load_scenario  # noqa: E402
 
@@ -24,7 +25,7 @@ CELL = ("{sensor: {fidelity: %s}, "
 
 
 def test_a_cluster_with_no_worker_is_given_up_on_within_its_patience(tmp_path, monkeypatch):
-    monkeypatch.setattr(campaign_module, "CLUSTER_PATIENCE_S", 3.0)
+    monkeypatch.setattr(dask_cluster, "CLUSTER_PATIENCE_S", 3.0)
     with distributed.LocalCluster(n_workers=0, processes=False,
                                   dashboard_address=None) as cluster:
         start = time.monotonic()

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from activeeye_drake.campaigns.grid import campaign_tasks
-from activeeye_drake.campaigns.campaign import run_task
+from activeeye_drake.campaigns.worker import run_task
 from activeeye_drake.campaigns.provenance import (MANIFEST_FILE, campaign_scenario_yaml,
                                                   scenario_hash)
 from activeeye_drake.rig.resources import scenario_path
