@@ -26,8 +26,9 @@ import yaml
 
 from activeeye_drake.campaigns.results import (RESULTS_FILE, read_results, rewrite_results,
                                                strict_json)
-from activeeye_drake.campaigns.provenance import (campaign_scenario_yaml, read_manifest,
-                                                  scenario_hash, source_revision, write_manifest)
+from activeeye_drake.campaigns.provenance import (REVISIONS_NOTE, campaign_scenario_yaml,
+                                                  read_manifest, scenario_hash, source_revision,
+                                                  write_manifest)
 from activeeye_drake.scenario import MOVED_SERVO_KEYS, ScenarioError, TagsAsKeys, load_scenario
 
 # An untagged law in a scenario written before the law's knobs moved: the
@@ -111,6 +112,7 @@ def migrate_campaign(directory: Path) -> list[str]:
         migration["strict_json_records"] = loose
         said.append(f"{loose} record(s) with NaN or Infinity written as strict JSON (null)")
     manifest.setdefault("migrations", []).append(migration)
+    manifest.setdefault("about_revisions", REVISIONS_NOTE)
     if records:
         rewrite_results(path, records)
     write_manifest(directory, manifest)

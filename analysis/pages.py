@@ -19,7 +19,7 @@ from pathlib import Path
 from activeeye_drake.fidelity.levels import (Level, level_of_tree, without_implied_keys,
                                              without_level_keys)
 from activeeye_drake.campaigns.campaign_lock import running_writer
-from activeeye_drake.campaigns.provenance import package_version, read_manifest
+from activeeye_drake.campaigns.provenance import is_dirty, package_version, read_manifest
 from activeeye_drake.scenario import TagsAsKeys
 
 
@@ -67,6 +67,10 @@ def records_provenance(results_dir: Path, records: list[dict], what: str = "Reco
     for r in records:
         key = r.get("source_revision") or revision
         made_by[key] = made_by.get(key, 0) + 1
+    dirty = sum(1 for r in records if is_dirty(r.get("source_revision") or revision))
+    if dirty:
+        text += (f" **{dirty} of its {len(records)} trials were made from code with changes "
+                 "not committed** (revision `+dirty`), which no commit holds.")
     writer = running_writer(results_dir)
     if writer is not None:
         text += (f" **The campaign was still running when this page was written** ({writer}): "
@@ -83,11 +87,16 @@ def records_provenance(results_dir: Path, records: list[dict], what: str = "Reco
 
 
 def _short(revision: str) -> str:
-    """A git commit by its first 12 digits; a source hash (an install without
-    git) or anything else whole."""
-    if not re.fullmatch(r"[0-9a-f]{13,}(\+dirty)?", revision):
+    """A git commit by its first 12 digits (with ``+dirty`` and the code's
+    hash where it had uncommitted changes); a source hash (an install
+    without git) or anything else whole."""
+    found = re.fullmatch(r"([0-9a-f]{13,})(\+dirty(?::sha256:([0-9a-f]+))?)?", revision)
+    if found is None:
         return revision
-    return f"{revision[:12]}{'+dirty' if revision.endswith('+dirty') else ''}"
+    commit, dirty, code = found.groups()
+    if not dirty:
+        return commit[:12]
+    return f"{commit[:12]}+dirty" + (f" (code sha256:{code})" if code else "")
 
 
 def campaign_level(results_dir: Path) -> Level | None:

@@ -122,3 +122,36 @@ def test_an_install_without_git_names_its_source_by_a_hash(tmp_path):
     assert _short("0123456789abcdef0123456789abcdef01234567") == "0123456789ab"
     # Not the hash of nothing: the files were read.
     assert first != "sha256:" + hashlib.sha256().hexdigest()
+
+
+def test_dirty_concerns_the_package_s_code_alone_and_names_the_code_that_ran(tmp_path):
+    root = tmp_path / "checkout"
+    shutil.copytree(PACKAGE, root / "activeeye_drake",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    (root / "docs").mkdir()
+    (root / "docs" / "page.md").write_text("a page\n")
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
+                              check=True).stdout.strip()
+    git("init", "-q")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "add", "-A")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "code")
+    commit = git("rev-parse", "HEAD")
+    revision = _revision_of(root)
+    assert revision == commit
+    # A page changed, or a campaign written into the checkout: still the commit.
+    (root / "docs" / "page.md").write_text("a page, rewritten\n")
+    (root / "docs" / "new_campaign").mkdir()
+    (root / "docs" / "new_campaign" / "trials.jsonl").write_text("{}\n")
+    assert _revision_of(root) == commit
+    # The code changed (or a module added): dirty, with the hash of what ran.
+    source = root / "activeeye_drake" / "trial.py"
+    source.write_text(source.read_text() + "\n")
+    first = _revision_of(root)
+    assert first.startswith(commit + "+dirty:sha256:") and len(first) == len(commit) + 30
+    (root / "activeeye_drake" / "new_module.py").write_text("x = 1\n")
+    second = _revision_of(root)
+    assert second.startswith(commit + "+dirty:sha256:") and second != first
+    from activeeye_drake.analysis.pages import _short
+    assert _short(second) == f"{commit[:12]}+dirty (code sha256:{second[-16:]})"

@@ -106,17 +106,42 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1]
 SOURCE_HASH_PREFIX = "sha256:"
 
 
+# The checkout's paths that are the package's code, as pyproject installs it
+# (a change anywhere else, docs/ or a campaign's output, is not the code's).
+CODE_PATHS = ("activeeye_drake", "analysis", "models", "sims", "pyproject.toml")
+# What marks a revision whose code had changes not committed; the SHA-256 of
+# the code that ran follows it (``COMMIT+dirty:sha256:HEX``).
+DIRTY = "+dirty"
+# How many hex digits of the code's SHA-256 a dirty revision carries.
+DIRTY_HASH_DIGITS = 16
+# What a manifest says its revisions mean.
+REVISIONS_NOTE = (
+    "source_revision: the code that wrote this manifest (its first run); each run's "
+    "source_revision made that run's trials, and each record names its own; a migration's "
+    "rewrote the files, its trials untouched. A revision is a git commit, with "
+    "'+dirty:sha256:HEX' where the package's code (not docs or the output) had uncommitted "
+    "changes, HEX the SHA-256 of the code that ran; or, installed without git, 'sha256:' and "
+    "the hash of the package's source")
+
+
 def source_revision() -> str:
     """What names the code a record came from: the git commit the package was
-    imported from (with ``+dirty`` when its tree has changes), or, installed
-    without git, ``sha256:`` and the SHA-256 of the package's source files
-    (``package_source_hash``)."""
+    imported from (``+dirty:sha256:HEX`` after it where the package's code,
+    CODE_PATHS, has changes not committed: HEX names the code that ran), or,
+    installed without git, ``sha256:`` and the SHA-256 of the package's
+    source files (``package_source_hash``)."""
     return git_revision() or SOURCE_HASH_PREFIX + package_source_hash()
+
+
+def is_dirty(revision: str | None) -> bool:
+    """Whether a revision names code with changes not committed."""
+    return DIRTY in str(revision or "")
 
 
 def git_revision() -> str | None:
     """The git commit of the checkout the package was imported from (with
-    ``+dirty``), or None when it is not a git checkout's."""
+    ``+dirty:sha256:HEX`` where its code has changes), or None when it is not
+    a git checkout's."""
     root = PACKAGE_DIR.parent
     try:
         def git(*args):
@@ -125,10 +150,35 @@ def git_revision() -> str | None:
         if Path(git("rev-parse", "--show-toplevel")).resolve() != root:
             return None
         revision = git("rev-parse", "HEAD")
-        return revision + ("+dirty" if git("status", "--porcelain", "--untracked-files=no")
-                           else "")
+        changed = [line[3:].split(" -> ")[-1] for line in
+                   git("status", "--porcelain", "--", *CODE_PATHS).splitlines()]
+        if any(_is_code(name) for name in changed):
+            code = checkout_code_hash(root)[:DIRTY_HASH_DIGITS]
+            return f"{revision}{DIRTY}:{SOURCE_HASH_PREFIX}{code}"
+        return revision
     except (OSError, subprocess.SubprocessError):
         return None
+
+
+def _is_code(name: str) -> bool:
+    """Whether a path git names (a folder ends in /) holds or is code."""
+    path = Path(name.rstrip("/"))
+    return (name.endswith("/") or path.suffix in SOURCE_SUFFIXES or path.name == "pyproject.toml") \
+        and "__pycache__" not in path.parts
+
+
+def checkout_code_hash(root: Path) -> str:
+    """The SHA-256 (hex) of a checkout's code (CODE_PATHS' source files)."""
+    digest = hashlib.sha256()
+    for name in CODE_PATHS:
+        path = Path(root) / name
+        files = [path] if path.is_file() else sorted(
+            p for p in path.rglob("*") if p.is_file() and p.suffix in SOURCE_SUFFIXES
+            and "__pycache__" not in p.parts)
+        for file in files:
+            digest.update(file.relative_to(root).as_posix().encode() + b"\0")
+            digest.update(file.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 def package_source_hash(package_dir: Path | None = None) -> str:
@@ -156,6 +206,7 @@ def new_manifest(scenario_yaml: str, command_line: list[str] | None = None) -> d
         python_version=sys.version.split()[0],
         command_line=shlex.join(argv),
         created=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        about_revisions=REVISIONS_NOTE,
         scenario=scenario_yaml)
 
 
