@@ -22,13 +22,14 @@ from activeeye_drake.analysis.formatting import (AXIS_NAMES, apart_note, converg
                                                  rms_and_inside, signed_mm, unsigned_mm)
 from activeeye_drake.analysis.level_comparison import level_comparison, recheck_differences
 from activeeye_drake.analysis.methods_study import laws_described, method_figure, methods_findings
+from activeeye_drake.analysis.paper_findings import findings_markdown
 from activeeye_drake.analysis.pages import (fidelity_level, records_provenance, scenario_tree,
                                             written_by)
-from activeeye_drake.analysis.statistics import (AXES, CellStatistics, record_estimator,
+from activeeye_drake.analysis.statistics import (AXES, record_estimator,
                                                  record_method, learns_jacobian,
                                                  record_estimator_name, record_estimator_tag,
                                                  record_final_check, seen_apart,
-                                                 as_the_paper_read_them, campaign_statistics,
+                                                 campaign_statistics,
                                                  estimator_comparison, estimators_in,
                                                  method_comparison, method_order, primary_method)
 from activeeye_drake.analysis.sweeps import (curve_outcome, focal_length_markdown, parameter_label,
@@ -47,7 +48,11 @@ from activeeye_drake.scenario import HEADS, ScenarioError
 
 
 FIGURES = (
-    ("fig3_max_positive_error", "max_positive_mm", "Largest positive error (overshoot)", +1),
+    # Errors are the reference corner minus the target's: + on Z is above the
+    # target (short of the final move down), which the paper's "positive:
+    # overshoot" does not say.
+    ("fig3_max_positive_error", "max_positive_mm",
+     "Largest positive error (the reference on the + side; on Z, above the target)", +1),
     ("fig4_max_negative_error", "max_negative_mm", "Largest negative error", -1),
     ("fig5_mean_error", "mean_mm", "Mean error", 0),
     ("fig6_std_error", "std_mm", "Standard deviation of the error", +1),
@@ -376,65 +381,6 @@ def _convergence_figure(cells, path):
     plt.close(fig)
 
 
-def findings(cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
-    """(finding of the paper, verdict, evidence) for each of its claims."""
-    focals = _focals(cells)
-    out = []
-    lo, hi = focals[0], focals[-1]
-    improved = []
-    for head in [h for h in HEADS if any(c.head == h for c in cells)]:
-        a = next(c for c in cells if c.head == head and c.focal_mm == lo)
-        b = next(c for c in cells if c.head == head and c.focal_mm == hi)
-        improved += [(head, axis, a.rms_mm[i], b.rms_mm[i]) for i, axis in enumerate(AXES)]
-    # A head with no converged trial at one of the two focal lengths has no
-    # RMS there: it cannot count for or against the finding.
-    unmeasured = sorted({h for h, _, p, q in improved if not (np.isfinite(p) and np.isfinite(q))})
-    improved = [x for x in improved if x[0] not in unmeasured]
-    better = [x for x in improved if x[3] < x[2]]
-    verdict = ("reproduced" if len(better) == len(improved)
-               else "partly reproduced" if better else "not reproduced")
-    out.append(("Accuracy improves as the focal length grows", verdict,
-                f"RMS error lower at {hi:g} mm than at {lo:g} mm for {len(better)} of "
-                f"{len(improved)} (head, axis) pairs: " + "; ".join(
-                    f"{h} {ax} {p:.3f} -> {q:.3f} mm" for h, ax, p, q in improved)
-                + "".join(f"; {h} head: no converged trial at {lo:g} or {hi:g} mm"
-                          for h in unmeasured)))
-    if {"static", "fixating"} <= {c.head for c in cells}:
-        gaps = []
-        for f in focals:
-            s = next(c for c in cells if c.head == "static" and c.focal_mm == f)
-            x = next(c for c in cells if c.head == "fixating" and c.focal_mm == f)
-            for i, axis in enumerate(AXES):
-                gaps.append((f, axis, abs(s.rms_mm[i] - x.rms_mm[i]),
-                             max(s.rms_mm[i], x.rms_mm[i])))
-        small = [g for g in gaps if g[2] <= 0.5 * g[3]]
-        out.append(("Fixation has a negligible effect", "reproduced" if len(small) == len(gaps)
-                    else "partly reproduced" if small else "not reproduced",
-                    f"static and fixating RMS errors differ by at most half the larger in "
-                    f"{len(small)} of {len(gaps)} (focal, axis) pairs; largest difference "
-                    f"{max(g[2] for g in gaps):.3f} mm"))
-    for name, index, claim in (("depth (X)", [0], "Depth error within the one-pixel bound"),
-                               ("lateral and vertical (Y, Z)", [1, 2],
-                                "Lateral and vertical errors within the one-pixel bound "
-                                "(the paper's were not: rounded corners)")):
-        fractions = [c.inside_bound[i] for c in cells for i in index if c.converged]
-        inside = min(fractions) if fractions else float("nan")
-        out.append((claim, "yes" if inside == 1.0 else "no",
-                    f"{name}: the worst cell has {percent(inside)} of converged trials "
-                    "inside the bound"))
-    pairs = [(c, c.rms_mm[2], c.rms_mm[1]) for c in cells
-             if c.converged and np.isfinite(c.rms_mm[1:]).all()]
-    if pairs:
-        larger = [x for x in pairs if x[1] > x[2]]
-        out.append(("Vertical error usually larger than horizontal (the paper: its arm's "
-                    "inexact final move)",
-                    # "usually": in most cells.
-                    "reproduced" if 2 * len(larger) > len(pairs) else "not reproduced",
-                    f"RMS Z above RMS Y in {len(larger)} of {len(pairs)} cells: " + "; ".join(
-                        f"{c.head} {c.focal_mm:g} mm Z {z:.3f} / Y {y:.3f}" for c, z, y in pairs)))
-    return out
-
-
 def arm_effects_said(results_dir: Path) -> str:
     """The campaign's arm effects in words, from its manifest ('' where it
     has none, or no manifest)."""
@@ -447,25 +393,6 @@ def arm_effects_said(results_dir: Path) -> str:
              "backlash_deg": "{:g} deg of play in each joint"}
     return "; ".join(text.format(effects[key]) for key, text in words.items()
                      if effects.get(key))
-
-
-def findings_markdown(records: list[dict], cells: list[CellStatistics]) -> list[str]:
-    """The paper's findings, against the ground truth and, where the records
-    keep it, as the paper read its errors (the same claims, side by side)."""
-    truth = findings(cells)
-    read = as_the_paper_read_them(records)
-    if read is None:
-        return (["| finding | these records | evidence |", "|---|---|---|"]
-                + [f"| {a} | **{b}** | {c} |" for a, b, c in truth])
-    by_hand = findings(campaign_statistics(read))
-    return (["Each finding twice: scored against the ground truth (where the servo put the "
-             "extrapolated corners), and as the paper scored its trials, reading the error by "
-             "hand until the rounded corners touch (`error_paper_mm`, "
-             "`activeeye_drake/referee/teach_pendant.py`).", "",
-             "| finding | ground truth | evidence | the paper's reading | evidence |",
-             "|---|---|---|---|---|"]
-            + [f"| {a} | **{b}** | {c} | **{b2}** | {c2} |"
-               for (a, b, c), (_, b2, c2) in zip(truth, by_hand)])
 
 
 def _markdown(records, cells, comparison=None, estimators=None, kind="paper") -> str:

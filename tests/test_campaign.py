@@ -14,7 +14,8 @@ from activeeye_drake.campaigns.results import RESULTS_FILE
 from activeeye_drake.campaigns.grid import campaign_tasks, cell_scenario
 from activeeye_drake.campaigns.campaign import run_campaign
 from activeeye_drake.campaigns.local_pool import deal_by_seed
-from activeeye_drake.analysis.report import findings, write_report
+from activeeye_drake.analysis.paper_findings import findings
+from activeeye_drake.analysis.report import write_report
 from activeeye_drake.analysis.statistics import campaign_statistics
 from activeeye_drake.scenario import ScenarioError, load_scenario
 
@@ -249,9 +250,9 @@ def test_report_on_a_small_campaign(tmp_path):
         assert (tmp_path.with_name(tmp_path.name + "-report") / f"{name}.png").stat().st_size > 10_000
         assert f"{name}.png" in text
     assert "lost_track" in text                              # failures listed
+    records = [json.loads(line) for line in (tmp_path / RESULTS_FILE).read_text().splitlines()]
     verdicts = {claim: verdict for claim, verdict, _ in
-                findings(campaign_statistics([json.loads(l) for l in
-                                              (tmp_path / RESULTS_FILE).read_text().splitlines()]))}
+                findings(records, campaign_statistics(records))}
     assert verdicts["Accuracy improves as the focal length grows"] == "reproduced"
     assert verdicts["Depth error within the one-pixel bound"] == "yes"
 

@@ -233,7 +233,7 @@ def test_failures_are_counted_out_to_the_distance_and_beyond_apart():
 
 
 def test_a_head_that_never_converged_does_not_count_against_the_focal_finding():
-    from activeeye_drake.analysis.report import findings
+    from activeeye_drake.analysis.paper_findings import findings
     from activeeye_drake.analysis.statistics import campaign_statistics
     records = [dict(r, seed=s, iterations=9, looks=20, method="uncalibrated",
                     estimator_config="", campaign_key=[])
@@ -242,8 +242,12 @@ def test_a_head_that_never_converged_does_not_count_against_the_focal_finding():
                    _synthetic(0.2, True, head="static", focal=45.0, rms_error=0.1 + 0.01 * s),
                    _synthetic(0.2, s == 0, head="passive", focal=25.0),
                    _synthetic(0.2, False, "target_out_of_view", head="passive", focal=45.0))]
-    verdict = {claim: (v, why) for claim, v, why in findings(campaign_statistics(records))}
+    verdict = {claim: (v, why) for claim, v, why in
+               findings(records, campaign_statistics(records))}
     v, why = verdict["Accuracy improves as the focal length grows"]
-    # Static improves on X (Y and Z are zero at both: not lower), passive has no 45 mm RMS.
-    assert "passive head: no converged trial" in why and "nan" not in why
-    assert v == "partly reproduced" and "1 of 3" in why
+    # Static improves on X on every seed (Y and Z are zero at both: no
+    # difference to resolve); passive has no seed converged at 45 mm.
+    assert "passive head: no seed converged at both 25 and 45 mm" in why and "nan" not in why
+    assert "passive" not in why.split("; passive head")[0]
+    assert v.startswith("not resolved at 4 seeds: 1 of 3 in the paper's direction, 0 against")
+    assert "static X 0.215 -> 0.116 mm (-0.100" in why

@@ -1,0 +1,228 @@
+"""The paper's findings, each judged by a stated test on a campaign's records.
+
+A finding compares cells of one campaign (25 mm against 45 mm, static against
+fixating, Z against Y), and every comparison is paired: the same seeds in
+both cells (or the same trials, for Z against Y). Each is a paired bootstrap
+of the RMS difference (:func:`statistics.paired_rms_test`), and the p-values
+of a finding's comparisons are adjusted together by Holm's method at
+``LEVEL``. A finding is "reproduced" where the tests say so in the paper's
+direction, "not reproduced" where they say the opposite, and "not resolved
+at N seeds" otherwise, with the seeds it would take: a normal power estimate
+from the observed difference and its bootstrap spread.
+
+"Fixation has a negligible effect" is a claim of equivalence, tested as
+one: the difference's 95 % interval inside ±``NEGLIGIBLE`` of the larger RMS
+(negligible), or wholly outside it (not negligible).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from statistics import NormalDist
+
+import numpy as np
+
+from activeeye_drake.analysis.formatting import percent
+from activeeye_drake.analysis.statistics import (AXES, CellStatistics, campaign_statistics,
+                                                 as_the_paper_read_them, estimators_in,
+                                                 holm_adjusted, learns_jacobian,
+                                                 paired_rms_test, primary_method,
+                                                 record_estimator, record_method, rms)
+from activeeye_drake.scenario import HEADS
+
+# The family-wise level of each finding's tests, and the power asked of
+# the seeds estimate.
+LEVEL, POWER = 0.05, 0.8
+# The bootstrap's resamples.
+RESAMPLES = 10000
+# "Negligible": within this fraction of the larger RMS.
+NEGLIGIBLE = 0.5
+TEST_NAMED = (f"paired bootstrap of the RMS difference by seed ({RESAMPLES} resamples), Holm "
+              f"across the finding's comparisons at {LEVEL:g}")
+# More seeds than this is said as "more than".
+MOST_SEEDS = 100_000
+
+
+@dc.dataclass(frozen=True)
+class Comparison:
+    """One paired comparison: RMS(b) - RMS(a) over ``n`` pairs, its 95 %
+    interval, its p-value as adjusted with the finding's others."""
+
+    label: str
+    rms_a: float
+    rms_b: float
+    difference: float
+    low: float
+    high: float
+    n: int
+    p: float = float("nan")
+    spread: float = float("nan")        # the bootstrap standard error
+
+    def resolved(self) -> bool:
+        return self.p < LEVEL
+
+    def seeds_needed(self, comparisons: int) -> int | None:
+        """Seeds for this difference to be resolved at LEVEL (Holm's first
+        step, LEVEL / comparisons) with POWER, if it is what was observed."""
+        if not (self.difference and np.isfinite(self.spread) and self.spread > 0):
+            return None
+        z = NormalDist().inv_cdf(1 - LEVEL / (2 * comparisons)) + NormalDist().inv_cdf(POWER)
+        return int(np.ceil(self.n * (z * self.spread / abs(self.difference)) ** 2))
+
+
+def paired(a: np.ndarray, b: np.ndarray, label: str) -> Comparison:
+    """RMS(b) - RMS(a) of paired errors, tested (p not yet adjusted); its
+    spread is the 95 % interval's half width over 1.96."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    difference, low, high, p = paired_rms_test(a, b, resamples=RESAMPLES)
+    return Comparison(label, rms(a), rms(b), difference, low, high, len(a), p,
+                      (high - low) / (2 * 1.96))
+
+
+def holm(comparisons: list[Comparison]) -> list[Comparison]:
+    """The comparisons with their p-values adjusted together (Holm)."""
+    if not comparisons:
+        return []
+    adjusted = holm_adjusted([c.p for c in comparisons])
+    return [dc.replace(c, p=float(p)) for c, p in zip(comparisons, adjusted)]
+
+
+def verdict(comparisons: list[Comparison], paper_sign: int, usually: bool = False) -> str:
+    """The finding's verdict from its adjusted comparisons: each resolved in
+    the paper's direction (``paper_sign`` of the difference), against it, or
+    not resolved. ``usually``: the finding holds in most of them."""
+    m = len(comparisons)
+    if not m:
+        return "not tested (no paired trials)"
+    ours = sum(1 for c in comparisons if c.resolved() and np.sign(c.difference) == paper_sign)
+    theirs = sum(1 for c in comparisons if c.resolved() and np.sign(c.difference) == -paper_sign)
+    if (usually and 2 * ours > m) or (not usually and ours == m):
+        return "reproduced"
+    if (usually and 2 * theirs >= m) or (not usually and theirs):
+        return "not reproduced"
+    needed = [n for c in comparisons if not c.resolved()
+              for n in [c.seeds_needed(m)] if n is not None]
+    said = (f"not resolved at {max(c.n for c in comparisons)} seeds: {ours} of {m} in the "
+            f"paper's direction, {theirs} against")
+    if not needed:
+        return said
+    return (said + f"; about {seeds_text_of(max(needed))} seeds would resolve the rest, were "
+            "their differences as observed")
+
+
+def seeds_text_of(seeds: int) -> str:
+    return f"more than {MOST_SEEDS}" if seeds > MOST_SEEDS else str(seeds)
+
+
+def _by_seed(records: list[dict], head: str, focal: float) -> dict[int, np.ndarray]:
+    return {int(r["seed"]): np.asarray(r["error_mm"], float) for r in records
+            if r.get("converged") and r.get("head") == head
+            and abs(float(r["focal_mm"]) - focal) < 1e-9}
+
+
+def _shown(c: Comparison) -> str:
+    return (f"{c.label} {c.rms_a:.3f} -> {c.rms_b:.3f} mm ({c.difference:+.3f} "
+            f"[{c.low:+.3f}, {c.high:+.3f}], p_adj {c.p:.2g}, {c.n} pairs)")
+
+
+def _primary(records: list[dict]) -> list[dict]:
+    method = primary_method(records)
+    mine = [r for r in records if record_method(r) == method]
+    if mine and learns_jacobian(mine[0]):
+        first = estimators_in(mine)[0]
+        mine = [r for r in mine if record_estimator(r) == first]
+    return mine
+
+
+def findings(records: list[dict], cells: list[CellStatistics]) -> list[tuple[str, str, str]]:
+    """(finding of the paper, verdict, evidence) for each of its claims, the
+    comparisons paired by seed over ``records`` (the primary method's)."""
+    records = _primary(records)
+    focals = sorted({c.focal_mm for c in cells})
+    heads = [h for h in HEADS if any(c.head == h for c in cells)]
+    lo, hi = focals[0], focals[-1]
+    out = []
+    zoom = []
+    for head in heads:
+        a, b = _by_seed(records, head, lo), _by_seed(records, head, hi)
+        seeds = sorted(set(a) & set(b))
+        for i, axis in enumerate(AXES):
+            zoom.append(paired([a[s][i] for s in seeds], [b[s][i] for s in seeds],
+                               f"{head} {axis}"))
+    # A head with no trial converged at both focal lengths has nothing to
+    # compare: it counts neither for nor against the finding.
+    unpaired = sorted({c.label.split()[0] for c in zoom if not c.n}, key=heads.index)
+    zoom = holm([c for c in zoom if c.n])
+    out.append(("Accuracy improves as the focal length grows", verdict(zoom, -1),
+                f"RMS at {lo:g} mm -> {hi:g} mm, {TEST_NAMED}: "
+                + "; ".join(_shown(c) for c in zoom)
+                + "".join(f"; {h} head: no seed converged at both {lo:g} and {hi:g} mm"
+                          for h in unpaired)))
+    if {"static", "fixating"} <= set(heads):
+        gaps = []
+        for focal in focals:
+            a, b = _by_seed(records, "static", focal), _by_seed(records, "fixating", focal)
+            seeds = sorted(set(a) & set(b))
+            for i, axis in enumerate(AXES):
+                gaps.append(paired([a[s][i] for s in seeds], [b[s][i] for s in seeds],
+                                   f"{focal:g} mm {axis}"))
+        gaps = [c for c in gaps if c.n]
+        margins = [NEGLIGIBLE * max(c.rms_a, c.rms_b) for c in gaps]
+        inside = sum(1 for c, m in zip(gaps, margins) if -m <= c.low and c.high <= m)
+        outside = sum(1 for c, m in zip(gaps, margins) if c.low > m or c.high < -m)
+        said = ("reproduced" if gaps and inside == len(gaps) else "not reproduced" if outside
+                else f"not resolved at {max((c.n for c in gaps), default=0)} seeds")
+        out.append(("Fixation has a negligible effect", said,
+                    f"fixating - static RMS, its 95 % bootstrap interval (paired by seed) "
+                    f"inside ±{NEGLIGIBLE:g} x the larger RMS in {inside} of {len(gaps)} "
+                    f"(focal, axis) pairs, wholly outside it in {outside}; the largest "
+                    f"difference {max((abs(c.difference) for c in gaps), default=np.nan):.3f} mm"))
+    for name, index, claim in (("depth (X)", [0], "Depth error within the one-pixel bound"),
+                               ("lateral and vertical (Y, Z)", [1, 2],
+                                "Lateral and vertical errors within the one-pixel bound "
+                                "(the paper's were not: rounded corners)")):
+        fractions = [c.inside_bound[i] for c in cells for i in index if c.converged]
+        worst = min(fractions) if fractions else float("nan")
+        out.append((claim, "yes" if worst == 1.0 else "no",
+                    f"{name}: it holds where every converged trial is inside; the worst "
+                    f"cell has {percent(worst)} inside"))
+    vertical = []
+    for c in cells:
+        errors = np.array([e for e in _by_seed(records, c.head, c.focal_mm).values()]
+                          ).reshape(-1, 3)
+        if len(errors):
+            vertical.append(paired(errors[:, 1], errors[:, 2], f"{c.head} {c.focal_mm:g} mm"))
+    vertical = holm(vertical)
+    if vertical:
+        out.append(("Vertical error usually larger than horizontal (the paper: its arm's "
+                    "inexact final move)", verdict(vertical, +1, usually=True),
+                    "RMS Y -> RMS Z of the same trials, in most cells, " + TEST_NAMED
+                    .replace("by seed", "by trial") + ": "
+                    + "; ".join(_shown(c) for c in vertical)))
+    return out
+
+
+def findings_markdown(records: list[dict], cells: list[CellStatistics]) -> list[str]:
+    """The paper's findings, against the ground truth and, where the records
+    keep it, as the paper read its errors (the same claims, side by side)."""
+    truth = findings(records, cells)
+    read = as_the_paper_read_them(records)
+    intro = [f"Each verdict is a stated test: {TEST_NAMED}. A finding is reproduced where "
+             "its tests say so in the paper's direction, not reproduced where they say the "
+             "opposite, and otherwise not resolved at the seeds run, with about the seeds "
+             f"that would resolve it ({POWER:.0%} power, were the observed difference true). "
+             "Within the bound is a count of trials.", ""]
+    if read is None:
+        return intro + (["| finding | these records | evidence |", "|---|---|---|"]
+                        + [f"| {a} | **{b}** | {c} |" for a, b, c in truth])
+    by_hand = findings(read, campaign_statistics(read))
+    return intro + [
+        "Each finding twice: scored against the ground truth (where the servo put the "
+        "extrapolated corners), and as the paper scored its trials, reading the error by hand "
+        "until the rounded corners touch (`error_paper_mm`, "
+        "`activeeye_drake/referee/teach_pendant.py`). The reading adds nearly the same "
+        "(2 - sqrt 2) r to Y and to Z, so on which of the two is larger it carries no "
+        "evidence of its own: its verdict there is the ground truth's, shifted.", "",
+        "| finding | ground truth | evidence | the paper's reading | evidence |",
+        "|---|---|---|---|---|"] + [f"| {a} | **{b}** | {c} | **{b2}** | {c2} |"
+                                    for (a, b, c), (_, b2, c2) in zip(truth, by_hand)]
