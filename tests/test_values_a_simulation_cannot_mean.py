@@ -155,3 +155,17 @@ def test_dirty_concerns_the_package_s_code_alone_and_names_the_code_that_ran(tmp
     assert second.startswith(commit + "+dirty:sha256:") and second != first
     from activeeye_drake.analysis.pages import _short
     assert _short(second) == f"{commit[:12]}+dirty (code sha256:{second[-16:]})"
+
+
+def test_a_page_marks_trials_made_from_code_with_changes_not_committed(tmp_path):
+    from activeeye_drake.analysis.pages import records_provenance
+    from activeeye_drake.campaigns.provenance import new_manifest, write_manifest
+    manifest = new_manifest("random_seed: 0\n", ["activeeye", "campaign"])
+    manifest["source_revision"] = "0123456789abcdef0123456789abcdef01234567"
+    write_manifest(tmp_path, manifest)
+    clean = dict(source_revision=manifest["source_revision"])
+    dirty = dict(source_revision=manifest["source_revision"] + "+dirty:sha256:00ff00ff00ff00ff")
+    assert "not committed" not in records_provenance(tmp_path, [clean, clean])
+    text = records_provenance(tmp_path, [clean, dirty, dirty])
+    assert "**2 of its 3 trials were made from code with changes not committed**" in text
+    assert "+dirty (code sha256:00ff00ff00ff00ff)" in text
