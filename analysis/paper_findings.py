@@ -106,12 +106,12 @@ def verdict(comparisons: list[Comparison], paper_sign: int, usually: bool = Fals
             f"paper's direction, {theirs} against")
     if not needed:
         return said
-    return (said + f"; about {seeds_text_of(max(needed))} seeds would resolve the rest, were "
+    return (said + f"; {seeds_text_of(max(needed))} seeds would resolve the rest, were "
             "their differences as observed")
 
 
 def seeds_text_of(seeds: int) -> str:
-    return f"more than {MOST_SEEDS}" if seeds > MOST_SEEDS else str(seeds)
+    return f"more than {MOST_SEEDS}" if seeds > MOST_SEEDS else f"about {seeds}"
 
 
 def _by_seed(records: list[dict], head: str, focal: float) -> dict[int, np.ndarray]:

@@ -86,5 +86,5 @@ def test_fixation_negligible_is_an_equivalence_test():
 
 
 def test_seeds_text_says_more_than_the_cap():
-    assert seeds_text_of(10) == "10"
+    assert seeds_text_of(10) == "about 10"
     assert seeds_text_of(10 ** 7) == "more than 100000"
