@@ -167,7 +167,9 @@ def _add_supervisor(p: TrialParts) -> None:
     p.supervisor = p.builder.AddNamedSystem("supervisor", ServoSupervisor(
         scenario.servo, scenario.lens.zoom_rate_mm_per_s, p.controller, p.control_plant,
         p.q_limits, _flange_pose(p.control_plant, p.q0).rotation(), memory, timing=p.timing,
-        validation=validation_limits(scenario)))
+        validation=validation_limits(scenario),
+        final_move_error_m=scenario.arm_effects.offset_removal_error
+        * scenario.servo.approach_offset_m))
 
 
 def _add_jacobian_estimator(p: TrialParts) -> None:

@@ -226,3 +226,43 @@ def findings_markdown(records: list[dict], cells: list[CellStatistics]) -> list[
         "| finding | ground truth | evidence | the paper's reading | evidence |",
         "|---|---|---|---|---|"] + [f"| {a} | **{b}** | {c} | **{b2}** | {c2} |"
                                     for (a, b, c), (_, b2, c2) in zip(truth, by_hand)]
+
+
+def short_verdict(said: str) -> str:
+    """A verdict without its seeds estimate (for a table)."""
+    return said.split(";")[0]
+
+
+def findings_along_sweep(records: list[dict]) -> list[str]:
+    """The paper's findings at each value of a swept campaign that ran more
+    than one final focal length (its primary method's cells at that value),
+    as a table; [] for a sweep of one focal length."""
+    records = [r for r in records if r.get("sweep_parameter")]
+    if not records or len({float(r["focal_mm"]) for r in records}) < 2:
+        return []
+    parameter = records[0]["sweep_parameter"]
+    rows = []
+    for value in sorted({float(r["sweep_value"]) for r in records}):
+        at = [r for r in records if float(r["sweep_value"]) == value]
+        cells = campaign_statistics(at)
+        found = {claim.split(" (")[0]: said for claim, said, _ in findings(at, cells)}
+        primary = _primary(at)
+        gaps = [rms([e[2] for e in errors]) - rms([e[1] for e in errors])
+                for c in cells if c.converged
+                for errors in [list(_by_seed(primary, c.head, c.focal_mm).values())]]
+        read = as_the_paper_read_them(at)
+        by_hand = ({claim.split(" (")[0]: said for claim, said, _ in
+                    findings(read, campaign_statistics(read))} if read is not None else {})
+        rows.append(
+            f"| {value:g} | {short_verdict(found['Accuracy improves as the focal length grows'])} "
+            f"| {short_verdict(found.get('Vertical error usually larger than horizontal', '-'))} "
+            f"| {min(gaps):+.3f} to {max(gaps):+.3f} "
+            f"| {by_hand.get('Lateral and vertical errors within the one-pixel bound', '-')} |")
+    return [f"## The paper's findings at each value of `{parameter}`", "",
+            "Each finding tested at each value as on the paper's own page "
+            f"({TEST_NAMED}); RMS Z - RMS Y over the value's cells; and whether every "
+            "converged trial's Y and Z errors, read by hand as the paper read them, are "
+            "within the one-pixel bound.", "",
+            "| value | accuracy improves with focal length | vertical above horizontal | "
+            "RMS Z - RMS Y, mm | Y and Z inside the bound, by hand |",
+            "|---|---|---|---|---|", *rows, ""]

@@ -22,7 +22,7 @@ from activeeye_drake.analysis.formatting import (AXIS_NAMES, apart_note, converg
                                                  rms_and_inside, signed_mm, unsigned_mm)
 from activeeye_drake.analysis.level_comparison import level_comparison, recheck_differences
 from activeeye_drake.analysis.methods_study import laws_described, method_figure, methods_findings
-from activeeye_drake.analysis.paper_findings import findings_markdown
+from activeeye_drake.analysis.paper_findings import findings_along_sweep, findings_markdown
 from activeeye_drake.analysis.pages import (fidelity_level, records_provenance, scenario_tree,
                                             written_by)
 from activeeye_drake.analysis.statistics import (AXES, record_estimator,
@@ -241,7 +241,7 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
         lines += [f"The arm is not exact: {effects} (`arm_effects`, "
                   "`activeeye_drake/rig/arm_effects.py`).", ""]
     if kind == "sweep":
-        lines += sweep_findings(sweeps)
+        lines += sweep_findings(sweeps) + findings_along_sweep(swept)
     if kind == "methods":
         lines += methods_findings(shown, comparison, read_manifest(results_dir))
     if kind == "estimators":

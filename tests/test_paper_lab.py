@@ -4,6 +4,8 @@ the disks' corner radius as a scenario key, and an arm that is not exact
 its setting: from geometry worked by hand, from ISO 9283's definition, and
 on the plant."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from pydrake.math import RollPitchYaw, RotationMatrix
@@ -193,3 +195,36 @@ def test_large_joint_offsets_move_the_arm_but_not_what_its_controller_believes(m
     # elsewhere than its model says by centimetres' worth of joint angle.
     assert record["converged"], record["reason"]
     assert np.abs(record["error_mm"]).max() < 1.0
+
+
+@pytest.mark.parametrize("fraction", [0.5, -0.4])
+def test_an_offset_removal_error_moves_the_final_error_by_its_share_of_the_offset(fraction):
+    # The paper's named cause: the blind final move stops short (or runs
+    # long) by a fraction of the approach offset; only Z moves, by that much.
+    from activeeye_drake.trial import build_trial, run_trial
+    text = ("{sensor: {fidelity: kinematic}, servo: {approach_offset_m: 0.002}, "
+            "arm_effects: {offset_removal_error: %s}}")
+    exact = run_trial(build_trial(load_scenario(scenario_text=text % 0.0)), 3)
+    short = run_trial(build_trial(load_scenario(scenario_text=text % fraction)), 3)
+    assert exact["converged"] and short["converged"]
+    moved = np.subtract(short["error_mm"], exact["error_mm"])
+    np.testing.assert_allclose(moved, [0.0, 0.0, fraction * 2.0], atol=1e-5)
+
+
+def test_an_offset_removal_error_out_of_its_range_is_refused():
+    with pytest.raises(ScenarioError, match="arm_effects.offset_removal_error"):
+        load_scenario(scenario_text="{arm_effects: {offset_removal_error: 1.5}}")
+
+
+@pytest.mark.parametrize("cause", ["approach_offset", "offset_removal"])
+def test_the_lab_s_cause_sweeps_run_on_the_lab_s_arm(cause):
+    from activeeye_drake.rig.resources import scenario_path
+    lab = load_scenario(scenario_path("paper_lab.yaml"))
+    swept = load_scenario(Path(__file__).resolve().parent.parent / "sims" / "paper_lab_causes"
+                          / f"{cause}.yaml")
+    assert swept.arm_effects.repeatability_mm == lab.arm_effects.repeatability_mm
+    assert swept.arm_effects.joint_offset_deg == lab.arm_effects.joint_offset_deg
+    assert swept.arm_effects.backlash_deg == lab.arm_effects.backlash_deg
+    assert swept.disk.corner_radius_mm == lab.disk.corner_radius_mm
+    assert swept.campaign.heads == lab.campaign.heads
+    assert swept.campaign.focal_lengths_mm == lab.campaign.focal_lengths_mm

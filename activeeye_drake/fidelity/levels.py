@@ -33,6 +33,7 @@ ADDED_KEYS_AT_THEIR_DEFAULT = ((("motion",), "dynamic"), (("sensor", "renderer")
                                (("arm_effects", "repeatability_mm"), 0.0),
                                (("arm_effects", "joint_offset_deg"), 0.0),
                                (("arm_effects", "backlash_deg"), 0.0),
+                               (("arm_effects", "offset_removal_error"), 0.0),
                                (("trial", "wall_time_limit_s"), 600.0))
 
 

@@ -184,10 +184,16 @@ class ArmEffectsConfig:
     # Each joint's play (lost motion), deg: a reversing joint stops short by
     # it. Assumed: 1 arcmin (0.0167 deg), the order of a harmonic drive's.
     backlash_deg: float = within(0.0, 0.0, 5.0, unit=" deg")
+    # The paper's named cause of its vertical error: the final move, which
+    # removes the approach offset blind, stops short of it (> 0: the
+    # reference ends above its goal) or runs long (< 0) by this fraction of
+    # servo.approach_offset_m. Assumed 0 (the paper gives no magnitude).
+    offset_removal_error: float = within(0.0, -1.0, 1.0)
 
     @property
     def any(self) -> bool:
-        return bool(self.repeatability_mm or self.joint_offset_deg or self.backlash_deg)
+        return bool(self.repeatability_mm or self.joint_offset_deg or self.backlash_deg
+                    or self.offset_removal_error)
 
 
 @dc.dataclass

@@ -94,13 +94,17 @@ class LookAndMoveExecutor:
     CONSENSUS_KEPT = 8
 
     def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller,
-                 validation: ValidationLimits | None = None):
+                 validation: ValidationLimits | None = None, final_move_error_m: float = 0.0):
         """``validation``: the limits looks are checked against before a
-        controller sees them (``servo.look_validation``); None checks none."""
+        controller sees them (``servo.look_validation``); None checks none.
+        ``final_move_error_m``: how far above its command (world Z, m) the
+        arm ends the final move (arm_effects.offset_removal_error times the
+        approach offset): the arm's, unseen by the controller."""
         self.c = config
         self.zoom_rate = zoom_rate_mm_per_s
         self.controller = controller
         self.validation = validation
+        self.final_move_error_m = final_move_error_m
 
     def tick(self, m: Memory, t: float, look: Look | None, q: np.ndarray, v: np.ndarray,
              q_limits: tuple[np.ndarray, np.ndarray], p_WE_measured: np.ndarray,
@@ -273,6 +277,8 @@ class LookAndMoveExecutor:
             self._request_look(m, t)
         elif isinstance(action, MoveArm):
             m.p_WE_command = m.p_WE_command + np.asarray(action.move_m, float)
+            if action.stage == "final" and self.final_move_error_m:
+                m.p_WE_command = m.p_WE_command + np.array([0.0, 0.0, self.final_move_error_m])
             m.pending, m.pending_since_s = "move", t
             m.validation.commanded_arm(action.move_m)
         elif isinstance(action, TurnHead):

@@ -31,12 +31,15 @@ class ServoSupervisor(LeafSystem):
     def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller,
                  control_plant, q_limits: tuple[np.ndarray, np.ndarray], R_WE: RotationMatrix,
                  initial: Memory, timing: TimeAccount | None = None,
-                 validation: ValidationLimits | None = None):
+                 validation: ValidationLimits | None = None, final_move_error_m: float = 0.0):
         """``q_limits``: the joint limits differential IK keeps the arm inside;
-        ``validation``: what looks are checked against (None: not checked)."""
+        ``validation``: what looks are checked against (None: not checked);
+        ``final_move_error_m``: where the arm ends its final move above the
+        command (LookAndMoveExecutor)."""
         super().__init__()
         self._timing = timing if timing is not None else TimeAccount()
-        self._logic = LookAndMoveExecutor(config, zoom_rate_mm_per_s, controller, validation)
+        self._logic = LookAndMoveExecutor(config, zoom_rate_mm_per_s, controller, validation,
+                                          final_move_error_m)
         self._rest_s = config.rest_s
         self._plant = control_plant
         self._plant_context = control_plant.CreateDefaultContext()
