@@ -241,7 +241,7 @@ def findings_along_sweep(records: list[dict]) -> list[str]:
     if not records or len({float(r["focal_mm"]) for r in records}) < 2:
         return []
     parameter = records[0]["sweep_parameter"]
-    rows = []
+    rows, vertical = [], {}
     for value in sorted({float(r["sweep_value"]) for r in records}):
         at = [r for r in records if float(r["sweep_value"]) == value]
         cells = campaign_statistics(at)
@@ -253,6 +253,8 @@ def findings_along_sweep(records: list[dict]) -> list[str]:
         read = as_the_paper_read_them(at)
         by_hand = ({claim.split(" (")[0]: said for claim, said, _ in
                     findings(read, campaign_statistics(read))} if read is not None else {})
+        vertical[value] = (short_verdict(found.get(
+            "Vertical error usually larger than horizontal", "not tested")), min(gaps), max(gaps))
         rows.append(
             f"| {value:g} | {short_verdict(found['Accuracy improves as the focal length grows'])} "
             f"| {short_verdict(found.get('Vertical error usually larger than horizontal', '-'))} "
@@ -265,4 +267,19 @@ def findings_along_sweep(records: list[dict]) -> list[str]:
             "within the one-pixel bound.", "",
             "| value | accuracy improves with focal length | vertical above horizontal | "
             "RMS Z - RMS Y, mm | Y and Z inside the bound, by hand |",
-            "|---|---|---|---|---|", *rows, ""]
+            "|---|---|---|---|---|", *rows, "", *_cause_said(parameter, vertical)]
+
+
+def _cause_said(parameter: str, vertical: dict) -> list[str]:
+    """Whether the vertical-above-horizontal finding follows the swept
+    value, said from the table: at 0 (the cause absent, where the sweep has
+    it) against the sweep's largest value in size."""
+    if 0.0 not in vertical or len(vertical) < 2:
+        return []
+    largest = max(vertical, key=abs)
+    (at_zero, lo0, hi0), (at_most, lo, hi) = vertical[0.0], vertical[largest]
+    needs = ("on this arm the finding does not need the cause: Z is above Y without it"
+             if at_zero == "reproduced" else "on this arm the finding follows the cause")
+    return [f"With `{parameter}` at 0 the vertical-above-horizontal finding is {at_zero} "
+            f"(RMS Z - RMS Y {lo0:+.3f} to {hi0:+.3f} mm over the cells); at {largest:g} it "
+            f"is {at_most} ({lo:+.3f} to {hi:+.3f} mm): {needs}.", ""]

@@ -88,3 +88,23 @@ def test_fixation_negligible_is_an_equivalence_test():
 def test_seeds_text_says_more_than_the_cap():
     assert seeds_text_of(10) == "about 10"
     assert seeds_text_of(10 ** 7) == "more than 100000"
+
+
+def test_along_a_sweep_the_findings_are_tested_at_each_value_and_the_cause_said():
+    from activeeye_drake.analysis.paper_findings import findings_along_sweep
+    rng = np.random.default_rng(7)
+    records = []
+    for value, z_over_y in ((0.0, 1.0), (0.5, 4.0)):
+        for r in _records(rng, 0.4, n=40, z_over_y=z_over_y):
+            records.append(dict(r, sweep_parameter="arm_effects.offset_removal_error",
+                                sweep_value=value))
+    lines = findings_along_sweep(records)
+    table = [line for line in lines if line.startswith("| 0")]
+    assert [row.split(" | ")[0] for row in table] == ["| 0", "| 0.5"]
+    assert table[0].split(" | ")[1] == "reproduced"          # the fall with focal length
+    assert table[1].split(" | ")[2] == "reproduced"          # Z above Y where Z is 4 x Y
+    said = next(line for line in lines if line.startswith("With "))
+    assert "at 0 the vertical-above-horizontal finding is not resolved" in said
+    assert said.endswith("on this arm the finding follows the cause.")
+    # One focal length: no findings to test.
+    assert findings_along_sweep([r for r in records if r["focal_mm"] == 25.0]) == []
