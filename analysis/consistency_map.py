@@ -50,6 +50,14 @@ def findings_at(records: list[dict]) -> dict[str, str]:
             for short, claim, hand, _ in FINDINGS}
 
 
+def _shown(short: str, said: str) -> str:
+    """A verdict as its column asks it: "outside by hand" is the within-bound
+    finding's "no"."""
+    if short == "Y, Z outside by hand":
+        return {"no": "yes", "yes": "no"}.get(said, said)
+    return said
+
+
 def arcmin(backlash_deg: float) -> str:
     return f"{backlash_deg * 60:.1f}'"
 
@@ -123,12 +131,19 @@ def page(grid: dict, figure: str, command: str) -> str:
              "each sweeping the backlash; 100 seeds a cell. At each pair the paper's four "
              "findings are tested as on its own page (" + TEST_NAMED + "): "
              + "; ".join(f"**{short}**" for short, *_ in FINDINGS) + ".", "",
+             "A finding in bold holds at that pair; the map counts them.", "",
              f"![the map]({figure})", ""]
     if together:
         lines += ["All four hold together at " + ", ".join(
             f"repeatability {r:g} mm with backlash {arcmin(b)}" for r, b in together) + ".", ""]
     else:
-        lines += ["At no pair of the map do all four hold together.", ""]
+        lines += ["At no pair of the map do all four hold together:", ""]
+        for i, (short, *_) in enumerate(FINDINGS):
+            where = [(r, b) for (r, b), v in sorted(grid.items()) if holds(v)[i]]
+            if len(where) < len(grid):
+                lines.append(f"- **{short}** holds at " + (", ".join(
+                    f"{r:g} mm and {arcmin(b)}" for r, b in where) or "none") + ".")
+        lines += [""]
     lines += ["| repeatability, mm | backlash | " + " | ".join(s for s, *_ in FINDINGS) + " |",
               "|---|---|" + "---|" * len(FINDINGS)]
     for r in reps:
@@ -136,7 +151,7 @@ def page(grid: dict, figure: str, command: str) -> str:
             v = grid.get((r, b))
             if v is not None:
                 lines.append(f"| {r:g} | {arcmin(b)} | " + " | ".join(
-                    f"**{v[s]}**" if ok else v[s]
+                    f"**{_shown(s, v[s])}**" if ok else _shown(s, v[s])
                     for (s, *_), ok in zip(FINDINGS, holds(v))) + " |")
     return "\n".join(lines) + "\n"
 
