@@ -14,7 +14,7 @@ from activeeye_drake.durable_files import replace_whole
 from activeeye_drake.fidelity.levels import check_renderer_available, level_of
 from activeeye_drake.plugins import load_plugins, plugin_frame
 from activeeye_drake.scenario import ScenarioError, load_scenario
-from activeeye_drake.scenario.errors import one_line_message
+from activeeye_drake.scenario.errors import first_line, one_line_message
 from activeeye_drake.wall_clock import WallTimeLimit, wall_time_limit
 
 
@@ -201,7 +201,7 @@ def _trial(args: argparse.Namespace) -> int:
         where = plugin_frame(e, args.plugins)
         if where is None:
             raise
-        print(f"activeeye: error: the plugin raised {type(e).__name__}: {_first_line(e)} "
+        print(f"activeeye: error: the plugin raised {type(e).__name__}: {first_line(e)} "
               f"(at {where})", file=sys.stderr)
         return 1
     if args.record:
@@ -442,13 +442,8 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as e:
         # Drake's own failures (a contact solver that does not converge at
         # too large a plant_config.time_step, say): one line, not a traceback.
-        print(f"activeeye: error: the simulation failed: {_first_line(e)}", file=sys.stderr)
+        print(f"activeeye: error: the simulation failed: {first_line(e)}", file=sys.stderr)
         return 1
-
-
-def _first_line(error: BaseException) -> str:
-    text = str(error).strip()
-    return text.splitlines()[0][:300] if text else type(error).__name__
 
 
 def _interrupt(signum, frame):

@@ -23,9 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from activeeye_drake.analysis.pages import command_line, written_by
-from activeeye_drake.analysis.paper_findings import TEST_NAMED, findings, short_verdict
-from activeeye_drake.analysis.statistics import as_the_paper_read_them, campaign_statistics
+from activeeye_drake.analysis.pages import command_line, scenario_tree, written_by
+from activeeye_drake.analysis.paper_findings import TEST_NAMED, short_verdict, verdicts
 from activeeye_drake.campaigns.provenance import read_manifest
 from activeeye_drake.campaigns.results import RESULTS_FILE, read_results
 
@@ -41,11 +40,7 @@ FINDINGS = (
 
 def findings_at(records: list[dict]) -> dict[str, str]:
     """Each of FINDINGS' verdicts for one (repeatability, backlash) cell."""
-    truth = {claim.split(" (")[0]: said for claim, said, _ in
-             findings(records, campaign_statistics(records))}
-    read = as_the_paper_read_them(records)
-    by_hand = ({claim.split(" (")[0]: said for claim, said, _ in
-                findings(read, campaign_statistics(read))} if read is not None else {})
+    truth, by_hand = verdicts(records)
     return {short: short_verdict((by_hand if hand else truth).get(claim, "not tested"))
             for short, claim, hand, _ in FINDINGS}
 
@@ -62,8 +57,8 @@ def arcmin(backlash_deg: float) -> str:
     return f"{backlash_deg * 60:.1f}'"
 
 
-def holds(verdicts: dict[str, str]) -> list[bool]:
-    return [verdicts[short] == wanted for short, _, _, wanted in FINDINGS]
+def holds(found: dict[str, str]) -> list[bool]:
+    return [found[short] == wanted for short, _, _, wanted in FINDINGS]
 
 
 def consistency_grid(campaigns: list[Path]) -> dict[tuple[float, float], dict[str, str]]:
@@ -71,21 +66,12 @@ def consistency_grid(campaigns: list[Path]) -> dict[tuple[float, float], dict[st
     grid = {}
     for directory in campaigns:
         records = read_results(directory / RESULTS_FILE)
-        for record in records:
-            record.setdefault("sweep_value", None)
-        manifest = read_manifest(directory) or {}
-        repeatability = _repeatability(manifest)
+        effects = scenario_tree(read_manifest(directory) or {"scenario": ""}).get("arm_effects")
+        repeatability = float((effects or {}).get("repeatability_mm", 0.0))
         for value in sorted({float(r["sweep_value"]) for r in records}):
             at = [r for r in records if float(r["sweep_value"]) == value]
             grid[(repeatability, value)] = findings_at(at)
     return grid
-
-
-def _repeatability(manifest: dict) -> float:
-    import yaml
-    from activeeye_drake.scenario import TagsAsKeys
-    tree = yaml.load(manifest["scenario"], Loader=TagsAsKeys) or {}
-    return float((tree.get("arm_effects") or {}).get("repeatability_mm", 0.0))
 
 
 def map_figure(grid: dict, path: Path) -> None:
@@ -95,17 +81,17 @@ def map_figure(grid: dict, path: Path) -> None:
     reps = sorted({r for r, _ in grid})
     backs = sorted({b for _, b in grid})
     count = np.full((len(reps), len(backs)), np.nan)
-    for (r, b), verdicts in grid.items():
-        count[reps.index(r), backs.index(b)] = sum(holds(verdicts))
+    for (r, b), found in grid.items():
+        count[reps.index(r), backs.index(b)] = sum(holds(found))
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
     image = ax.imshow(count, origin="lower", cmap="viridis", vmin=0, vmax=len(FINDINGS),
                       aspect="auto")
     for i, r in enumerate(reps):
         for j, b in enumerate(backs):
-            verdicts = grid.get((r, b))
-            if verdicts is None:
+            found = grid.get((r, b))
+            if found is None:
                 continue
-            marks = "".join("+" if ok else "-" for ok in holds(verdicts))
+            marks = "".join("+" if ok else "-" for ok in holds(found))
             ax.text(j, i, f"{int(count[i, j])}/{len(FINDINGS)}\n{marks}", ha="center",
                     va="center", color="white" if count[i, j] < 3 else "black", fontsize=9)
     ax.set_xticks(range(len(backs)), [arcmin(b) for b in backs])

@@ -120,6 +120,16 @@ def _by_seed(records: list[dict], head: str, focal: float) -> dict[int, np.ndarr
             and abs(float(r["focal_mm"]) - focal) < 1e-9}
 
 
+def _paired_cells(records: list[dict], a: tuple[str, float], b: tuple[str, float],
+                  label: str) -> list[Comparison]:
+    """Per axis, the (head, focal) cell ``a`` against ``b`` on the seeds that
+    converged in both (not yet adjusted)."""
+    in_a, in_b = _by_seed(records, *a), _by_seed(records, *b)
+    seeds = sorted(set(in_a) & set(in_b))
+    return [paired([in_a[s][i] for s in seeds], [in_b[s][i] for s in seeds], f"{label} {axis}")
+            for i, axis in enumerate(AXES)]
+
+
 def _shown(c: Comparison) -> str:
     return (f"{c.label} {c.rms_a:.3f} -> {c.rms_b:.3f} mm ({c.difference:+.3f} "
             f"[{c.low:+.3f}, {c.high:+.3f}], p_adj {c.p:.2g}, {c.n} pairs)")
@@ -142,13 +152,7 @@ def findings(records: list[dict], cells: list[CellStatistics]) -> list[tuple[str
     heads = [h for h in HEADS if any(c.head == h for c in cells)]
     lo, hi = focals[0], focals[-1]
     out = []
-    zoom = []
-    for head in heads:
-        a, b = _by_seed(records, head, lo), _by_seed(records, head, hi)
-        seeds = sorted(set(a) & set(b))
-        for i, axis in enumerate(AXES):
-            zoom.append(paired([a[s][i] for s in seeds], [b[s][i] for s in seeds],
-                               f"{head} {axis}"))
+    zoom = [c for head in heads for c in _paired_cells(records, (head, lo), (head, hi), head)]
     # A head with no trial converged at both focal lengths has nothing to
     # compare: it counts neither for nor against the finding.
     unpaired = sorted({c.label.split()[0] for c in zoom if not c.n}, key=heads.index)
@@ -159,14 +163,8 @@ def findings(records: list[dict], cells: list[CellStatistics]) -> list[tuple[str
                 + "".join(f"; {h} head: no seed converged at both {lo:g} and {hi:g} mm"
                           for h in unpaired)))
     if {"static", "fixating"} <= set(heads):
-        gaps = []
-        for focal in focals:
-            a, b = _by_seed(records, "static", focal), _by_seed(records, "fixating", focal)
-            seeds = sorted(set(a) & set(b))
-            for i, axis in enumerate(AXES):
-                gaps.append(paired([a[s][i] for s in seeds], [b[s][i] for s in seeds],
-                                   f"{focal:g} mm {axis}"))
-        gaps = [c for c in gaps if c.n]
+        gaps = [c for focal in focals for c in _paired_cells(
+            records, ("static", focal), ("fixating", focal), f"{focal:g} mm") if c.n]
         margins = [NEGLIGIBLE * max(c.rms_a, c.rms_b) for c in gaps]
         inside = sum(1 for c, m in zip(gaps, margins) if -m <= c.low and c.high <= m)
         outside = sum(1 for c, m in zip(gaps, margins) if c.low > m or c.high < -m)
@@ -228,6 +226,17 @@ def findings_markdown(records: list[dict], cells: list[CellStatistics]) -> list[
                                     for (a, b, c), (_, b2, c2) in zip(truth, by_hand)]
 
 
+def verdicts(records: list[dict]) -> tuple[dict[str, str], dict[str, str]]:
+    """Each finding's verdict by its claim (without its parenthesis), against
+    the ground truth and as the paper read the errors ({} where the records
+    do not keep that reading)."""
+    def by_claim(rs: list[dict]) -> dict[str, str]:
+        return {claim.split(" (")[0]: said
+                for claim, said, _ in findings(rs, campaign_statistics(rs))}
+    read = as_the_paper_read_them(records)
+    return by_claim(records), by_claim(read) if read is not None else {}
+
+
 def short_verdict(said: str) -> str:
     """A verdict without its seeds estimate (for a table)."""
     return said.split(";")[0]
@@ -244,15 +253,11 @@ def findings_along_sweep(records: list[dict]) -> list[str]:
     rows, vertical = [], {}
     for value in sorted({float(r["sweep_value"]) for r in records}):
         at = [r for r in records if float(r["sweep_value"]) == value]
-        cells = campaign_statistics(at)
-        found = {claim.split(" (")[0]: said for claim, said, _ in findings(at, cells)}
+        found, by_hand = verdicts(at)
         primary = _primary(at)
         gaps = [rms([e[2] for e in errors]) - rms([e[1] for e in errors])
-                for c in cells if c.converged
+                for c in campaign_statistics(at) if c.converged
                 for errors in [list(_by_seed(primary, c.head, c.focal_mm).values())]]
-        read = as_the_paper_read_them(at)
-        by_hand = ({claim.split(" (")[0]: said for claim, said, _ in
-                    findings(read, campaign_statistics(read))} if read is not None else {})
         vertical[value] = (short_verdict(found.get(
             "Vertical error usually larger than horizontal", "not tested")), min(gaps), max(gaps))
         rows.append(

@@ -31,6 +31,7 @@ from activeeye_drake.fidelity.levels import level_of
 from activeeye_drake.plugins import Plugin, check_same_plugins
 from activeeye_drake.registry import render_engine
 from activeeye_drake.scenario import Scenario, ScenarioError
+from activeeye_drake.scenario.errors import first_line
 
 # A run whose first this many trials all crash stops (its records kept):
 # the rest would crash alike.
@@ -182,7 +183,7 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
                     finished.close()
                     if bar is not None:
                         bar.close()
-                    reason = str(record.get("reason", "")).splitlines()[0][:200]
+                    reason = first_line(record.get("reason", ""), 200)
                     raise ScenarioError(
                         f"the first {crashed_from_start} trials of this run all crashed "
                         f"(the last: {reason}); stopped: their records and tracebacks "
@@ -204,7 +205,7 @@ def _run_locked(scenario_yaml: str, grid: list[TrialTask], out_dir: Path,
         bar.close()
     if tasks and crashed_from_start == len(tasks):
         # Fewer trials than FIRST_CRASHES_STOP, every one crashed: not a success.
-        reason = str(records[-1].get("reason", "")).splitlines()[0][:200]
+        reason = first_line(records[-1].get("reason", ""), 200)
         raise ScenarioError(f"every one of the {len(tasks)} trials of this run crashed (the "
                             f"last: {reason}); their records and tracebacks are in {path}")
     return records

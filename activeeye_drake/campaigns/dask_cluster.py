@@ -11,6 +11,7 @@ import time
 from activeeye_drake.campaigns.grid import TrialTask
 from activeeye_drake.campaigns.worker import crashed_record, run_task
 from activeeye_drake.scenario import ScenarioError
+from activeeye_drake.scenario.errors import first_line
 
 # How long a campaign waits for a Dask scheduler to answer, s.
 SCHEDULER_TIMEOUT_S = 5
@@ -42,9 +43,8 @@ def connect(scheduler):
     try:
         return Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
     except (OSError, TimeoutError, ValueError) as e:
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ScenarioError(f"--scheduler {scheduler}: no Dask scheduler answered in "
-                            f"{SCHEDULER_TIMEOUT_S} s ({first})") from None
+                            f"{SCHEDULER_TIMEOUT_S} s ({first_line(e)})") from None
 
 
 def run_on_cluster(scenario_yaml: str, tasks: list[TrialTask], client,
@@ -124,6 +124,5 @@ def _cluster_problem(client) -> str | None:
 
 
 def _first_words(error: BaseException) -> str:
-    text = str(error).strip()
-    return f"{type(error).__name__}: {text.splitlines()[0][:200]}" if text else \
-        type(error).__name__
+    name = type(error).__name__
+    return f"{name}: {first_line(error, 200)}" if str(error).strip() else name

@@ -156,22 +156,22 @@ def run_in_processes(scenario_yaml: str, tasks: list[TrialTask], workers: int,
             for future in finished:
                 if future not in in_flight:
                     continue
-                worker, task, order = in_flight.pop(future)
+                worker = in_flight[future][0]
                 try:
                     record = future.result()
-                    started[worker] = time.monotonic()
                 except cf.process.BrokenProcessPool:
                     # The worker process died under a trial (a signal: a C
                     # library's segfault, the kernel's OOM killer): the one
                     # it was running (its first in order) is a crashed
                     # trial, the worker is replaced, and the tasks queued
                     # behind it run on the new one.
-                    mine = sorted([(order, task)] + [(o, t) for f, (w, t, o) in in_flight.items()
-                                                     if w == worker], key=lambda x: x[0])
-                    take_back(worker)
-                    record = crashed_record(mine[0][1], "the worker process died while running "
+                    dead, *waiting = take_back(worker)
+                    record = crashed_record(dead, "the worker process died while running "
                                             f"it ({_exit_status(processes.get(worker, []))})")
-                    restart(worker, [t for _, t in mine[1:]])
+                    restart(worker, waiting)
+                else:
+                    del in_flight[future]
+                    started[worker] = time.monotonic()
                 top_up(worker)
                 yield record
     finally:

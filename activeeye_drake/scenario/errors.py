@@ -33,3 +33,12 @@ def one_line_message(error: BaseException) -> str:
     if len(text) <= MAX_MESSAGE_CHARS:
         return text
     return f"{text[:MAX_MESSAGE_CHARS]}... ({len(text) - MAX_MESSAGE_CHARS} characters more)"
+
+
+def first_line(what, limit: int = 300) -> str:
+    """The first line of an error's message (or of a text), at most
+    ``limit`` characters; an error with no message, its type's name."""
+    text = str(what).strip()
+    if text:
+        return text.splitlines()[0][:limit]
+    return type(what).__name__ if isinstance(what, BaseException) else ""
