@@ -294,7 +294,8 @@ def _add_meshcat(p: RigParts) -> None:
                            plant.GetFrameByName("camera_optical", models.pan_tilt[name])
                            .GetFixedPoseInBodyFrame(), colour)
                     for name, colour in zip(CAMERA_NAMES, FRUSTUM_COLOURS)},
-        (sensor.width_px * sensor.pixel_pitch_mm, sensor.height_px * sensor.pixel_pitch_mm),
+        (sensor.width_px * sensor.pixel_size_mm()[0],
+         sensor.height_px * sensor.pixel_size_mm()[1]),
         p.scenario.lens.initial_focal_length_mm))
     builder.Connect(plant.get_body_poses_output_port(), frustums.GetInputPort("body_poses"))
     for name in CAMERA_NAMES:

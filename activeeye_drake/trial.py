@@ -20,12 +20,12 @@ from activeeye_drake.diagram import (ELBOW, Trial, build_trial, initial_memory, 
 from activeeye_drake.referee.ground_truth import (frame_position_in_world, teach_pendant_error_m,
                                                   true_jacobian)
 from activeeye_drake.views.overlay import write_camera_images
-from activeeye_drake.referee.paper import final_check
+from activeeye_drake.referee.paper import final_check, sensor_one_pixel_error_mm
 from activeeye_drake.views.video import write_video
 from activeeye_drake.scenario import MountingImperfections
 from activeeye_drake.rig.scene import imperfection_transform
 from activeeye_drake.servo import DONE, FAILED, TIMEOUT, Memory
-from activeeye_drake.servo.protocol import Failure
+from activeeye_drake.servo.protocol import CONTACT, Failure
 from activeeye_drake.timing import trial_breakdown
 
 # How many target poses, and reference starts, a seed may draw before giving up.
@@ -309,6 +309,19 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
+def judge_final_contact(contact: str, error_mm: np.ndarray,
+                        bound_mm: np.ndarray) -> tuple[bool, Failure | None, str | None]:
+    """(converged, failure, goal contact) of a trial whose servo finished
+    with the disks touching in its final move: the goal's own contact where
+    it ends inside the one-pixel bound on every axis (the goal's corners
+    coincide, so sharp corners touch at it and an error the bound allows
+    presses one disk into the other), a contact failure outside it."""
+    if np.all(np.abs(error_mm) <= bound_mm):
+        return True, None, contact
+    return False, Failure(CONTACT, f"{contact} in the final move, ending outside the "
+                                   "one-pixel bound"), None
+
+
 def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, memory: Memory,
                  left_focal_by_frame_time: dict) -> dict:
     """The record of an ended trial, scored against ground truth (its wall
@@ -324,6 +337,12 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         converged, failure = False, memory.failure
     else:
         converged, failure = False, Failure(TIMEOUT, f"trial still in stage {memory.stage}")
+    error_m = p_ref - p_tgt
+    goal_contact = None
+    if converged and memory.final_contact:
+        converged, failure, goal_contact = judge_final_contact(
+            memory.final_contact, error_m * 1000.0, sensor_one_pixel_error_mm(
+                trial.scenario.servo.final_focal_length_mm, trial.scenario.sensor))
     zooms = []
     for z in memory.zooms:
         before = left_focal_by_frame_time.get(z.get("start_s"))
@@ -376,7 +395,11 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         # Each time the servo searched again after the head moved behind its
         # back, or the target left the view, why.
         recoveries=list(summary.recoveries),
-        error_mm=((p_ref - p_tgt) * 1000.0).tolist(),
+        error_mm=(error_m * 1000.0).tolist(),
+        # The disks touching in the final move, as the goal has them
+        # (judge_final_contact), and when (None: they did not, or it failed).
+        goal_contact=(None if goal_contact is None
+                      else dict(detail=goal_contact, time_s=memory.final_contact_s)),
         # The same error as the paper read it: by hand, with a teach pendant,
         # the rounded corners touching (teach_pendant.py), mm.
         error_paper_mm=(teach_pendant_error_m(rig, context) * 1000.0).tolist(),

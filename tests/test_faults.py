@@ -12,6 +12,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 import activeeye_drake.systems.tracker as tracker_module
 from activeeye_drake.scenario import load_scenario
 from activeeye_drake.servo import CONTACT, LENS_SHORT, LOST_TRACK, NO_FRAMES, NON_FINITE, Look
+from activeeye_drake.servo.protocol import DISKS_TOUCHING
 from activeeye_drake.rig.task_contact import (bounding_radius_m, displacement_bound_m,
                                               name_task_contact)
 from activeeye_drake.trial import build_trial, run_trial, supervisor_memory
@@ -56,9 +57,13 @@ def test_only_contacts_of_the_task_bodies_are_named():
     task = frozenset({"reference_disk", "target_disk"})
     assert name_task_contact([], labels, task) == ""
     assert name_task_contact([(4, 5)], labels, task) == ""            # arm on the floor
-    assert name_task_contact([(4, 5), (3, 1)], labels, task) == "target_disk: post with reference_disk"
+    assert name_task_contact([(4, 5), (3, 1)], labels, task) == "reference_disk with target_disk: post"
     assert name_task_contact([(5, 2)], labels, task) == "target_disk with iiwa_link_7"
     assert name_task_contact([(9, 1)], labels, task) == "reference_disk with unnamed geometry"
+    # One pair, one name, whichever way round the geometry engine reports it:
+    # the disks touching is the name the executor lets the goal have.
+    assert name_task_contact([(1, 2)], labels, task) == DISKS_TOUCHING
+    assert name_task_contact([(2, 1)], labels, task) == DISKS_TOUCHING
 
 
 # ---- in trials -----------------------------------------------------------

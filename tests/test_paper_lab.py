@@ -228,3 +228,72 @@ def test_the_lab_s_cause_sweeps_run_on_the_lab_s_arm(cause):
     assert swept.disk.corner_radius_mm == lab.disk.corner_radius_mm
     assert swept.campaign.heads == lab.campaign.heads
     assert swept.campaign.focal_lengths_mm == lab.campaign.focal_lengths_mm
+
+
+# ---- the goal's own contact ----------------------------------------------
+
+def test_the_goal_s_own_touch_changes_nothing_of_the_servo():
+    # At the goal the extrapolated corners coincide: sharp corners touch
+    # there, and an error inside the one-pixel bound presses one disk into
+    # the other in the final move. Such a touch is the goal's, not a failure:
+    # the trial ends where the same seed ends with rounded corners, which the
+    # goal leaves 2 (sqrt 2 - 1) 2.5 = 2.1 mm apart and which never touch (at
+    # the kinematic level the radius changes nothing the trackers see).
+    from activeeye_drake.referee.paper import one_pixel_error_mm
+    from activeeye_drake.trial import build_trial, run_trial
+    text = "{sensor: {fidelity: kinematic}, disk: {corner_radius_mm: %s}}"
+    sharp, rounded = (build_trial(load_scenario(scenario_text=text % r)) for r in (0.0, 2.5))
+    touched = 0
+    for seed in (6, 7, 13):
+        a, b = run_trial(sharp, seed), run_trial(rounded, seed)
+        assert a["converged"] and b["converged"], (a["reason"], b["reason"])
+        assert b["goal_contact"] is None
+        np.testing.assert_allclose(a["error_mm"], b["error_mm"], atol=1e-9)
+        if a["goal_contact"] is not None:
+            touched += 1
+            assert a["goal_contact"]["detail"] == "reference_disk with target_disk"
+            assert "final" in a["stage_time_s"]
+            assert np.all(np.abs(a["error_mm"]) <= one_pixel_error_mm(a["focal_mm"]))
+    assert touched >= 2
+
+
+def test_a_touch_in_the_final_move_that_ends_outside_the_bound_is_a_contact():
+    from activeeye_drake.servo.protocol import CONTACT
+    from activeeye_drake.trial import judge_final_contact
+    bound = np.array([1.0, 0.5, 0.5])
+    assert judge_final_contact("reference_disk with target_disk", np.array([0.2, -0.4, -0.1]),
+                               bound) == (True, None, "reference_disk with target_disk")
+    converged, failure, goal = judge_final_contact(
+        "reference_disk with target_disk", np.array([0.2, -0.6, -0.1]), bound)
+    assert not converged and goal is None and failure.code == CONTACT
+
+
+def test_a_touch_before_the_final_move_still_ends_the_trial():
+    # The executor lets only the final move's disk-on-disk contact go on.
+    from activeeye_drake.servo.executor import LookAndMoveExecutor, Memory
+    from activeeye_drake.servo.protocol import CONTACT, FAILED
+    executor = LookAndMoveExecutor(load_scenario().servo, 20.0, controller=None)
+    for stage, contact, ends in (("approach", "reference_disk with target_disk", True),
+                                 ("final", "reference_disk with target_disk: post", True),
+                                 ("final", "reference_disk with target_disk", False)):
+        m = Memory(p_WE_command=np.zeros(3), pan_tilt_command={}, focal_command_mm=25.0,
+                   initial_focal_mm=25.0, controller=None, stage=stage, pending="move",
+                   pending_since_s=0.0)
+        executor.tick(m, 0.01, None, np.zeros(7), np.zeros(7), (-np.ones(7), np.ones(7)),
+                      np.zeros(3), contact=contact)
+        assert (m.stage == FAILED and m.failure.code == CONTACT) == ends, (stage, contact)
+        assert m.final_contact == ("" if ends else contact)
+
+
+def test_the_one_pixel_bound_takes_the_pixels_width_and_height():
+    # A 1/2-inch CCD read as 512 x 512: pixels 12.5 um wide, 9.375 um tall.
+    from activeeye_drake.referee.paper import one_pixel_error_mm, sensor_one_pixel_error_mm
+    bound = one_pixel_error_mm(25.0, 0.0125, pixel_height_mm=0.009375)
+    np.testing.assert_allclose(bound, [2050 ** 2 * 0.0125 / (25 * 940), 2050 * 0.0125 / 25,
+                                       2050 * 0.009375 / 25])
+    sensor = load_scenario(scenario_text="{sensor: {width_px: 512, height_px: 512, "
+                                         "pixel_pitch_mm: 0.0125, pixel_height_mm: 0.009375}}"
+                           ).sensor
+    np.testing.assert_allclose(sensor_one_pixel_error_mm(25.0, sensor), bound)
+    np.testing.assert_allclose(sensor_one_pixel_error_mm(25.0, load_scenario().sensor),
+                               one_pixel_error_mm(25.0))

@@ -93,3 +93,38 @@ def test_the_on_axis_square_sits_on_the_image_centre(square_scene):
     image = query.RenderColorImage(camera, world, RigidTransform()).data[:, :, :3]
     on_axis = min(centroids(image), key=lambda c: np.linalg.norm(c - [319.5, 239.5]))
     np.testing.assert_allclose(on_axis, [319.5, 239.5], atol=0.1)
+
+
+# A 1/2-inch CCD (6.4 x 4.8 mm) read as 512 x 512 pixels, as frame grabbers of
+# the paper's time did: pixels 12.5 um wide and 9.375 um tall.
+GRABBED_PIXEL_MM = (0.0125, 0.009375)
+
+
+def test_non_square_pixels_render_where_the_intrinsics_say(square_scene):
+    query, world = square_scene
+    size, oversampling = 512, 2
+    K = intrinsics_matrix(25.0, GRABBED_PIXEL_MM[0], size, size, GRABBED_PIXEL_MM[1])
+    np.testing.assert_allclose([K[0, 0], K[1, 1]], [25.0 / 0.0125, 25.0 / 0.009375])
+    camera = ColorRenderCamera(RenderCameraCore(
+        "vtk", render_camera_info(K, size, size, oversampling), ClippingRange(0.1, 10.0),
+        RigidTransform()), False)
+    fine = query.RenderColorImage(camera, world, RigidTransform()).data[:, :, :3]
+    image = integrate_pixels(fine, oversampling)
+    expected = project_points(K, np.eye(4), np.array([[x, y, DEPTH_M] for x, y in CENTRES]))
+    found = centroids(image)
+    for e in expected:
+        if 40 < e[0] < size - 40 and 40 < e[1] < size - 40:
+            nearest = min(found, key=lambda c: np.linalg.norm(c - e))
+            assert np.abs(nearest - e).max() < 0.1, (nearest, e)
+    # Independent of K: the unturned square on the axis (20 mm at 1.5 m) is
+    # 25 x 20 / 1500 = 0.333 mm on the sensor each way: 26.7 pixels of 12.5 um
+    # across and 35.6 of 9.375 um down. Its extent through its centre, by
+    # the light the pixels there took in (each pixel integrated), px:
+    grey = image[:, :, 0].astype(float) / 255.0
+    c = size // 2
+    width_px = grey[c, c - 40:c + 40].sum()
+    height_px = grey[c - 40:c + 40, c].sum()
+    np.testing.assert_allclose([width_px, height_px],
+                               [25.0 * 20 / 1500 / 0.0125, 25.0 * 20 / 1500 / 0.009375],
+                               atol=0.6)
+    assert height_px / width_px == pytest.approx(0.0125 / 0.009375, rel=0.03)

@@ -204,6 +204,11 @@ class KinematicRunner:
             if due["supervisor"] == t:
                 self.supervisor.TickInPlace(self.supervisor_context)
                 self.last_supervisor_s = t
+                if t >= self.contact_s:
+                    # Told of the contact: it ended the trial, or is the
+                    # goal's own (executor.Memory.final_contact) and the
+                    # move goes on.
+                    self.contact_s = math.inf
                 self._take_commands(root, t)
             if due["estimator"] == t:
                 self.estimator.ExecuteForcedEvents(self.estimator_context, publish=False)

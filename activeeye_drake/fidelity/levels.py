@@ -34,7 +34,8 @@ ADDED_KEYS_AT_THEIR_DEFAULT = ((("motion",), "dynamic"), (("sensor", "renderer")
                                (("arm_effects", "joint_offset_deg"), 0.0),
                                (("arm_effects", "backlash_deg"), 0.0),
                                (("arm_effects", "offset_removal_error"), 0.0),
-                               (("trial", "wall_time_limit_s"), 600.0))
+                               (("trial", "wall_time_limit_s"), 600.0),
+                               (("sensor", "pixel_height_mm"), None))
 
 
 def without_implied_keys(tree: dict) -> dict:
@@ -48,7 +49,8 @@ def without_implied_keys(tree: dict) -> dict:
         for parent in parents:
             branch = branches[-1].get(parent) if isinstance(branches[-1], dict) else None
             branches.append(branch)
-        if isinstance(branches[-1], dict) and branches[-1].get(leaf) == default:
+        if isinstance(branches[-1], dict) and leaf in branches[-1] \
+                and branches[-1][leaf] == default:
             del branches[-1][leaf]
             # A section the key alone made is no difference either.
             for parent, branch, owner in zip(parents[::-1], branches[:0:-1], branches[-2::-1]):

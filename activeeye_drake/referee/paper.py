@@ -12,13 +12,25 @@ PIXEL_PITCH_MM = 0.010
 
 
 def one_pixel_error_mm(focal_length_mm: float, pixel_pitch_mm: float = PIXEL_PITCH_MM,
-                       depth_mm: float = DEPTH_MM, baseline_mm: float = BASELINE_MM) -> np.ndarray:
+                       depth_mm: float = DEPTH_MM, baseline_mm: float = BASELINE_MM,
+                       pixel_height_mm: float | None = None) -> np.ndarray:
     """The positioning error one pixel causes, per robot axis (X depth, Y
-    lateral, Z vertical), mm: a pixel spans Z p / f laterally and vertically,
-    and one pixel of disparity spans Z^2 p / (f B) in depth."""
-    lateral = depth_mm * pixel_pitch_mm / focal_length_mm
+    horizontal, Z vertical), mm: a pixel spans Z w / f horizontally and
+    Z h / f vertically (w, h its width and height; h = w when
+    ``pixel_height_mm`` is None), and one pixel of disparity, a horizontal
+    measure, spans Z^2 w / (f B) in depth."""
+    height_mm = pixel_pitch_mm if pixel_height_mm is None else pixel_height_mm
+    horizontal = depth_mm * pixel_pitch_mm / focal_length_mm
+    vertical = depth_mm * height_mm / focal_length_mm
     depth = depth_mm ** 2 * pixel_pitch_mm / (focal_length_mm * baseline_mm)
-    return np.array([depth, lateral, lateral])
+    return np.array([depth, horizontal, vertical])
+
+
+def sensor_one_pixel_error_mm(focal_length_mm: float, sensor) -> np.ndarray:
+    """:func:`one_pixel_error_mm` for a scenario's sensor (its pixels' width
+    and height), at the paper's depth and baseline."""
+    width_mm, height_mm = sensor.pixel_size_mm()
+    return one_pixel_error_mm(focal_length_mm, width_mm, pixel_height_mm=height_mm)
 
 
 # The one-pixel bound in the images: after the final move, a pseudo-image

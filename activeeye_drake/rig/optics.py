@@ -19,7 +19,7 @@ def principal_point_px(width_px: int, height_px: int) -> np.ndarray:
 
 
 def focal_length_px(focal_length_mm: float, pixel_pitch_mm: float) -> float:
-    """The focal length in pixels of a square pixel of the given pitch."""
+    """The focal length in pixels along a pixel side of the given pitch."""
     if focal_length_mm <= 0 or pixel_pitch_mm <= 0:
         raise ValueError(
             f"focal length {focal_length_mm} mm and pixel pitch "
@@ -28,12 +28,17 @@ def focal_length_px(focal_length_mm: float, pixel_pitch_mm: float) -> float:
 
 
 def intrinsics_matrix(focal_length_mm: float, pixel_pitch_mm: float,
-                      width_px: int, height_px: int) -> np.ndarray:
+                      width_px: int, height_px: int,
+                      pixel_height_mm: float | None = None) -> np.ndarray:
     """The 3x3 pinhole matrix K of a lens of this focal length on this sensor,
-    principal point at the sensor's centre (pixel-centre convention)."""
-    f_px = focal_length_px(focal_length_mm, pixel_pitch_mm)
+    principal point at the sensor's centre (pixel-centre convention): f / w
+    on u and f / h on v, for pixels ``pixel_pitch_mm`` wide and
+    ``pixel_height_mm`` tall (None: square)."""
+    fx = focal_length_px(focal_length_mm, pixel_pitch_mm)
+    fy = focal_length_px(focal_length_mm, pixel_pitch_mm if pixel_height_mm is None
+                         else pixel_height_mm)
     cx, cy = principal_point_px(width_px, height_px)
-    return np.array([[f_px, 0.0, cx], [0.0, f_px, cy], [0.0, 0.0, 1.0]])
+    return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
 
 
 def step_focal_length(current_mm: float, command_mm: float, rate_mm_per_s: float,

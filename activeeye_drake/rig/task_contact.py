@@ -22,7 +22,8 @@ def name_task_contact(pairs: Iterable[tuple[Hashable, Hashable]],
                       labels: Mapping[Hashable, str],
                       task_bodies: frozenset[str]) -> str:
     """The first penetrating pair with a side on one of ``task_bodies``,
-    as ``"<label A> with <label B>"`` ('' when there is none).
+    as ``"<label A> with <label B>"`` (a task body's first, then in
+    alphabetical order; '' when there is none).
 
     ``labels`` maps each geometry to ``"<body>"`` or ``"<body>: <part>"``;
     a geometry it does not hold is named ``"unnamed geometry"``.
@@ -30,7 +31,9 @@ def name_task_contact(pairs: Iterable[tuple[Hashable, Hashable]],
     for a, b in pairs:
         label_a, label_b = (labels.get(g, "unnamed geometry") for g in (a, b))
         if _body(label_a) in task_bodies or _body(label_b) in task_bodies:
-            first, second = sorted((label_a, label_b), key=lambda s: _body(s) not in task_bodies)
+            # Task bodies first, then by name: one pair has one name.
+            first, second = sorted((label_a, label_b),
+                                   key=lambda s: (_body(s) not in task_bodies, s))
             return f"{first} with {second}"
     return ""
 

@@ -4,6 +4,7 @@ naming the bad one, then the values validated."""
 
 import dataclasses as dc
 import difflib
+import types
 import typing
 from pathlib import Path
 
@@ -179,6 +180,11 @@ def _type_problem(value, schema, key: str) -> str | None:
                 return problem
         return None
     origin, args = typing.get_origin(schema), typing.get_args(schema)
+    if origin in (typing.Union, types.UnionType) and type(None) in args and len(args) == 2:
+        # An optional value: null, or the other type's.
+        if value is None:
+            return None
+        return _type_problem(value, next(a for a in args if a is not type(None)), key)
     if origin is typing.Union:
         variants = {f"!{a.__name__}": a for a in args}
         if not isinstance(value, dict):

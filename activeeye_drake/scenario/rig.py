@@ -49,8 +49,17 @@ class SensorConfig:
 
     width_px: int = positive_integer(640)
     height_px: int = positive_integer(480)
-    # Side of one square pixel, mm.
+    # Width of one pixel (its side, when square), mm.
     pixel_pitch_mm: float = positive(0.010)
+    # Height of one pixel, mm; null: square, pixel_pitch_mm. A camera of the
+    # paper's time digitised its 4:3 CCD into the frame grabber's grid, so a
+    # 1/2-inch sensor (6.4 x 4.8 mm) read as 512 x 512 pixels had pixels
+    # 12.5 um wide and 9.375 um tall (the paper's eq. 3 keeps alpha_u and
+    # alpha_v apart). The renderer, the projected observations and the
+    # one-pixel bound (referee.paper.one_pixel_error_mm) all take it.
+    pixel_height_mm: float | None = checked(None, check=Check(
+        lambda v: v is None or (_finite(v) and v > 0),
+        "must be a positive number, or null for square pixels"))
     # Each pixel integrates light over its area: the renderer point-samples a
     # picture this many times finer on each axis and the sensor averages it
     # down. Full frames serve detection and the disks' apparent sizes, for
@@ -108,6 +117,11 @@ class SensorConfig:
     # Depth range the renderer draws, m; near clips the camera's own lens.
     near_clip_m: float = positive(0.1)
     far_clip_m: float = positive(10.0)
+
+    def pixel_size_mm(self) -> tuple[float, float]:
+        """(width, height) of one pixel, mm."""
+        height = self.pixel_pitch_mm if self.pixel_height_mm is None else self.pixel_height_mm
+        return self.pixel_pitch_mm, height
 
 
 

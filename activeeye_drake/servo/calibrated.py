@@ -20,8 +20,8 @@ import numpy as np
 from activeeye_drake.field_checks import one_of, positive
 from activeeye_drake.scenario import ControlLaw, ServoConfig, register_control_law
 from activeeye_drake.servo.gaze import GazeController, GazeState
-from activeeye_drake.servo.protocol import (CAMERAS, NO_PROGRESS, Action, ControllerSummary,
-                                            HeadFacts,
+from activeeye_drake.servo.protocol import (CAMERAS, FINAL_STAGE, NO_PROGRESS, Action,
+                                            ControllerSummary, HeadFacts,
                                             Done, Fail, Look, LookAgain, MoveArm, Situation,
                                             Zoom, final_look_u)
 from activeeye_drake.servo_math import capped_step, fit_projection_matrix, stalled, triangulate
@@ -162,8 +162,8 @@ class CalibratedController:
             return self._next(s, look, situation)
         s.iterations += 1
         if size < self.law.converged_m and s.changed:
-            s.stage = "final"
-            return MoveArm("final", T - F)
+            s.stage = FINAL_STAGE
+            return MoveArm(FINAL_STAGE, T - F)
         return MoveArm(s.stage, capped_step(self.c.gain * error, self.c.max_step_m))
 
     def _final(self, s, look, situation) -> Action:

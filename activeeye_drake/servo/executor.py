@@ -21,7 +21,8 @@ from activeeye_drake.scenario import ServoConfig
 from activeeye_drake.servo.look_validation import (OFF_PREDICTION, TARGET_MOVED, Refusal,
                                                    ValidationLimits,
                                                    ValidationState, consensus_look, validate)
-from activeeye_drake.servo.protocol import (CONTACT, DONE, FAILED, JOINT_LIMIT, LENS_SHORT,
+from activeeye_drake.servo.protocol import (CONTACT, DISKS_TOUCHING, DONE, FAILED, FINAL_STAGE,
+                                            JOINT_LIMIT, LENS_SHORT,
                                             LOST_TRACK, NO_FRAMES, NON_FINITE, OUT_OF_REACH,
                                             TIMEOUT, Action, Controller, Done, Fail,
                                             Failure, JacobianModel, Learn, LearningRequest, Look,
@@ -59,6 +60,11 @@ class Memory(CopiesContainers):
     # Records for the trial's report.
     zooms: list = dc.field(default_factory=list)       # dicts: from/to mm, k_measured, times
     stage_log: list = dc.field(default_factory=list)   # (stage, start time s)
+    # The disks touching in the final move, as the goal can have them
+    # (DISKS_TOUCHING, '' if they did not), and when they first did, s: the
+    # move goes on and the trial's record judges it (trial.trial_record).
+    final_contact: str = ""
+    final_contact_s: float = float("nan")
 
     @property
     def reason(self) -> str:
@@ -110,12 +116,17 @@ class LookAndMoveExecutor:
              q_limits: tuple[np.ndarray, np.ndarray], p_WE_measured: np.ndarray,
              contact: str = "", model: JacobianModel | None = None) -> None:
         """``q_limits`` are the limits differential IK keeps the joints inside;
-        ``contact`` names bodies of the task found touching ('' when none);
+        ``contact`` names bodies of the task found touching ('' when none):
+        it ends the trial, but for the disks touching in the final move, which
+        the goal itself can need (Memory.final_contact);
         ``model``: the Jacobian estimator's latest answer."""
         if m.finished:
             return
         if contact:
-            return self._fail(m, t, CONTACT, contact)
+            if not (m.stage == FINAL_STAGE and contact == DISKS_TOUCHING):
+                return self._fail(m, t, CONTACT, contact)
+            if not m.final_contact:
+                m.final_contact, m.final_contact_s = contact, t
         if t - m.stage_started_s > self.c.stage_timeout_s:
             return self._fail(m, t, TIMEOUT, f"in stage {m.stage}")
         if m.pending == "move":
@@ -277,7 +288,7 @@ class LookAndMoveExecutor:
             self._request_look(m, t)
         elif isinstance(action, MoveArm):
             m.p_WE_command = m.p_WE_command + np.asarray(action.move_m, float)
-            if action.stage == "final" and self.final_move_error_m:
+            if action.stage == FINAL_STAGE and self.final_move_error_m:
                 m.p_WE_command = m.p_WE_command + np.array([0.0, 0.0, self.final_move_error_m])
             m.pending, m.pending_since_s = "move", t
             m.validation.commanded_arm(action.move_m)

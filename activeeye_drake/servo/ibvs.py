@@ -31,7 +31,8 @@ import numpy as np
 
 from activeeye_drake.scenario import register_control_law
 from activeeye_drake.servo.calibrated import CHANGE_AT_M, CalibratedController, CalibratedLaw
-from activeeye_drake.servo.protocol import CAMERAS, NO_PROGRESS, Action, Fail, LookAgain, MoveArm
+from activeeye_drake.servo.protocol import (CAMERAS, FINAL_STAGE, NO_PROGRESS, Action, Fail,
+                                            LookAgain, MoveArm)
 from activeeye_drake.servo_math import capped_step, stalled, triangulate
 
 
@@ -92,9 +93,9 @@ class IbvsController(CalibratedController):
             return Fail(NO_PROGRESS)
         s.iterations += 1
         if s.changed and size < self.c.converged_px:
-            s.stage = "final"
+            s.stage = FINAL_STAGE
             L = self.interaction_matrix(P, F, T)
-            return MoveArm("final", -np.linalg.pinv(L) @ (reference - target))
+            return MoveArm(FINAL_STAGE, -np.linalg.pinv(L) @ (reference - target))
         return MoveArm(s.stage, ibvs_step(L, error, self.c.gain, self.c.max_step_m))
 
 

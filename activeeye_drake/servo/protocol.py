@@ -38,6 +38,15 @@ NON_FINITE_COMMAND = "non_finite_command"
 NOT_AN_ACTION = "not_an_action"
 LENS_SHORT = "lens_short_of_command"
 CONTACT = "contact"
+# The stage of a law's blind final move (its MoveArm's stage): the move that
+# brings the corners together, where the two disks may touch as the goal
+# itself has them (DISKS_TOUCHING).
+FINAL_STAGE = "final"
+# The contact the task's goal can need: the disk the arm holds with the
+# target disk (task_contact.name_task_contact's name for it). At the paper's
+# goal their extrapolated corners coincide, leaving 2 (sqrt 2 - 1) r between
+# rounded corners of radius r: none for sharp ones.
+DISKS_TOUCHING = "reference_disk with target_disk"
 # A campaign trial that raised (the campaign records it and goes on).
 CRASHED = "crashed"
 # A trial stopped at trial.wall_time_limit_s of wall-clock time.

@@ -37,7 +37,8 @@ from activeeye_drake.servo.estimators import make_estimator
 from activeeye_drake.servo.gaze import GazeController, GazeState, target_out_of_view
 from activeeye_drake.servo.recovery import Recovery
 from activeeye_drake.servo.wide_search import WideSearch, zoom_plan
-from activeeye_drake.servo.protocol import (CAMERAS, ILL_CONDITIONED, NO_PROGRESS, HeadFacts,
+from activeeye_drake.servo.protocol import (CAMERAS, FINAL_STAGE, ILL_CONDITIONED, NO_PROGRESS,
+                                            HeadFacts,
                                             REFERENCE_OUT_OF_VIEW, Action, ControllerSummary,
                                             Done, Fail, JacobianEstimate, JacobianEstimator,
                                             Learn, LearnFromProbes, LearnFromStep, Look,
@@ -338,8 +339,8 @@ class UncalibratedController(WideSearch, Recovery):
         s.iterations += 1
         if s.stage == "refine" and size < self.c.converged_px:
             # Visual feedback off: one last move, offset removed.
-            s.stage = "final"
-            return MoveArm("final", servo_displacement(J, u, np.zeros(3), 1.0, 1.0))
+            s.stage = FINAL_STAGE
+            return MoveArm(FINAL_STAGE, servo_displacement(J, u, np.zeros(3), 1.0, 1.0))
         s.last_u = u
         s.last_move_m = servo_displacement(J, u, offset_goal(J, offset), self.c.gain,
                                            self.c.max_step_m)

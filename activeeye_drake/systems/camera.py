@@ -159,7 +159,7 @@ class ZoomCamera(LeafSystem):
         """K at the lens's current focal length (pixel-centre convention)."""
         s = self._sensor
         return intrinsics_matrix(self._focal.Eval(context)[0], s.pixel_pitch_mm,
-                                 s.width_px, s.height_px)
+                                 s.width_px, s.height_px, s.pixel_height_mm)
 
     def _capture(self, context, state):
         if context.get_numeric_parameter(self._connected).GetAtIndex(0) == 0.0:

@@ -5,7 +5,9 @@
 # The effect: the disks' corner radius, mm (the models: 2.5 mm), which the
 # tracker's extrapolation of the edges and the paper's hand reading of the
 # error both see; rendered (the GL engine on ideal motion), as only images
-# show the rounding.
+# show the rounding. At 0 the goal itself has the disks touch (their corners
+# coincide): a touch in the final move that ends inside the one-pixel bound
+# is recorded as the goal's (a record's goal_contact), not as a failure.
 sensor: {renderer: gl}
 motion: ideal
 campaign:
@@ -14,7 +16,7 @@ campaign:
     - !Calibrated {condition: as_calibrated}
     - !Ibvs {condition: as_calibrated}
   heads: [static]
-  focal_lengths_mm: [25.0]
+  focal_lengths_mm: [25.0, 35.0, 45.0]
   trials_per_cell: 20
   first_seed: 0
   sweep: {parameter: disk.corner_radius_mm, values: [0.0, 1.0, 2.0, 3.0, 4.0]}
