@@ -290,7 +290,7 @@ def trial_summary(record: dict) -> str:
     # Scored and labelled by what the lens and the head did (records made
     # before they said: by the configuration).
     focal = round(record.get("final_focal_mm") or record["focal_mm"], 1)
-    bound = one_pixel_error_mm(focal)
+    bound = record.get("one_pixel_bound_mm") or one_pixel_error_mm(focal)
     e = record["error_mm"]
     fixated = record.get("fixated", record["fixate"])
     head = ("fixating head" if fixated else "static head" if record["active_head"]

@@ -337,12 +337,6 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         converged, failure = False, memory.failure
     else:
         converged, failure = False, Failure(TIMEOUT, f"trial still in stage {memory.stage}")
-    error_m = p_ref - p_tgt
-    goal_contact = None
-    if converged and memory.final_contact:
-        converged, failure, goal_contact = judge_final_contact(
-            memory.final_contact, error_m * 1000.0, sensor_one_pixel_error_mm(
-                trial.scenario.servo.final_focal_length_mm, trial.scenario.sensor))
     zooms = []
     for z in memory.zooms:
         before = left_focal_by_frame_time.get(z.get("start_s"))
@@ -361,6 +355,16 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
     final_focal = (left_focal_by_frame_time[max(left_focal_by_frame_time)]
                    if left_focal_by_frame_time else None)
     fixated = any(stage == "fixate" for stage, _ in memory.stage_log)
+    # The error one pixel of this sensor causes at the focal length the lens
+    # ended at (the configured one if no frame was taken), which pages and
+    # the goal's contact judge the trial by.
+    bound_mm = sensor_one_pixel_error_mm(final_focal or servo.final_focal_length_mm,
+                                         trial.scenario.sensor)
+    error_m = p_ref - p_tgt
+    goal_contact = None
+    if converged and memory.final_contact:
+        converged, failure, goal_contact = judge_final_contact(
+            memory.final_contact, error_m * 1000.0, bound_mm)
     summary = trial.controller.summary(memory.controller)
     jacobian_error = None
     if summary.J is not None:
@@ -396,6 +400,7 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         # back, or the target left the view, why.
         recoveries=list(summary.recoveries),
         error_mm=(error_m * 1000.0).tolist(),
+        one_pixel_bound_mm=bound_mm.tolist(),
         # The disks touching in the final move, as the goal has them
         # (judge_final_contact), and when (None: they did not, or it failed).
         goal_contact=(None if goal_contact is None

@@ -22,10 +22,11 @@ from activeeye_drake.analysis.formatting import (AXIS_NAMES, apart_note, converg
                                                  rms_and_inside, signed_mm, unsigned_mm)
 from activeeye_drake.analysis.level_comparison import level_comparison, recheck_differences
 from activeeye_drake.analysis.methods_study import laws_described, method_figure, methods_findings
+from activeeye_drake.analysis.lab_sources import lab_sources_markdown
 from activeeye_drake.analysis.paper_findings import findings_along_sweep, findings_markdown
 from activeeye_drake.analysis.pages import (fidelity_level, records_provenance, scenario_tree,
                                             written_by)
-from activeeye_drake.analysis.statistics import (AXES, record_estimator,
+from activeeye_drake.analysis.statistics import (AXES, record_bound_mm, record_estimator,
                                                  record_method, learns_jacobian,
                                                  record_estimator_name, record_estimator_tag,
                                                  record_final_check, seen_apart,
@@ -240,6 +241,7 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
     if effects:
         lines += [f"The arm is not exact: {effects} (`arm_effects`, "
                   "`activeeye_drake/rig/arm_effects.py`).", ""]
+        lines += lab_sources_markdown(scenario_tree(read_manifest(results_dir)))
     if kind == "sweep":
         lines += sweep_findings(sweeps) + findings_along_sweep(swept)
     if kind == "methods":
@@ -495,7 +497,7 @@ def _seen_apart_markdown(records: list[dict]) -> str:
              "|---|---|---|---|" + ("---|" if swept else "") + "---|---|---|---|---|"]
     for r in apart:
         check = record_final_check(r)
-        bound = one_pixel_error_mm(float(r["focal_mm"]))
+        bound = record_bound_mm(r, one_pixel_error_mm(float(r["focal_mm"])))
         outside = [a for a, e, b in zip(AXES, r["error_mm"], bound) if abs(e) > b]
         lines.append(
             f"| {record_method(r)} | {record_estimator_name(r) or '-'} | {r['head']} | "

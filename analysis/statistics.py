@@ -143,6 +143,18 @@ def cell_statistics(records: list[dict], head: str, focal_mm: float,
     return group_statistics(cell, head, focal_mm, bound_mm)
 
 
+def record_bound_mm(record: dict, cell_bound_mm: np.ndarray) -> np.ndarray:
+    """The one-pixel bound a trial is scored against: its record's (its
+    sensor's pixels at the focal length its lens ended at), or, for records
+    made before they kept it, the paper's square pixel at ``final_focal_mm``,
+    else the cell's."""
+    if record.get("one_pixel_bound_mm") is not None:
+        return np.asarray(record["one_pixel_bound_mm"], float)
+    if record.get("final_focal_mm"):
+        return one_pixel_error_mm(record["final_focal_mm"])
+    return np.asarray(cell_bound_mm, float)
+
+
 def group_statistics(cell: list[dict], head: str, focal_mm: float,
                      bound_mm: np.ndarray) -> CellStatistics:
     """The statistics of records already grouped into one cell. Each trial
@@ -151,8 +163,7 @@ def group_statistics(cell: list[dict], head: str, focal_mm: float,
     cell's ``bound_mm``."""
     ok = [r for r in cell if r.get("converged")]
     errors = np.array([r["error_mm"] for r in ok], float).reshape(-1, 3)
-    bounds = np.array([one_pixel_error_mm(r["final_focal_mm"]) if r.get("final_focal_mm")
-                       else bound_mm for r in ok], float).reshape(-1, 3)
+    bounds = np.array([record_bound_mm(r, bound_mm) for r in ok], float).reshape(-1, 3)
     inside = (np.mean(np.abs(errors) <= bounds, axis=0) if len(errors)
               else np.full(3, np.nan))
     jacobian_errors = [r["jacobian_error"] for r in ok if r.get("jacobian_error") is not None]

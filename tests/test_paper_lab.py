@@ -297,3 +297,23 @@ def test_the_one_pixel_bound_takes_the_pixels_width_and_height():
     np.testing.assert_allclose(sensor_one_pixel_error_mm(25.0, sensor), bound)
     np.testing.assert_allclose(sensor_one_pixel_error_mm(25.0, load_scenario().sensor),
                                one_pixel_error_mm(25.0))
+
+
+def test_every_lab_parameter_says_where_it_comes_from():
+    from activeeye_drake.analysis.lab_sources import LAB_SOURCES, lab_sources_markdown
+    from activeeye_drake.rig.resources import scenario_path
+    from activeeye_drake.scenario import Scenario
+    lab = load_scenario(scenario_path("paper_lab.yaml"))
+    defaults = Scenario()
+    # Each parameter the lab sets away from the default scenario has a source.
+    for section in ("arm_effects", "disk", "servo"):
+        for key, value in vars(getattr(lab, section)).items():
+            if isinstance(value, float) and value != getattr(getattr(defaults, section), key):
+                assert (section, key) in LAB_SOURCES, (section, key)
+    for (section, key), source in LAB_SOURCES.items():
+        assert hasattr(getattr(defaults, section), key)
+        assert source.status == "assumed" or source.status.startswith("published")
+        assert source.measured_by.startswith("docs/")
+    table = lab_sources_markdown({"arm_effects": {"backlash_deg": 0.0167}})
+    assert any("`arm_effects.backlash_deg` | 0.0167 deg | assumed" in line for line in table)
+    assert any("`arm_effects.repeatability_mm` | 0 mm (the default)" in line for line in table)
