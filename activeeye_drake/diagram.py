@@ -23,8 +23,9 @@ from activeeye_drake.fidelity.ideal_motion import ARM_LIMIT_SHARE
 from activeeye_drake.fidelity.levels import Level, level_of
 from activeeye_drake.motions import ArmWiring, Motion
 from activeeye_drake.observations import Observations
-from activeeye_drake.scenario import Scenario, ServoConfig
-from activeeye_drake.rig.scene import CAMERA_NAMES, make_arm_control_plant
+from activeeye_drake.scenario import Scenario
+from activeeye_drake.rig.arms import ArmModel, make_arm_control_plant, servo_joint_limits
+from activeeye_drake.rig.scene import CAMERA_NAMES
 from activeeye_drake.servo import Controller, Memory, make_controller, new_memory
 from activeeye_drake.servo.look_validation import ValidationLimits
 from activeeye_drake.systems.arm_effects import ArmEffects, EncoderReadout
@@ -37,19 +38,6 @@ from activeeye_drake.timing import TimeAccount
 from activeeye_drake.rig_diagram import Rig, build_rig
 
 # ---- the trial: the rig with the servo closed around it -------------------
-# The IIWA's elbow: joint 4.
-ELBOW = 3
-
-
-def servo_joint_limits(control_plant, servo: ServoConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The joint bounds differential IK keeps the arm inside, and a trial's
-    start and goal are solved inside: ``servo.joint_margin_deg`` inside each
-    joint's limits, the elbow bent by ``servo.elbow_bend_deg`` at least."""
-    margin = np.radians(servo.joint_margin_deg)
-    lower = control_plant.GetPositionLowerLimits() + margin
-    upper = control_plant.GetPositionUpperLimits() - margin
-    upper[ELBOW] = min(upper[ELBOW], -np.radians(servo.elbow_bend_deg))
-    return lower, upper
 
 
 @dc.dataclass
@@ -79,6 +67,8 @@ class Trial:
     look_recorder: LookRecorder | None = None
     # Learns J from what the supervisor sends it.
     jacobian_estimator: JacobianEstimatorSystem | None = None
+    # The arm (its joints, start, flange: rig/arms.py).
+    arm_model: ArmModel | None = None
     # The joint bounds the servo keeps the arm inside (servo_joint_limits).
     q_limits: tuple[np.ndarray, np.ndarray] | None = None
     # The reference corner's and disk's poses in the flange frame (fixed by
@@ -132,26 +122,29 @@ def _add_arm_driver(p: TrialParts) -> None:
     turns the flange command into joint commands (the motion's:
     differential IK on dynamic motion)."""
     scenario = p.scenario
-    p.control_plant = make_arm_control_plant()
+    arm = p.rig.models.arm_model
+    p.control_plant = make_arm_control_plant(scenario.arm, arm)
     parameters = DifferentialInverseKinematicsParameters(p.control_plant.num_positions(),
                                                          p.control_plant.num_velocities())
-    p.q_limits = servo_joint_limits(p.control_plant, scenario.servo)
+    p.q_limits = servo_joint_limits(arm, scenario.servo)
     parameters.set_joint_position_limits(p.q_limits)
     parameters.set_joint_velocity_limits(
         (ARM_LIMIT_SHARE * p.control_plant.GetVelocityLowerLimits(),
          ARM_LIMIT_SHARE * p.control_plant.GetVelocityUpperLimits()))
     p.diff_ik = p.motion.add_arm_driver(p.builder, p.control_plant,
-                                        p.control_plant.GetFrameByName("iiwa_link_ee"),
+                                        p.control_plant.GetFrameByName(arm.flange_frame),
                                         parameters)
-    p.q0 = np.radians(scenario.iiwa.q0_deg)
+    p.q0 = arm.q0.copy()
     # Drake's integrator copies its parameters when it is made: the nominal
     # pose and the centering gain set here do not reach it (its parameters
-    # keep zeros), so iiwa.joint_centering_gain_per_s has no effect. Every
+    # keep zeros), so arm.joint_centering_gain_per_s has no effect. Every
     # published record was made so; setting them before the integrator is
-    # made moves the dynamic level's records.
-    parameters.set_nominal_joint_position(p.q0)
-    parameters.set_joint_centering_gain(scenario.iiwa.joint_centering_gain_per_s
-                                        * np.eye(p.control_plant.num_positions()))
+    # made moves the dynamic level's records. A six-joint arm has no null
+    # space to centre in.
+    if arm.redundant:
+        parameters.set_nominal_joint_position(p.q0)
+        parameters.set_joint_centering_gain(scenario.arm.joint_centering_gain_per_s
+                                            * np.eye(arm.size))
 
 
 def _add_supervisor(p: TrialParts) -> None:
@@ -166,7 +159,9 @@ def _add_supervisor(p: TrialParts) -> None:
     memory = initial_memory(p.controller, p.rig, p.control_plant, p.q0)
     p.supervisor = p.builder.AddNamedSystem("supervisor", ServoSupervisor(
         scenario.servo, scenario.lens.zoom_rate_mm_per_s, p.controller, p.control_plant,
-        p.q_limits, _flange_pose(p.control_plant, p.q0).rotation(), memory, timing=p.timing,
+        p.rig.models.arm_model.flange_frame, p.q_limits,
+        _flange_pose(p.control_plant, p.rig.models.arm_model.flange_frame, p.q0).rotation(),
+        memory, timing=p.timing,
         validation=validation_limits(scenario),
         final_move_error_m=scenario.arm_effects.offset_removal_error
         * scenario.servo.approach_offset_m))
@@ -186,7 +181,8 @@ def _wire_the_arm(p: TrialParts) -> None:
     """The flange command to the arm (and, where the arm is not exact, what
     its encoders read back to the supervisor): the motion's."""
     p.arm = p.motion.wire_arm(p.builder, p.scenario, p.supervisor, p.rig.diagram,
-                              p.control_plant, p.q0, p.diff_ik)
+                              p.control_plant, p.rig.models.arm_model.flange_frame, p.q0,
+                              p.diff_ik)
 
 
 def _wire_the_head(p: TrialParts) -> None:
@@ -266,15 +262,16 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
                  level=level, motion=parts.motion, observations=parts.rig.observations,
                  controller=parts.controller,
                  head_turn=parts.head_turn, look_recorder=parts.look_recorder,
-                 jacobian_estimator=parts.jacobian_estimator, q_limits=parts.q_limits,
+                 jacobian_estimator=parts.jacobian_estimator,
+                 arm_model=parts.rig.models.arm_model, q_limits=parts.q_limits,
                  reference_in_flange=_reference_in_flange(parts.rig),
                  arm_effects=parts.arm.arm_effects, arm_encoders=parts.arm.encoders)
 
 
-def _flange_pose(control_plant: MultibodyPlant, q: np.ndarray) -> RigidTransform:
+def _flange_pose(control_plant: MultibodyPlant, flange: str, q: np.ndarray) -> RigidTransform:
     context = control_plant.CreateDefaultContext()
     control_plant.SetPositions(context, q)
-    return control_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
+    return control_plant.GetFrameByName(flange).CalcPoseInWorld(context)
 
 
 def validation_limits(scenario: Scenario) -> ValidationLimits | None:
@@ -299,7 +296,8 @@ def initial_memory(controller: Controller, rig: Rig, control_plant, q0) -> Memor
     plant_context = rig.plant.CreateDefaultContext()
     pan_tilt = {c: rig.plant.GetPositions(plant_context, rig.models.pan_tilt[c])
                 for c in CAMERA_NAMES}
-    return new_memory(controller, _flange_pose(control_plant, q0).translation(), pan_tilt,
+    flange = rig.models.arm_model.flange_frame
+    return new_memory(controller, _flange_pose(control_plant, flange, q0).translation(), pan_tilt,
                       rig.scenario.lens.initial_focal_length_mm)
 
 
@@ -307,6 +305,6 @@ def _reference_in_flange(rig: Rig) -> tuple[RigidTransform, RigidTransform]:
     """The poses of the reference corner and disk in the flange frame."""
     rig_plant = rig.plant
     context = rig_plant.CreateDefaultContext()
-    X_WE = rig_plant.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(context)
+    X_WE = rig_plant.GetFrameByName(rig.models.arm_model.flange_frame).CalcPoseInWorld(context)
     return (X_WE.inverse() @ rig_plant.GetFrameByName("reference_corner").CalcPoseInWorld(context),
             X_WE.inverse() @ rig_plant.GetFrameByName("reference_disk").CalcPoseInWorld(context))

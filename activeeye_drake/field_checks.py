@@ -151,8 +151,11 @@ def number_range(default_factory: Callable[[], list], low: float, high: float, *
 
 
 def _is_tagged(field_type) -> bool:
-    """Whether a field holds one of several tagged dataclasses (a Union)."""
-    return typing.get_origin(field_type) in (typing.Union, types.UnionType)
+    """Whether a field holds one of several tagged dataclasses (a Union;
+    an optional value, ``T | None``, is not)."""
+    args = typing.get_args(field_type)
+    optional = len(args) == 2 and type(None) in args
+    return typing.get_origin(field_type) in (typing.Union, types.UnionType) and not optional
 
 
 # The largest magnitude a quantity may have, by the unit its name ends in:

@@ -10,7 +10,10 @@ and Infinity written null (which reads back as an undefined number).
 Moves known: a law's own knobs left ``servo`` for the law's config
 (``scenario.MOVED_SERVO_KEYS``): ``servo: {zoom_step_mm: 10}`` is
 ``servo: {controller: !Uncalibrated {zoom_step_mm: 10}}`` and the same in
-each ``campaign.methods`` entry of a law that reads it.
+each ``campaign.methods`` entry of a law that reads it. The ``iiwa``
+section became ``arm`` (the arm chosen by ``arm.model``, the IIWA by
+default): its values move there, those equal to the IIWA's own (its start
+and gains, rig/arms.py) left out, as a scenario written today leaves them.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from activeeye_drake.campaigns.results import (RESULTS_FILE, read_results, rewri
 from activeeye_drake.campaigns.provenance import (REVISIONS_NOTE, campaign_scenario_yaml,
                                                   read_manifest, scenario_hash, source_revision,
                                                   write_manifest)
+from activeeye_drake.rig.arms import SHIPPED_ARMS
 from activeeye_drake.scenario import MOVED_SERVO_KEYS, ScenarioError, TagsAsKeys, load_scenario
 
 # An untagged law in a scenario written before the law's knobs moved: the
@@ -36,11 +40,34 @@ from activeeye_drake.scenario import MOVED_SERVO_KEYS, ScenarioError, TagsAsKeys
 LAW_BEFORE_THE_MOVE = "Uncalibrated"
 
 
+def moved_arm_tree(tree: dict) -> list[str]:
+    """Moves the ``iiwa`` section of a scenario tree to ``arm`` (in place),
+    leaving out the values equal to the shipped IIWA's; returns what moved,
+    as ``iiwa.key -> arm.key`` (or ``-> the IIWA's own``)."""
+    if "iiwa" not in tree:
+        return []
+    old = tree.pop("iiwa") or {}
+    iiwa = SHIPPED_ARMS["iiwa14"]
+    own = {"q0_deg": iiwa.q0_deg, "kp_Nm_per_rad": iiwa.kp_Nm_per_rad,
+           "kd_Nms_per_rad": iiwa.kd_Nms_per_rad}
+    arm, said = {}, []
+    for key, value in old.items():
+        if key in own and [float(v) for v in value] == list(own[key]):
+            said.append(f"iiwa.{key} -> the IIWA's own (arm.{key} left out)")
+        else:
+            arm[key] = value
+            said.append(f"iiwa.{key} -> arm.{key}")
+    tree["arm"] = arm
+    return said
+
+
 def moved_keys_tree(tree: dict) -> tuple[dict, list[str]]:
     """The scenario tree (plain data, tags as ``_tag``) with each key of
     MOVED_SERVO_KEYS moved from ``servo`` into the law configs that read it
     (``servo.controller`` and every ``campaign.methods`` entry, where the law
-    does not set it itself); and what moved, as ``servo.key -> where``."""
+    does not set it itself), and the ``iiwa`` section moved to ``arm``
+    (moved_arm_tree); and what moved, as ``servo.key -> where``."""
+    arm_said = moved_arm_tree(tree)
     servo = tree.get("servo") or {}
     moved = {key: servo.pop(key) for key in list(servo) if key in MOVED_SERVO_KEYS}
     said = []
@@ -53,7 +80,7 @@ def moved_keys_tree(tree: dict) -> tuple[dict, list[str]]:
             if tag in MOVED_SERVO_KEYS[key] and key not in law:
                 law[key] = value
                 said.append(f"servo.{key} -> {where} !{tag} {key}")
-    return tree, said
+    return tree, said + arm_said
 
 
 def yaml_text(value) -> str:

@@ -63,9 +63,10 @@ class Motion:
     # the look recorder, run_trial's ``during``).
     simulated: typing.ClassVar[bool] = True
 
-    def add_arm_servo(self, builder, plant: MultibodyPlant, iiwa, time_step_s: float,
+    def add_arm_servo(self, builder, plant: MultibodyPlant, arm, time_step_s: float,
                       joints: int) -> None:
-        """What holds the arm at its command (``iiwa.position_command``), if anything."""
+        """What holds the arm (its model instance, of ``joints`` joints) at its
+        command (``arm.position_command``), if anything."""
 
     def add_pan_tilt_servo(self, builder, plant: MultibodyPlant, unit, camera: str,
                            time_step_s: float) -> None:
@@ -78,8 +79,9 @@ class Motion:
         return None
 
     def wire_arm(self, builder, scenario, supervisor, rig_diagram, control_plant,
-                 q0: np.ndarray, diff_ik) -> ArmWiring:
-        """The flange command to the arm, and the arm's state to the supervisor."""
+                 flange_frame: str, q0: np.ndarray, diff_ik) -> ArmWiring:
+        """The flange command to the arm, and the arm's state to the supervisor
+        (``flange_frame``: the flange's name in ``control_plant``)."""
         raise NotImplementedError
 
     def connect_pan_tilt(self, builder, command, rig_diagram, camera: str) -> None:
@@ -99,9 +101,9 @@ class DynamicMotion(Motion):
     name = "dynamic"
     simulated = True
 
-    def add_arm_servo(self, builder, plant, iiwa, time_step_s, joints):
-        # Exact gravity compensation of every body (the IIWA's own controller
-        # does this); the plant's PD servos then hold the commanded positions.
+    def add_arm_servo(self, builder, plant, arm, time_step_s, joints):
+        # Exact gravity compensation of every body (the IIWA's and the UR5e's
+        # own controllers do this); the plant's PD servos then hold the commanded positions.
         gravity = builder.AddNamedSystem(
             "gravity_compensation",
             InverseDynamics(plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
@@ -109,11 +111,11 @@ class DynamicMotion(Motion):
         builder.Connect(gravity.get_output_port_generalized_force(),
                         plant.get_applied_generalized_force_input_port())
         command = builder.AddNamedSystem(
-            "iiwa.command_to_desired_state",
+            "arm.command_to_desired_state",
             StateInterpolatorWithDiscreteDerivative(joints, time_step_s,
                                                     suppress_initial_transient=True))
-        builder.Connect(command.get_output_port(), plant.get_desired_state_input_port(iiwa))
-        builder.ExportInput(command.get_input_port(), "iiwa.position_command")
+        builder.Connect(command.get_output_port(), plant.get_desired_state_input_port(arm))
+        builder.ExportInput(command.get_input_port(), "arm.position_command")
 
     def add_pan_tilt_servo(self, builder, plant, unit, camera, time_step_s):
         pan_tilt = builder.AddNamedSystem(
@@ -128,25 +130,27 @@ class DynamicMotion(Motion):
             control_plant, control_plant.world_frame(), flange, DIFF_IK_TIME_STEP_S,
             parameters))
 
-    def wire_arm(self, builder, scenario, supervisor, rig_diagram, control_plant, q0, diff_ik):
+    def wire_arm(self, builder, scenario, supervisor, rig_diagram, control_plant, flange_frame,
+                 q0, diff_ik):
         s, d = supervisor, rig_diagram
         # What makes the arm inexact, between differential IK and the joints.
         arm_effects = None
-        state_for_supervisor = d.GetOutputPort("iiwa.state")
+        state_for_supervisor = d.GetOutputPort("arm.state")
         if scenario.arm_effects.any:
             arm_effects = builder.AddNamedSystem("arm_effects", ArmEffects(
-                scenario.arm_effects, scenario.plant_config.time_step, control_plant))
+                scenario.arm_effects, scenario.plant_config.time_step, control_plant,
+                flange_frame))
             builder.Connect(s.GetOutputPort("X_WE_desired"),
                             arm_effects.GetInputPort("X_WE_desired"))
-            builder.Connect(d.GetOutputPort("iiwa.state"), arm_effects.GetInputPort("iiwa_state"))
+            builder.Connect(d.GetOutputPort("arm.state"), arm_effects.GetInputPort("arm_state"))
             state_for_supervisor = arm_effects.GetOutputPort("measured_state")
         builder.Connect(s.GetOutputPort("X_WE_desired"), diff_ik.GetInputPort("X_AE_desired"))
         joints = diff_ik.GetOutputPort("joint_positions")
         if arm_effects is not None:
             builder.Connect(joints, arm_effects.GetInputPort("joint_positions"))
             joints = arm_effects.GetOutputPort("position_command")
-        builder.Connect(joints, d.GetInputPort("iiwa.position_command"))
-        builder.Connect(state_for_supervisor, s.GetInputPort("iiwa_state"))
+        builder.Connect(joints, d.GetInputPort("arm.position_command"))
+        builder.Connect(state_for_supervisor, s.GetInputPort("arm_state"))
         return ArmWiring(diff_ik=diff_ik, arm_effects=arm_effects)
 
     def connect_pan_tilt(self, builder, command, rig_diagram, camera):
@@ -181,16 +185,17 @@ class IdealMotion(Motion):
     name = "ideal"
     simulated = False
 
-    def wire_arm(self, builder, scenario, supervisor, rig_diagram, control_plant, q0, diff_ik):
+    def wire_arm(self, builder, scenario, supervisor, rig_diagram, control_plant, flange_frame,
+                 q0, diff_ik):
         # The runner poses the arm itself, applying the arm effects, and
         # tells the supervisor what the encoders read.
         if not scenario.arm_effects.any:
-            builder.Connect(rig_diagram.GetOutputPort("iiwa.state"),
-                            supervisor.GetInputPort("iiwa_state"))
+            builder.Connect(rig_diagram.GetOutputPort("arm.state"),
+                            supervisor.GetInputPort("arm_state"))
             return ArmWiring()
         encoders = builder.AddNamedSystem("arm_encoders", EncoderReadout(q0))
         builder.Connect(encoders.GetOutputPort("measured_state"),
-                        supervisor.GetInputPort("iiwa_state"))
+                        supervisor.GetInputPort("arm_state"))
         return ArmWiring(encoders=encoders)
 
     def advance(self, trial, seed, context, end_s, monitor, during):

@@ -4,16 +4,17 @@ and the pan-tilt units' servos (the motion's), the lenses, cameras and
 trackers, the pseudo-image, Meshcat. ``activeeye_drake.diagram`` closes the
 servo around it.
 
-Exported ports (``<name>`` is ``left_camera`` or ``right_camera``):
+Exported ports (``<name>`` is ``left_camera`` or ``right_camera``; n is the
+arm's number of joints, rig/arms.py):
 
 =================================  ======  ==================================
 port                               size    meaning
 =================================  ======  ==================================
-``iiwa.position_command``          in 7    commanded joint angles, rad (*)
+``arm.position_command``           in n    commanded joint angles, rad (*)
 ``<name>.pan_tilt_command``        in 2    commanded pan, tilt, rad (*)
 ``<name>.focal_length_command_mm`` in 1    commanded focal length, mm
 ``cameras.capture_request``        in 1    optional: capture only when it changes
-``iiwa.state``                     out 14  joint angles (rad) and rates (rad/s)
+``arm.state``                      out 2n  joint angles (rad) and rates (rad/s)
 ``<name>.pan_tilt_state``          out 4   pan, tilt (rad) and their rates
 ``<name>.frame``                   out     CameraFrame (abstract): the image
 ``<name>.observation``             out     CameraObservation: tracked corners
@@ -42,7 +43,8 @@ from activeeye_drake.motions import Motion, motion_of
 from activeeye_drake.observations import Observations, observations_of
 from activeeye_drake.registry import render_engine
 from activeeye_drake.scenario import Scenario, ScenarioError
-from activeeye_drake.rig.scene import (CAMERA_NAMES, IIWA_JOINTS, TASK_BODIES, TRACKED_CORNERS,
+from activeeye_drake.rig.arms import filter_arm_collisions
+from activeeye_drake.rig.scene import (CAMERA_NAMES, TASK_BODIES, TRACKED_CORNERS,
                                        RigModels, add_disk_collision_geometry, add_rig_models,
                                        collision_labels, filter_stand_from_floor,
                                        imperfection_transform, tracked_disk_face)
@@ -104,7 +106,7 @@ class Rig:
     def initial_commands(self) -> dict[str, np.ndarray]:
         """The command of every exported input port that holds the rig still at
         its initial configuration, keyed by port name."""
-        commands = {"iiwa.position_command": np.radians(self.scenario.iiwa.q0_deg)}
+        commands = {"arm.position_command": self.models.arm_model.q0.copy()}
         plant_context = self.plant.CreateDefaultContext()
         for name in CAMERA_NAMES:
             unit = self.models.pan_tilt[name]
@@ -198,6 +200,8 @@ def _add_models(p: RigParts) -> None:
     p.plant.Finalize()
     _check_joint_limits(p.plant, p.models, p.scenario)
     filter_stand_from_floor(p.plant, p.scene_graph, p.models)
+    if not p.models.arm_model.shipped and not p.scenario.collision_geometry:
+        filter_arm_collisions(p.plant, p.scene_graph, p.models.arm)
 
 
 def _add_contact(p: RigParts) -> None:
@@ -207,9 +211,9 @@ def _add_contact(p: RigParts) -> None:
 
 def _add_arm_servo(p: RigParts) -> None:
     """What holds the arm at its command (the motion's), and its state out."""
-    p.motion.add_arm_servo(p.builder, p.plant, p.models.iiwa, p.scenario.plant_config.time_step,
-                           len(IIWA_JOINTS))
-    p.builder.ExportOutput(p.plant.get_state_output_port(p.models.iiwa), "iiwa.state")
+    p.motion.add_arm_servo(p.builder, p.plant, p.models.arm, p.scenario.plant_config.time_step,
+                           p.models.arm_model.size)
+    p.builder.ExportOutput(p.plant.get_state_output_port(p.models.arm), "arm.state")
 
 
 def _add_pseudo_image(p: RigParts) -> None:
@@ -311,8 +315,8 @@ RIG_STEPS = (_add_plant_and_scene_graph, _add_models, _add_contact, _add_arm_ser
 
 def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
               timing: TimeAccount | None = None, level: Level | None = None) -> Rig:
-    """Builds the whole rig (RIG_STEPS): plant and scene graph, the IIWA
-    under joint position control with gravity compensation, the pan-tilt
+    """Builds the whole rig (RIG_STEPS): plant and scene graph, the arm
+    (``scenario.arm``, rig/arms.py) under joint position control with gravity compensation, the pan-tilt
     units, the zoom lenses and the rendering cameras, and (optionally)
     Meshcat. ``timing`` collects the wall time the cameras and trackers
     spend; ``level``: the scenario's (``levels.level_of``), where the caller
@@ -341,15 +345,8 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
 
 
 def _check_joint_limits(plant: MultibodyPlant, models: RigModels, scenario: Scenario) -> None:
-    for i, joint_name in enumerate(IIWA_JOINTS):
-        joint = plant.GetJointByName(joint_name, models.iiwa)
-        lo, hi = np.degrees(joint.position_lower_limits()[0]), np.degrees(
-            joint.position_upper_limits()[0])
-        q = scenario.iiwa.q0_deg[i]
-        if not lo <= q <= hi:
-            raise ScenarioError(
-                f"iiwa.q0_deg[{i}] = {q} is outside {joint_name}'s limits "
-                f"[{lo:.1f}, {hi:.1f}] deg")
+    """The pan-tilt units' start inside their limits (the arm's start is
+    checked where the arm is read: rig.arms.arm_model)."""
     context = plant.CreateDefaultContext()
     for name, unit in models.pan_tilt.items():
         for joint_name in ("pan", "tilt"):

@@ -15,8 +15,8 @@ from pydrake.systems.framework import Context, EventStatus
 
 # The trial Diagram is wired in diagram.py; build_trial is named here too,
 # beside run_trial, as the one place a trial is made and run.
-from activeeye_drake.diagram import (ELBOW, Trial, build_trial, initial_memory,  # noqa: F401
-                                     servo_joint_limits)
+from activeeye_drake.diagram import Trial, build_trial, initial_memory  # noqa: F401
+from activeeye_drake.rig.arms import servo_joint_limits
 from activeeye_drake.referee.ground_truth import (frame_position_in_world, teach_pendant_error_m,
                                                   true_jacobian)
 from activeeye_drake.views.overlay import write_camera_images
@@ -147,7 +147,7 @@ def _disks_touch(trial: Trial, context: Context, X_W_target: RigidTransform,
     rig = trial.rig
     plant_context = rig.diagram.GetMutableSubsystemContext(rig.plant, context)
     rig.plant.SetFreeBodyPose(plant_context, rig.plant.GetBodyByName("target_disk"), X_W_target)
-    rig.plant.SetPositions(plant_context, rig.models.iiwa, q0)
+    rig.plant.SetPositions(plant_context, rig.models.arm, q0)
     return bool(rig.diagram.GetOutputPort("contact").Eval(context))
 
 
@@ -168,10 +168,11 @@ def _solve_reference_start(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray:
     """Joint angles that put the reference corner at ``p_W_corner`` with the
     reference disk facing the head (its frame aligned with the world)."""
     X_E_corner, X_E_disk = trial.reference_in_flange
-    lower, upper = servo_joint_limits(trial.control_plant, trial.scenario.servo)
-    key = tuple(np.asarray(a, float).tobytes() for a in (
-        p_W_corner, trial.scenario.iiwa.q0_deg, lower, upper, X_E_corner.GetAsMatrix34(),
-        X_E_disk.GetAsMatrix34()))
+    arm = trial.arm_model
+    lower, upper = servo_joint_limits(arm, trial.scenario.servo)
+    key = (arm.name, arm.X_WB.GetAsMatrix34().tobytes(), *(np.asarray(a, float).tobytes() for a in (
+        p_W_corner, arm.q0, lower, upper, X_E_corner.GetAsMatrix34(),
+        X_E_disk.GetAsMatrix34())))
     if key not in _starts:
         try:
             _starts[key] = _solved_reference_start(trial, p_W_corner, X_E_corner, X_E_disk)
@@ -187,22 +188,26 @@ def _solve_reference_start(trial: Trial, p_W_corner: np.ndarray) -> np.ndarray:
 
 def _solved_reference_start(trial: Trial, p_W_corner: np.ndarray, X_E_corner: RigidTransform,
                             X_E_disk: RigidTransform) -> np.ndarray:
-    plant = trial.control_plant
-    flange = plant.GetFrameByName("iiwa_link_ee")
+    plant, arm = trial.control_plant, trial.arm_model
+    flange = plant.GetFrameByName(arm.flange_frame)
     ik = InverseKinematics(plant)
     p = X_E_corner.translation()
     ik.AddPositionConstraint(flange, p, plant.world_frame(), p_W_corner - 1e-6,
                              p_W_corner + 1e-6)
     ik.AddOrientationConstraint(plant.world_frame(), RotationMatrix(), flange,
                                 X_E_disk.rotation(), 1e-6)
-    q_nominal = np.radians(trial.scenario.iiwa.q0_deg)
+    q_nominal = arm.q0
     # Inside the bounds the servo keeps the arm in, with room to servo: the
     # elbow START_ELBOW_MARGIN_DEG more bent than differential IK allows, so
     # that probing steps from here do not stop at its bound.
-    lower, upper = servo_joint_limits(plant, trial.scenario.servo)
-    upper[ELBOW] -= np.radians(START_ELBOW_MARGIN_DEG)
+    lower, upper = servo_joint_limits(arm, trial.scenario.servo)
+    if arm.elbow is not None:
+        if arm.elbow.sign < 0:
+            upper[arm.elbow.joint] -= np.radians(START_ELBOW_MARGIN_DEG)
+        else:
+            lower[arm.elbow.joint] += np.radians(START_ELBOW_MARGIN_DEG)
     ik.prog().AddBoundingBoxConstraint(lower, upper, ik.q())
-    ik.prog().AddQuadraticErrorCost(np.eye(7), q_nominal, ik.q())
+    ik.prog().AddQuadraticErrorCost(np.eye(arm.size), q_nominal, ik.q())
     ik.prog().SetInitialGuess(ik.q(), q_nominal)
     result = Solve(ik.prog())
     if not result.is_success():
@@ -220,7 +225,7 @@ def set_up_context(trial: Trial, context: Context, setup: TrialSetup) -> None:
     if trial.arm_effects is not None:
         q_arm = trial.arm_effects.SetUp(trial.arm_effects.GetMyMutableContextFromRoot(context),
                                         setup.seed, setup.q0)
-    plant.SetPositions(plant_context, rig.models.iiwa, q_arm)
+    plant.SetPositions(plant_context, rig.models.arm, q_arm)
     if trial.diff_ik is not None:
         trial.diff_ik.SetPositions(trial.diff_ik.GetMyMutableContextFromRoot(context), setup.q0)
     X_T_shift, X_C_turn = imperfection_transform(setup.imperfections)
@@ -408,7 +413,9 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         # The same error as the paper read it: by hand, with a teach pendant,
         # the rounded corners touching (teach_pendant.py), mm.
         error_paper_mm=(teach_pendant_error_m(rig, context) * 1000.0).tolist(),
-        q_iiwa=rig.plant.GetPositions(plant_context, rig.models.iiwa).tolist(),
+        # The arm (rig/arms.py) and where its joints ended, rad.
+        arm=trial.arm_model.name,
+        q_arm=rig.plant.GetPositions(plant_context, rig.models.arm).tolist(),
         X_W_target=dict(xyz=X_T.translation().tolist(),
                         rpy=RollPitchYaw(X_T.rotation()).vector().tolist()),
         p_W_reference_corner=p_ref.tolist(), p_W_target_corner=p_tgt.tolist(),

@@ -16,7 +16,10 @@ sensor:
 target_disk_pose:
   xyz_m: [0.75, 0.0, 0.42]
   rpy_deg: [0.0, 0.0, 0.0]
-iiwa:
-  # Holds the reference disk facing the head, its bottom-left corner 60 mm to
-  # the right of and 60 mm above the target's top-right corner (found by IK).
-  q0_deg: [12.1, 30.19, 4.17, -81.76, 36.31, -27.18, -35.35]
+arm:
+  # The KUKA LBR iiwa 14 at the world origin (or ur5e, or a model file of
+  # one's own: README, "Using your own arm"). Its start holds the reference
+  # disk facing the head, its bottom-left corner 60 mm to the right of and
+  # 60 mm above the target's top-right corner (found by IK): q0_deg [12.1,
+  # 30.19, 4.17, -81.76, 36.31, -27.18, -35.35], the shipped arm's own.
+  model: iiwa14

@@ -25,9 +25,9 @@ def set_pan_tilt(rig: Rig, root_context, camera: str, pan: float, tilt: float) -
     rig.plant.SetPositions(plant_context, rig.models.pan_tilt[camera], [pan, tilt])
 
 
-def set_iiwa(rig: Rig, root_context, q: np.ndarray) -> None:
+def set_arm(rig: Rig, root_context, q: np.ndarray) -> None:
     plant_context = rig.plant.GetMyMutableContextFromRoot(root_context)
-    rig.plant.SetPositions(plant_context, rig.models.iiwa, q)
+    rig.plant.SetPositions(plant_context, rig.models.arm, q)
 
 
 def move_target(trial, context, shift) -> None:
@@ -100,8 +100,8 @@ def random_pose(rig: Rig, context, rng: np.random.Generator,
     (+-1.5 deg pan and tilt) and focal length about the default scene."""
     plant = rig.plant
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    q0 = np.radians(rig.scenario.iiwa.q0_deg)
-    set_iiwa(rig, context, q0 + np.radians(rng.uniform(-1.5, 1.5, 7)))
+    q0 = rig.models.arm_model.q0.copy()
+    set_arm(rig, context, q0 + np.radians(rng.uniform(-1.5, 1.5, 7)))
     X_WT = RigidTransform(RollPitchYaw(np.radians(rng.uniform(-8, 8, 3))),
                           np.array(rig.scenario.target_disk_pose.xyz_m)
                           + rng.uniform(-0.03, 0.03, 3))

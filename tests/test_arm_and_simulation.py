@@ -13,14 +13,14 @@ HOLD_TOLERANCE_RAD = 1e-5
 
 def test_whole_diagram_simulates_two_seconds_and_the_arm_holds(rig):
     context = rig.diagram.CreateDefaultContext()
-    q0 = np.radians(rig.scenario.iiwa.q0_deg)
+    q0 = rig.models.arm_model.q0.copy()
     # A commanded pose 3-6 degrees away from the start on every joint.
     q_command = q0 + np.radians([5.0, -4.0, 3.0, 6.0, -5.0, 4.0, -3.0])
-    rig.hold_commands(context, iiwa__position_command=q_command)
+    rig.hold_commands(context, arm__position_command=q_command)
     simulator = Simulator(rig.diagram, context)
     simulator.AdvanceTo(2.0)
-    q = rig.diagram.GetOutputPort("iiwa.state").Eval(context)[:7]
-    v = rig.diagram.GetOutputPort("iiwa.state").Eval(context)[7:]
+    q = rig.diagram.GetOutputPort("arm.state").Eval(context)[:7]
+    v = rig.diagram.GetOutputPort("arm.state").Eval(context)[7:]
     assert np.abs(q - q_command).max() < HOLD_TOLERANCE_RAD
     assert np.abs(v).max() < 1e-4
     # The pan-tilt units hold their initial aim, and each camera captured at
@@ -47,14 +47,14 @@ def test_the_physics_step_moves_and_settles_the_arm_as_a_1khz_plant_does():
             f"{{sensor: {{frame_period_s: 100.0}}, plant_config: {{time_step: {time_step}}}}}")
         rig = build_rig(load_scenario(scenario_text=text))
         context = rig.diagram.CreateDefaultContext()
-        q_command = np.radians(rig.scenario.iiwa.q0_deg) + np.radians(
+        q_command = rig.models.arm_model.q0.copy() + np.radians(
             [1.0, -1.0, 0.5, 1.0, -1.0, 1.0, -0.5])
-        rig.hold_commands(context, iiwa__position_command=q_command)
+        rig.hold_commands(context, arm__position_command=q_command)
         simulator = Simulator(rig.diagram, context)
         path = []
         for t in np.arange(0.02, 0.801, 0.02):
             simulator.AdvanceTo(t)
-            x = rig.diagram.GetOutputPort("iiwa.state").Eval(context)
+            x = rig.diagram.GetOutputPort("arm.state").Eval(context)
             path.append((x[:7] - q_command, np.abs(x[7:]).max()))
         paths[time_step] = path
     servo = load_scenario().servo
@@ -137,10 +137,10 @@ def test_a_trial_ends_with_the_arm_at_rest_at_its_command():
         plant_context = plant.GetMyContextFromRoot(context)
         control_context = control.CreateDefaultContext()
         control.SetPositions(control_context, plant.GetPositions(plant_context,
-                                                                 trial.rig.models.iiwa))
+                                                                 trial.rig.models.arm))
         p_WE = control.GetFrameByName("iiwa_link_ee").CalcPoseInWorld(control_context)
         seen.update(short_m=np.linalg.norm(p_WE.translation() - memory.p_WE_command),
-                    speed=np.abs(plant.GetVelocities(plant_context, trial.rig.models.iiwa)).max(),
+                    speed=np.abs(plant.GetVelocities(plant_context, trial.rig.models.arm)).max(),
                     rested_s=context.get_time() - memory.stage_started_s)
 
     record = run_trial(trial, 0, during=at_end)

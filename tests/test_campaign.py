@@ -22,7 +22,7 @@ from activeeye_drake.scenario import ScenarioError, load_scenario
 # One cell (static head, 25 mm): the cheapest real trials.
 ONE_CELL = "{campaign: {heads: [static], focal_lengths_mm: [25.0], trials_per_cell: 3}}"
 BROYDEN = "Broyden(min_step_m=0.0015, max_relative_change=0.3)"
-COMPARED = ("error_mm", "q_iiwa", "iterations", "converged", "reason", "X_W_target")
+COMPARED = ("error_mm", "q_arm", "iterations", "converged", "reason", "X_W_target")
 
 
 def keys(path):

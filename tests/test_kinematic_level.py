@@ -43,10 +43,10 @@ def flange_position(trial, q):
 
 def test_the_flange_goes_exactly_to_a_reachable_command(trial):
     plant = trial.control_plant
-    q_start = np.radians(trial.scenario.iiwa.q0_deg)
+    q_start = trial.arm_model.q0.copy()
     X_start = flange_position(trial, q_start)
     goal = RigidTransform(X_start.rotation(), X_start.translation() + [0.03, -0.05, 0.02])
-    lower, upper = servo_joint_limits(plant, trial.scenario.servo)
+    lower, upper = servo_joint_limits(trial.arm_model, trial.scenario.servo)
     q = solve_flange_pose(plant, plant.CreateDefaultContext(), plant.GetFrameByName(
         "iiwa_link_ee"), goal, q_start, lower, upper)
     X = flange_position(trial, q)
@@ -59,10 +59,10 @@ def test_the_flange_goes_exactly_to_a_reachable_command(trial):
 
 def test_an_unreachable_command_leaves_a_joint_at_its_bound(trial):
     plant = trial.control_plant
-    q_start = np.radians(trial.scenario.iiwa.q0_deg)
+    q_start = trial.arm_model.q0.copy()
     X_start = flange_position(trial, q_start)
     goal = RigidTransform(X_start.rotation(), X_start.translation() + [1.0, 0.0, 0.0])
-    lower, upper = servo_joint_limits(plant, trial.scenario.servo)
+    lower, upper = servo_joint_limits(trial.arm_model, trial.scenario.servo)
     q = solve_flange_pose(plant, plant.CreateDefaultContext(), plant.GetFrameByName(
         "iiwa_link_ee"), goal, q_start, lower, upper)
     assert np.linalg.norm(flange_position(trial, q).translation() - goal.translation()) > 0.1
@@ -80,7 +80,7 @@ def test_each_move_ends_exactly_at_its_command_in_the_time_its_limits_allow(tria
     context = trial.diagram.CreateDefaultContext()
     set_up_context(trial, context, draw_setup(trial, 0))
     runner = KinematicRunner(trial)
-    plant, iiwa = trial.rig.plant, trial.rig.models.iiwa
+    plant, iiwa = trial.rig.plant, trial.rig.models.arm
     samples = []
     move_world = runner._move_world
 
@@ -141,7 +141,7 @@ def test_a_target_the_arm_cannot_follow_is_a_joint_limit(trial, shift_m, elbow_d
     record = run_trial(trial, 0, on_context=lambda t, c: move_target(t, c, [shift_m, 0, 0]))
     assert not record["converged"]
     assert record["reason"] == JOINT_LIMIT
-    assert np.degrees(record["q_iiwa"][3]) == pytest.approx(elbow_deg, abs=1e-6)
+    assert np.degrees(record["q_arm"][3]) == pytest.approx(elbow_deg, abs=1e-6)
 
 
 def test_what_the_kinematic_level_cannot_do_is_refused(trial):
@@ -215,7 +215,7 @@ def test_a_move_into_the_target_is_found_at_the_tick_it_touches(trial, gap_m, mo
     # The plant is back where the move starts.
     plant = trial.rig.plant
     np.testing.assert_array_equal(
-        plant.GetPositions(plant.GetMyContextFromRoot(context), trial.rig.models.iiwa), setup.q0)
+        plant.GetPositions(plant.GetMyContextFromRoot(context), trial.rig.models.arm), setup.q0)
 
 
 @pytest.mark.parametrize("gap_m, move_m, touches", [
@@ -234,7 +234,7 @@ def test_the_ticks_left_unqueried_are_ticks_without_contact(trial, gap_m, move_m
     tick_s = trial.scenario.servo.tick_s
     every_tick = np.inf
     for k in range(1, int(runner.arm.end_s / tick_s) + 3):
-        plant.SetPositions(plant_context, trial.rig.models.iiwa, runner.arm.at(k * tick_s)[0])
+        plant.SetPositions(plant_context, trial.rig.models.arm, runner.arm.at(k * tick_s)[0])
         if trial.rig.diagram.GetOutputPort("contact").Eval(rig_context):
             every_tick = k * tick_s
             break
@@ -261,7 +261,7 @@ def test_what_depends_on_poses_alone_is_computed_again_only_when_a_body_moves(tr
     assert not any(port.cache_entry().is_out_of_date(port_context)
                    for port, port_context in zip(ports, contexts))
     plant = trial.rig.plant
-    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), trial.rig.models.iiwa,
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), trial.rig.models.arm,
                        runner.arm.profile.q_end)
     assert ports[0].cache_entry().is_out_of_date(contexts[0])
     assert contact.Eval(rig_context).startswith("reference_disk")

@@ -44,7 +44,7 @@ def test_each_level_builds_what_its_two_choices_need(text):
     trial = build_trial(scenario)
     # Differential IK and the joint servos' command ports only on dynamic motion.
     assert (trial.diff_ik is None) == (motion == "ideal")
-    assert trial.rig.diagram.HasInputPort("iiwa.position_command") == (motion == "dynamic")
+    assert trial.rig.diagram.HasInputPort("arm.position_command") == (motion == "dynamic")
     # A renderer wherever images are rendered, or the plant moves (for pictures).
     assert trial.rig.scene_graph.HasRenderer(RENDERER_NAME) == (
         observations == "rendered" or motion == "dynamic")

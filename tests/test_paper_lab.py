@@ -139,7 +139,7 @@ def test_on_the_plant_the_joints_stand_at_the_command_plus_their_offsets():
         f"{{arm_effects: {{joint_offset_deg: {sigma_deg}}}}}")
     assert record["converged"]
     plant, effects = trial.rig.plant, trial.arm_effects
-    q_plant = plant.GetPositions(plant.GetMyContextFromRoot(context), trial.rig.models.iiwa)
+    q_plant = plant.GetPositions(plant.GetMyContextFromRoot(context), trial.rig.models.arm)
     q_command = trial.diff_ik.GetOutputPort("joint_positions").Eval(
         trial.diff_ik.GetMyContextFromRoot(context))
     offsets = effects.joint_offsets(effects.GetMyContextFromRoot(context))
@@ -154,7 +154,7 @@ def test_on_the_plant_a_joint_trails_its_drive_by_at_most_half_its_play():
     trial, context, record = _plant_after_a_trial(f"{{arm_effects: {{backlash_deg: {play_deg}}}}}")
     assert record["converged"]
     plant = trial.rig.plant
-    q_plant = plant.GetPositions(plant.GetMyContextFromRoot(context), trial.rig.models.iiwa)
+    q_plant = plant.GetPositions(plant.GetMyContextFromRoot(context), trial.rig.models.arm)
     q_command = trial.diff_ik.GetOutputPort("joint_positions").Eval(
         trial.diff_ik.GetMyContextFromRoot(context))
     lag = np.degrees(np.abs(q_plant - q_command))
@@ -178,7 +178,7 @@ def test_on_the_plant_the_flange_ends_where_the_scatter_put_its_last_command(mot
     assert np.linalg.norm(expected) > 1e-5
     np.testing.assert_allclose(flange - command, expected, atol=5e-6)
     # The encoders do not see it: the controller's model puts the flange at its command.
-    measured = trial.supervisor.GetInputPort("iiwa_state").Eval(
+    measured = trial.supervisor.GetInputPort("arm_state").Eval(
         trial.supervisor.GetMyContextFromRoot(context))[:7]
     control = trial.control_plant
     control_context = control.CreateDefaultContext()

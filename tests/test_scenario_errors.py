@@ -23,7 +23,7 @@ def test_default_file_equals_built_in_defaults():
     ("{lens: {initial_focal_length_mm: -25}}", "lens.initial_focal_length_mm = -25"),
     ("{sensor: {oversampling: 0}}", "sensor.oversampling = 0"),
     ("{head: {imperfections: {focal_mismatch: 0.9}}}", "focal_mismatch = 0.9"),
-    ("{iiwa: {q0_deg: [0, 0, 0]}}", "iiwa.q0_deg"),
+    ("{iiwa: {q0_deg: [0, 0, 0]}}", "iiwa is now arm"),
     ("{sensor: {fidelity: cartoon}}", "sensor.fidelity = 'cartoon'"),
     ("{sensor: {render_region: some}}", "sensor.render_region = 'some'"),
     ("{perception: {error_model: {target: {sigma_px: [0.1, -0.1]}}}}",
@@ -106,8 +106,8 @@ def test_a_syntax_error_in_a_file_names_the_file_line_and_column(tmp_path):
 
 
 def test_pose_outside_joint_limits_is_named():
-    scenario = load_scenario(scenario_text="{iiwa: {q0_deg: [0, 125, 0, -90, 0, 0, 0]}}")
-    with pytest.raises(ScenarioError, match=r"iiwa.q0_deg\[1\] = 125.0 is outside iiwa_joint_2"):
+    scenario = load_scenario(scenario_text="{arm: {q0_deg: [0, 125, 0, -90, 0, 0, 0]}}")
+    with pytest.raises(ScenarioError, match=r"arm.q0_deg\[1\] = 125 is outside iiwa_joint_2"):
         build_rig(scenario)
 
 
@@ -120,8 +120,11 @@ def test_missing_file_is_named(tmp_path):
     (["--scenario", "no/such/file.yaml"], "no/such/file.yaml"),
     (["--scenario_text", "{lens: {initial_focal_length_mm: -1}}"], "initial_focal_length_mm"),
     (["--scenario_text", "{unknown_thing: 2}"], "unknown_thing"),
-    (["--scenario_text", "{iiwa: {q0_deg: [0, 0, 0, -90, 0, 0, 200]}}"], "iiwa_joint_7"),
-    (["--scenario_text", "{iiwa: {q0_deg: [0, 0, 0, -10, 0, 0, 0]}}"], "servo.elbow_bend_deg"),
+    (["--scenario_text", "{arm: {q0_deg: [0, 0, 0, -90, 0, 0, 200]}}"], "iiwa_joint_7"),
+    (["--scenario_text", "{arm: {q0_deg: [0, 0, 0, -10, 0, 0, 0]}}"], "servo.elbow_bend_deg"),
+    (["--scenario_text", "{arm: {q0_deg: [0, 0, 0]}}"], "arm.q0_deg has 3 values"),
+    (["--scenario_text", "{arm: {model: ur5e, flange_frame: hand}}"], "its frames:"),
+    (["--scenario_text", "{arm: {model: no_such_arm.urdf}}"], "no_such_arm.urdf"),
 ])
 def test_command_line_exits_2_with_one_line(args, named):
     result = subprocess.run([sys.executable, "-m", "activeeye_drake.cli", "view", *args],

@@ -74,7 +74,7 @@ def test_a_trial_is_a_pure_function_of_scenario_and_seed(tmp_path):
         assert result.returncode == 0, result.stderr
         assert "error, reference corner minus target corner" in result.stdout
         runs.append(json.loads(out.read_text()))
-    for key in ("error_mm", "q_iiwa", "X_W_target", "iterations", "reason", "converged",
+    for key in ("error_mm", "q_arm", "X_W_target", "iterations", "reason", "converged",
                 "p_W_reference_corner", "sim_time_s"):
         assert runs[0][key] == runs[1][key], key
     for key in ("seed", "focal_mm", "fixate", "wall_time_s", "k_measured", "k_true",

@@ -38,7 +38,7 @@ def test_target_that_pins_the_elbow_is_a_joint_limit(trial):
     assert not record["converged"]
     assert record["reason"] == JOINT_LIMIT
     bound = 120.0 - trial.scenario.servo.joint_margin_deg  # the elbow's limit is 120 deg
-    assert abs(abs(np.degrees(record["q_iiwa"][3])) - bound) < 0.5
+    assert abs(abs(np.degrees(record["q_arm"][3])) - bound) < 0.5
 
 
 def test_frozen_tracker_is_lost_track(trial):
@@ -82,10 +82,10 @@ def test_arm_at_a_joint_limit_is_reported():
 
     def near_limit(trial, context):
         q = trial.rig.plant.GetPositions(trial.rig.plant.GetMyContextFromRoot(context),
-                                         trial.rig.models.iiwa).copy()
+                                         trial.rig.models.arm).copy()
         q[6] = np.radians(174.6)  # joint 7's limit is 175 degrees
         plant_context = trial.rig.plant.GetMyMutableContextFromRoot(context)
-        trial.rig.plant.SetPositions(plant_context, trial.rig.models.iiwa, q)
+        trial.rig.plant.SetPositions(plant_context, trial.rig.models.arm, q)
         trial.diff_ik.SetPositions(trial.diff_ik.GetMyMutableContextFromRoot(context), q)
         memory = copy.deepcopy(supervisor_memory(trial, context))
         trial.control_plant.SetPositions(ctx := trial.control_plant.CreateDefaultContext(), q)

@@ -11,7 +11,8 @@ from activeeye_drake.scenario import ScenarioError, load_scenario
 from activeeye_drake.servo import LOST_TRACK, REFERENCE_OUT_OF_VIEW
 from activeeye_drake.servo.gaze import pair_centre, pair_point
 from activeeye_drake.servo.protocol import Look
-from activeeye_drake.rig.scene import make_arm_control_plant
+from activeeye_drake.rig.arms import arm_model, make_arm_control_plant
+from activeeye_drake.scenario import ArmConfig
 from activeeye_drake.motions import MAX_REST_RESETS, advance_to
 from activeeye_drake.trial import START_ELBOW_MARGIN_DEG, build_trial, draw_setup, run_trial
 
@@ -118,7 +119,7 @@ def test_starts_are_drawn_with_the_elbow_bent_where_the_arm_puts_the_corner():
     for seed in range(8):
         setup = draw_setup(trial, seed)
         assert setup.q0[3] <= -bend + 1e-6
-        plant.SetPositions(context, trial.rig.models.iiwa, setup.q0)
+        plant.SetPositions(context, trial.rig.models.arm, setup.q0)
         corner = plant.GetFrameByName("reference_corner").CalcPoseInWorld(context).translation()
         np.testing.assert_allclose(corner, setup.p_W_reference_start, atol=1e-5)
 
@@ -168,7 +169,7 @@ class _FailingSimulator:
 
 
 def test_a_solver_failure_away_from_rest_is_raised():
-    plant = make_arm_control_plant()
+    plant = make_arm_control_plant(ArmConfig(), arm_model(ArmConfig()))
     context = plant.CreateDefaultContext()
     plant.SetVelocities(context, np.full(7, 1e-3))        # moving: a real failure
     with pytest.raises(RuntimeError, match="SAP"):

@@ -8,6 +8,7 @@ import copy
 import dataclasses as dc
 
 from activeeye_drake.fidelity.levels import check_renderer_available, level_of
+from activeeye_drake.rig.arms import checked_arm
 from activeeye_drake.scenario import (Scenario, ScenarioError, SweepConfig, set_scenario_number,
                                       validate_scenario)
 
@@ -114,7 +115,8 @@ def cell_scenario(scenario: Scenario, task: TrialTask) -> Scenario:
 
 def check_cells(scenario: Scenario, tasks: list[TrialTask]) -> None:
     """Validates the scenario of every cell of the grid (each method,
-    estimator, head, focal length and swept value) before any trial runs;
+    estimator, head, focal length and swept value: its level's renderer, its
+    arm) before any trial runs;
     the first bad one is a ScenarioError naming the cell and the value."""
     seen = set()
     for task in tasks:
@@ -123,7 +125,9 @@ def check_cells(scenario: Scenario, tasks: list[TrialTask]) -> None:
             continue
         seen.add(cell)
         try:
-            check_renderer_available(level_of(cell_scenario(scenario, task)))
+            this = cell_scenario(scenario, task)
+            check_renderer_available(level_of(this))
+            checked_arm(this)
         except ScenarioError as e:
             where = ", ".join(_cell_parts(task.key, task.sweep_parameter or "value"))
             raise ScenarioError(f"the campaign's cell ({where}) cannot be run: {e}") from None

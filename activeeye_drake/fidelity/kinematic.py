@@ -43,11 +43,6 @@ from activeeye_drake.rig.task_contact import displacement_bound_m
 
 # Times closer than this are one instant, s.
 SAME_INSTANT_S = 1e-9
-# No point of the reference disk lies further than this from any of the
-# arm's joint axes, m (the IIWA reaches 1.3 m from its shoulder, the disk
-# and its holder add under 0.2): a move that turns the joints by dq moves no
-# point of the disk further than this times sum |dq|.
-ARM_LEVER_BOUND_M = 1.6
 
 
 def next_on_grid(after_s: float, period_s: float, offset_s: float) -> float:
@@ -103,10 +98,16 @@ class KinematicRunner:
         self.latency_s = scenario.perception.latency_frames * self.frame_s
         control = trial.control_plant
         self.control_plant, self.control_context = control, control.CreateDefaultContext()
-        self.flange = control.GetFrameByName("iiwa_link_ee")
+        arm = trial.arm_model
+        self.flange = control.GetFrameByName(arm.flange_frame)
         self.q_limits = trial.q_limits
-        self.arm_v_max = control.GetVelocityUpperLimits()
-        self.arm_a_max = control.GetAccelerationUpperLimits()
+        self.arm_v_max = arm.velocity_limits
+        self.arm_a_max = arm.acceleration_limits
+        # No point of the reference disk lies further than this from any of
+        # the arm's joint axes, m (rig.arms.ShippedArm.lever_bound_m): a move
+        # that turns the joints by dq moves no point of the disk further
+        # than this times sum |dq|.
+        self.lever_bound_m = arm.lever_bound_m
         self.pan_tilt_limits = {}
         for camera in CAMERA_NAMES:
             joints = [self.plant.GetJointByName(name, self.models.pan_tilt[camera])
@@ -151,7 +152,7 @@ class KinematicRunner:
         # last saw, so that none is woken twice for the same news.
         positions = lambda instance: self.plant.GetPositions(  # noqa: E731
             self.plant_context, instance)
-        self.arm = _Move.standing(positions(self.models.iiwa))
+        self.arm = _Move.standing(positions(self.models.arm))
         if self.effects_config is not None:
             c = self.effects_config
             self.effects = IdealArmEffects(
@@ -305,7 +306,7 @@ class KinematicRunner:
         motions have them at ``t`` and sets the time."""
         with self.timing.part("physics"):
             dt = t - root.get_time()
-            for move, instance in ((self.arm, self.models.iiwa),
+            for move, instance in ((self.arm, self.models.arm),
                                    *((self.heads[c], self.models.pan_tilt[c])
                                      for c in CAMERA_NAMES)):
                 # A move already written at its end stands there.
@@ -381,12 +382,12 @@ class KinematicRunner:
         where the arm's move could bring them together: inf where they are
         further apart than it can sweep them, 0 where the rig's own
         SceneGraph is the contact world (every tick is queried). No point of
-        the disk goes further than ARM_LEVER_BOUND_M times the joints' total
+        the disk goes further than the arm's lever bound times the joints' total
         turn."""
         if self.contact_world is None:
             return 0.0
         profile = self.arm.profile
-        sweep_m = ARM_LEVER_BOUND_M * float(np.abs(profile.q_end - profile.q_start).sum())
+        sweep_m = self.lever_bound_m * float(np.abs(profile.q_end - profile.q_start).sum())
         query = self.contact_world.get_query_output_port().Eval(
             self.contact_world.GetMyContextFromRoot(root))
         pairs = query.ComputeSignedDistancePairwiseClosestPoints(max_distance=sweep_m)
@@ -411,7 +412,7 @@ class KinematicRunner:
             q, _ = self.arm.at(tick)
             if self.effects is not None:
                 q = self.effects.joints(q, commit=False)
-            self.plant.SetPositions(self.plant_context, self.models.iiwa, q)
+            self.plant.SetPositions(self.plant_context, self.models.arm, q)
             tick += self.tick_s
             if closest_m > 0.0:
                 X_W_now = self.plant.EvalBodyPoseInWorld(self.plant_context, self.reference_disk)
@@ -427,5 +428,5 @@ class KinematicRunner:
         q, v = self.arm.at(t)
         if self.effects is not None:
             q = self.effects.joints(q, commit=False)
-        self.plant.SetPositions(self.plant_context, self.models.iiwa, q)
+        self.plant.SetPositions(self.plant_context, self.models.arm, q)
         return found

@@ -1,5 +1,6 @@
-"""The rig's models in one MultibodyPlant: the IIWA with its reference disk, the
-target disk, the stereo head (mount and two pan-tilt units) and the room."""
+"""The rig's models in one MultibodyPlant: the arm (rig/arms.py) with its
+reference disk, the target disk, the stereo head (mount and two pan-tilt
+units) and the room."""
 
 from __future__ import annotations
 
@@ -15,7 +16,8 @@ from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, PdControllerGains
 
 from activeeye_drake.rig.optics import pan_tilt_towards
-from activeeye_drake.rig.resources import model_path
+from activeeye_drake.rig.arms import ArmModel, add_arm, checked_arm
+from activeeye_drake.rig.resources import model_text
 from activeeye_drake.scenario import MountingImperfections, Scenario
 from activeeye_drake.rig.sensor import TrackedFace
 
@@ -23,20 +25,21 @@ CAMERA_NAMES = ("left_camera", "right_camera")
 # Pan-tilt unit geometry, from models/pan_tilt_unit.sdf: the tilt axis (and the
 # optical centre on it) stands this high above the unit's base frame.
 TILT_AXIS_HEIGHT_M = 0.11
-IIWA_JOINTS = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
 
 
 @dc.dataclass(frozen=True)
 class RigModels:
     """Model instances of the rig in its plant."""
 
-    iiwa: ModelInstanceIndex
+    arm: ModelInstanceIndex
     reference_disk: ModelInstanceIndex
     target_disk: ModelInstanceIndex
     head_mount: ModelInstanceIndex
     lab: ModelInstanceIndex
     # Pan-tilt unit of each camera, keyed by camera name.
     pan_tilt: dict[str, ModelInstanceIndex]
+    # The arm as the scenario resolves it (its joints, start, flange).
+    arm_model: ArmModel | None = None
 
 
 def pose_from_config(xyz_m, rpy_deg) -> RigidTransform:
@@ -66,19 +69,6 @@ def imperfection_transform(imp: MountingImperfections) -> tuple[RigidTransform, 
     R_turn = (RotationMatrix.MakeZRotation(np.radians(imp.cyclotorsion_deg))
               @ RotationMatrix.MakeXRotation(-np.radians(imp.tilt_difference_deg)))
     return X_T_shift, RigidTransform(R_turn, [0.0, 0.0, 0.0])
-
-
-@functools.lru_cache(maxsize=None)
-def model_text(filename: str, collision_geometry: bool = True) -> str:
-    """The SDFormat text of one model of models/, without its collision
-    elements unless ``collision_geometry``. The models use no files but
-    their own, so they parse from this text alone: Drake parses a model
-    from a string in about 2 ms, from its file in about 130 ms (measured
-    for models/reference_disk.sdf), and a rig parses six."""
-    text = model_path(filename).read_text()
-    if not collision_geometry:
-        text = re.sub(r"<collision\b.*?</collision>", "", text, flags=re.S)
-    return text
 
 
 def _add_model(parser: Parser, filename: str, collision_geometry: bool = True,
@@ -138,12 +128,12 @@ def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
     # The room is fixed in the world (unwelded it would be a free 1 kg body,
     # held up only by the gravity compensation).
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("room", lab))
-    iiwa = _add_model(parser, "iiwa14.sdf", scenario.collision_geometry)
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", iiwa))
+    arm = checked_arm(scenario)
+    arm_instance = add_arm(plant, scenario.arm, arm, scenario.collision_geometry)
     radius_m = scenario.disk.corner_radius_mm / 1000.0
     reference = _add_model(parser, "reference_disk.sdf",
                            text=rounded_disk_text("reference_disk.sdf", radius_m))
-    plant.WeldFrames(plant.GetFrameByName("iiwa_link_ee", iiwa),
+    plant.WeldFrames(plant.GetFrameByName(arm.flange_frame, arm_instance),
                      plant.GetFrameByName("holder_mount", reference))
     target = _add_model(parser, "target_disk.sdf",
                         text=rounded_disk_text("target_disk.sdf", radius_m))
@@ -177,13 +167,8 @@ def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
             _set_gains(plant, unit, joint_name, head.kp_Nm_per_rad, head.kd_Nms_per_rad)
         pan_tilt[camera] = unit
 
-    q0 = np.radians(scenario.iiwa.q0_deg)
-    for i, joint_name in enumerate(IIWA_JOINTS):
-        plant.GetJointByName(joint_name, iiwa).set_default_angle(q0[i])
-        _set_gains(plant, iiwa, joint_name, scenario.iiwa.kp_Nm_per_rad[i],
-                   scenario.iiwa.kd_Nms_per_rad[i])
-    return RigModels(iiwa=iiwa, reference_disk=reference, target_disk=target,
-                     head_mount=mount, lab=lab, pan_tilt=pan_tilt)
+    return RigModels(arm=arm_instance, reference_disk=reference, target_disk=target,
+                     head_mount=mount, lab=lab, pan_tilt=pan_tilt, arm_model=arm)
 
 
 # The bodies whose contact with anything ends a trial (TaskContactMonitor).
@@ -268,13 +253,3 @@ def _set_gains(plant, instance, joint_name: str, kp: float, kd: float) -> None:
     # The SDFormat parser names each joint's actuator after the joint.
     plant.GetJointActuatorByName(joint_name, instance).set_controller_gains(
         PdControllerGains(p=kp, d=kd))
-
-
-def make_arm_control_plant() -> MultibodyPlant:
-    """The robot's own model, as its controller knows it: the IIWA alone,
-    welded at the world origin (for forward and differential kinematics)."""
-    plant = MultibodyPlant(time_step=0.0)
-    iiwa = _add_model(Parser(plant), "iiwa14.sdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", iiwa))
-    plant.Finalize()
-    return plant

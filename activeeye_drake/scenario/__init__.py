@@ -21,8 +21,8 @@ from activeeye_drake.registry import (ControlLaw, JacobianEstimatorConfig, contr
                                       jacobian_estimators, register_control_law,
                                       register_jacobian_estimator, schema_type)
 from activeeye_drake.scenario.errors import ScenarioError
-from activeeye_drake.scenario.rig import (FIDELITY_LEVELS, ArmEffectsConfig, DiskConfig,
-                                          DiskErrorModel, HeadConfig, IiwaConfig, LensConfig,
+from activeeye_drake.scenario.rig import (FIDELITY_LEVELS, ArmConfig, ArmEffectsConfig, DiskConfig,
+                                          DiskErrorModel, HeadConfig, LensConfig,
                                           MountingImperfections, PerceptionConfig, PoseConfig,
                                           SensorConfig, TrackerErrorModel, disk_error_model)
 from activeeye_drake.scenario.servo_config import (MOVED_SERVO_KEYS, ServoConfig,
@@ -36,8 +36,8 @@ from activeeye_drake.scenario.validation import validate_scenario
 from activeeye_drake.scenario.loader import DuplicateKey, TagsAsKeys, law_schema, load_scenario
 
 __all__ = [
-    "ArmEffectsConfig", "CampaignConfig", "ControlLaw", "DiskConfig", "DiskErrorModel",
-    "DuplicateKey", "FIDELITY_LEVELS", "HEADS", "HeadConfig", "HeadTurnConfig", "IiwaConfig",
+    "ArmConfig", "ArmEffectsConfig", "CampaignConfig", "ControlLaw", "DiskConfig", "DiskErrorModel",
+    "DuplicateKey", "FIDELITY_LEVELS", "HEADS", "HeadConfig", "HeadTurnConfig",
     "JacobianEstimatorConfig", "LensConfig", "MOTIONS", "MOVED_SERVO_KEYS",
     "MountingImperfections", "PerceptionConfig", "PoseConfig", "Scenario", "ScenarioError",
     "SensorConfig", "ServoConfig", "SweepConfig", "TagsAsKeys", "TrackerErrorModel",

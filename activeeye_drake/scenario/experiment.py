@@ -9,7 +9,7 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from activeeye_drake.field_checks import (Check, at_least, checked, each_of, integer_at_least,
                                           number_range, one_of, positive, positive_integer, within)
 from activeeye_drake.registry import ControlLaw, JacobianEstimatorConfig, default_control_law
-from activeeye_drake.scenario.rig import (ArmEffectsConfig, DiskConfig, HeadConfig, IiwaConfig,
+from activeeye_drake.scenario.rig import (ArmConfig, ArmEffectsConfig, DiskConfig, HeadConfig,
                                           LensConfig, PerceptionConfig, PoseConfig, SensorConfig)
 from activeeye_drake.scenario.servo_config import ServoConfig
 
@@ -148,7 +148,7 @@ class Scenario:
     # between them is detected once per supervisor tick, and ends the trial
     # as `contact`, with no force.
     collision_geometry: bool = False
-    iiwa: IiwaConfig = dc.field(default_factory=IiwaConfig)
+    arm: ArmConfig = dc.field(default_factory=ArmConfig)
     head: HeadConfig = dc.field(default_factory=HeadConfig)
     lens: LensConfig = dc.field(default_factory=LensConfig)
     sensor: SensorConfig = dc.field(default_factory=SensorConfig)

@@ -148,6 +148,13 @@ def _load(text: str, defaults: Scenario, where: str) -> Scenario:
     return scenario
 
 
+# Sections of the scenario that were renamed, and what to write instead.
+MOVED_SECTIONS = {
+    "iiwa": ("arm (arm.model: iiwa14 is the default; q0_deg, kp_Nm_per_rad, "
+             "kd_Nms_per_rad and joint_centering_gain_per_s keep their names there)"),
+}
+
+
 def _type_problem(value, schema, key: str) -> str | None:
     """What is wrong with the type of a YAML value for ``schema`` (the
     dataclass field's type), naming its dotted ``key``, or an unknown key or
@@ -169,6 +176,8 @@ def _type_problem(value, schema, key: str) -> str | None:
                 return (f"{where} is now a knob of the law that reads it: give it as "
                         f"servo: {{controller: !{tags[0]} {{{name}: ...}}}} (and in each "
                         f"campaign.methods entry of {' or '.join('!' + t for t in tags)})")
+            if name not in hints and not key and name in MOVED_SECTIONS:
+                return f"{name} is now {MOVED_SECTIONS[name]}"
             if name not in hints:
                 close = difflib.get_close_matches(str(name), list(hints), n=1)
                 known = (f"did you mean {close[0]}?" if close

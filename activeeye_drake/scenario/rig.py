@@ -161,28 +161,6 @@ class HeadConfig:
 
 
 @dc.dataclass
-class IiwaConfig:
-    """The KUKA IIWA 14 and its joint position servo."""
-
-    # Initial (and default commanded) joint angles, degrees.
-    q0_deg: list[float] = checked(
-        default_factory=lambda: [12.1, 30.19, 4.17, -81.76, 36.31, -27.18, -35.35],
-        check=Check(lambda v: len(v) == 7, "", message=lambda key, v: (
-            f"{key} has {len(v)} values, the IIWA has 7 joints")))
-    # Joint stiffness and damping of the position servo (plant PD, with exact
-    # gravity compensation on top).
-    kp_Nm_per_rad: list[float] = numbers(
-        lambda: [4000.0, 4000.0, 2500.0, 2500.0, 1000.0, 600.0, 400.0], 7, non_negative=True)
-    kd_Nms_per_rad: list[float] = numbers(
-        lambda: [150.0, 150.0, 80.0, 80.0, 20.0, 10.0, 5.0], 7, non_negative=True)
-    # Differential IK's pull towards q0_deg in the null space of the flange's
-    # motion, 1/s (the arm is redundant: without it the elbow drifts from
-    # trial to trial). Small enough that the pull's joint speeds stay below
-    # the settle rule's servo.settle_speed_rad_s.
-    joint_centering_gain_per_s: float = at_least(0.01, 0)
-
-
-@dc.dataclass
 class ArmEffectsConfig:
     """What makes the arm inexact (activeeye_drake/rig/arm_effects.py), all off
     by default; sims/paper_lab.yaml sets each to the magnitude named here."""
@@ -230,6 +208,62 @@ class PoseConfig:
 
     xyz_m: list[float] = numbers(lambda: [0.0, 0.0, 0.0], 3)
     rpy_deg: list[float] = numbers(lambda: [0.0, 0.0, 0.0], 3)
+
+
+def _optional_numbers(requirement: str, non_negative: bool = False):
+    """An optional list of numbers (null: the arm's own), each finite (and
+    >= 0 with ``non_negative``); its length is the arm model's to check."""
+    return checked(None, check=Check(
+        lambda v: v is None or all(_finite(x) and (x >= 0 or not non_negative) for x in v),
+        requirement, show=lambda v: str(v)))
+
+
+@dc.dataclass
+class ArmConfig:
+    """The arm that holds the reference disk, and its joints' position servo
+    (activeeye_drake/rig/arms.py resolves it). Every value but the model is
+    optional: a shipped arm carries its own, a user's file gets those said
+    with each field."""
+
+    # A shipped arm (iiwa14: the KUKA LBR iiwa 14 R820; ur5e: the Universal
+    # Robots UR5e), or an SDFormat (.sdf) or URDF (.urdf) file of one's own:
+    # a path (relative to the working directory) or a package:// URL. Its
+    # meshes' relative paths resolve beside the file.
+    model: str = checked("iiwa14", check=Check(
+        lambda v: isinstance(v, str) and v.strip() != "",
+        "must name a shipped arm (iiwa14, ur5e) or a model file", show=repr))
+    # Package name -> folder, for the package:// URLs a user's model (or
+    # arm.model itself) names (Drake's PackageMap).
+    packages: dict[str, str] = dc.field(default_factory=dict)
+    # Where the arm's base stands in the world; null: the shipped arm's own
+    # place (a user's file: the world origin, where the IIWA stands).
+    base_pose: PoseConfig | None = None
+    # The frame the reference disk's holder is welded to (its z axis out of
+    # the flange, as the IIWA's and the UR5e's); null: the shipped arm's
+    # flange (a user's file: the body frame of its chain's last link, a tool
+    # link welded on included).
+    flange_frame: str | None = None
+    # Start (and nominal) joint angles, degrees, one per joint; null: the
+    # shipped arm's (the IIWA's holds the reference disk facing the head,
+    # its corner 60 mm right of and above the target's), or else solved by
+    # inverse kinematics so that the flange starts where the IIWA's start
+    # puts it, in position and orientation.
+    q0_deg: list[float] | None = _optional_numbers("must be a list of finite angles, deg")
+    # Joint stiffness and damping of the position servo (plant PD, with
+    # exact gravity compensation on top), one per joint; null: the shipped
+    # arm's, or scaled from the joints' effort limits as the IIWA's are
+    # (rig/arms.py: KP_PER_EFFORT_PER_RAD, KD_PER_KP_S), or, for a model
+    # without effort limits, one gain for all joints (DEFAULT_KP).
+    kp_Nm_per_rad: list[float] | None = _optional_numbers(
+        "must be a list of non-negative numbers, Nm/rad", non_negative=True)
+    kd_Nms_per_rad: list[float] | None = _optional_numbers(
+        "must be a list of non-negative numbers, Nms/rad", non_negative=True)
+    # Differential IK's pull towards q0_deg in the null space of the
+    # flange's motion, 1/s, for a redundant arm (more than six joints; none
+    # is set for a six-joint arm, which has no null space). Small enough that
+    # the pull's joint speeds stay below the settle rule's
+    # servo.settle_speed_rad_s.
+    joint_centering_gain_per_s: float = at_least(0.01, 0)
 
 
 @dc.dataclass

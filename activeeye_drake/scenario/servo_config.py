@@ -89,12 +89,14 @@ class ServoConfig:
     joint_margin_deg: float = positive(8.0, also=(
         Check(lambda v: v < 45, "must be below 45"),))
     joint_limit_check_deg: float = positive(0.5)
-    # The elbow (joint 4) stays bent by at least this much, deg, on the side
-    # of iiwa.q0_deg: differential IK keeps it there, and a trial's start and
-    # goal are drawn again where the arm reaches them only with the elbow
-    # bent less than this plus 10 deg (room to probe), nearer the stretched
-    # arm's singularity (joint 4 at 0), where the arm cannot move outwards
-    # and differential IK chatters without moving it.
+    # The arm's elbow (the IIWA's joint 4, the UR5e's joint 3: the shipped
+    # arm's elbow rule, rig/arms.py; a user's arm has none) stays bent by at
+    # least this much, deg, on the side of its start: differential IK keeps
+    # it there, and a trial's start and goal are drawn again where the arm
+    # reaches them only with the elbow bent less than this plus 10 deg (room
+    # to probe), nearer the stretched arm's singularity (the elbow at 0),
+    # where the arm cannot move outwards and differential IK chatters
+    # without moving it.
     elbow_bend_deg: float = 20.0
     # After a zoom command the servo waits for the nominal lens's travel,
     # lengthened by this fraction (a lens whose focal lengths are up to this

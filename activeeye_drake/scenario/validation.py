@@ -16,8 +16,9 @@ def validate_scenario(s: "Scenario") -> None:
     first any value that breaks its own field's rule (declared with the
     field, ``field_checks``), then the rules that relate several fields.
 
-    Joint-limit checks need the model and happen where the plant is built
-    (see ``diagram.build_rig``).
+    What needs the arm's model (its joint count, limits and frames, its
+    start) is checked where the model is read (``rig.arms.arm_model``),
+    before any trial runs.
     """
     for problem in field_problems(s):
         raise ScenarioError(problem)
@@ -52,10 +53,10 @@ def validate_scenario(s: "Scenario") -> None:
              f"servo.final_focal_length_mm = {servo.final_focal_length_mm} is below "
              f"lens.initial_focal_length_mm = {s.lens.initial_focal_length_mm}: the servo "
              "zooms in, never out")
-    require(_finite(servo.elbow_bend_deg) and 0 <= servo.elbow_bend_deg
-             and s.iiwa.q0_deg[3] <= -servo.elbow_bend_deg,
-             f"servo.elbow_bend_deg = {servo.elbow_bend_deg} must be a number >= 0 that "
-             f"iiwa.q0_deg's elbow ({s.iiwa.q0_deg[3]} deg) bends beyond, to the negative side")
+    # (That the arm's start bends its elbow beyond it is the arm model's to
+    # check: rig.arms.check_arm_start.)
+    require(_finite(servo.elbow_bend_deg) and 0 <= servo.elbow_bend_deg,
+             f"servo.elbow_bend_deg = {servo.elbow_bend_deg} must be a number >= 0")
     law = servo.controller
     require(law.zooms or servo.final_focal_length_mm == s.lens.initial_focal_length_mm,
              f"servo.final_focal_length_mm = {servo.final_focal_length_mm} (--focal) asks "

@@ -17,29 +17,30 @@ class ArmEffects(LeafSystem):
     """Sits between differential IK and the arm (see activeeye_drake.rig.arm_effects).
 
     Inputs: ``X_WE_desired`` (the supervisor's flange command: which scatter
-    the move ends with), ``joint_positions`` (7, differential IK's joint
-    command), ``iiwa_state`` (14, the plant's). Outputs: ``position_command``
-    (7, what the joints' servos hold: the joint command plus the joints' zero
+    the move ends with), ``joint_positions`` (n, the arm's joints:
+    differential IK's joint command), ``arm_state`` (2 n, the plant's).
+    Outputs: ``position_command`` (n, what the joints' servos hold: the joint command plus the joints' zero
     offsets and the command's scatter, through each joint's play) and
-    ``measured_state`` (14, what the arm's motor-side encoders report in the
+    ``measured_state`` (2 n, what the arm's motor-side encoders report in the
     controller's zeros: its own command where the joints have settled, so the
     controller sees none of it). Discrete state: each joint's output after
     the play, updated every ``period_s``. Parameters: the trial's seed and
-    its joint offsets. ``control_plant`` is the controller's arm model."""
+    its joint offsets. ``control_plant`` is the controller's arm model,
+    ``flange_frame`` the name of its flange there."""
 
     def __init__(self, config: ArmEffectsConfig, period_s: float, control_plant,
-                 joints: int = 7):
+                 flange_frame: str):
         super().__init__()
         self._config = config
         self._play = np.radians(config.backlash_deg)
-        self._joints = joints
+        self._joints = joints = control_plant.num_positions()
         self._control = control_plant
         self._control_context = control_plant.CreateDefaultContext()
-        self._flange = control_plant.GetFrameByName("iiwa_link_ee")
+        self._flange = control_plant.GetFrameByName(flange_frame)
         self._pose_in = self.DeclareAbstractInputPort(
             "X_WE_desired", AbstractValue.Make(RigidTransform()))
         self._q_command = self.DeclareVectorInputPort("joint_positions", joints)
-        self._state_in = self.DeclareVectorInputPort("iiwa_state", 2 * joints)
+        self._state_in = self.DeclareVectorInputPort("arm_state", 2 * joints)
         self._seed = self.DeclareNumericParameter(BasicVector([0.0]))
         self._offsets = self.DeclareNumericParameter(BasicVector(np.zeros(joints)))
         self._output = self.DeclareDiscreteState(joints)
@@ -101,7 +102,7 @@ class ArmEffects(LeafSystem):
 
 class EncoderReadout(LeafSystem):
     """On ideal motion with arm effects, what the arm's encoders report
-    (``measured_state``, 14): the joints as the runner's controller has them,
+    (``measured_state``, 2 n): the joints as the runner's controller has them,
     set by the runner whenever it poses the arm (the plant's joints differ
     by what the effects add)."""
 

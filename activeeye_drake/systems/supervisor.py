@@ -16,7 +16,8 @@ from activeeye_drake.timing import TimeAccount
 
 class ServoSupervisor(LeafSystem):
     """Inputs: ``pseudo_image`` (PseudoImage), ``left_observation`` and
-    ``right_observation`` (CameraObservation), ``iiwa_state`` (14, measured),
+    ``right_observation`` (CameraObservation), ``arm_state`` (2 n for the
+    arm's n joints, measured),
     ``contact`` (what of the task touches) and ``jacobian_model`` (the
     Jacobian estimator's JacobianModel). Outputs: ``X_WE_desired``
     (RigidTransform of the flange, orientation held),
@@ -29,10 +30,12 @@ class ServoSupervisor(LeafSystem):
     so that the arm comes to rest."""
 
     def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller,
-                 control_plant, q_limits: tuple[np.ndarray, np.ndarray], R_WE: RotationMatrix,
+                 control_plant, flange_frame: str, q_limits: tuple[np.ndarray, np.ndarray],
+                 R_WE: RotationMatrix,
                  initial: Memory, timing: TimeAccount | None = None,
                  validation: ValidationLimits | None = None, final_move_error_m: float = 0.0):
-        """``q_limits``: the joint limits differential IK keeps the arm inside;
+        """``control_plant``: the arm's own model, ``flange_frame`` its flange's
+        name there; ``q_limits``: the joint limits differential IK keeps the arm inside;
         ``validation``: what looks are checked against (None: not checked);
         ``final_move_error_m``: where the arm ends its final move above the
         command (LookAndMoveExecutor)."""
@@ -43,14 +46,15 @@ class ServoSupervisor(LeafSystem):
         self._rest_s = config.rest_s
         self._plant = control_plant
         self._plant_context = control_plant.CreateDefaultContext()
-        self._flange = control_plant.GetFrameByName("iiwa_link_ee")
+        self._flange = control_plant.GetFrameByName(flange_frame)
+        self._joints = control_plant.num_positions()
         self._q_limits = q_limits
         self._R_WE = RotationMatrix(R_WE)
         self._pseudo = self.DeclareAbstractInputPort("pseudo_image", AbstractValue.Make(object()))
         self._obs = {c: self.DeclareAbstractInputPort(f"{c.split('_')[0]}_observation",
                                                       AbstractValue.Make(object()))
                      for c in CAMERAS}
-        self._iiwa = self.DeclareVectorInputPort("iiwa_state", 14)
+        self._arm_state = self.DeclareVectorInputPort("arm_state", 2 * self._joints)
         self._contact = self.DeclareAbstractInputPort("contact", AbstractValue.Make(""))
         self._model = self.DeclareAbstractInputPort("jacobian_model",
                                                     AbstractValue.Make(JacobianModel()))
@@ -112,8 +116,8 @@ class ServoSupervisor(LeafSystem):
         if memory.finished:
             return self._after_the_end(memory, context.get_time())
         with self._timing.part("control"):
-            x = self._iiwa.Eval(context)
-            q, v = x[:7], x[7:]
+            x = self._arm_state.Eval(context)
+            q, v = x[:self._joints], x[self._joints:]
             self._plant.SetPositions(self._plant_context, q)
             p_WE = self._flange.CalcPoseInWorld(self._plant_context).translation()
             # The logic reads a look only while it waits for one, and the

@@ -40,9 +40,9 @@ def main():
     scenario = load_scenario(args.scenario, "{sensor: {frame_period_s: 100.0}}")
     rig = build_rig(scenario)
     context = rig.diagram.CreateDefaultContext()
-    q0 = np.radians(scenario.iiwa.q0_deg)
-    q_command = q0 + np.radians([5.0, -4.0, 3.0, 6.0, -5.0, 4.0, -3.0])
-    rig.hold_commands(context, iiwa__position_command=q_command)
+    q0 = rig.models.arm_model.q0
+    q_command = q0 + np.radians([5.0, -4.0, 3.0, 6.0, -5.0, 4.0, -3.0][:q0.size])
+    rig.hold_commands(context, arm__position_command=q_command)
     simulator = Simulator(rig.diagram, context)
     simulator.AdvanceTo(0.0)
     start = time.perf_counter()
@@ -51,9 +51,9 @@ def main():
     print(f"simulate 1 s of the rig, cameras idle: {wall:.2f} s wall "
           f"({1.0 / wall:.2f}x real time)")
     simulator.AdvanceTo(3.0)
-    q = rig.diagram.GetOutputPort("iiwa.state").Eval(context)[:7]
+    q = rig.diagram.GetOutputPort("arm.state").Eval(context)[:q0.size]
     print(f"arm steady-state error 3 s after a 3-6 deg step: "
-          f"max {np.abs(q - q_command).max():.2e} rad over 7 joints")
+          f"max {np.abs(q - q_command).max():.2e} rad over {q0.size} joints")
 
 
 if __name__ == "__main__":

@@ -300,7 +300,7 @@ def error_correlation(rig, views: int) -> None:
     servo step near the target): the correlation of the two errors per axis
     over the views and cameras, and the spread of their difference against
     what independent errors would give (sqrt 2 times the spread)."""
-    from rig_helpers import set_iiwa
+    from rig_helpers import set_arm
     perception = rig.scenario.perception
     config = tracker_config_for(perception.min_area_px, perception.window_half_size_px)
     pairs = []
@@ -308,10 +308,10 @@ def error_correlation(rig, views: int) -> None:
     for view in range(views):
         context = rig.diagram.CreateDefaultContext()
         random_tracking_view(rig, context, np.random.default_rng(2000 + view))
-        q = rig.plant.GetPositions(rig.plant.GetMyContextFromRoot(context), rig.models.iiwa)
+        q = rig.plant.GetPositions(rig.plant.GetMyContextFromRoot(context), rig.models.arm)
         errors = []
         for dq in (0.0, 0.0015):
-            set_iiwa(rig, context, q + np.array([dq, 0, 0, 0, 0, 0, 0]))
+            set_arm(rig, context, q + np.array([dq, 0, 0, 0, 0, 0, 0]))
             per_camera, per_camera_target = [], []
             for camera in CAMERA_NAMES:
                 system = rig.cameras[camera]
