@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from activeeye_drake.analysis.pages import campaign_level, fidelity_level, scenario_beyond_level
+from activeeye_drake.analysis.pages import (campaign_arm, campaign_level, fidelity_level,
+                                            scenario_beyond_level)
 from activeeye_drake.analysis.statistics import (record_estimator, record_method, holm_adjusted,
                                                  paired_rms_test, learns_jacobian,
                                                  record_estimator_name)
@@ -15,6 +16,8 @@ from activeeye_drake.referee.paper import one_pixel_error_mm
 from activeeye_drake.scenario import HEADS
 
 
+# What a comparison page calls a shipped arm.
+ARM_LABELS = {"iiwa14": "IIWA", "ur5e": "UR5e"}
 # Fewer pairs than this are not tested (a bootstrap of one or two pairs has
 # no spread and would call any difference real).
 MIN_PAIRED_SEEDS = 5
@@ -27,11 +30,21 @@ def _cell_key(r: dict, several_methods: bool, several_estimators: bool) -> tuple
 
 
 def _level_names(dir_a: Path, a: list[dict], dir_b: Path, b: list[dict]) -> tuple[str, str]:
-    """What the page calls the two campaigns: their levels where that is all
-    that tells them apart, else their directories."""
+    """What the page calls the two campaigns: their levels, their arms, or
+    both, where that is all that tells them apart, else their directories."""
     level_a, level_b = fidelity_level(dir_a, a), fidelity_level(dir_b, b)
-    if level_a != level_b and scenario_beyond_level(dir_a) == scenario_beyond_level(dir_b):
-        return level_a, level_b
+    arm_a, arm_b = campaign_arm(dir_a), campaign_arm(dir_b)
+    beyond_a, beyond_b = scenario_beyond_level(dir_a), scenario_beyond_level(dir_b)
+    for beyond in (beyond_a, beyond_b):
+        if beyond is not None:
+            beyond.pop("arm", None)
+    if (level_a, arm_a) != (level_b, arm_b) and beyond_a == beyond_b:
+        names = []
+        for level, arm in ((level_a, arm_a), (level_b, arm_b)):
+            parts = ([level] if level_a != level_b else []) + (
+                [ARM_LABELS.get(arm, str(arm))] if arm_a != arm_b else [])
+            names.append(" ".join(parts))
+        return names[0], names[1]
     return Path(dir_a).as_posix(), Path(dir_b).as_posix()
 
 
@@ -78,7 +91,7 @@ def level_comparison(dir_a: Path, a: list[dict], dir_b: Path,
     rows = _paired_cells(a, b)
     tests = [test[3] for *_, axes in rows for test in axes]
     adjusted = iter(holm_adjusted(tests)) if tests else iter(())
-    lines = ["", f"## {name_a.capitalize()} against {name_b}, cell by cell", "",
+    lines = ["", f"## {name_a[:1].upper() + name_a[1:]} against {name_b}, cell by cell", "",
              f"On the seeds both ran. RMS X / Y / Z in mm over the trials converged in both; "
              f"the difference is {name_b} minus {name_a}, paired by seed, with its 95 % "
              "bootstrap interval and, in brackets, its p-value adjusted by Holm's method for "

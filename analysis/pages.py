@@ -131,6 +131,16 @@ def scenario_beyond_level(results_dir: Path) -> dict | None:
     return tree
 
 
+def campaign_arm(results_dir: Path) -> str | None:
+    """The arm a campaign's trials ran with (``arm.model``; the IIWA for a
+    manifest from before the arm was chosen); None without a manifest."""
+    manifest = read_manifest(results_dir)
+    if manifest is None:
+        return None
+    arm = scenario_tree(manifest).get("arm") or {}
+    return str(arm.get("model", "iiwa14"))
+
+
 def scenario_tree(manifest: dict) -> dict:
     """A manifest's resolved scenario as plain data (tags as keys)."""
     import yaml

@@ -3,6 +3,7 @@ UR5e's forward kinematics is its DH table's at sampled joint angles."""
 
 import numpy as np
 import pytest
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
@@ -65,3 +66,35 @@ def test_the_ur5e_s_centres_of_mass_are_the_published_ones(ur5e):
         X_WB = plant.EvalBodyPoseInWorld(context, body)
         p_W = X_WB @ body.CalcCenterOfMassInBodyFrame(context)
         np.testing.assert_allclose(p_W, (dh_pose(q, i) @ np.append(p_F, 1.0))[:3], atol=1e-9)
+
+
+def test_the_ur5e_starts_where_the_iiwa_starts():
+    """``arm: {model: ur5e}`` alone: its start, solved by IK, puts its flange
+    where the IIWA's start puts the IIWA's, checked through the DH table
+    from the UR5e's shipped base pose; its elbow bent to its rule's side."""
+    from activeeye_drake.rig.arms import SHIPPED_ARMS, arm_model, iiwa_start_flange_pose
+    from activeeye_drake.scenario import load_scenario
+    scenario = load_scenario(scenario_text="{arm: {model: ur5e}}")
+    arm = arm_model(scenario.arm)
+    shipped = SHIPPED_ARMS["ur5e"]
+    X_WB = RigidTransform(RollPitchYaw(np.radians(shipped.base_rpy_deg)), shipped.base_xyz_m)
+    np.testing.assert_allclose(X_WB.GetAsMatrix4() @ dh_pose(arm.q0),
+                               iiwa_start_flange_pose().GetAsMatrix4(), atol=1e-5)
+    assert np.degrees(arm.q0[2]) > scenario.servo.elbow_bend_deg
+    assert arm.size == 6 and not arm.redundant
+
+
+@pytest.mark.parametrize("text", [
+    "{sensor: {fidelity: kinematic}, arm: {model: ur5e}}",
+    # On the plant's dynamics, with every arm effect on the UR5e's joints.
+    "{sensor: {fidelity: projected}, arm: {model: ur5e}, arm_effects: {repeatability_mm: 0.05,"
+    " joint_offset_deg: 0.01, backlash_deg: 0.0167}}",
+])
+def test_the_ur5e_runs_the_paper_s_trial(text):
+    from activeeye_drake.scenario import load_scenario
+    from activeeye_drake.trial import build_trial, run_trial
+    trial = build_trial(load_scenario(scenario_text=text))
+    record = run_trial(trial, seed=2)
+    assert record["arm"] == "ur5e" and len(record["q_arm"]) == 6
+    assert record["converged"], record["reason"]
+    assert np.all(np.abs(record["error_mm"]) < np.asarray(record["one_pixel_bound_mm"]))
