@@ -36,7 +36,8 @@ from activeeye_drake.analysis.statistics import (AXES, record_bound_mm, record_e
 from activeeye_drake.analysis.sweeps import (curve_outcome, focal_length_markdown, parameter_label,
                                              sweep_figure, sweep_figure_name, sweep_findings,
                                              sweep_intro, paper_reading_markdown, sweep_markdown,
-                                             sweep_statistics, validation_markdown)
+                                             sweep_statistics, validation_markdown,
+                                             goal_contact_markdown)
 from activeeye_drake.analysis.workspace import (is_workspace_campaign, workspace_bins,
                                                 workspace_markdown, write_workspace_figures)
 from activeeye_drake.campaigns.results import PARTIAL_LINE_NOTE, RESULTS_FILE, read_results_file
@@ -261,7 +262,8 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
         text += "\n".join(estimator_findings_compared(results_dir, records, compare_dir,
                                                        compared))
     text += (sweep_markdown(sweeps) + focal_length_markdown(sweeps)
-             + paper_reading_markdown(swept) + validation_markdown(swept))
+             + paper_reading_markdown(swept) + goal_contact_markdown(swept)
+             + validation_markdown(swept))
     if kind == "workspace":
         bins = workspace_bins(records)
         write_workspace_figures(bins, out_dir)

@@ -9,10 +9,11 @@ import numpy as np
 
 from activeeye_drake.analysis.formatting import AXIS_NAMES, converged_cell, rms_and_inside
 from activeeye_drake.analysis.statistics import (AXES, CellStatistics, as_the_paper_read_them,
-                                                 group_statistics, record_estimator, record_method,
-                                                 learns_jacobian, record_estimator_tag,
-                                                 method_order)
+                                                 failure_code, group_statistics, record_estimator,
+                                                 record_method, learns_jacobian,
+                                                 record_estimator_tag, method_order)
 from activeeye_drake.referee.paper import one_pixel_error_mm
+from activeeye_drake.servo.protocol import CONTACT
 
 
 # What a swept scenario number is, with its unit, for a figure's axis (a key
@@ -254,6 +255,35 @@ def validation_markdown(swept: list[dict]) -> str:
         recovered = sum(1 for r in group if r.get("recoveries"))
         lines.append(f"| {method} | {value:g} | {np.median([r['looks'] for r in group]):.0f} | "
                      f"{np.mean(refused):.1f} | {recovered} of {len(group)} |")
+    return "\n".join(lines) + "\n"
+
+
+def goal_contact_markdown(swept: list[dict]) -> str:
+    """Per method, final focal length and swept value, where any trial's disks
+    touched: the trials whose disks touched in the final move as the goal has
+    them (inside the one-pixel bound: converged, ``goal_contact``), and those
+    that failed on contact."""
+    if not any(r.get("goal_contact") or (not r.get("converged") and failure_code(r) == CONTACT)
+               for r in swept):
+        return ""
+    groups: dict = {}
+    for r in swept:
+        groups.setdefault((record_method(r), float(r["focal_mm"]), float(r["sweep_value"])),
+                          []).append(r)
+    lines = ["", "## The goal's own contact", "",
+             "Where the extrapolated corners meet at the goal (sharp corners), the disks touch in "
+             "the final move: a touch that ends inside the one-pixel bound is the goal's, and the "
+             "trial converged with it; one outside it is a contact failure. Per method, final "
+             "focal length and value, of the trials run:", "",
+             "| method | focal mm | value | touched as the goal has it | failed on contact |",
+             "|---|---|---|---|---|"]
+    for (method, focal, value), group in sorted(
+            groups.items(), key=lambda kv: (method_order(kv[0][0]), kv[0][1], kv[0][2])):
+        goal = sum(1 for r in group if r.get("converged") and r.get("goal_contact"))
+        failed = sum(1 for r in group if not r.get("converged") and failure_code(r) == CONTACT)
+        if goal or failed:
+            lines.append(f"| {method} | {focal:g} | {value:g} | {goal} of {len(group)} | "
+                         f"{failed} of {len(group)} |")
     return "\n".join(lines) + "\n"
 
 

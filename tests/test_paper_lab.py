@@ -317,3 +317,20 @@ def test_every_lab_parameter_says_where_it_comes_from():
     table = lab_sources_markdown({"arm_effects": {"backlash_deg": 0.0167}})
     assert any("`arm_effects.backlash_deg` | 0.0167 deg | assumed" in line for line in table)
     assert any("`arm_effects.repeatability_mm` | 0 mm (the default)" in line for line in table)
+
+
+def test_the_sweep_page_counts_the_goal_s_own_contacts_apart_from_contact_failures():
+    from activeeye_drake.analysis.sweeps import goal_contact_markdown
+    base = dict(method="uncalibrated", focal_mm=25.0, head="static")
+    touched = dict(detail="reference_disk with target_disk", time_s=4.9)
+    records = [dict(base, sweep_value=0.0, converged=True, goal_contact=touched),
+               dict(base, sweep_value=0.0, converged=False,
+                    failure=dict(code="contact", detail="reference_disk with target_disk")),
+               dict(base, sweep_value=0.0, converged=True, goal_contact=None),
+               dict(base, sweep_value=2.5, converged=True, goal_contact=None)]
+    rows = [line for line in goal_contact_markdown(records).splitlines()
+            if line.startswith("| uncalibrated")]
+    # Value 0: one touch as the goal has it, one contact failure, of three;
+    # value 2.5 touched nowhere and has no row.
+    assert rows == ["| uncalibrated | 25 | 0 | 1 of 3 | 1 of 3 |"]
+    assert goal_contact_markdown(records[2:]) == ""
