@@ -143,7 +143,7 @@ def test_on_the_plant_the_joints_stand_at_the_command_plus_their_offsets():
     q_command = trial.diff_ik.GetOutputPort("joint_positions").Eval(
         trial.diff_ik.GetMyContextFromRoot(context))
     offsets = effects.joint_offsets(effects.GetMyContextFromRoot(context))
-    np.testing.assert_array_equal(offsets, joint_offsets_rad(2, sigma_deg))
+    np.testing.assert_array_equal(offsets, joint_offsets_rad(2, sigma_deg, 7))
     # The arm at rest (gravity compensated, PD at its set point).
     np.testing.assert_allclose(q_plant - q_command, offsets, atol=2e-6)
     assert np.abs(offsets).max() > np.radians(0.02)

@@ -63,7 +63,7 @@ def scatter_in_joints(J_translational: np.ndarray, offset_m: np.ndarray) -> np.n
 
 
 def flange_translational_jacobian(plant, context, flange_frame, q: np.ndarray) -> np.ndarray:
-    """The flange origin's translational Jacobian (3 x 7) of the controller's
+    """The flange origin's translational Jacobian (3 x n, n joints) of the controller's
     arm model at ``q`` (``plant`` the arm alone, its context ``context``)."""
     from pydrake.multibody.tree import JacobianWrtVariable
     plant.SetPositions(context, q)
@@ -72,7 +72,7 @@ def flange_translational_jacobian(plant, context, flange_frame, q: np.ndarray) -
         plant.world_frame(), plant.world_frame())
 
 
-def joint_offsets_rad(seed: int, joint_offset_deg: float, joints: int = 7) -> np.ndarray:
+def joint_offsets_rad(seed: int, joint_offset_deg: float, joints: int) -> np.ndarray:
     """The arm's joint zeros minus its controller's, drawn for a trial, rad."""
     if joint_offset_deg == 0.0:
         return np.zeros(joints)
@@ -93,7 +93,7 @@ class IdealArmEffects:
     """The same effects for ideal motion's runner (kinematic.py), which poses
     the arm itself: the joints posed at the controller's angles plus the
     offsets and the current command's scatter, through the play.
-    ``jacobian(q)`` is the controller's flange Jacobian (3 x 7) at ``q``."""
+    ``jacobian(q)`` is the controller's flange Jacobian (3 x n) at ``q``."""
 
     def __init__(self, repeatability_mm: float, joint_offset_deg: float, backlash_deg: float,
                  seed: int, q0: np.ndarray, jacobian):

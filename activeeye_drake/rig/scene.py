@@ -123,12 +123,17 @@ def rounded_disk_text(filename: str, corner_radius_m: float) -> str:
 
 def add_rig_models(plant: MultibodyPlant, scenario: Scenario) -> RigModels:
     """Parses and places every model of the rig; call before Finalize()."""
+    # The arm is read first (rig.arms.arm_model parses it once per process,
+    # into a plant of its own): what that allocates comes before every id of
+    # the rig's geometry, not between them. The renderer's output depends on
+    # the spacing of those ids (measured: one id allocated between the
+    # room's and the arm's moves a rendered trial's final error by 0.06 mm).
+    arm = checked_arm(scenario)
     parser = Parser(plant)
     lab = _add_model(parser, "lab.sdf", scenario.collision_geometry)
     # The room is fixed in the world (unwelded it would be a free 1 kg body,
     # held up only by the gravity compensation).
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("room", lab))
-    arm = checked_arm(scenario)
     arm_instance = add_arm(plant, scenario.arm, arm, scenario.collision_geometry)
     radius_m = scenario.disk.corner_radius_mm / 1000.0
     reference = _add_model(parser, "reference_disk.sdf",
