@@ -278,13 +278,19 @@ def findings_along_sweep(records: list[dict]) -> list[str]:
 def _cause_said(parameter: str, vertical: dict) -> list[str]:
     """Whether the vertical-above-horizontal finding follows the swept
     value, said from the table: at 0 (the cause absent, where the sweep has
-    it) against the sweep's largest value in size."""
+    it) against the sweep's largest value in size; it follows only where it
+    is reproduced there and not at 0."""
     if 0.0 not in vertical or len(vertical) < 2:
         return []
     largest = max(vertical, key=abs)
     (at_zero, lo0, hi0), (at_most, lo, hi) = vertical[0.0], vertical[largest]
-    needs = ("on this arm the finding does not need the cause: Z is above Y without it"
-             if at_zero == "reproduced" else "on this arm the finding follows the cause")
+    if at_zero == "reproduced":
+        needs = "on this arm the finding does not need the cause: Z is above Y without it"
+    elif at_most == "reproduced":
+        needs = "on this arm the finding follows the cause"
+    else:
+        needs = (f"the finding is reproduced at neither, so these seeds do not tell whether "
+                 f"it follows `{parameter}`")
     return [f"With `{parameter}` at 0 the vertical-above-horizontal finding is {at_zero} "
             f"(RMS Z - RMS Y {lo0:+.3f} to {hi0:+.3f} mm over the cells); at {largest:g} it "
             f"is {at_most} ({lo:+.3f} to {hi:+.3f} mm): {needs}.", ""]

@@ -91,13 +91,14 @@ def sweep_findings(sweeps: dict) -> list[str]:
     lines = ["## Where each method leaves the bound", "",
              "Trials converged of each value's seeds, in the order of the values; in "
              "parentheses, the converged trials that ended outside the one-pixel bound on "
-             "some axis (value: count), or `none inside` where none ended inside.", "", "| method | head | converged |", "|---|---|---|"]
+             "some axis (value: count), or `none inside` where none ended inside.", "",
+             "| method | head | focal mm | converged |", "|---|---|---|---|"]
     seeds = max((c.trials for curves in sweeps.values() for curve in curves.values()
                  for _, c in curve), default=None)
-    for (_, _focal), curves in sweeps.items():
-        for (label, head), curve in sorted(curves.items(),
-                                           key=lambda kv: method_order(kv[0][0])):
-            lines.append(f"| {label} | {head} | {curve_outcome(curve, seeds)} |")
+    rows = [(method_order(label), focal, label, head, curve)
+            for (_, focal), curves in sweeps.items() for (label, head), curve in curves.items()]
+    for _, focal, label, head, curve in sorted(rows, key=lambda row: row[:2]):
+        lines.append(f"| {label} | {head} | {focal:g} | {curve_outcome(curve, seeds)} |")
     return lines + [""]
 
 

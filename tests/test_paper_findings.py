@@ -106,5 +106,12 @@ def test_along_a_sweep_the_findings_are_tested_at_each_value_and_the_cause_said(
     said = next(line for line in lines if line.startswith("With "))
     assert "at 0 the vertical-above-horizontal finding is not resolved" in said
     assert said.endswith("on this arm the finding follows the cause.")
+    # Z above Y nowhere: the sweep does not say it follows.
+    flat = [dict(r, sweep_parameter="arm_effects.offset_removal_error", sweep_value=value)
+            for value in (0.0, 0.5)
+            for r in _records(rng, 0.4, n=40, z_over_y=1.0)]
+    said = next(line for line in findings_along_sweep(flat) if line.startswith("With "))
+    assert said.endswith("these seeds do not tell whether it follows "
+                         "`arm_effects.offset_removal_error`.")
     # One focal length: no findings to test.
     assert findings_along_sweep([r for r in records if r["focal_mm"] == 25.0]) == []

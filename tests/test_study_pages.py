@@ -113,8 +113,8 @@ def test_a_sweep_page_counts_convergence_and_the_bound_per_value(tmp_path):
     write_records(tmp_path / "s", records, "{}")
     text = write_report(tmp_path / "s", tmp_path / "r").read_text()
     assert text.startswith("# Robustness sweep: looks with one corner displaced 5 px")
-    assert "| uncalibrated | static | 4, 3 (outside: 0.4: 1) |" in text
-    assert "| calibrated:after_zoom | static | 4 at every value (none inside) |" in text
+    assert "| uncalibrated | static | 45 | 4, 3 (outside: 0.4: 1) |" in text
+    assert "| calibrated:after_zoom | static | 45 | 4 at every value (none inside) |" in text
     assert "made by `activeeye campaign --out" in text and "scenario hash `" in text
     assert "| uncalibrated | Broyden | static | 45 mm | 0.4 | 0 | lost_track" in text
 
@@ -153,8 +153,8 @@ def test_a_method_run_on_fewer_seeds_says_of_how_many(tmp_path):
     index = write_report(tmp_path / "sweeps", tmp_path / "pages").read_text()
     page = (tmp_path / "pages" / "outliers" / "report.md").read_text()
     assert "| 4 at every value | 2, 1 (of 2 each) |" in index
-    assert "| uncalibrated | static | 4 at every value |" in page
-    assert "| ibvs:after_zoom | static | 2, 1 (of 2 each) |" in page
+    assert "| uncalibrated | static | 45 | 4 at every value |" in page
+    assert "| ibvs:after_zoom | static | 45 | 2, 1 (of 2 each) |" in page
 
 
 def test_the_after_zoom_prediction_is_the_offset_times_one_minus_f0_over_f(tmp_path):
