@@ -196,8 +196,8 @@ def _mm3(v: np.ndarray) -> str:
 
 def campaign_rows(directory: Path) -> tuple[list[dict], dict]:
     """The records of a campaign of the lab and its RMS by (head, focal)."""
-    from activeeye_drake.campaigns.results import read_results
-    records = read_results(directory)
+    from activeeye_drake.campaigns.results import RESULTS_FILE, read_results
+    records = read_results(Path(directory) / RESULTS_FILE)
     rms = {}
     for head in ("static", "fixating"):
         for focal in FOCALS_MM:

@@ -20,12 +20,13 @@ from activeeye_drake.analysis.estimator_study import (JACOBIAN_TRACE_FIGURE, est
 from activeeye_drake.analysis.formatting import (AXIS_NAMES, apart_note, converged_cell,
                                                  extreme_mm, one_decimal, page_text, percent,
                                                  rms_and_inside, signed_mm, unsigned_mm)
-from activeeye_drake.analysis.level_comparison import level_comparison, recheck_differences
+from activeeye_drake.analysis.level_comparison import (ARM_LABELS, level_comparison,
+                                                       recheck_differences)
 from activeeye_drake.analysis.methods_study import laws_described, method_figure, methods_findings
 from activeeye_drake.analysis.lab_sources import lab_sources_markdown
 from activeeye_drake.analysis.paper_findings import findings_along_sweep, findings_markdown
-from activeeye_drake.analysis.pages import (fidelity_level, records_provenance, scenario_tree,
-                                            written_by)
+from activeeye_drake.analysis.pages import (campaign_arm, fidelity_level, records_provenance,
+                                            scenario_tree, written_by)
 from activeeye_drake.analysis.statistics import (AXES, record_bound_mm, record_estimator,
                                                  record_method, learns_jacobian,
                                                  record_estimator_name, record_estimator_tag,
@@ -227,6 +228,9 @@ def _write_page(results_dir: Path, out_dir: Path, compare_dir: Path | None, comm
     effects = arm_effects_said(results_dir)
     if kind == "paper" and effects:
         title = "The paper's lab: its experiment with an arm that is not exact"
+    arm = campaign_arm(results_dir)
+    if arm not in (None, "iiwa14"):
+        title += f", on the {ARM_LABELS.get(arm, arm)}"
     level = fidelity_level(results_dir, records)
     if level != "rendered" and not level.startswith("unknown"):
         title += f", at the {level} level"
