@@ -86,7 +86,7 @@ COMMAND_FAULTS = (
                  ("trial", "--scenario_text", "{sensor: {renderer: ospray}}")),
     CommandFault("the arm's old section", ("trial", "--scenario_text", "{iiwa: {q0_deg: [0]}}")),
     CommandFault("an arm model file that is not there",
-                 ("trial", "--scenario_text", "{arm: {model: my_arm.urdf}}")),
+                 ("trial", "--scenario_text", "{arm: {model: /nowhere/my_arm.urdf}}")),
     CommandFault("a flange frame the arm does not have",
                  ("trial", "--scenario_text", "{arm: {model: ur5e, flange_frame: hand}}")),
     CommandFault("a start of the wrong length for the arm",

@@ -177,7 +177,8 @@ def _parse(plant: MultibodyPlant, config: ArmConfig, collision_geometry: bool = 
                     f"arm.model = {model!r} is neither a shipped arm ({', '.join(SHIPPED_ARMS)}) "
                     "nor an SDFormat (.sdf) or URDF (.urdf) file")
             if not path.is_file():
-                raise ScenarioError(f"arm.model = {model!r}: no such file (from {os.getcwd()})")
+                where = "" if path.is_absolute() else f" (from {os.getcwd()})"
+                raise ScenarioError(f"arm.model = {model!r}: no such file{where}")
             instances = parser.AddModels(str(path.resolve()))
     except RuntimeError as error:
         raise ScenarioError(f"arm.model = {model!r} does not parse: "
