@@ -227,7 +227,10 @@ GENERATED = ["report/report.md", "baseline_report/report.md", "workspace_report/
              "tracking.md", "speed.md", "faults.md", "kinematic_report/report.md",
              "estimators_kinematic_report/report.md", "workspace_kinematic_report/report.md",
              "gl_ideal_report/report.md", "gl_ideal_along_edge_report/report.md",
-             "paper_lab_report/report.md", "paper_lab_dynamic_report/report.md"]
+             "paper_lab_report/report.md", "paper_lab_dynamic_report/report.md",
+             "paper_lab_causes_report/report.md", "paper_lab_consistency.md", "paper_bounds.md",
+             "arms_kinematic_report/report.md", "arms_gl_ideal_report/report.md",
+             "arms_methods_gl_ideal_report/report.md"]
 
 
 @pytest.mark.parametrize("page", GENERATED)
