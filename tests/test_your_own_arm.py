@@ -157,3 +157,18 @@ def test_the_command_line_names_a_missing_arm_file_in_one_line(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [
         f"activeeye: error: arm.model = 'nowhere/arm.urdf': no such file (from {tmp_path})"]
+
+
+def test_a_user_s_arm_is_found_by_its_package_url(tmp_path, monkeypatch):
+    """``package://bench/...`` resolved through arm.packages (Drake's
+    PackageMap), from a working directory that is not the package's."""
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "bench_arm.urdf").write_text(arm_urdf())
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    text = _scenario().replace("model: bench_arm.urdf", "model: 'package://bench/bench_arm.urdf', "
+                               f"packages: {{bench: {tmp_path / 'pkg'}}}")
+    arm = arm_model(load_scenario(scenario_text=text).arm)
+    assert arm.name == "bench_arm" and arm.size == 6
+    # The effort limits read from the file the URL names.
+    np.testing.assert_allclose(arm.kp, 12.5 * 50.0)
