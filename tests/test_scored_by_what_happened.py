@@ -85,8 +85,12 @@ def test_the_record_says_what_the_lens_and_head_did():
 
 def test_the_summary_scores_by_the_focal_length_reached_not_the_one_asked():
     record = run_trial(build_trial(load_scenario(None, "{sensor: {fidelity: kinematic}}")), 1)
-    # As if the lens had stopped at 35 mm of a 45 mm command, the head not fixating.
+    # As if the lens had stopped at 35 mm of a 45 mm command, the head not
+    # fixating, in a record from before records kept the bound they were
+    # scored against (one_pixel_bound_mm): the summary takes the bound at
+    # the focal length reached.
     record.update(focal_mm=45.0, fixate=True, final_focal_mm=35.0, fixated=False)
+    del record["one_pixel_bound_mm"]
     summary = trial_summary(record)
     assert "static head, final focal length 35 mm" in summary
     bound = one_pixel_error_mm(35.0)
