@@ -309,7 +309,8 @@ def trial_summary(record: dict) -> str:
                for axis, value, limit in zip("XYZ", e, bound) if abs(value) > limit]
     lines = [
         f"trial seed {record['seed']}: {head}, final focal length {focal:g} mm"
-        + (", wide search" if record["wide_search"] else ""),
+        + (", wide search" if record["wide_search"] else "")
+        + (f", arm {record['arm']}" if record.get("arm") not in (None, "iiwa14") else ""),
         f"  {outcome} after {record['iterations']} servo steps and {record['looks']} looks: "
         f"{record['sim_time_s']:.2f} s simulated, {record['wall_time_s']:.1f} s of wall time",
         "  error, reference corner minus target corner, mm (X depth, Y lateral, Z up):",

@@ -97,4 +97,6 @@ def test_the_ur5e_runs_the_paper_s_trial(text):
     record = run_trial(trial, seed=2)
     assert record["arm"] == "ur5e" and len(record["q_arm"]) == 6
     assert record["converged"], record["reason"]
+    from activeeye_drake.cli import trial_summary
+    assert trial_summary(record).splitlines()[0].endswith(", arm ur5e")
     assert np.all(np.abs(record["error_mm"]) < np.asarray(record["one_pixel_bound_mm"]))
