@@ -318,8 +318,8 @@ def _resolve(config: ArmConfig) -> ArmModel:
         flange = ends[0].body_frame().name()
     if not plant.HasFrameNamed(flange, instance):
         # (Less the frames Drake makes for the joints' own use.)
-        of_joints = {f.index() for j in (plant.get_joint(i) for i in plant.GetJointIndices(instance))
-                     for f in (j.frame_on_parent(), j.frame_on_child())
+        every = [plant.get_joint(i) for i in plant.GetJointIndices(instance)]
+        of_joints = {f.index() for j in every for f in (j.frame_on_parent(), j.frame_on_child())
                      if not f.is_body_frame()}
         frames = sorted({plant.get_frame(f).name() for f in plant.GetFrameIndices(instance)
                          if f not in of_joints} - {"", "__model__"})
@@ -353,8 +353,8 @@ def _resolve(config: ArmConfig) -> ArmModel:
         source=shipped.file if shipped is not None else model, shipped=shipped is not None,
         packages=tuple(sorted(config.packages.items())), base_frame=base, flange_frame=flange,
         X_WB=X_WB, joints=names, q0=q0, lower=lower, upper=upper, velocity_limits=v_max,
-        acceleration_limits=a_max, effort_limits=effort, kp=kp, kd=kd, gains_from=gains_from, elbow=elbow,
-        lever_bound_m=lever)
+        acceleration_limits=a_max, effort_limits=effort, kp=kp, kd=kd, gains_from=gains_from,
+        elbow=elbow, lever_bound_m=lever)
 
 
 def _check_one_chain(plant, instance, joints, flange: str, model: str) -> None:
