@@ -200,12 +200,7 @@ def _solved_reference_start(trial: Trial, p_W_corner: np.ndarray, X_E_corner: Ri
     # Inside the bounds the servo keeps the arm in, with room to servo: the
     # elbow START_ELBOW_MARGIN_DEG more bent than differential IK allows, so
     # that probing steps from here do not stop at its bound.
-    lower, upper = servo_joint_limits(arm, trial.scenario.servo)
-    if arm.elbow is not None:
-        if arm.elbow.sign < 0:
-            upper[arm.elbow.joint] -= np.radians(START_ELBOW_MARGIN_DEG)
-        else:
-            lower[arm.elbow.joint] += np.radians(START_ELBOW_MARGIN_DEG)
+    lower, upper = servo_joint_limits(arm, trial.scenario.servo, START_ELBOW_MARGIN_DEG)
     ik.prog().AddBoundingBoxConstraint(lower, upper, ik.q())
     ik.prog().AddQuadraticErrorCost(np.eye(arm.size), q_nominal, ik.q())
     ik.prog().SetInitialGuess(ik.q(), q_nominal)

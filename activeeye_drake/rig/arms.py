@@ -24,7 +24,7 @@ import numpy as np
 from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Role, SceneGraph
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
-from pydrake.multibody.parsing import Parser
+from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (JointActuatorIndex, ModelInstanceIndex, PdControllerGains,
                                     RevoluteJoint)
@@ -162,10 +162,7 @@ def _parse(plant: MultibodyPlant, config: ArmConfig, collision_geometry: bool = 
     parser = Parser(plant)
     if shipped is not None:
         return parser.AddModelsFromString(model_text(shipped.file, collision_geometry), "sdf")[0]
-    for name, folder in config.packages.items():
-        if not Path(folder).is_dir():
-            raise ScenarioError(f"arm.packages.{name} = {folder!r} is not a folder")
-        parser.package_map().Add(name, str(Path(folder).resolve()))
+    _add_packages(parser.package_map(), config)
     model = config.model
     try:
         if model.startswith("package://"):
@@ -187,6 +184,14 @@ def _parse(plant: MultibodyPlant, config: ArmConfig, collision_geometry: bool = 
         raise ScenarioError(f"arm.model = {model!r} holds {len(instances)} models; an arm "
                             "is one")
     return instances[0]
+
+
+def _add_packages(package_map: PackageMap, config: ArmConfig) -> None:
+    """arm.packages into a PackageMap (each name to its folder, made absolute)."""
+    for name, folder in config.packages.items():
+        if not Path(folder).is_dir():
+            raise ScenarioError(f"arm.packages.{name} = {folder!r} is not a folder")
+        package_map.Add(name, str(Path(folder).resolve()))
 
 
 def _first_line(text: str) -> str:
@@ -307,8 +312,8 @@ def _resolve(config: ArmConfig) -> ArmModel:
             raise ScenarioError(f"arm.model = {model!r}: joint {joint.name()!r} is a "
                                 f"{joint.type_name()} joint; the arm's joints are revolute")
     flange = config.flange_frame or (shipped.flange_frame if shipped is not None else None)
+    every = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
     if flange is None:
-        every = [plant.get_joint(j) for j in plant.GetJointIndices(instance)]
         parents = {j.parent_body().index() for j in every}
         ends = [j.child_body() for j in every if j.child_body().index() not in parents]
         if len(ends) != 1:
@@ -318,7 +323,6 @@ def _resolve(config: ArmConfig) -> ArmModel:
         flange = ends[0].body_frame().name()
     if not plant.HasFrameNamed(flange, instance):
         # (Less the frames Drake makes for the joints' own use.)
-        every = [plant.get_joint(i) for i in plant.GetJointIndices(instance)]
         of_joints = {f.index() for j in every for f in (j.frame_on_parent(), j.frame_on_child())
                      if not f.is_body_frame()}
         frames = sorted({plant.get_frame(f).name() for f in plant.GetFrameIndices(instance)
@@ -400,9 +404,8 @@ def _model_file(config: ArmConfig) -> Path | None:
     if config.model in SHIPPED_ARMS:
         return None
     if config.model.startswith("package://"):
-        packages = Parser(MultibodyPlant(0.0)).package_map()
-        for name, folder in config.packages.items():
-            packages.Add(name, str(Path(folder).resolve()))
+        packages = PackageMap()
+        _add_packages(packages, config)
         return Path(packages.ResolveUrl(config.model))
     return Path(config.model)
 
@@ -495,15 +498,16 @@ def lever_bound_m(plant: MultibodyPlant, joints: list, flange) -> float:
 
 
 # ---- what the servo keeps the arm inside ------------------------------------
-def servo_joint_limits(arm: ArmModel, servo: ServoConfig) -> tuple[np.ndarray, np.ndarray]:
+def servo_joint_limits(arm: ArmModel, servo: ServoConfig, more_bend_deg: float = 0.0
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """The joint bounds differential IK keeps the arm inside, and a trial's
     start and goal are solved inside: ``servo.joint_margin_deg`` inside each
     joint's limits, the elbow (where the arm has an elbow rule) bent by
-    ``servo.elbow_bend_deg`` at least to its side."""
+    ``servo.elbow_bend_deg`` (plus ``more_bend_deg``) at least to its side."""
     margin = np.radians(servo.joint_margin_deg)
     lower, upper = arm.lower + margin, arm.upper - margin
     if arm.elbow is not None:
-        e, bend = arm.elbow.joint, np.radians(servo.elbow_bend_deg)
+        e, bend = arm.elbow.joint, np.radians(servo.elbow_bend_deg + more_bend_deg)
         if arm.elbow.sign < 0:
             upper[e] = min(upper[e], -bend)
         else:
