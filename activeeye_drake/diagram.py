@@ -164,7 +164,7 @@ def _add_supervisor(p: TrialParts) -> None:
         memory, timing=p.timing,
         validation=validation_limits(scenario),
         final_move_error_m=scenario.arm_effects.offset_removal_error
-        * scenario.servo.approach_offset_m))
+        * scenario.servo.approach_offset_m, pursuit_s=scenario.trial.pursuit_s))
 
 
 def _add_jacobian_estimator(p: TrialParts) -> None:

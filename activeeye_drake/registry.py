@@ -39,6 +39,9 @@ class ControlLaw:
     zooms: typing.ClassVar[bool] = False
     # It fixates the target when servo.fixate asks (a campaign's fixating head):
     fixates: typing.ClassVar[bool] = False
+    # It holds the reference corner against a moving target for
+    # trial.pursuit_s once it has acquired it:
+    pursues: typing.ClassVar[bool] = False
     # What a study page says the law is (Markdown, one paragraph), and what
     # its configurations mean where it has several (empty: nothing more).
     description: typing.ClassVar[str] = ""

@@ -52,8 +52,10 @@ from activeeye_drake.systems.camera import ZoomCamera
 from activeeye_drake.systems.contact_monitor import TaskContactMonitor
 from activeeye_drake.systems.contact_world import TaskBodyTwins
 from activeeye_drake.systems.frustum_visualizer import FrustumVisualizer
+from activeeye_drake.systems.ground_truth_log import GroundTruthLog
 from activeeye_drake.systems.lens import ZoomLens
 from activeeye_drake.systems.pseudo_image import PseudoImageSystem
+from activeeye_drake.systems.target_stage import TargetStage
 from activeeye_drake.systems.tracker import CornerTracker
 from activeeye_drake.timing import TimeAccount
 
@@ -102,6 +104,10 @@ class Rig:
     level: Level | None = None
     motion: Motion | None = None
     observations: Observations | None = None
+    # Where the target moves (scenario.target_motion): its stage; and where
+    # it moves or is pursued, the ground truth's samples over time (None else).
+    target_stage: TargetStage | None = None
+    ground_truth_log: GroundTruthLog | None = None
 
     def initial_commands(self) -> dict[str, np.ndarray]:
         """The command of every exported input port that holds the rig still at
@@ -181,6 +187,8 @@ class RigParts:
     lenses: dict = dc.field(default_factory=dict)
     trackers: dict = dc.field(default_factory=dict)
     visualizer: MeshcatVisualizer | None = None
+    target_stage: TargetStage | None = None
+    ground_truth_log: GroundTruthLog | None = None
 
 
 def _add_plant_and_scene_graph(p: RigParts) -> None:
@@ -307,10 +315,32 @@ def _add_meshcat(p: RigParts) -> None:
                         frustums.GetInputPort(f"{name}.focal_length_mm"))
 
 
+def _add_target_stage(p: RigParts) -> None:
+    """A target that moves: its stage, pushing the free target body along
+    its path in the plant (the kinematic level's runner poses it there
+    itself); and, where it moves or is pursued, the ground truth's log of
+    both corners over time. Nothing for the paper's still target."""
+    scenario, builder, plant = p.scenario, p.builder, p.plant
+    if scenario.target_motion.moves:
+        p.target_stage = builder.AddNamedSystem("target_stage",
+                                                TargetStage(plant, scenario.target_motion))
+        builder.Connect(plant.get_body_poses_output_port(),
+                        p.target_stage.GetInputPort("body_poses"))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        p.target_stage.GetInputPort("body_spatial_velocities"))
+        builder.Connect(p.target_stage.GetOutputPort("applied_spatial_force"),
+                        plant.get_applied_spatial_force_input_port())
+    if scenario.target_motion.moves or scenario.trial.pursuit_s > 0:
+        p.ground_truth_log = builder.AddNamedSystem("ground_truth_log", GroundTruthLog(
+            plant, scenario.trial.pursuit_sample_s))
+        builder.Connect(plant.get_body_poses_output_port(),
+                        p.ground_truth_log.GetInputPort("body_poses"))
+
+
 # The rig, part by part, in the order its systems are added (the order
 # matters: events due at one instant run in it).
 RIG_STEPS = (_add_plant_and_scene_graph, _add_models, _add_contact, _add_arm_servo,
-             _add_pseudo_image, _add_cameras, _add_meshcat)
+             _add_pseudo_image, _add_cameras, _add_meshcat, _add_target_stage)
 
 
 def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
@@ -341,7 +371,8 @@ def build_rig(scenario: Scenario, meshcat: Meshcat | None = None,
                models=parts.models, cameras=parts.cameras, lenses=parts.lenses,
                trackers=parts.trackers, scenario=scenario, timing=parts.timing,
                meshcat_visualizer=parts.visualizer, level=level, motion=parts.motion,
-               observations=parts.observations)
+               observations=parts.observations, target_stage=parts.target_stage,
+               ground_truth_log=parts.ground_truth_log)
 
 
 def _check_joint_limits(plant: MultibodyPlant, models: RigModels, scenario: Scenario) -> None:

@@ -37,6 +37,33 @@ def broyden_update(J: np.ndarray, dF: np.ndarray, du: np.ndarray, min_step_m: fl
     return J + correction, True
 
 
+def target_pseudo_image(left_target, right_target,
+                        min_abs_v_px: float = 40.0) -> np.ndarray | None:
+    """The target corner's own terms of the pseudo-image (eq. 1):
+    ``[u_lt, v_lt, u_lt - (v_lt / v_rt) u_rt]``, px, centred coordinates; the
+    pseudo-image is these less the reference corner's, so a change of the
+    target's image alone changes ``u`` by the change of these. None where the
+    target is missing in a camera or ``|v_rt|`` is below ``min_abs_v_px``
+    (the ratio is ill-conditioned there)."""
+    if left_target is None or right_target is None:
+        return None
+    (u_l, v_l), (u_r, v_r) = left_target, right_target
+    if not abs(v_r) >= min_abs_v_px:
+        return None
+    return np.array([u_l, v_l, u_l - v_l / v_r * u_r], float)
+
+
+def dynamic_broyden_update(J: np.ndarray, dF: np.ndarray, du: np.ndarray,
+                           target_du: np.ndarray) -> np.ndarray:
+    """Broyden's rank-one refinement for a moving target (Piepmeier, McMurray
+    and Lipkin 2004): the step's image change less the part the target's own
+    motion made (``target_du``, the error's time change over the step),
+    ``J + (du - target_du - J s) s^T / s^T s`` with ``s = -dF``."""
+    s = -np.asarray(dF, float)
+    residual = np.asarray(du, float) - np.asarray(target_du, float) - J @ s
+    return J + np.outer(residual, s) / float(s @ s)
+
+
 def probe_information(dF: np.ndarray) -> np.ndarray:
     """The 3 x 3 information ``S S^T`` of probing moves ``dF`` (3 x n, m):
     what least squares over those moves knows about each row of J."""

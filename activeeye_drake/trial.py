@@ -10,6 +10,7 @@ from collections import OrderedDict
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.multibody.math import SpatialVelocity
 from pydrake.solvers import Solve
 from pydrake.systems.framework import Context, EventStatus
 
@@ -25,7 +26,8 @@ from activeeye_drake.views.video import write_video
 from activeeye_drake.scenario import MountingImperfections
 from activeeye_drake.rig.scene import imperfection_transform
 from activeeye_drake.servo import DONE, FAILED, TIMEOUT, Memory
-from activeeye_drake.servo.protocol import CONTACT, Failure
+from activeeye_drake.referee.pursuit import pursuit_errors, pursuit_summary
+from activeeye_drake.servo.protocol import CONTACT, FINAL_STAGE, NOT_HELD, PURSUIT_STAGE, Failure
 from activeeye_drake.timing import trial_breakdown
 
 # How many target poses, and reference starts, a seed may draw before giving up.
@@ -216,6 +218,15 @@ def set_up_context(trial: Trial, context: Context, setup: TrialSetup) -> None:
     plant = rig.plant
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("target_disk"), setup.X_W_target)
+    if rig.target_stage is not None:
+        stage = rig.target_stage
+        stage_context = stage.GetMyMutableContextFromRoot(context)
+        stage.SetStart(stage_context, setup.X_W_target)
+        plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("target_disk"),
+                              stage.pose_at(stage_context, 0.0))
+        plant.SetFreeBodySpatialVelocity(
+            plant_context, plant.GetBodyByName("target_disk"),
+            SpatialVelocity(np.zeros(3), trial.scenario.target_motion.velocity_m_s(0.0)))
     q_arm = setup.q0
     if trial.arm_effects is not None:
         q_arm = trial.arm_effects.SetUp(trial.arm_effects.GetMyMutableContextFromRoot(context),
@@ -322,6 +333,56 @@ def judge_final_contact(contact: str, error_mm: np.ndarray,
                                    "one-pixel bound"), None
 
 
+def pursuit_record(trial: Trial, context: Context, memory: Memory, bound_mm) -> dict:
+    """What a trial with a moving target or a pursuit adds to its record
+    (nothing for the paper's task): ``target_motion`` (described),
+    ``target_path`` ([t s, x, y, z m] of the target corner),
+    ``pursuit_path`` ([t s, ex, ey, ez mm]: the reference corner's error
+    against the point it is held at, the target corner plus the approach
+    offset) every trial.pursuit_sample_s, and ``pursuit``: the hold's
+    statistics (:func:`~activeeye_drake.referee.pursuit.pursuit_summary`,
+    from the pursuit's start to the final move's; None where it never began)."""
+    log_system = trial.rig.ground_truth_log
+    if log_system is None:
+        return {}
+    scenario = trial.scenario
+    samples = log_system.GetOutputPort("log").Eval(
+        log_system.GetMyContextFromRoot(context)).samples
+    times = np.array([sample[0] for sample in samples])
+    p_ref = np.array([sample[1] for sample in samples]).reshape(-1, 3)
+    p_tgt = np.array([sample[2] for sample in samples]).reshape(-1, 3)
+    offset = np.array([0.0, 0.0, scenario.servo.approach_offset_m])
+    errors = pursuit_errors(p_ref, p_tgt, offset)
+    starts = {stage: start for stage, start in reversed(memory.stage_log)}
+    pursuit = None
+    if PURSUIT_STAGE in starts:
+        end_s = next((start for stage, start in memory.stage_log
+                      if start > starts[PURSUIT_STAGE] and stage in (FINAL_STAGE, FAILED)),
+                     context.get_time())
+        pursuit = pursuit_summary(times, errors, p_ref - offset, p_tgt, starts[PURSUIT_STAGE],
+                                  end_s, scenario.trial.pursuit_sample_s)
+    return dict(target_motion=dict(tag=type(scenario.target_motion).__name__,
+                                   **dc.asdict(scenario.target_motion),
+                                   described=scenario.target_motion.describe()),
+                target_path=np.column_stack([times, p_tgt]).round(7).tolist(),
+                pursuit_path=np.column_stack([times, 1000.0 * errors]).round(5).tolist(),
+                pursuit=pursuit)
+
+
+def judge_pursuit(pursuit: dict, bound_mm) -> tuple[bool, Failure | None]:
+    """(converged, failure) of a trial that finished its pursuit: held when
+    the error's RMS over the hold lies inside the one-pixel bound on every axis."""
+    rms = pursuit["rms_mm"]
+    if rms is None:
+        return False, Failure(NOT_HELD, "no ground-truth sample inside the hold")
+    outside = [axis for axis, r, b in zip("XYZ", rms, bound_mm) if r > b]
+    if not outside:
+        return True, None
+    return False, Failure(NOT_HELD, "RMS over the hold " + ", ".join(
+        f"{a} {r:.2f} mm" for a, r in zip("XYZ", rms)) + " outside the one-pixel bound ("
+        + ", ".join(f"{b:.2f}" for b in bound_mm) + " mm)")
+
+
 def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, memory: Memory,
                  left_focal_by_frame_time: dict) -> dict:
     """The record of an ended trial, scored against ground truth (its wall
@@ -365,6 +426,9 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
     if converged and memory.final_contact:
         converged, failure, goal_contact = judge_final_contact(
             memory.final_contact, error_m * 1000.0, bound_mm)
+    paths = pursuit_record(trial, context, memory, bound_mm)
+    if converged and paths.get("pursuit") is not None:
+        converged, failure = judge_pursuit(paths["pursuit"], bound_mm)
     summary = trial.controller.summary(memory.controller)
     jacobian_error = None
     if summary.J is not None:
@@ -432,4 +496,7 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         final_u=None if summary.final_u is None else summary.final_u.tolist(),
         final_check=final_check(summary.final_u) if converged else None,
         stage_time_s=stage_times,
-        imperfections=dc.asdict(setup.imperfections))
+        imperfections=dc.asdict(setup.imperfections),
+        # A moving target or a pursuit: the target's motion, the ground
+        # truth over time and the hold's statistics (pursuit_record).
+        **paths)

@@ -136,6 +136,11 @@ class KinematicRunner:
             contact=rig.diagram.GetOutputPort("contact"),
             turned=None if trial.head_turn is None
             else trial.head_turn.GetOutputPort("pan_tilt_command"))
+        # A moving target (scenario.target_motion): its stage says where it
+        # stands, and the ground truth's log samples the task on its grid.
+        self.target_stage = rig.target_stage
+        self.target_body = self.plant.GetBodyByName("target_disk")
+        self.ground_truth_log = rig.ground_truth_log
         self.timing = trial.timing
         # Each arm move of the run: (start s, the flange command, the move).
         self.arm_moves: list[tuple[float, np.ndarray, JointProfile]] = []
@@ -211,6 +216,10 @@ class KinematicRunner:
                     # move goes on.
                     self.contact_s = math.inf
                 self._take_commands(root, t)
+            if abs(due["ground_truth"] - t) <= SAME_INSTANT_S:
+                # (On its own grid, which meets the others' within rounding.)
+                self.ground_truth_log.ExecuteForcedEvents(self.ground_truth_log_context,
+                                                          publish=False)
             if due["estimator"] == t:
                 self.estimator.ExecuteForcedEvents(self.estimator_context, publish=False)
                 self.answered_s = t
@@ -229,6 +238,10 @@ class KinematicRunner:
         self.encoder_context = (None if self.trial.arm_encoders is None
                                 else mine(self.trial.arm_encoders))
         self.head_turn_context = None if self.head_turn is None else mine(self.head_turn)
+        self.target_stage_context = (None if self.target_stage is None
+                                     else mine(self.target_stage))
+        self.ground_truth_log_context = (None if self.ground_truth_log is None
+                                         else mine(self.ground_truth_log))
         self.root = root
 
     def _memory(self):
@@ -260,6 +273,8 @@ class KinematicRunner:
                     self.frame_s, self.delay_s)
             due[camera + ".tracker"] = tracker_due
         due["head_turn"] = self._head_turn_due(m, t)
+        due["ground_truth"] = (math.inf if self.ground_truth_log is None
+                               else next_on_grid(after, self.ground_truth_log.period_s, 0.0))
         model = self.estimator.model(self.estimator_context)
         due["estimator"] = (next_on_grid(max(self.learning_s, t), self.tick_s, 0.5 * self.tick_s)
                             if m.learning.number > model.learned else math.inf)
@@ -275,6 +290,11 @@ class KinematicRunner:
             m, motion_end, self.stopped_short_m, self._look_delivered_s(m),
             self.answered_s if model.learned >= m.learning.number else math.inf)
         until = min(until, self.contact_s - SAME_INSTANT_S)
+        if self.target_stage is not None:
+            # A moving target can touch the reference disk however the arm
+            # stands: the supervisor checks contact at every tick, as at the
+            # other levels.
+            until = t
         due["supervisor"] = next_on_grid(max(until, self.last_supervisor_s, after),
                                          self.tick_s, self.tick_s)
         return due
@@ -320,6 +340,10 @@ class KinematicRunner:
                 self.plant.SetPositions(self.plant_context, instance, q)
                 self.plant.SetVelocities(self.plant_context, instance, v)
                 move.posed_at_end = t >= move.end_s
+            if self.target_stage is not None:
+                self.plant.SetFreeBodyPose(
+                    self.plant_context, self.target_body,
+                    self.target_stage.pose_at(self.target_stage_context, t))
             if dt > 0 and root.get_time() < self.lens_end_s:
                 left = [lens.Advance(self.lens_contexts[c], dt) for c, lens in self.lenses.items()]
                 self.lens_end_s = t + max(left)

@@ -35,7 +35,10 @@ ADDED_KEYS_AT_THEIR_DEFAULT = ((("motion",), "dynamic"), (("sensor", "renderer")
                                (("arm_effects", "backlash_deg"), 0.0),
                                (("arm_effects", "offset_removal_error"), 0.0),
                                (("trial", "wall_time_limit_s"), 600.0),
-                               (("sensor", "pixel_height_mm"), None))
+                               (("sensor", "pixel_height_mm"), None),
+                               (("target_motion",), {}),
+                               (("trial", "pursuit_s"), 0.0),
+                               (("trial", "pursuit_sample_s"), 0.1))
 
 
 def without_implied_keys(tree: dict) -> dict:

@@ -12,6 +12,7 @@ from activeeye_drake.registry import ControlLaw, JacobianEstimatorConfig, defaul
 from activeeye_drake.scenario.rig import (ArmConfig, ArmEffectsConfig, DiskConfig, HeadConfig,
                                           LensConfig, PerceptionConfig, PoseConfig, SensorConfig)
 from activeeye_drake.scenario.servo_config import ServoConfig
+from activeeye_drake.scenario.target_motion import Still, TargetMotion
 
 # Campaign head modes.
 HEADS = ("static", "fixating", "turned", "passive")
@@ -75,6 +76,16 @@ class TrialConfig:
     # "wall_time_limit" (a plugin's step that never returns, say), s. A
     # trial takes seconds: the limit is for what never ends.
     wall_time_limit_s: float = positive(600.0)
+    # A target that moves (target_motion): once the servo has acquired it
+    # (the uncalibrated law's refine converged at the approach point), hold
+    # the reference corner there against it for this long before the final
+    # move, s (0: no pursuit, the paper's task). A trial that pursues keeps
+    # the ground-truth error over time (pursuit_path) and converges only if
+    # its RMS over the hold lies inside the one-pixel bound.
+    pursuit_s: float = at_least(0.0, 0, "must be >= 0")
+    # The ground truth's samples of the pursuit, and of a moving target's
+    # path, every this long, s.
+    pursuit_sample_s: float = positive(0.1)
 
 
 @dc.dataclass
@@ -161,3 +172,6 @@ class Scenario:
     # Pose of the target disk's centre frame (+x out of its face).
     target_disk_pose: PoseConfig = dc.field(
         default_factory=lambda: PoseConfig(xyz_m=[0.75, 0.0, 0.42]))
+    # How the target moves from the pose its seed drew (scenario.target_motion:
+    # !Still {}, the paper's, or !Line, !Circle, !Jump).
+    target_motion: TargetMotion = dc.field(default_factory=Still)

@@ -6,6 +6,7 @@ import typing
 from activeeye_drake.field_checks import field_problems, is_finite as _finite
 from activeeye_drake.scenario.errors import ScenarioError, require
 from activeeye_drake.scenario.numbers import scenario_number
+from activeeye_drake.scenario.target_motion import MAX_TARGET_TRAVEL_M
 
 if typing.TYPE_CHECKING:
     from activeeye_drake.scenario.experiment import Scenario
@@ -72,6 +73,15 @@ def validate_scenario(s: "Scenario") -> None:
         f"uncalibrated one; not {servo.controller.method_name()}), no "
         f"fixation and servo.final_focal_length_mm = lens.initial_focal_length_mm "
         f"({servo.final_focal_length_mm} vs {s.lens.initial_focal_length_mm})")
+    motion, max_s = s.target_motion, s.trial.max_sim_time_s
+    require(motion.travel_m(max_s) <= MAX_TARGET_TRAVEL_M,
+            f"target_motion = !{type(motion).__name__} ({motion.describe()}) takes the target "
+            f"{motion.travel_m(max_s):.3g} m from its pose by trial.max_sim_time_s = {max_s:g} s, "
+            f"beyond the {MAX_TARGET_TRAVEL_M:g} m the arm reaches round it; shorten the "
+            "trial or slow the target")
+    require(not s.trial.pursuit_s or law.pursues,
+            f"trial.pursuit_s = {s.trial.pursuit_s:g} asks {law.method_name()} to pursue the "
+            "target, and that law does not")
     campaign = s.campaign
     sweep = campaign.sweep
     if sweep.parameter:

@@ -21,7 +21,8 @@ from activeeye_drake.registry import JacobianEstimatorConfig, register_jacobian_
 from activeeye_drake.servo.protocol import (JacobianEstimate, JacobianEstimator,
                                             LearnFromProbes, LearnFromStep, LearningStep,
                                             RescaleForZoom)
-from activeeye_drake.servo_math import (broyden_update, huber_jacobian, jacobian_from_probes,
+from activeeye_drake.servo_math import (broyden_update, dynamic_broyden_update, huber_jacobian,
+                                        jacobian_from_probes,
                                         kalman_initial_covariance, kalman_update,
                                         probe_information, rescale_for_zoom, rls_update)
 from activeeye_drake.values import frozen_array
@@ -190,6 +191,65 @@ class Robust(_ItsOwnEstimator, JacobianEstimatorConfig):
         # Image changes scale by k with the zoom; the moves do not.
         steps = tuple((dF, frozen_array(k * np.asarray(du))) for dF, du in estimate.steps)
         return JacobianEstimate(J=frozen_array(rescale_for_zoom(estimate.J, k)), steps=steps)
+
+    def reprobes(self) -> int:
+        return 1
+
+
+@register_jacobian_estimator
+@dc.dataclass
+class DynamicBroyden(_ItsOwnEstimator, JacobianEstimatorConfig):
+    """Broyden's update for a moving target (Piepmeier, McMurray and Lipkin,
+    "Uncalibrated dynamic visual servoing", 2004): each step's image change
+    less the part the target's own image motion made between its two looks
+    (``-(du/dt) dt``, measured from the target corner's terms of the
+    pseudo-image, ``servo_math.target_pseudo_image``), so that J is not
+    bent by the target's motion; and that motion's rate, smoothed
+    exponentially (``rate_smoothing``: the weight of the newest step), which
+    the law's step and final move carry over the loop's period (the
+    Gauss-Newton step with prediction). The probes' J is corrected the same
+    way. Guarded as Broyden is; a still target gives a rate near zero."""
+
+    description = ("Broyden's update less the target's own motion, with that motion's "
+                   "rate predicted (Piepmeier et al. 2004).")
+
+    min_step_m: float = at_least(0.0015, 0, "must be >= 0")
+    max_relative_change: float = positive(0.3, "must be > 0")
+    rate_smoothing: float = within(0.5, 0, 1, open_low=True)
+
+    def initialise(self, du, dF, step=None) -> JacobianEstimate:
+        du = np.atleast_2d(np.asarray(du, float))
+        target_du = getattr(step, "target_du", None)
+        if target_du is None:
+            return dc.replace(_estimate(jacobian_from_probes(du, dF)), du_dt=frozen_array(
+                np.zeros(du.shape[0])))
+        target_du = np.atleast_2d(np.asarray(target_du, float))
+        rate = target_du.sum(axis=1) / float(np.sum(step.dt_s))
+        return dc.replace(_estimate(jacobian_from_probes(du - target_du, dF)),
+                          du_dt=frozen_array(rate))
+
+    def update(self, estimate, dF, du, step=None) -> JacobianEstimate:
+        target_du = getattr(step, "target_du", None)
+        rate = estimate.du_dt if estimate.du_dt is not None else np.zeros(len(du))
+        if target_du is None or not np.isfinite(step.dt_s) or step.dt_s <= 0:
+            # The target missed in a camera: its motion is taken as predicted.
+            target_du = np.asarray(rate) * (step.dt_s if step is not None
+                                            and np.isfinite(step.dt_s) else 0.0)
+        else:
+            a = self.rate_smoothing
+            rate = (1.0 - a) * np.asarray(rate) + a * np.asarray(target_du) / step.dt_s
+        J = estimate.J
+        s_move = float(np.linalg.norm(dF))
+        if s_move >= self.min_step_m:
+            candidate = dynamic_broyden_update(estimate.J, dF, du, target_du)
+            if np.linalg.norm(candidate - J) <= self.max_relative_change * np.linalg.norm(J):
+                J = candidate
+        return dc.replace(_estimate(J), du_dt=frozen_array(np.array(rate, float)))
+
+    def rescale(self, estimate, k) -> JacobianEstimate:
+        # Image changes, the target's too, scale by k with the zoom.
+        rate = None if estimate.du_dt is None else frozen_array(k * np.asarray(estimate.du_dt))
+        return dc.replace(_estimate(rescale_for_zoom(estimate.J, k)), du_dt=rate)
 
     def reprobes(self) -> int:
         return 1

@@ -26,7 +26,8 @@ from activeeye_drake.servo.protocol import (CONTACT, DISKS_TOUCHING, DONE, FAILE
                                             LOST_TRACK, NO_FRAMES, NON_FINITE, OUT_OF_REACH,
                                             TIMEOUT, Action, Controller, Done, Fail,
                                             Failure, JacobianModel, Learn, LearningRequest, Look,
-                                            LookAgain, MoveArm, Situation, TurnHead, Zoom,
+                                            LookAgain, MoveArm, PURSUIT_STAGE, Situation,
+                                            TurnHead, Zoom,
                                             action_problem)
 from activeeye_drake.servo_math import zoom_factor
 from activeeye_drake.values import CopiesContainers, frozen_array
@@ -100,13 +101,18 @@ class LookAndMoveExecutor:
     CONSENSUS_KEPT = 8
 
     def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller,
-                 validation: ValidationLimits | None = None, final_move_error_m: float = 0.0):
+                 validation: ValidationLimits | None = None, final_move_error_m: float = 0.0,
+                 pursuit_s: float = 0.0):
         """``validation``: the limits looks are checked against before a
         controller sees them (``servo.look_validation``); None checks none.
         ``final_move_error_m``: how far above its command (world Z, m) the
         arm ends the final move (arm_effects.offset_removal_error times the
-        approach offset): the arm's, unseen by the controller."""
+        approach offset): the arm's, unseen by the controller.
+        ``pursuit_s``: how long the task holds the reference corner against
+        the target once acquired (trial.pursuit_s); its stage's time-out
+        is that much longer."""
         self.c = config
+        self.pursuit_s = pursuit_s
         self.zoom_rate = zoom_rate_mm_per_s
         self.controller = controller
         self.validation = validation
@@ -127,7 +133,8 @@ class LookAndMoveExecutor:
                 return self._fail(m, t, CONTACT, contact)
             if not m.final_contact:
                 m.final_contact, m.final_contact_s = contact, t
-        if t - m.stage_started_s > self.c.stage_timeout_s:
+        if t - m.stage_started_s > self.c.stage_timeout_s + (
+                self.pursuit_s if m.stage == PURSUIT_STAGE else 0.0):
             return self._fail(m, t, TIMEOUT, f"in stage {m.stage}")
         if m.pending == "move":
             short_m = float(np.linalg.norm(p_WE_measured - m.p_WE_command))
@@ -176,9 +183,11 @@ class LookAndMoveExecutor:
                         self._request_look(m, t)
                         return
                     look = agreed
+                expects = getattr(self.controller, "target_motion", None)
                 rejected = validate(self.validation, m.validation, look,
                                     self.controller.prediction(m.controller),
-                                    m.focal_command_mm)
+                                    m.focal_command_mm,
+                                    None if expects is None else expects(m.controller))
                 if rejected:
                     m.rejected_looks += 1
                     if m.rejected_looks >= self.c.rejected_looks_limit:
@@ -213,7 +222,8 @@ class LookAndMoveExecutor:
         early = 1e-6
         if m.finished:
             return m.stage_started_s + c.rest_s - early
-        until = m.stage_started_s + c.stage_timeout_s
+        until = m.stage_started_s + c.stage_timeout_s + (
+            self.pursuit_s if m.stage == PURSUIT_STAGE else 0.0)
         if m.pending == "move":
             ready = max(m.pending_since_s + c.min_settle_s, m.zoom_ready_s, motion_end_s)
             if stopped_short_m >= c.settle_position_m:
@@ -225,14 +235,14 @@ class LookAndMoveExecutor:
             until = min(until, model_answered_s, m.pending_since_s + c.look_timeout_s)
         return until
 
-    @staticmethod
-    def _situation(m: Memory, t: float, model: JacobianModel | None, disturbed: str = "",
-                   refuted: bool = False) -> Situation:
+    def _situation(self, m: Memory, t: float, model: JacobianModel | None,
+                   disturbed: str = "", refuted: bool = False) -> Situation:
         return Situation(time_s=t, flange_command_m=m.p_WE_command,
                          focal_command_mm=m.focal_command_mm,
                          initial_focal_mm=m.initial_focal_mm, disturbed=disturbed,
                          model_refuted=refuted,
-                         estimate=None if model is None else model.estimate)
+                         estimate=None if model is None else model.estimate,
+                         pursuit_s=self.pursuit_s)
 
     def _disturbance(self, confirmed: Refusal | None) -> tuple[str, bool]:
         """What a change look validation saw twice tells the controller: why

@@ -87,6 +87,7 @@ class ValidationState(CopiesContainers):
     """What validation remembers between looks (in the executor's Memory)."""
 
     target_uv: dict | None = None     # camera -> (2,) at the last accepted look
+    time_s: float = float("nan")      # that look's capture time, s
     disparity_px: float | None = None  # the relative vertical disparity there
     head_moved: bool = True           # a head or lens command since (no target baseline)
     arm_moved_m: float = 0.0          # how far the arm was commanded since
@@ -153,16 +154,23 @@ def pseudo_image_sigma(look: Look, limits: ValidationLimits) -> np.ndarray:
 
 
 def check_look(limits: ValidationLimits, state: ValidationState, look: Look,
-               prediction: tuple | None, focal_mm: float) -> Refusal | None:
+               prediction: tuple | None, focal_mm: float,
+               target_motion: dict | None = None) -> Refusal | None:
     """Why the look must not be used (None when it may), by the checks above.
     ``prediction``: the controller's ``(u before its last move, the change
-    its model predicts)``, or None when it has no model of that move."""
+    its model predicts)``, or None when it has no model of that move.
+    ``target_motion``: how the controller expects the target to move in
+    each camera, px/s (None: still): the target check then allows for it."""
     n = limits.sigmas * np.sqrt(2.0)
     if not state.head_moved and state.target_uv is not None:
         for camera in CAMERAS:
             before, now = state.target_uv.get(camera), look.target_uv.get(camera)
             if before is None or now is None:
                 continue
+            if target_motion is not None and camera in target_motion \
+                    and np.isfinite(look.time_s - state.time_s):
+                before = before + np.asarray(target_motion[camera]) * (look.time_s
+                                                                       - state.time_s)
             if np.any(np.abs(np.asarray(now) - before) > n * limits.target_sigma_px):
                 return Refusal(TARGET_MOVED, camera)
     disparity = relative_vertical_disparity(look)
@@ -255,10 +263,11 @@ def agrees(limits: ValidationLimits, a: Look, b: Look) -> bool:
 
 
 def validate(limits: ValidationLimits, state: ValidationState, look: Look,
-             prediction: tuple | None, focal_mm: float) -> str:
+             prediction: tuple | None, focal_mm: float,
+             target_motion: dict | None = None) -> str:
     """Checks a look and updates ``state``: '' when the look may be used
     (it becomes the new baseline), else why it is rejected (counted)."""
-    refusal = check_look(limits, state, look, prediction, focal_mm)
+    refusal = check_look(limits, state, look, prediction, focal_mm, target_motion)
     confirmed = None
     if refusal is not None:
         seen = next((why for suspect, why in state.suspects if agrees(limits, look, suspect)),
@@ -274,6 +283,7 @@ def validate(limits: ValidationLimits, state: ValidationState, look: Look,
     state.target_uv = {c: (None if look.target_uv.get(c) is None
                            else np.array(look.target_uv[c], float)) for c in CAMERAS}
     state.disparity_px = relative_vertical_disparity(look)
+    state.time_s = look.time_s
     if confirmed is None:
         state.outliers += len(state.suspects)
     state.head_moved, state.arm_moved_m, state.suspects = False, 0.0, []

@@ -42,6 +42,12 @@ CONTACT = "contact"
 # brings the corners together, where the two disks may touch as the goal
 # itself has them (DISKS_TOUCHING).
 FINAL_STAGE = "final"
+# The stage of a law that holds the reference corner against a moving target
+# once it has acquired it (trial.pursuit_s), before its final move.
+PURSUIT_STAGE = "pursue"
+# A pursuit whose ground-truth error over the hold lies outside the
+# one-pixel bound (the trial's record judges it).
+NOT_HELD = "not_held"
 # The contact the task's goal can need: the disk the arm holds with the
 # target disk (task_contact.name_task_contact's name for it). At the paper's
 # goal their extrapolated corners coincide, leaving 2 (sqrt 2 - 1) r between
@@ -121,6 +127,9 @@ class Situation(SharedOnCopy):
     model_refuted: bool = False
     # The Jacobian estimator's latest estimate (None before it has one).
     estimate: "JacobianEstimate | None" = None
+    # How long the task holds the reference corner against the target once
+    # acquired, s (trial.pursuit_s; 0: not at all, the paper's task).
+    pursuit_s: float = 0.0
 
 
 # ---- actions -------------------------------------------------------------
@@ -177,19 +186,29 @@ class Stamped:
 @dc.dataclass(frozen=True)
 class LearnFromProbes(Stamped):
     """Column i of ``dF`` (3 x n, m) moved the reference corner and changed
-    the pseudo-image by column i of ``du`` (3 x n, px): J afresh from them."""
+    the pseudo-image by column i of ``du`` (3 x n, px): J afresh from them.
+    With ``target_du`` (3 x n), the part of each column the target's own
+    image motion made, over ``dt_s`` (n,) s (as in LearnFromStep)."""
 
     du: np.ndarray
     dF: np.ndarray
+    target_du: np.ndarray | None = None
+    dt_s: np.ndarray | None = None
 
 
 @dc.dataclass(frozen=True)
 class LearnFromStep(Stamped):
     """One servo step moved the reference corner by ``dF`` (3,) m and changed
-    the pseudo-image by ``du`` (3,) px: J refined by it."""
+    the pseudo-image by ``du`` (3,) px: J refined by it. With
+    ``target_du``, the part of ``du`` the target's own image motion made
+    between the step's two looks (px, the pseudo-image's target terms:
+    ``servo_math.target_pseudo_image``), ``dt_s`` apart: what an estimator
+    of a moving target's effect reads (None where a camera missed the target)."""
 
     dF: np.ndarray
     du: np.ndarray
+    target_du: np.ndarray | None = None
+    dt_s: float = float("nan")
 
 
 @dc.dataclass(frozen=True)
@@ -321,7 +340,12 @@ class Controller(Protocol):
     def prediction(self, state: Any) -> tuple | None:
         """What the next look's pseudo-image should be after the last move:
         ``(u before it, the change the model predicts)``, or None for a law
-        with no such model (look validation then skips that check)."""
+        with no such model (look validation then skips that check).
+
+        A controller may also say how it expects the target to move in the
+        images, ``target_motion(state) -> {camera: (du, dv) px/s} | None``
+        (optional: without it, or with None, look validation expects a
+        still target)."""
 
 
 @dc.dataclass(frozen=True)
@@ -337,6 +361,10 @@ class JacobianEstimate(SharedOnCopy):
     # shape (a memory of past steps, a filter's extra states); immutable,
     # as the estimate is.
     extra: Any = None
+    # The pseudo-image's change per second with the arm still, px/s: a
+    # moving target's, where the estimator estimates it (None: it does not,
+    # and the law assumes a still target).
+    du_dt: np.ndarray | None = None
 
 
 @dc.dataclass(frozen=True)

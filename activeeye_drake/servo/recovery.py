@@ -8,7 +8,7 @@ kept in its own module for reading.
 
 from __future__ import annotations
 
-from activeeye_drake.servo.protocol import CAMERAS, Action, Look
+from activeeye_drake.servo.protocol import CAMERAS, PURSUIT_STAGE, Action, Look
 
 
 class Recovery:
@@ -16,7 +16,7 @@ class Recovery:
 
     # The stages after the search in which a disturbed head is searched for
     # again (the search and the zooms handle a missing target themselves).
-    RECOVERABLE = ("probe", "approach", "refine")
+    RECOVERABLE = ("probe", "approach", "refine", PURSUIT_STAGE)
 
     @staticmethod
     def _target_lost(look: Look) -> str:

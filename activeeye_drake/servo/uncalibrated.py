@@ -38,14 +38,15 @@ from activeeye_drake.servo.gaze import GazeController, GazeState, target_out_of_
 from activeeye_drake.servo.recovery import Recovery
 from activeeye_drake.servo.wide_search import WideSearch, zoom_plan
 from activeeye_drake.servo.protocol import (CAMERAS, FINAL_STAGE, ILL_CONDITIONED, NO_PROGRESS,
-                                            HeadFacts,
+                                            PURSUIT_STAGE, HeadFacts,
                                             REFERENCE_OUT_OF_VIEW, Action, ControllerSummary,
                                             Done, Fail, JacobianEstimate, JacobianEstimator,
                                             Learn, LearnFromProbes, LearnFromStep, Look,
                                             LookAgain, MoveArm, RescaleForZoom, Situation,
                                             Zoom, final_look_u)
-from activeeye_drake.servo_math import (condition_number, offset_goal, servo_displacement,
-                                        stalled, zoom_factor)
+from activeeye_drake.servo_math import (capped_step, condition_number, offset_goal,
+                                        servo_displacement, stalled, target_pseudo_image,
+                                        zoom_factor)
 from activeeye_drake.values import CopiesContainers
 
 
@@ -54,6 +55,14 @@ from activeeye_drake.values import CopiesContainers
 # apart before it steps towards the head, where the nearer disk would slide
 # across the other's corner in one view.
 PROBE_AXES = (2, 0, 1)
+# The weight of the newest measurement in the target's smoothed image rate.
+TARGET_RATE_SMOOTHING = 0.5
+
+
+def _target_terms(look: Look) -> np.ndarray | None:
+    """The target's own pseudo-image terms in this look (None where missing)."""
+    return target_pseudo_image(look.target_uv.get("left_camera"),
+                               look.target_uv.get("right_camera"))
 
 
 @dc.dataclass
@@ -86,6 +95,27 @@ class UncalibratedState(CopiesContainers):
     jacobian_condition: float = float("nan")
     final_u: np.ndarray | None = None
     recoveries: list = dc.field(default_factory=list)   # why the servo searched again
+    # The executor's time at the look being decided, and how long the task
+    # holds the target once acquired (Situation.pursuit_s), s.
+    now_s: float = 0.0
+    pursuit_s: float = 0.0
+    # When the pursuit began (nan: it has not): the refine stage converged.
+    pursuit_started_s: float = float("nan")
+    # The target's own pseudo-image terms (servo_math.target_pseudo_image)
+    # and the capture time at the look the last servo step was taken from,
+    # and at each probe look: what the target's image motion is measured by.
+    last_target_w: np.ndarray | None = None
+    last_look_s: float = float("nan")
+    probe_w: list = dc.field(default_factory=list)
+    probe_s: list = dc.field(default_factory=list)
+    # The time from one servo look to the next, s (the loop's period, which
+    # a predicted target change is carried over).
+    cycle_s: float = float("nan")
+    # Each camera's target corner at the last servo look, and how fast it
+    # moves in the image, px/s (smoothed as the estimator smooths its rate):
+    # what look validation is told to expect, once the estimator predicts.
+    last_target_uv: dict = dc.field(default_factory=dict)
+    target_uv_rate: dict = dc.field(default_factory=dict)
 
 
 class UncalibratedController(WideSearch, Recovery):
@@ -116,6 +146,7 @@ class UncalibratedController(WideSearch, Recovery):
         self._offset_m = np.array([0.0, 0.0, config.approach_offset_m])
         self._stages = dict(search=self._search, fixate=self._gaze, probe=self._probe,
                             approach=self._servo, refine=self._servo, zoom=self._zoomed,
+                            **{PURSUIT_STAGE: self._servo},
                             regaze=self._regaze, final=self._final)
         self._after_learning = dict(probed=self._probed, stepped=self._stepped,
                                     rescaled=self._rescaled)
@@ -124,6 +155,7 @@ class UncalibratedController(WideSearch, Recovery):
         return UncalibratedState(zoom_plan_mm=list(self._zoom_plan))
 
     def act(self, s: UncalibratedState, look: Look, situation: Situation) -> Action:
+        s.now_s, s.pursuit_s = situation.time_s, situation.pursuit_s
         if s.awaiting:
             # The estimator has answered: go on where the look was held.
             then, s.awaiting = s.awaiting, ""
@@ -146,7 +178,21 @@ class UncalibratedController(WideSearch, Recovery):
         if (s.stage not in ("approach", "refine") or s.estimate is None
                 or s.last_u is None or s.last_move_m is None):
             return None
-        return s.last_u, -s.estimate.J @ np.asarray(s.last_move_m, float)
+        change = -s.estimate.J @ np.asarray(s.last_move_m, float)
+        if s.estimate.du_dt is not None and np.isfinite(s.cycle_s):
+            # The target's own motion over the loop's period, as the
+            # estimator predicts it.
+            change = change + np.asarray(s.estimate.du_dt, float) * s.cycle_s
+        return s.last_u, change
+
+    def target_motion(self, s: UncalibratedState) -> dict | None:
+        """How the target moves in each camera, px/s, as the servo's looks
+        have measured it: told to look validation once the estimator
+        predicts the target's motion (None before, and for a law that
+        assumes a still target)."""
+        if s.estimate is None or s.estimate.du_dt is None or not s.target_uv_rate:
+            return None
+        return dict(s.target_uv_rate)
 
     def summary(self, s: UncalibratedState) -> ControllerSummary:
         return ControllerSummary(
@@ -159,8 +205,10 @@ class UncalibratedController(WideSearch, Recovery):
         s.stage = stage
         if stage in ("search", "fixate", "regaze"):
             s.gaze = GazeState()
+            s.target_uv_rate = {}     # the head turns: the image rates change
         if stage == "probe":
             s.probe_u, s.probe_moves, s.last_u, s.last_move_m = [], [], None, None
+            s.probe_w, s.probe_s = [], []
 
     def _search(self, s, look) -> Action:
         """The search: the target to its goal; after a wide search, the pair
@@ -246,13 +294,20 @@ class UncalibratedController(WideSearch, Recovery):
                     return self._widen(s, look)
             return LookAgain(s.stage, unusable=look.u_reason)
         s.probe_u.append(np.asarray(look.u))
+        s.probe_w.append(_target_terms(look))
+        s.probe_s.append(look.time_s)
         if len(s.probe_u) <= 3:
             move = np.zeros(3)
             move[PROBE_AXES[len(s.probe_u) - 1]] = self.law.probe_step_m
             s.probe_moves.append(move)
             return MoveArm("probe", move)
         du = np.column_stack([b - a for a, b in zip(s.probe_u[:-1], s.probe_u[1:])])
-        return self._learn(s, "probed", LearnFromProbes(du, np.column_stack(s.probe_moves)))
+        target_du = None
+        if all(w is not None for w in s.probe_w):
+            target_du = np.column_stack([b - a for a, b in zip(s.probe_w[:-1], s.probe_w[1:])])
+        return self._learn(s, "probed", LearnFromProbes(
+            du, np.column_stack(s.probe_moves), target_du=target_du,
+            dt_s=np.diff(s.probe_s)))
 
     def _learn(self, s, then: str, step) -> Learn:
         s.awaiting = then
@@ -282,6 +337,7 @@ class UncalibratedController(WideSearch, Recovery):
     def _rescaled(self, s, look) -> Action:
         """J rescaled by the zoom's k."""
         s.last_u, s.last_move_m, s.errors_px = None, None, []
+        s.target_uv_rate = {}
         self._enter(s, "approach")
         return self._servo(s, look)
 
@@ -313,7 +369,13 @@ class UncalibratedController(WideSearch, Recovery):
             return LookAgain(s.stage, unusable=look.u_reason)
         u = np.asarray(look.u)
         if s.last_u is not None and s.last_move_m is not None:
-            step = LearnFromStep(s.last_move_m, u - s.last_u)
+            w = _target_terms(look)
+            dt = look.time_s - s.last_look_s
+            s.cycle_s = dt
+            self._measure_target_rate(s, look, dt)
+            step = LearnFromStep(s.last_move_m, u - s.last_u,
+                                 target_du=(None if w is None or s.last_target_w is None
+                                            else w - s.last_target_w), dt_s=dt)
             s.last_u, s.last_move_m = None, None
             return self._learn(s, "stepped", step)
         J = s.estimate.J
@@ -321,7 +383,8 @@ class UncalibratedController(WideSearch, Recovery):
         error = u - offset_goal(J, offset)
         size = float(np.abs(error).max())
         s.errors_px.append(size)
-        if stalled(s.errors_px, self.c.no_progress_steps):
+        pursuing = s.stage == PURSUIT_STAGE
+        if not pursuing and stalled(s.errors_px, self.c.no_progress_steps):
             if s.reprobes >= self.estimator.reprobes():
                 return Fail(NO_PROGRESS)
             s.reprobes += 1  # J has gone stale: learn it afresh
@@ -337,14 +400,52 @@ class UncalibratedController(WideSearch, Recovery):
                 return Zoom("zoom", s.zoom_plan_mm.pop(0))
             return self._learn_near_target(s, look)
         s.iterations += 1
-        if s.stage == "refine" and size < self.c.converged_px:
-            # Visual feedback off: one last move, offset removed.
+        held = s.now_s - s.pursuit_started_s >= s.pursuit_s   # False before it began
+        if s.stage == "refine" and size < self.c.converged_px and s.pursuit_s > 0 and not held:
+            # Acquired (or again, after a search): hold it there for the
+            # pursuit's time, counted from the first acquisition.
+            if not np.isfinite(s.pursuit_started_s):
+                s.pursuit_started_s = s.now_s
+            s.stage, pursuing = PURSUIT_STAGE, True
+        if (s.stage == "refine" and size < self.c.converged_px) or (pursuing and held):
+            # Visual feedback off: one last move, offset removed, against
+            # where the target is predicted to be once it ends.
             s.stage = FINAL_STAGE
-            return MoveArm(FINAL_STAGE, servo_displacement(J, u, np.zeros(3), 1.0, 1.0))
-        s.last_u = u
-        s.last_move_m = servo_displacement(J, u, offset_goal(J, offset), self.c.gain,
-                                           self.c.max_step_m)
+            return MoveArm(FINAL_STAGE, servo_displacement(J, self._predicted(s, u), np.zeros(3),
+                                                           1.0, 1.0))
+        s.last_u, s.last_target_w, s.last_look_s = u, _target_terms(look), look.time_s
+        s.last_target_uv = {c: None if look.target_uv.get(c) is None
+                            else np.array(look.target_uv[c], float) for c in CAMERAS}
+        move = servo_displacement(J, u, offset_goal(J, offset), self.c.gain, np.inf)
+        if s.estimate.du_dt is not None and np.isfinite(s.cycle_s):
+            # The target's predicted change over the loop's period, met in
+            # full (the Gauss-Newton step of Piepmeier et al. 2004).
+            move = move + np.linalg.solve(J, np.asarray(s.estimate.du_dt) * s.cycle_s)
+        s.last_move_m = capped_step(move, self.c.max_step_m)
         return MoveArm(s.stage, s.last_move_m)
+
+    @staticmethod
+    def _measure_target_rate(s, look: Look, dt: float) -> None:
+        """Each camera's target image rate, from the last servo look to this
+        one (the head held still between them), smoothed."""
+        if not dt > 0:
+            return
+        a = TARGET_RATE_SMOOTHING
+        for camera in CAMERAS:
+            before, now = s.last_target_uv.get(camera), look.target_uv.get(camera)
+            if before is None or now is None:
+                continue
+            rate = (np.asarray(now, float) - before) / dt
+            old = s.target_uv_rate.get(camera)
+            s.target_uv_rate[camera] = rate if old is None else (1 - a) * old + a * rate
+
+    @staticmethod
+    def _predicted(s, u: np.ndarray) -> np.ndarray:
+        """``u`` carried over the loop's period by the target's predicted
+        change (``u`` itself where the estimator predicts none)."""
+        if s.estimate.du_dt is None or not np.isfinite(s.cycle_s):
+            return u
+        return u + np.asarray(s.estimate.du_dt, float) * s.cycle_s
 
     def _stepped(self, s, look) -> Action:
         """J refined by the last servo step: the step's look decides the next."""
@@ -386,6 +487,7 @@ class Uncalibrated(ControlLaw):
     learns_jacobian: typing.ClassVar[bool] = True
     zooms: typing.ClassVar[bool] = True
     fixates: typing.ClassVar[bool] = True
+    pursues: typing.ClassVar[bool] = True
     description: typing.ClassVar[str] = (
         "`uncalibrated`, the paper's method: the relative stereo disparity and a Jacobian "
         "learned on line, no calibration.")

@@ -33,7 +33,8 @@ class ServoSupervisor(LeafSystem):
                  control_plant, flange_frame: str, q_limits: tuple[np.ndarray, np.ndarray],
                  R_WE: RotationMatrix,
                  initial: Memory, timing: TimeAccount | None = None,
-                 validation: ValidationLimits | None = None, final_move_error_m: float = 0.0):
+                 validation: ValidationLimits | None = None, final_move_error_m: float = 0.0,
+                 pursuit_s: float = 0.0):
         """``control_plant``: the arm's own model, ``flange_frame`` its flange's
         name there; ``q_limits``: the joint limits differential IK keeps the arm inside;
         ``validation``: what looks are checked against (None: not checked);
@@ -42,7 +43,7 @@ class ServoSupervisor(LeafSystem):
         super().__init__()
         self._timing = timing if timing is not None else TimeAccount()
         self._logic = LookAndMoveExecutor(config, zoom_rate_mm_per_s, controller, validation,
-                                          final_move_error_m)
+                                          final_move_error_m, pursuit_s)
         self._rest_s = config.rest_s
         self._plant = control_plant
         self._plant_context = control_plant.CreateDefaultContext()
