@@ -332,7 +332,7 @@ def _add_target_stage(p: RigParts) -> None:
                         plant.get_applied_spatial_force_input_port())
     if scenario.target_motion.moves or scenario.trial.pursuit_s > 0:
         p.ground_truth_log = builder.AddNamedSystem("ground_truth_log", GroundTruthLog(
-            plant, scenario.trial.pursuit_sample_s))
+            plant, scenario.trial.pursuit_sample_s, steps=not p.level.ideal_motion))
         builder.Connect(plant.get_body_poses_output_port(),
                         p.ground_truth_log.GetInputPort("body_poses"))
 
