@@ -69,7 +69,7 @@ def test_a_jump_steps_once():
     ("{target_motion: !Circle {normal: [0, 0, 0]}}", "not all zero"),
     ("{target_motion: !Line {velocity_mm_s: [0, 10, 0]}}", "trial.max_sim_time_s = 90"),
     ("{target_motion: !Line {velocity_mm_s: [.nan, 1, 0]}}", "velocity_mm_s"),
-    ("{trial: {pursuit_s: 5}, servo: {controller: !Ibvs {}}}", "does not"),
+    ("{trial: {pursuit_s: 5}, servo: {controller: !Calibrated {}}}", "does not"),
     ("{trial: {pursuit_s: -1}}", "trial.pursuit_s = -1"),
     ("{target_motion: !Wobble {}}", "!Wobble"),
 ])
@@ -221,3 +221,22 @@ def test_a_pursuit_holds_a_moving_target_within_the_bound():
         path[:, 0] <= pursuit["acquire_s"] + pursuit["held_s"])
     assert np.allclose(np.sqrt(np.mean(path[inside, 1:] ** 2, axis=0)), pursuit["rms_mm"])
     assert record["stage_time_s"]["pursue"] >= 8.0
+
+
+def test_ibvs_with_feed_forward_holds_what_plain_ibvs_loses():
+    """A calibrated baseline for a moving target: IBVS stalls on a target
+    moving at 2 mm/s (each step chases where the target was), and with the
+    target's triangulated velocity fed forward it holds it."""
+    records = {}
+    for feed_forward in (False, True):
+        scenario = load_scenario(
+            "sims/default.yaml", KINEMATIC,
+            f"{{servo: {{controller: !Ibvs {{feed_forward: {str(feed_forward).lower()}}}}}, "
+            "target_motion: !Line {velocity_mm_s: [0, 2, 0]}, "
+            "trial: {max_sim_time_s: 25, pursuit_s: 6}}")
+        records[feed_forward] = run_trial(build_trial(scenario), seed=0)
+    assert records[True]["method"] == "ibvs+feed_forward:as_calibrated"
+    assert records[True]["converged"], records[True]["reason"]
+    assert records[True]["pursuit"]["held_s"] >= 6.0
+    assert not records[False]["converged"]
+    assert records[False]["pursuit"] is None     # it never acquired the target

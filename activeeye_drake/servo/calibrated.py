@@ -55,6 +55,17 @@ class CalibratedState(CopiesContainers):
     errors_px: list = dc.field(default_factory=list)      # IBVS: the image error, px
     iterations: int = 0
     final_u: np.ndarray | None = None
+    # A pursuit (IBVS's: trial.pursuit_s): when it began (nan: it has not);
+    # the target corner, triangulated, and its image in each camera at the
+    # last servo look, when that was, and what the target's motion is
+    # measured to be from look to look (world m/s; each image, px/s).
+    pursuit_started_s: float = float("nan")
+    last_T: np.ndarray | None = None
+    last_target_uv: dict = dc.field(default_factory=dict)
+    last_look_s: float = float("nan")
+    cycle_s: float = float("nan")
+    v_T: np.ndarray | None = None
+    target_uv_rate: dict = dc.field(default_factory=dict)
 
 
 class CalibratedController:
@@ -100,6 +111,9 @@ class CalibratedController:
     def _next(self, s, look, situation) -> Action:
         s.stage = s.queue.pop(0) if s.queue else ("refine3d" if s.changed else "servo3d")
         s.gaze = GazeState()
+        # The head or the lenses change here: the target's measured motion
+        # starts again.
+        s.last_T, s.last_target_uv, s.v_T, s.target_uv_rate = None, {}, None, {}
         if s.stage == "calibrate":
             s.calibration, s.calibration_start_m = [], None
         return self._stages[s.stage](s, look, situation)

@@ -50,6 +50,7 @@ class Memory(CopiesContainers):
     zoom_ready_s: float = 0.0
     look_id: int = 0
     looks: int = 0
+    pursuit_looks: int = 0              # of those, in the pursuit (not limited)
     unusable_looks: int = 0             # in a row
     rejected_looks: int = 0             # in a row, by look validation
     validation: ValidationState = dc.field(default_factory=ValidationState)
@@ -162,7 +163,9 @@ class LookAndMoveExecutor:
                 return
             m.pending = ""
             m.looks += 1
-            if m.looks > self.c.max_looks:
+            # A pursuit's looks are its task's, not a search for convergence.
+            m.pursuit_looks += m.stage == PURSUIT_STAGE
+            if m.looks - m.pursuit_looks > self.c.max_looks:
                 return self._fail(m, t, TIMEOUT, f"more than {self.c.max_looks} looks")
             corrupted = look.non_finite()
             if corrupted:

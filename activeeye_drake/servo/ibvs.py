@@ -31,9 +31,13 @@ import numpy as np
 
 from activeeye_drake.scenario import register_control_law
 from activeeye_drake.servo.calibrated import CHANGE_AT_M, CalibratedController, CalibratedLaw
-from activeeye_drake.servo.protocol import (CAMERAS, FINAL_STAGE, NO_PROGRESS, Action, Fail,
-                                            LookAgain, MoveArm)
+from activeeye_drake.servo.protocol import (CAMERAS, FINAL_STAGE, NO_PROGRESS, PURSUIT_STAGE,
+                                            Action, Fail, LookAgain, MoveArm)
 from activeeye_drake.servo_math import capped_step, stalled, triangulate
+
+
+# The weight of the newest look in the target's smoothed velocity.
+FEED_FORWARD_SMOOTHING = 0.5
 
 
 def point_image_jacobian(P: np.ndarray, p_W: np.ndarray) -> np.ndarray:
@@ -61,7 +65,45 @@ class IbvsController(CalibratedController):
     """IBVS in one of the baseline's conditions (``calibrated.CONDITIONS``),
     with the interaction matrix at the current features (ViSP's
     ``vpServo::CURRENT``); a subclass chooses another by overriding
-    :meth:`interaction_matrix`."""
+    :meth:`interaction_matrix`. With the law's ``feed_forward`` a moving
+    target's velocity, triangulated from look to look, is added to each step
+    over the loop's period (the term ViSP's ``vpServo`` leaves to its user);
+    with trial.pursuit_s it holds the target for that long once converged."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._stages[PURSUIT_STAGE] = self._servo3d
+
+    def target_motion(self, s) -> dict | None:
+        """Each camera's target image rate, px/s, once measured: what look
+        validation is told to expect (with feed_forward only)."""
+        if not getattr(self.law, "feed_forward", False) or not s.target_uv_rate:
+            return None
+        return dict(s.target_uv_rate)
+
+    def _measure_target(self, s, look, T: np.ndarray, situation) -> None:
+        """The target's velocity (world, triangulated) and image rates since
+        the last servo look, smoothed (the head held still since)."""
+        dt = look.time_s - s.last_look_s
+        if s.last_T is not None and dt > 0:
+            s.cycle_s = dt
+            a = FEED_FORWARD_SMOOTHING
+            v = (T - s.last_T) / dt
+            s.v_T = v if s.v_T is None else (1 - a) * s.v_T + a * v
+            for c in CAMERAS:
+                rate = (np.asarray(look.target_uv[c], float) - s.last_target_uv[c]) / dt
+                old = s.target_uv_rate.get(c)
+                s.target_uv_rate[c] = rate if old is None else (1 - a) * old + a * rate
+        s.last_T, s.last_look_s = T, look.time_s
+        s.last_target_uv = {c: np.asarray(look.target_uv[c], float) for c in CAMERAS}
+
+    def _lead_m(self, s) -> np.ndarray:
+        """The target's predicted move over the loop's period, m (zero
+        without feed_forward, or before it is measured)."""
+        if (not getattr(self.law, "feed_forward", False) or s.v_T is None
+                or not np.isfinite(s.cycle_s)):
+            return np.zeros(3)
+        return s.v_T * s.cycle_s
 
     def interaction_matrix(self, projections: dict, p_current_W: np.ndarray,
                            p_desired_W: np.ndarray) -> np.ndarray:
@@ -89,14 +131,23 @@ class IbvsController(CalibratedController):
         error = reference - goal
         size = float(np.abs(error).max())
         s.errors_px.append(size)
-        if stalled(s.errors_px, self.c.no_progress_steps):
+        pursuing = s.stage == PURSUIT_STAGE
+        if not pursuing and stalled(s.errors_px, self.c.no_progress_steps):
             return Fail(NO_PROGRESS)
         s.iterations += 1
-        if s.changed and size < self.c.converged_px:
+        self._measure_target(s, look, T, situation)
+        held = situation.time_s - s.pursuit_started_s >= situation.pursuit_s
+        if s.changed and size < self.c.converged_px and situation.pursuit_s > 0 and not held:
+            if not np.isfinite(s.pursuit_started_s):
+                s.pursuit_started_s = situation.time_s
+            s.stage, pursuing = PURSUIT_STAGE, True
+        lead = self._lead_m(s)
+        if (s.changed and size < self.c.converged_px and not pursuing) or (pursuing and held):
             s.stage = FINAL_STAGE
             L = self.interaction_matrix(P, F, T)
-            return MoveArm(FINAL_STAGE, -np.linalg.pinv(L) @ (reference - target))
-        return MoveArm(s.stage, ibvs_step(L, error, self.c.gain, self.c.max_step_m))
+            return MoveArm(FINAL_STAGE, -np.linalg.pinv(L) @ (reference - target) + lead)
+        return MoveArm(s.stage, capped_step(ibvs_step(L, error, self.c.gain, np.inf) + lead,
+                                            self.c.max_step_m))
 
 
 @register_control_law
@@ -105,8 +156,18 @@ class Ibvs(CalibratedLaw):
     """IBVS on the baseline's calibration, in one of its conditions (YAML:
     ``!Ibvs {condition: after_fixation}``; see ``servo.calibrated``)."""
 
+    # Add the target's motion, triangulated from look to look, to each step
+    # over the loop's period (a calibrated baseline for a moving target;
+    # named ibvs+feed_forward:<condition>).
+    feed_forward: bool = False
+
     family: typing.ClassVar[str] = "ibvs"
     controller_class: typing.ClassVar[type] = IbvsController
+    pursues: typing.ClassVar[bool] = True
+
+    def method_name(self) -> str:
+        return (f"{self.family}+feed_forward:{self.condition}" if self.feed_forward
+                else super().method_name())
     description: typing.ClassVar[str] = (
         "`ibvs`, image-based visual servoing on the same calibration: it drives both "
         "cameras' images of the reference corner onto the target corner's (shifted by the "
