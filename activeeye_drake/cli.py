@@ -134,6 +134,14 @@ def _view(args: argparse.Namespace) -> int:
     rig.hold_commands(context)
     simulator = Simulator(rig.diagram, context)
     simulator.set_target_realtime_rate(0.0 if args.record else 1.0)
+    if rig.target_stage is not None:
+        # The path the target's stage takes it along.
+        from activeeye_drake.views.viewing import draw_path
+        stage_context = rig.target_stage.GetMyContextFromRoot(context)
+        X_BF = rig.plant.GetFrameByName("target_corner").GetFixedPoseInBodyFrame()
+        draw_path(meshcat, "target_corner", [
+            (rig.target_stage.pose_at(stage_context, t) @ X_BF).translation()
+            for t in np.linspace(0.0, duration, 200)])
     if args.record:
         rig.meshcat_visualizer.StartRecording()
     simulator.AdvanceTo(duration)
@@ -204,6 +212,15 @@ def _trial(args: argparse.Namespace) -> int:
         print(f"activeeye: error: the plugin raised {type(e).__name__}: {first_line(e)} "
               f"(at {where})", file=sys.stderr)
         return 1
+    if meshcat is not None and record.get("target_path"):
+        # A moving target's path, and the reference corner's after it.
+        from activeeye_drake.views.viewing import REFERENCE_PATH_RGBA, draw_path
+        target = [p[1:] for p in record["target_path"]]
+        draw_path(meshcat, "target_corner", target)
+        offset = [0.0, 0.0, scenario.servo.approach_offset_m]
+        draw_path(meshcat, "reference_corner",
+                  [[t + 1e-3 * e + o for t, e, o in zip(p, q[1:], offset)]
+                   for p, q in zip(target, record["pursuit_path"])], REFERENCE_PATH_RGBA)
     if args.record:
         visualizer.StopRecording()
         visualizer.PublishRecording()
@@ -319,6 +336,22 @@ def trial_summary(record: dict) -> str:
         f"      X ±{bound[0]:.3f}  Y ±{bound[1]:.3f}  Z ±{bound[2]:.3f}   "
         + ("inside on every axis" if not outside else "OUTSIDE on " + ", ".join(outside)),
     ]
+    if record.get("target_motion"):
+        lines.insert(2, f"  the target moved: {record['target_motion']['described']} (the error "
+                        "below is at the trial's end, after the final move and the rest)")
+        pursuit = record.get("pursuit")
+        if pursuit is None and record.get("pursuit_s"):
+            lines.append("  pursuit: the target was never acquired")
+        elif pursuit is None:
+            pass
+        elif pursuit["rms_mm"] is not None:
+            r, peak = pursuit["rms_mm"], pursuit["max_mm"]
+            lag = "-" if pursuit["lag_s"] is None else f"{pursuit['lag_s']:.1f} s"
+            lines.append(
+                f"  pursuit: acquired at {pursuit['acquire_s']:.2f} s, held "
+                f"{pursuit['held_s']:.2f} s; error at the approach point, RMS X "
+                f"{r[0]:.3f} Y {r[1]:.3f} Z {r[2]:.3f} mm (max {peak[0]:.3f} {peak[1]:.3f} "
+                f"{peak[2]:.3f}), lag {lag}")
     if check is not None:
         if not check["seen"]:
             lines.append("  final check, the look after the final move: not measured (a corner "

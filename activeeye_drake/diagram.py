@@ -25,6 +25,7 @@ from activeeye_drake.motions import ArmWiring, Motion
 from activeeye_drake.observations import Observations
 from activeeye_drake.scenario import Scenario
 from activeeye_drake.rig.arms import ArmModel, make_arm_control_plant, servo_joint_limits
+from activeeye_drake.referee.ground_truth import project_world_point
 from activeeye_drake.rig.scene import CAMERA_NAMES
 from activeeye_drake.servo import Controller, Memory, make_controller, new_memory
 from activeeye_drake.servo.look_validation import ValidationLimits
@@ -227,7 +228,8 @@ def _add_look_recorder(p: TrialParts) -> None:
     builder, d, scenario = p.builder, p.rig.diagram, p.scenario
     p.look_recorder = builder.AddNamedSystem("look_recorder", LookRecorder(
         p.rig.cameras, scenario.sensor.frame_period_s,
-        scenario.perception.tracker_delay_s + scenario.plant_config.time_step))
+        scenario.perception.tracker_delay_s + scenario.plant_config.time_step,
+        trail=None if p.rig.ground_truth_log is None else target_trail(p.rig)))
     for side in ("left", "right"):
         builder.Connect(d.GetOutputPort(f"{side}_camera.observation"),
                         p.look_recorder.GetInputPort(f"{side}_observation"))
@@ -266,6 +268,21 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
                  arm_model=parts.rig.models.arm_model, q_limits=parts.q_limits,
                  reference_in_flange=_reference_in_flange(parts.rig),
                  arm_effects=parts.arm.arm_effects, arm_encoders=parts.arm.encoders)
+
+
+def target_trail(rig: Rig):
+    """``trail(root_context, camera)`` for the look recorder: the target
+    corner's path so far (the ground truth's samples), in that camera's
+    pixels as it looks now."""
+    log = rig.ground_truth_log
+
+    def trail(root_context, camera: str) -> np.ndarray:
+        samples = log.GetOutputPort("log").Eval(log.GetMyContextFromRoot(root_context)).samples
+        if not samples:
+            return np.zeros((0, 2))
+        return project_world_point(rig, root_context, camera,
+                                   np.array([sample[2] for sample in samples]))
+    return trail
 
 
 def _flange_pose(control_plant: MultibodyPlant, flange: str, q: np.ndarray) -> RigidTransform:

@@ -364,6 +364,7 @@ def pursuit_record(trial: Trial, context: Context, memory: Memory, bound_mm) -> 
     return dict(target_motion=dict(tag=type(scenario.target_motion).__name__,
                                    **dc.asdict(scenario.target_motion),
                                    described=scenario.target_motion.describe()),
+                pursuit_s=scenario.trial.pursuit_s,
                 target_path=np.column_stack([times, p_tgt]).round(7).tolist(),
                 pursuit_path=np.column_stack([times, 1000.0 * errors]).round(5).tolist(),
                 pursuit=pursuit)

@@ -240,3 +240,27 @@ def test_ibvs_with_feed_forward_holds_what_plain_ibvs_loses():
     assert records[True]["pursuit"]["held_s"] >= 6.0
     assert not records[False]["converged"]
     assert records[False]["pursuit"] is None     # it never acquired the target
+
+
+def test_the_studys_smallest_cell_runs_as_a_campaign_and_writes_its_page(tmp_path):
+    """sims/moving_target.yaml cut to one cell (the predicting law, static
+    head, 25 mm, 2 mm/s along the face, two seeds): every trial pursues the
+    moving target and the page's analysis reads it."""
+    from activeeye_drake.analysis import moving_target
+    from activeeye_drake.campaigns.campaign import run_campaign
+    scenario = load_scenario(
+        "sims/moving_target.yaml", KINEMATIC,
+        "{campaign: {methods: [!Uncalibrated {}], estimators: [!DynamicBroyden {}], "
+        "heads: [static], focal_lengths_mm: [25.0], trials_per_cell: 2, "
+        "sweep: {values: [2.0]}}}")
+    records = run_campaign(scenario, tmp_path / "face_kinematic", workers=1, progress=False)
+    assert len(records) == 2
+    for record in records:
+        assert record["sweep_value"] == 2.0
+        assert record["target_motion"]["velocity_mm_s"] == [0.0, 2.0, 0.0]
+        assert moving_target.speed_mm_s(record) == 2.0
+        assert record["converged"], record["reason"]
+    moving_target.main(["--campaigns", str(tmp_path), "--out", str(tmp_path / "page.md")])
+    text = (tmp_path / "page.md").read_text()
+    assert "| uncalibrated (DynamicBroyden) | 2 | 2 of 2" in text
+    assert (tmp_path / "page.png").stat().st_size > 10_000

@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
+from activeeye_drake.views.overlay import draw_trail
 from activeeye_drake.views.video import look_caption, look_frame
 
 
@@ -23,8 +24,11 @@ class LookRecorder(LeafSystem):
     rig's two ZoomCameras (they render the views, from the root context that
     :meth:`reset` is given)."""
 
-    def __init__(self, cameras: dict, frame_period_s: float, offset_s: float):
+    def __init__(self, cameras: dict, frame_period_s: float, offset_s: float, trail=None):
+        """``trail(root_context, camera)``, where given: the pixels (N x 2)
+        of a path drawn into that camera's view (a moving target's, so far)."""
         super().__init__()
+        self._trail = trail
         if not 0 < offset_s < frame_period_s:
             raise ValueError(f"offset {offset_s} s must lie inside the frame period "
                              f"{frame_period_s} s")
@@ -54,7 +58,10 @@ class LookRecorder(LeafSystem):
         for name in ("left_camera", "right_camera"):
             camera = self._cameras[name]
             camera_context = camera.GetMyContextFromRoot(self.root_context)
-            views.append(camera.render(camera_context, full_frame=True, windows=()).rgb)
+            view = camera.render(camera_context, full_frame=True, windows=()).rgb
+            if self._trail is not None:
+                view = draw_trail(view, self._trail(self.root_context, name))
+            views.append(view)
         memory = self._ports["memory"].Eval(context)
         pseudo = self._ports["pseudo_image"].Eval(context)
         caption = look_caption(memory.looks + 1, left.time_s, memory.stage,

@@ -34,7 +34,10 @@ class TargetStage(LeafSystem):
         self._p_BoBcm_B = np.array(M_BBo_B.get_com())
         self._I_Bcm_B = M_BBo_B.Shift(self._p_BoBcm_B).CalcRotationalInertia().CopyToFullMatrix3()
         self._h = plant.time_step()
-        self._start = self.DeclareAbstractParameter(AbstractValue.Make(RigidTransform()))
+        # Where it starts unless a trial sets it (SetStart): the target's
+        # configured pose (scenario.target_disk_pose, the plant's default).
+        self._start = self.DeclareAbstractParameter(AbstractValue.Make(
+            plant.GetDefaultFloatingBaseBodyPose(body)))
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", plant.get_body_poses_output_port().Allocate())
         self._velocities = self.DeclareAbstractInputPort(

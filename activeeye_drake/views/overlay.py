@@ -84,6 +84,22 @@ def _draw_disk(image: np.ndarray, disk: DiskObservation, colour) -> None:
         cv2.line(image, a, b, colour, 1, cv2.LINE_AA, shift=4)
 
 
+# The moving target's path in a view (RGB).
+TRAIL_COLOUR = (255, 150, 0)
+
+
+def draw_trail(rgb: np.ndarray, points_px: np.ndarray, colour=TRAIL_COLOUR) -> np.ndarray:
+    """A copy of ``rgb`` with a path drawn through ``points_px`` (N x 2,
+    pixel-centre coordinates; NaN points, behind the camera, left out)."""
+    out = np.ascontiguousarray(rgb).copy()
+    points = np.asarray(points_px, float)
+    points = points[np.all(np.isfinite(points), axis=1)] if len(points) else points
+    if len(points) >= 2:
+        cv2.polylines(out, [np.round(points).astype(np.int32).reshape(-1, 1, 2)], False,
+                      colour, 1, cv2.LINE_AA)
+    return out
+
+
 def write_camera_images(rig, root_context, directory) -> list[Path]:
     """Each camera's view, and the same with what its tracker saw in its last
     frame, as PNG files in ``directory``; returns their paths. The view is

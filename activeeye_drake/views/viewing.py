@@ -68,3 +68,19 @@ def frame_the_scene(meshcat, scenario: Scenario) -> None:
     """Points Meshcat's camera so the first view holds the arm, the disks and the head."""
     camera, target = framing_camera_pose(scene_points(scenario))
     meshcat.SetCameraPose(camera_in_world=camera, target_in_world=target)
+
+
+# The colours Meshcat draws paths in (RGBA): the moving target's corner, and
+# the reference corner's.
+TARGET_PATH_RGBA = (1.0, 0.6, 0.0, 1.0)
+REFERENCE_PATH_RGBA = (0.2, 0.5, 1.0, 1.0)
+
+
+def draw_path(meshcat, name: str, points_W: np.ndarray, rgba=TARGET_PATH_RGBA) -> None:
+    """A polyline through ``points_W`` (N x 3, world, m) in Meshcat, under
+    ``/paths/<name>`` (nothing for fewer than two points)."""
+    from pydrake.geometry import Rgba
+    points = np.asarray(points_W, float).reshape(-1, 3)
+    if len(points) < 2:
+        return
+    meshcat.SetLine(f"/paths/{name}", points.T, 2.0, Rgba(*rgba))
