@@ -361,6 +361,10 @@ def pursuit_record(trial: Trial, context: Context, memory: Memory, bound_mm) -> 
                      context.get_time())
         pursuit = pursuit_summary(times, errors, p_ref - offset, p_tgt, starts[PURSUIT_STAGE],
                                   end_s, scenario.trial.pursuit_sample_s)
+        # The looks the hold took, and so the loop's period there.
+        pursuit.update(looks=memory.pursuit_looks,
+                       look_period_s=(pursuit["held_s"] / memory.pursuit_looks
+                                      if memory.pursuit_looks else None))
     return dict(target_motion=dict(tag=type(scenario.target_motion).__name__,
                                    **dc.asdict(scenario.target_motion),
                                    described=scenario.target_motion.describe()),
@@ -448,6 +452,9 @@ def trial_record(trial: Trial, context: Context, seed: int, setup: TrialSetup, m
         # learns its Jacobian (an estimator's); a law that learns none has
         # no estimator in its record.
         method=servo.controller.method_name(),
+        # How the executor ran it: "look_and_move" (settled before each
+        # look) or "continuous" (servo.continuous).
+        executor="continuous" if servo.continuous else "look_and_move",
         learns_jacobian=learns,
         estimator=summary.estimator if learns else None,
         # What pages call it: its tag, and the fields set away from their defaults.

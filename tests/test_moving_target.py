@@ -264,3 +264,29 @@ def test_the_studys_smallest_cell_runs_as_a_campaign_and_writes_its_page(tmp_pat
     text = (tmp_path / "page.md").read_text()
     assert "| uncalibrated (DynamicBroyden) | 2 | 2 of 2" in text
     assert (tmp_path / "page.png").stat().st_size > 10_000
+
+
+def test_continuous_servoing_looks_at_its_rate_while_the_arm_moves():
+    """servo.continuous: a look servo.continuous_period_s after each step's
+    command, the arm still moving, so the hold's loop runs at about that
+    period plus the look's latency (a frame and the tracker's delay, on
+    the supervisor's ticks), faster than look and move, which settles at
+    least servo.min_settle_s after every move before it looks."""
+    base = ("{servo: {estimator: !DynamicBroyden {}}, "
+            "target_motion: !Line {velocity_mm_s: [0, 2, 0]}, "
+            "trial: {max_sim_time_s: 25, pursuit_s: 8}}")
+    records = {}
+    for continuous in (False, True):
+        scenario = load_scenario("sims/default.yaml", KINEMATIC, base,
+                                 f"{{servo: {{continuous: {str(continuous).lower()}}}}}")
+        records[continuous] = run_trial(build_trial(scenario), seed=0)
+    servo = scenario.servo
+    latency = (scenario.sensor.frame_period_s + scenario.perception.tracker_delay_s
+               + 2 * servo.tick_s)
+    assert records[True]["executor"] == "continuous"
+    assert records[False]["executor"] == "look_and_move"
+    assert records[True]["converged"], records[True]["reason"]
+    period = records[True]["pursuit"]["look_period_s"]
+    assert servo.continuous_period_s <= period <= servo.continuous_period_s + latency + 0.05
+    assert records[False]["pursuit"]["look_period_s"] > servo.min_settle_s
+    assert period < records[False]["pursuit"]["look_period_s"]

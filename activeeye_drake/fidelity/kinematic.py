@@ -139,6 +139,7 @@ class KinematicRunner:
         # A moving target (scenario.target_motion): its stage says where it
         # stands, and the ground truth's log samples the task on its grid.
         self.target_stage = rig.target_stage
+        self.continuous = scenario.servo.continuous
         self.target_body = self.plant.GetBodyByName("target_disk")
         self.ground_truth_log = rig.ground_truth_log
         self.timing = trial.timing
@@ -290,10 +291,10 @@ class KinematicRunner:
             m, motion_end, self.stopped_short_m, self._look_delivered_s(m),
             self.answered_s if model.learned >= m.learning.number else math.inf)
         until = min(until, self.contact_s - SAME_INSTANT_S)
-        if self.target_stage is not None:
+        if self.target_stage is not None or self.continuous:
             # A moving target can touch the reference disk however the arm
             # stands: the supervisor checks contact at every tick, as at the
-            # other levels.
+            # other levels; a continuous servo reads the arm at every tick.
             until = t
         due["supervisor"] = next_on_grid(max(until, self.last_supervisor_s, after),
                                          self.tick_s, self.tick_s)

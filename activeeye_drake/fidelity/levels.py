@@ -38,7 +38,9 @@ ADDED_KEYS_AT_THEIR_DEFAULT = ((("motion",), "dynamic"), (("sensor", "renderer")
                                (("sensor", "pixel_height_mm"), None),
                                (("target_motion",), {}),
                                (("trial", "pursuit_s"), 0.0),
-                               (("trial", "pursuit_sample_s"), 0.1))
+                               (("trial", "pursuit_sample_s"), 0.1),
+                               (("servo", "continuous"), False),
+                               (("servo", "continuous_period_s"), 0.1))
 
 
 def without_implied_keys(tree: dict) -> dict:

@@ -116,6 +116,14 @@ class ServoConfig:
     # position, m, or has stopped short of it for settle_wait_s, s.
     settle_position_m: float = positive(1e-5)
     settle_wait_s: float = positive(1.0)
+    # Continuous servoing (a law's servo steps that allow it: the
+    # uncalibrated law's): the next look is asked for continuous_period_s
+    # after each step's command, the arm still moving (no settle, no reach
+    # check), the step is taken from where the arm was at the look (its
+    # joint sensing, at the capture time) and J is learned from the arm's
+    # measured move between looks. false: look and move, the paper's.
+    continuous: bool = False
+    continuous_period_s: float = positive(0.1)
     # Once the servo has ended (done or failed) the trial goes on this long
     # with the commands held, so that the error is measured with the arm at
     # rest (the paper measured it so, with a teach pendant): the settle

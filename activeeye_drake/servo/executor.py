@@ -67,6 +67,11 @@ class Memory(CopiesContainers):
     # move goes on and the trial's record judges it (trial.trial_record).
     final_contact: str = ""
     final_contact_s: float = float("nan")
+    # Continuous servoing (servo.continuous): whether the pending move looks
+    # without settling, and the flange's measured positions at the latest
+    # ticks ((t s, p (3,) m), what a look's capture time is placed in).
+    continuous_move: bool = False
+    flange_track: list = dc.field(default_factory=list)
 
     @property
     def reason(self) -> str:
@@ -89,6 +94,14 @@ def new_memory(controller: Controller, p_WE: np.ndarray, pan_tilt: dict,
     return memory
 
 
+def flange_at(track: list, time_s: float) -> np.ndarray:
+    """The flange's measured position at ``time_s``, interpolated between
+    the ticks of ``track`` ((t, p) in order; the nearest end outside them)."""
+    times = np.array([t for t, _ in track])
+    points = np.array([p for _, p in track])
+    return np.array([np.interp(time_s, times, points[:, i]) for i in range(3)])
+
+
 def pinned_joints(q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                   margin_rad: float) -> np.ndarray:
     """Indices of the joints within ``margin_rad`` of a limit."""
@@ -100,6 +113,8 @@ class LookAndMoveExecutor:
 
     # How many looks at one pose a consensus is sought among (the latest).
     CONSENSUS_KEPT = 8
+    # How many ticks' flange positions continuous servoing keeps.
+    FLANGE_TRACK_KEPT = 50
 
     def __init__(self, config: ServoConfig, zoom_rate_mm_per_s: float, controller: Controller,
                  validation: ValidationLimits | None = None, final_move_error_m: float = 0.0,
@@ -129,6 +144,9 @@ class LookAndMoveExecutor:
         ``model``: the Jacobian estimator's latest answer."""
         if m.finished:
             return
+        if self.c.continuous:
+            m.flange_track = (m.flange_track + [(t, np.array(p_WE_measured, float))])[
+                -self.FLANGE_TRACK_KEPT:]
         if contact:
             if not (m.stage == FINAL_STAGE and contact == DISKS_TOUCHING):
                 return self._fail(m, t, CONTACT, contact)
@@ -137,6 +155,11 @@ class LookAndMoveExecutor:
         if t - m.stage_started_s > self.c.stage_timeout_s + (
                 self.pursuit_s if m.stage == PURSUIT_STAGE else 0.0):
             return self._fail(m, t, TIMEOUT, f"in stage {m.stage}")
+        if m.pending == "move" and m.continuous_move:
+            # Continuous: the next look a fixed time after the command.
+            if t - m.pending_since_s >= self.c.continuous_period_s - 1e-9:
+                self._request_look(m, t)
+            return
         if m.pending == "move":
             short_m = float(np.linalg.norm(p_WE_measured - m.p_WE_command))
             if not self._settled(m, t, v, short_m):
@@ -155,7 +178,7 @@ class LookAndMoveExecutor:
                 return
             look, m.held_look, m.pending = m.held_look, None, ""
             return self._apply(m, t, look, self.controller.act(
-                m.controller, look, self._situation(m, t, model)), q=q)
+                m.controller, look, self._situation(m, t, model, look=look)), q=q)
         if m.pending == "look":
             if look is None or not look.time_s >= m.pending_since_s:
                 if t - m.pending_since_s > self.c.look_timeout_s:
@@ -206,7 +229,8 @@ class LookAndMoveExecutor:
             disturbed, refuted = self._disturbance(m.validation.confirmed)
             m.validation.confirmed = None
             self._apply(m, t, look, self.controller.act(
-                m.controller, look, self._situation(m, t, model, disturbed, refuted)), q=q)
+                m.controller, look, self._situation(m, t, model, disturbed, refuted, look)),
+                q=q)
 
     def waits_until_s(self, m: Memory, motion_end_s: float, stopped_short_m: float,
                       look_delivered_s: float, model_answered_s: float) -> float:
@@ -227,7 +251,9 @@ class LookAndMoveExecutor:
             return m.stage_started_s + c.rest_s - early
         until = m.stage_started_s + c.stage_timeout_s + (
             self.pursuit_s if m.stage == PURSUIT_STAGE else 0.0)
-        if m.pending == "move":
+        if m.pending == "move" and m.continuous_move:
+            until = min(until, m.pending_since_s + c.continuous_period_s - early)
+        elif m.pending == "move":
             ready = max(m.pending_since_s + c.min_settle_s, m.zoom_ready_s, motion_end_s)
             if stopped_short_m >= c.settle_position_m:
                 ready = max(ready, m.pending_since_s + c.settle_wait_s)
@@ -239,8 +265,12 @@ class LookAndMoveExecutor:
         return until
 
     def _situation(self, m: Memory, t: float, model: JacobianModel | None,
-                   disturbed: str = "", refuted: bool = False) -> Situation:
+                   disturbed: str = "", refuted: bool = False,
+                   look: Look | None = None) -> Situation:
         return Situation(time_s=t, flange_command_m=m.p_WE_command,
+                         continuous=self.c.continuous,
+                         flange_at_look_m=(None if look is None or not self.c.continuous
+                                           else flange_at(m.flange_track, look.time_s)),
                          focal_command_mm=m.focal_command_mm,
                          initial_focal_mm=m.initial_focal_mm, disturbed=disturbed,
                          model_refuted=refuted,
@@ -282,6 +312,8 @@ class LookAndMoveExecutor:
         if isinstance(action, Fail):
             return self._fail(m, t, action.code, action.detail)
         self._set_stage(m, t, action.stage)
+        m.continuous_move = (isinstance(action, MoveArm) and self.c.continuous
+                             and not action.settle)
         if isinstance(action, LookAgain) and action.unusable:
             m.unusable_looks += 1
             if m.unusable_looks >= self.c.lost_track_looks:
@@ -300,7 +332,11 @@ class LookAndMoveExecutor:
         elif isinstance(action, LookAgain):
             self._request_look(m, t)
         elif isinstance(action, MoveArm):
-            m.p_WE_command = m.p_WE_command + np.asarray(action.move_m, float)
+            base = m.p_WE_command
+            if m.continuous_move and m.flange_track:
+                # From where the arm was when it looked (it has moved on since).
+                base = flange_at(m.flange_track, look.time_s)
+            m.p_WE_command = base + np.asarray(action.move_m, float)
             if action.stage == FINAL_STAGE and self.final_move_error_m:
                 m.p_WE_command = m.p_WE_command + np.array([0.0, 0.0, self.final_move_error_m])
             m.pending, m.pending_since_s = "move", t

@@ -130,6 +130,10 @@ class Situation(SharedOnCopy):
     # How long the task holds the reference corner against the target once
     # acquired, s (trial.pursuit_s; 0: not at all, the paper's task).
     pursuit_s: float = 0.0
+    # The executor servoes continuously (servo.continuous), and where the
+    # flange was, by the arm's own joint sensing, when the look was taken, m.
+    continuous: bool = False
+    flange_at_look_m: np.ndarray | None = None
 
 
 # ---- actions -------------------------------------------------------------
@@ -138,10 +142,15 @@ class Situation(SharedOnCopy):
 
 @dc.dataclass(frozen=True)
 class MoveArm:
-    """Move the flange (and so the reference corner) by ``move_m``, then look."""
+    """Move the flange (and so the reference corner) by ``move_m``, then look.
+    ``settle``: the look waits for the arm to settle (look and move); False
+    lets a continuous executor (``servo.continuous``) look while the arm
+    still moves, the move then taken from where the arm was at the look
+    (``Situation.flange_at_look_m``)."""
 
     stage: str
     move_m: np.ndarray
+    settle: bool = True
 
 
 @dc.dataclass(frozen=True)

@@ -116,6 +116,12 @@ class UncalibratedState(CopiesContainers):
     # what look validation is told to expect, once the estimator predicts.
     last_target_uv: dict = dc.field(default_factory=dict)
     target_uv_rate: dict = dc.field(default_factory=dict)
+    # Continuous servoing (Situation.continuous): where the flange was at
+    # the look the last servo step was taken from, m (J is learned from the
+    # arm's measured move between looks, the commanded one being unfinished).
+    continuous: bool = False
+    flange_at_look_m: np.ndarray | None = None
+    last_flange_at_look_m: np.ndarray | None = None
 
 
 class UncalibratedController(WideSearch, Recovery):
@@ -156,6 +162,7 @@ class UncalibratedController(WideSearch, Recovery):
 
     def act(self, s: UncalibratedState, look: Look, situation: Situation) -> Action:
         s.now_s, s.pursuit_s = situation.time_s, situation.pursuit_s
+        s.continuous, s.flange_at_look_m = situation.continuous, situation.flange_at_look_m
         if s.awaiting:
             # The estimator has answered: go on where the look was held.
             then, s.awaiting = s.awaiting, ""
@@ -176,7 +183,8 @@ class UncalibratedController(WideSearch, Recovery):
         last action was not a servo step with a model (a probe, a zoom, a
         turn of the head, the final move)."""
         if (s.stage not in ("approach", "refine") or s.estimate is None
-                or s.last_u is None or s.last_move_m is None):
+                or s.last_u is None or s.last_move_m is None or s.continuous):
+            # (Continuous: the arm is still on its way at the next look.)
             return None
         change = -s.estimate.J @ np.asarray(s.last_move_m, float)
         if s.estimate.du_dt is not None and np.isfinite(s.cycle_s):
@@ -373,7 +381,11 @@ class UncalibratedController(WideSearch, Recovery):
             dt = look.time_s - s.last_look_s
             s.cycle_s = dt
             self._measure_target_rate(s, look, dt)
-            step = LearnFromStep(s.last_move_m, u - s.last_u,
+            moved = s.last_move_m
+            if s.continuous and s.flange_at_look_m is not None \
+                    and s.last_flange_at_look_m is not None:
+                moved = s.flange_at_look_m - s.last_flange_at_look_m
+            step = LearnFromStep(moved, u - s.last_u,
                                  target_du=(None if w is None or s.last_target_w is None
                                             else w - s.last_target_w), dt_s=dt)
             s.last_u, s.last_move_m = None, None
@@ -414,6 +426,7 @@ class UncalibratedController(WideSearch, Recovery):
             return MoveArm(FINAL_STAGE, servo_displacement(J, self._predicted(s, u), np.zeros(3),
                                                            1.0, 1.0))
         s.last_u, s.last_target_w, s.last_look_s = u, _target_terms(look), look.time_s
+        s.last_flange_at_look_m = s.flange_at_look_m
         s.last_target_uv = {c: None if look.target_uv.get(c) is None
                             else np.array(look.target_uv[c], float) for c in CAMERAS}
         move = servo_displacement(J, u, offset_goal(J, offset), self.c.gain, np.inf)
@@ -422,7 +435,7 @@ class UncalibratedController(WideSearch, Recovery):
             # full (the Gauss-Newton step of Piepmeier et al. 2004).
             move = move + np.linalg.solve(J, np.asarray(s.estimate.du_dt) * s.cycle_s)
         s.last_move_m = capped_step(move, self.c.max_step_m)
-        return MoveArm(s.stage, s.last_move_m)
+        return MoveArm(s.stage, s.last_move_m, settle=not s.continuous)
 
     @staticmethod
     def _measure_target_rate(s, look: Look, dt: float) -> None:
