@@ -48,7 +48,8 @@ from activeeye_drake.registry import (ControlLaw, JacobianEstimatorConfig,  # no
                                       RegistryError, register_control_law,
                                       register_jacobian_estimator)
 from activeeye_drake.scenario import ScenarioError
-from activeeye_drake.servo.protocol import (Controller, ControllerSummary, Done,  # noqa: F401
+from activeeye_drake.servo.protocol import (FINAL_STAGE, PURSUIT_STAGE,  # noqa: F401
+                                            Controller, ControllerSummary, Done,
                                             Fail, HeadFacts, JacobianEstimate,
                                             JacobianEstimator, Learn, LearnFromProbes,
                                             LearnFromStep, LookAgain, Look, MoveArm,
@@ -64,6 +65,8 @@ __all__ = [
     "LearnFromProbes", "LearnFromStep", "Look", "LookAgain", "MoveArm", "RescaleForZoom",
     "Situation", "TurnHead", "Zoom", "at_least", "integer_at_least", "one_of", "positive",
     "register_control_law", "register_jacobian_estimator", "within",
+    # The stages the executor and the referee know by name.
+    "FINAL_STAGE", "PURSUIT_STAGE",
     # Loading plugins.
     "ENTRY_POINT_GROUP", "Plugin", "check_same_plugins", "load_plugin", "load_plugins",
 ]

@@ -26,6 +26,8 @@ CAMPAIGNS = (("face_kinematic", "Along the target's face (world +y), kinematic l
              ("depth_kinematic", "In depth (world +x, towards the head), kinematic level"),
              ("circle_kinematic", "Circles of 10 mm in the plane facing the head, kinematic level"),
              ("jump_kinematic", "A 10 mm jump along the face at 12 s, kinematic level"),
+             ("face_continuous_kinematic",
+              "Along the face, servoing continuously (servo.continuous), kinematic level"),
              ("face_gl_ideal", "Along the face, rendered (GL, ideal motion)"))
 PAPERS = "uncalibrated (Broyden)"
 PREDICTING = "uncalibrated (DynamicBroyden)"
@@ -33,9 +35,10 @@ PREDICTING = "uncalibrated (DynamicBroyden)"
 
 def method_label(record: dict) -> str:
     """The method as the page names it: the law, and the estimator where it learns J."""
+    continuous = ", continuous" if record.get("executor") == "continuous" else ""
     if record.get("learns_jacobian"):
-        return f"{record['method']} ({record.get('estimator_tag') or 'Broyden'})"
-    return record["method"]
+        return f"{record['method']} ({record.get('estimator_tag') or 'Broyden'}{continuous})"
+    return record["method"] + continuous
 
 
 def speed_mm_s(record: dict) -> float:
@@ -138,8 +141,9 @@ def held_up_to(records: list[dict], method: str) -> tuple[float | None, dict]:
     return fastest, shares
 
 
-def answer(records: list[dict]) -> str:
-    """The paper's claim answered in one sentence from the face campaign."""
+def answer(records: list[dict], continuous: list[dict] | None = None) -> str:
+    """The paper's claim answered in one sentence from the face campaign
+    (and, where given, the face campaign servoing continuously)."""
     paper, paper_shares = held_up_to(records, PAPERS)
     predicting, predicting_shares = held_up_to(records, PREDICTING)
 
@@ -153,11 +157,15 @@ def answer(records: list[dict]) -> str:
         beyond = (f", {shares[faster[0]]:.0%} at {faster[0]:g} mm/s" if faster else
                   ", the fastest swept")
         return f"up to {fastest:g} mm/s ({shares[fastest]:.0%} held there{beyond})"
-    return (f"Along the target's face, the paper's method (Broyden's update, which assumes a "
-            f"still target) acquires and holds the target inside its one-pixel bound in at "
-            f"least {HELD_SHARE:.0%} of trials {said(paper, paper_shares)}; with the target's "
-            f"motion predicted (the dynamic Broyden estimator) "
-            f"{said(predicting, predicting_shares)}.")
+    sentence = (f"Along the target's face, the paper's method (Broyden's update, which "
+                f"assumes a still target) acquires and holds the target inside its one-pixel "
+                f"bound in at least {HELD_SHARE:.0%} of trials {said(paper, paper_shares)}; "
+                f"with the target's motion predicted (the dynamic Broyden estimator) "
+                f"{said(predicting, predicting_shares)}")
+    if continuous:
+        fastest, shares = held_up_to(continuous, method_label(continuous[0]))
+        sentence += (f", and servoing continuously as well {said(fastest, shares)}")
+    return sentence + "."
 
 
 def figure(path: Path, campaigns: dict) -> None:
@@ -167,8 +175,9 @@ def figure(path: Path, campaigns: dict) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    styles = {"face_kinematic": "-", "depth_kinematic": "--"}
-    names = {"face_kinematic": "along the face", "depth_kinematic": "in depth"}
+    styles = {"face_kinematic": "-", "depth_kinematic": "--", "face_continuous_kinematic": ":"}
+    names = {"face_kinematic": "along the face", "depth_kinematic": "in depth",
+             "face_continuous_kinematic": "along the face"}
     colours = {}
     for name, style in styles.items():
         records = campaigns.get(name)
@@ -220,7 +229,8 @@ def page(command: str, figure_name: str, root: Path, campaigns: dict) -> str:
              "lays the held point's path on the target's; the acquisition time is when the "
              "hold began.", ""]
     if "face_kinematic" in campaigns:
-        lines += ["## The answer", "", answer(campaigns["face_kinematic"]), ""]
+        lines += ["## The answer", "", answer(campaigns["face_kinematic"],
+                                              campaigns.get("face_continuous_kinematic")), ""]
     lines += [f"![pursuit against speed]({figure_name})", ""]
     for name, title in CAMPAIGNS:
         records = campaigns.get(name)

@@ -66,3 +66,27 @@ def test_pinned_records_are_what_the_code_gives(name, pinned):
         assert (rerun["converged"], rerun["reason"]) == (stored["converged"], stored["reason"])
         assert rerun["looks"] == stored["looks"], key
         assert rerun["error_mm"] == pytest.approx(stored["error_mm"], abs=1e-9, rel=0), key
+
+
+# The moving-target study (docs/moving_target/face_kinematic): (method as
+# its records name it, estimator tag, head, focal, speed mm/s, seed).
+MOVING = [("uncalibrated", "Broyden", "static", 25.0, 1.0, 0),
+          ("uncalibrated", "DynamicBroyden", "fixating", 45.0, 5.0, 3),
+          ("ibvs+feed_forward:as_calibrated", None, "static", 45.0, 2.0, 1)]
+
+
+def test_pinned_moving_target_records_are_what_the_code_gives():
+    directory = DOCS / "moving_target" / "face_kinematic"
+    manifest = json.loads((directory / MANIFEST_FILE).read_text())
+    records = {tuple(r["campaign_key"]): r
+               for r in map(json.loads, (directory / "trials.jsonl").read_text().splitlines())}
+    tasks = campaign_tasks(load_scenario(scenario_text=manifest["scenario"]))
+    for method, tag, head, focal, speed, seed in MOVING:
+        task = next(t for t in tasks if (t.method, t.head, t.focal_mm, t.sweep_value, t.seed)
+                    == (method, head, focal, speed, seed)
+                    and (tag is None or t.estimator.startswith(tag + "(")))
+        stored, rerun = records[task.key], run_task(manifest["scenario"], task)
+        assert (rerun["converged"], rerun["reason"]) == (stored["converged"], stored["reason"])
+        assert rerun["looks"] == stored["looks"], task.key
+        assert rerun["error_mm"] == pytest.approx(stored["error_mm"], abs=1e-9, rel=0), task.key
+        assert rerun["pursuit_path"] == stored["pursuit_path"], task.key
