@@ -126,6 +126,49 @@ def cell_rows(records: list[dict]) -> list[str]:
     return rows
 
 
+def settled_after_jump_s(record: dict) -> float | None:
+    """How long after a jump the error came back inside the one-pixel bound
+    on every axis and stayed there to the hold's end, s (None: the jump did
+    not fall in the hold, or the error never settled)."""
+    motion, pursuit = record.get("target_motion") or {}, record.get("pursuit")
+    if motion.get("tag") != "Jump" or not pursuit or pursuit.get("rms_mm") is None:
+        return None
+    at_s, end_s = motion["at_s"], pursuit["acquire_s"] + pursuit["held_s"]
+    if not pursuit["acquire_s"] <= at_s <= end_s:
+        return None
+    bound = np.asarray(record["one_pixel_bound_mm"])
+    path = np.array([p for p in record["pursuit_path"] if at_s <= p[0] <= end_s])
+    if not len(path):
+        return None
+    outside = np.flatnonzero(np.any(np.abs(path[:, 1:]) > bound, axis=1))
+    if not len(outside):
+        return 0.0
+    if outside[-1] == len(path) - 1:
+        return None
+    return float(path[outside[-1] + 1, 0] - at_s)
+
+
+def jump_rows(records: list[dict]) -> list[str]:
+    """Per method, head and focal length: how many settled after the jump, and how fast."""
+    rows = ["| method | head | focal | settled inside the bound again | settling time after "
+            "the jump, median s | error just after it, median max mm |",
+            "|---|---|---|---|---|---|"]
+    keys = (method_label, lambda r: r["head"], lambda r: float(r["focal_mm"]))
+    for (method, head, focal), cell in groups(records, keys).items():
+        times = [settled_after_jump_s(r) for r in cell]
+        settled = [t for t in times if t is not None]
+        peaks = []
+        for r in cell:
+            at_s = (r.get("target_motion") or {}).get("at_s", np.inf)
+            after = [max(abs(x) for x in p[1:]) for p in r.get("pursuit_path") or []
+                     if at_s <= p[0] <= at_s + 1.0]
+            if after:
+                peaks.append(max(after))
+        rows.append(f"| {method} | {head} | {focal:g} mm | {len(settled)} of {len(cell)} | "
+                    f"{_shown(_median(settled), 1)} | {_shown(_median(peaks), 1)} |")
+    return rows
+
+
 def held_up_to(records: list[dict], method: str) -> tuple[float | None, dict]:
     """The fastest swept speed up to which ``method`` holds the target (at
     that speed and every slower one, at least HELD_SHARE of its trials
@@ -174,10 +217,8 @@ def figure(path: Path, campaigns: dict) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
     styles = {"face_kinematic": "-", "depth_kinematic": "--", "face_continuous_kinematic": ":"}
-    names = {"face_kinematic": "along the face", "depth_kinematic": "in depth",
-             "face_continuous_kinematic": "along the face"}
     colours = {}
     for name, style in styles.items():
         records = campaigns.get(name)
@@ -190,8 +231,7 @@ def figure(path: Path, campaigns: dict) -> None:
             speeds = [k[0] for k in cells]
             held = [np.mean([r["converged"] for r in c]) for c in cells.values()]
             ratio = [_median(worst_ratio(r) for r in c) for c in cells.values()]
-            axes[0].plot(speeds, held, style, marker="o", color=colour,
-                         label=f"{method}, {names[name]}")
+            axes[0].plot(speeds, held, style, marker="o", color=colour)
             axes[1].plot(speeds, [np.nan if v is None else v for v in ratio], style,
                          marker="o", color=colour)
     axes[0].axhline(HELD_SHARE, color="grey", lw=0.8, ls=":")
@@ -201,10 +241,15 @@ def figure(path: Path, campaigns: dict) -> None:
     axes[1].set(xlabel="target speed, mm/s",
                 ylabel="hold RMS / one-pixel bound, worst axis (median)",
                 title="The pursuit error (trials that acquired)", yscale="log")
-    axes[0].legend(fontsize=7, loc="lower left")
+    from matplotlib.lines import Line2D
+    handles = [Line2D([], [], color=c, marker="o", label=m) for m, c in colours.items()]
+    handles += [Line2D([], [], color="k", ls=styles[n], label=label) for n, label in (
+        ("face_kinematic", "along the face"), ("depth_kinematic", "in depth"),
+        ("face_continuous_kinematic", "along the face, continuous")) if n in campaigns]
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -237,8 +282,15 @@ def page(command: str, figure_name: str, root: Path, campaigns: dict) -> str:
         if not records:
             continue
         lines += [f"## {title}", "", records_provenance(root / name, records), "",
-                  *summary_rows(records), "", "<details><summary>Every cell</summary>", "",
-                  *cell_rows(records), "", "</details>", ""]
+                  *summary_rows(records), ""]
+        if name == "jump_kinematic":
+            lines += ["A hold that takes a 10 mm step cannot keep its RMS inside the bound "
+                      "(the step alone is several bounds for as long as the servo takes to "
+                      "catch up); what a jump asks is how fast the servo settles again: the "
+                      "time from the jump until the error is back inside the one-pixel bound "
+                      "on every axis for the rest of the hold.", "", *jump_rows(records), ""]
+        lines += ["<details><summary>Every cell</summary>", "", *cell_rows(records), "",
+                  "</details>", ""]
     lines += ["## Reading it", "",
               "The look-and-move loop takes one look per move (the arm's move, its settling and "
               "the tracker's latency); a law that assumes a still target aims each step at "

@@ -195,3 +195,26 @@ def test_looks_rejected_in_a_row_end_the_trial_as_lost_track():
     assert memory.reason.startswith("lost_track (5 looks in a row rejected, the last: "
                                     "target_moved")
     assert memory.validation.rejected["target_moved"] == 5
+
+
+def test_a_target_moving_as_expected_is_not_an_outlier():
+    """A target drifting 10 px/s in the left image and 8 px/s in the right,
+    a look every 0.3 s (3 px a look, 30 of its sigmas): with no expectation
+    each look after the first is refused as target_moved; told how the
+    target moves, none is."""
+    rate = {"left_camera": np.array([10.0, 0.0]), "right_camera": np.array([8.0, 0.0])}
+    rng = np.random.default_rng(4)
+
+    def stream(expect):
+        state, refused = ValidationState(), []
+        for i in range(8):
+            t = 0.3 * i
+            moved = {c: np.asarray(v) + rate[c] * t for c, v in TARGET.items()}
+            seen = look(noisy(moved, rng, SIGMA_T), noisy(reference_at(0), rng, SIGMA_R), t)
+            refused.append(validate(LIMITS, state, seen, None, 25.0,
+                                    rate if expect else None))
+            state.suspects = []      # each judged against the last accepted look alone
+        return refused
+
+    assert all(r == "" for r in stream(expect=True))
+    assert all(r.startswith(TARGET_MOVED) for r in stream(expect=False)[1:])
