@@ -98,7 +98,7 @@ def summary_rows(records: list[dict], by_speed: bool = True) -> list[str]:
     """One row per method and speed, over every head and focal length."""
     rows = ["| method | speed, mm/s | held (95 % interval) | hold RMS / bound, median | "
             "RMS X / Y / Z over the hold, median mm | lag, median s | acquired at, median s "
-            "| failures |", "|---|---|---|---|---|---|---|---|"]
+            "| a look every, median s | failures |", "|---|---|---|---|---|---|---|---|---|"]
     for (method, speed), cell in groups(records, (method_label, speed_mm_s)).items():
         pursued = [r["pursuit"] for r in cell if r.get("pursuit") and r["pursuit"]["rms_mm"]]
         rms = (np.median(np.array([p["rms_mm"] for p in pursued]), axis=0) if pursued else None)
@@ -107,7 +107,8 @@ def summary_rows(records: list[dict], by_speed: bool = True) -> list[str]:
             f"{_shown(_median(worst_ratio(r) for r in cell))} | "
             f"{'-' if rms is None else ' / '.join(f'{x:.2f}' for x in rms)} | "
             f"{_shown(_median(p['lag_s'] for p in pursued), 1)} | "
-            f"{_shown(_median(p['acquire_s'] for p in pursued), 1)} | {_failures(cell)} |")
+            f"{_shown(_median(p['acquire_s'] for p in pursued), 1)} | "
+            f"{_shown(_median(p.get('look_period_s') for p in pursued))} | {_failures(cell)} |")
     return rows
 
 
@@ -199,6 +200,8 @@ def answer(records: list[dict], continuous: list[dict] | None = None) -> str:
         faster = [s for s in sorted(shares) if s > fastest]
         beyond = (f", {shares[faster[0]]:.0%} at {faster[0]:g} mm/s" if faster else
                   ", the fastest swept")
+        if fastest == 0:
+            return f"only while it stands still ({shares[fastest]:.0%} held{beyond})"
         return f"up to {fastest:g} mm/s ({shares[fastest]:.0%} held there{beyond})"
     sentence = (f"Along the target's face, the paper's method (Broyden's update, which "
                 f"assumes a still target) acquires and holds the target inside its one-pixel "
@@ -269,10 +272,14 @@ def page(command: str, figure_name: str, root: Path, campaigns: dict) -> str:
              "less the target's own image motion, and that motion predicted over the loop's "
              "period in every step, in look validation and in the final move); IBVS on a "
              "calibration as it is, and with the target's triangulated velocity fed forward "
-             "(`!Ibvs {feed_forward: true}`), static head only. Speeds 0-10 mm/s; 30 seeds a "
-             "cell; static and fixating heads; 25 and 45 mm. The lag is the shift that best "
-             "lays the held point's path on the target's; the acquisition time is when the "
-             "hold began.", ""]
+             "(`!Ibvs {feed_forward: true}`), static head only; and the dynamic Broyden law "
+             "servoing continuously (`servo.continuous`: a look 0.1 s after each step's "
+             "command, the arm still moving, instead of settling first). Speeds 0-10 mm/s; 30 "
+             "seeds a cell; static and fixating heads; 25 and 45 mm. The lag is the shift "
+             "that best lays the held point's path on the target's; the acquisition time is "
+             "when the hold began; the look period is the hold's time over its looks "
+             "(recorded by the campaigns made since it was: `-` where a campaign predates "
+             "it).", ""]
     if "face_kinematic" in campaigns:
         lines += ["## The answer", "", answer(campaigns["face_kinematic"],
                                               campaigns.get("face_continuous_kinematic")), ""]

@@ -230,7 +230,7 @@ GENERATED = ["report/report.md", "baseline_report/report.md", "workspace_report/
              "paper_lab_report/report.md", "paper_lab_dynamic_report/report.md",
              "paper_lab_causes_report/report.md", "paper_lab_consistency.md", "paper_bounds.md",
              "arms_kinematic_report/report.md", "arms_gl_ideal_report/report.md",
-             "arms_methods_gl_ideal_report/report.md"]
+             "arms_methods_gl_ideal_report/report.md", "moving_target.md"]
 
 
 @pytest.mark.parametrize("page", GENERATED)
