@@ -290,3 +290,21 @@ def test_continuous_servoing_looks_at_its_rate_while_the_arm_moves():
     assert servo.continuous_period_s <= period <= servo.continuous_period_s + latency + 0.05
     assert records[False]["pursuit"]["look_period_s"] > servo.min_settle_s
     assert period < records[False]["pursuit"]["look_period_s"]
+
+
+def test_a_target_that_jumps_out_of_view_is_searched_for_and_named():
+    """A 150 mm jump during the hold at 45 mm (the image spans about 280 mm
+    there, 2 m away): the target leaves both views, the servo searches
+    again (its record says why), acquires it again and the hold, which
+    counts that time, is not held."""
+    scenario = load_scenario(
+        "sims/default.yaml", KINEMATIC,
+        "{servo: {estimator: !DynamicBroyden {}, final_focal_length_mm: 45}, "
+        "target_motion: !Jump {offset_mm: [0, 150, 0], at_s: 9}, "
+        "trial: {max_sim_time_s: 40, pursuit_s: 8}}")
+    record = run_trial(build_trial(scenario), seed=0)
+    assert any("the target left the view" in why for why in record["recoveries"])
+    assert record["failure"]["code"] == "not_held"
+    assert record["pursuit"]["held_s"] > 8.0
+    # The search found it again: the final move was made beside it.
+    assert abs(record["error_mm"][1]) < 5.0
