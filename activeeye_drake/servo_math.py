@@ -20,18 +20,27 @@ def jacobian_from_probes(du: np.ndarray, dF: np.ndarray) -> np.ndarray:
 
 
 def broyden_update(J: np.ndarray, dF: np.ndarray, du: np.ndarray, min_step_m: float,
-                   max_relative_change: float) -> tuple[np.ndarray, bool]:
+                   max_relative_change: float,
+                   target_du: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
     """Broyden's rank-one refinement of J from one servo step, guarded.
 
     The step is refused (J returned unchanged, False) when it is shorter than
     ``min_step_m`` (its image change would be mostly tracking noise) or when
     the correction would change J by more than ``max_relative_change`` of its
-    norm (an outlier, or a model that no longer holds: re-probe instead)."""
+    norm (an outlier, or a model that no longer holds: re-probe instead).
+    With ``target_du``, the part of ``du`` a moving target's own motion made
+    over the step (the error's time change), the update is Piepmeier,
+    McMurray and Lipkin's (2004) for a moving target:
+    ``J + (du - target_du - J s) s^T / s^T s``, ``s = -dF``."""
     s = -np.asarray(dF, float)
     norm2 = float(s @ s)
     if norm2 < min_step_m ** 2:
         return J, False
-    correction = np.outer(np.asarray(du, float) - J @ s, s) / norm2
+    du = np.asarray(du, float)
+    if target_du is not None:
+        du = du - np.asarray(target_du, float)
+    residual = du - J @ s
+    correction = np.outer(residual, s) / norm2
     if np.linalg.norm(correction) > max_relative_change * np.linalg.norm(J):
         return J, False
     return J + correction, True
@@ -53,15 +62,23 @@ def target_pseudo_image(left_target, right_target,
     return np.array([u_l, v_l, u_l - v_l / v_r * u_r], float)
 
 
-def dynamic_broyden_update(J: np.ndarray, dF: np.ndarray, du: np.ndarray,
-                           target_du: np.ndarray) -> np.ndarray:
-    """Broyden's rank-one refinement for a moving target (Piepmeier, McMurray
-    and Lipkin 2004): the step's image change less the part the target's own
-    motion made (``target_du``, the error's time change over the step),
-    ``J + (du - target_du - J s) s^T / s^T s`` with ``s = -dF``."""
-    s = -np.asarray(dF, float)
-    residual = np.asarray(du, float) - np.asarray(target_du, float) - J @ s
-    return J + np.outer(residual, s) / float(s @ s)
+def smoothed_image_rates(rates: dict, before: dict, now: dict, dt_s: float,
+                         weight: float) -> dict:
+    """Each camera's image rate of a point, px/s, from its positions
+    ``before`` and ``now`` (camera -> (2,) or None) ``dt_s`` apart, smoothed
+    exponentially into ``rates`` (``weight``: the newest measurement's).
+    Returns the new rates (a camera missing at either look keeps its old one)."""
+    out = dict(rates)
+    if not dt_s > 0:
+        return out
+    for camera, p in now.items():
+        q = before.get(camera)
+        if p is None or q is None:
+            continue
+        rate = (np.asarray(p, float) - np.asarray(q, float)) / dt_s
+        old = out.get(camera)
+        out[camera] = rate if old is None else (1 - weight) * old + weight * rate
+    return out
 
 
 def probe_information(dF: np.ndarray) -> np.ndarray:

@@ -3,6 +3,7 @@
 in the observations; the dynamic Broyden estimator against an analytic
 oracle; a pursuit held."""
 
+import dataclasses as dc
 import math
 
 import numpy as np
@@ -182,7 +183,7 @@ def test_dynamic_broyden_recovers_J_under_a_constant_target_velocity():
     d = dynamic.initialise(step.du, step.dF, step=step)
     assert np.allclose(d.J, J_true, rtol=1e-9)
     assert np.allclose(d.du_dt, J_true @ v_T)
-    d = dc_replace_J(d, 1.3 * J_true)
+    d = dc.replace(d, J=1.3 * J_true)
     b = plain.initialise(du_probes, probes)
     for _ in range(40):
         dF = rng.normal(size=3) * 0.004
@@ -195,20 +196,18 @@ def test_dynamic_broyden_recovers_J_under_a_constant_target_velocity():
     assert np.linalg.norm(b.J - J_true) / np.linalg.norm(J_true) > 0.05
 
 
-def dc_replace_J(estimate, J):
-    import dataclasses as dc
-    return dc.replace(estimate, J=np.array(J))
-
-
 # ---- a pursuit -------------------------------------------------------------
 
+def kinematic_record(*texts: str, seed: int = 0) -> dict:
+    """A kinematic trial of the default rig with ``texts`` over it."""
+    return run_trial(build_trial(load_scenario("sims/default.yaml", KINEMATIC, *texts)),
+                     seed=seed)
+
+
 def test_a_pursuit_holds_a_moving_target_within_the_bound():
-    scenario = load_scenario(
-        "sims/default.yaml", KINEMATIC,
-        "{servo: {estimator: !DynamicBroyden {}}, "
-        "target_motion: !Line {velocity_mm_s: [0, 2, 0]}, "
-        "trial: {max_sim_time_s: 25, pursuit_s: 8}}")
-    record = run_trial(build_trial(scenario), seed=0)
+    record = kinematic_record("{servo: {estimator: !DynamicBroyden {}}, "
+                            "target_motion: !Line {velocity_mm_s: [0, 2, 0]}, "
+                            "trial: {max_sim_time_s: 25, pursuit_s: 8}}")
     pursuit = record["pursuit"]
     assert record["converged"], record["reason"]
     assert pursuit["held_s"] >= 8.0
@@ -229,12 +228,10 @@ def test_ibvs_with_feed_forward_holds_what_plain_ibvs_loses():
     target's triangulated velocity fed forward it holds it."""
     records = {}
     for feed_forward in (False, True):
-        scenario = load_scenario(
-            "sims/default.yaml", KINEMATIC,
+        records[feed_forward] = kinematic_record(
             f"{{servo: {{controller: !Ibvs {{feed_forward: {str(feed_forward).lower()}}}}}, "
             "target_motion: !Line {velocity_mm_s: [0, 2, 0]}, "
             "trial: {max_sim_time_s: 25, pursuit_s: 6}}")
-        records[feed_forward] = run_trial(build_trial(scenario), seed=0)
     assert records[True]["method"] == "ibvs+feed_forward:as_calibrated"
     assert records[True]["converged"], records[True]["reason"]
     assert records[True]["pursuit"]["held_s"] >= 6.0
@@ -297,12 +294,9 @@ def test_a_target_that_jumps_out_of_view_is_searched_for_and_named():
     there, 2 m away): the target leaves both views, the servo searches
     again (its record says why), acquires it again and the hold, which
     counts that time, is not held."""
-    scenario = load_scenario(
-        "sims/default.yaml", KINEMATIC,
-        "{servo: {estimator: !DynamicBroyden {}, final_focal_length_mm: 45}, "
-        "target_motion: !Jump {offset_mm: [0, 150, 0], at_s: 9}, "
-        "trial: {max_sim_time_s: 40, pursuit_s: 8}}")
-    record = run_trial(build_trial(scenario), seed=0)
+    record = kinematic_record("{servo: {estimator: !DynamicBroyden {}, final_focal_length_mm: 45}, "
+                            "target_motion: !Jump {offset_mm: [0, 150, 0], at_s: 9}, "
+                            "trial: {max_sim_time_s: 40, pursuit_s: 8}}")
     assert any("the target left the view" in why for why in record["recoveries"])
     assert record["failure"]["code"] == "not_held"
     assert record["pursuit"]["held_s"] > 8.0

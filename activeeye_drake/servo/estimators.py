@@ -21,8 +21,7 @@ from activeeye_drake.registry import JacobianEstimatorConfig, register_jacobian_
 from activeeye_drake.servo.protocol import (JacobianEstimate, JacobianEstimator,
                                             LearnFromProbes, LearnFromStep, LearningStep,
                                             RescaleForZoom)
-from activeeye_drake.servo_math import (broyden_update, dynamic_broyden_update, huber_jacobian,
-                                        jacobian_from_probes,
+from activeeye_drake.servo_math import (broyden_update, huber_jacobian, jacobian_from_probes,
                                         kalman_initial_covariance, kalman_update,
                                         probe_information, rescale_for_zoom, rls_update)
 from activeeye_drake.values import frozen_array
@@ -238,12 +237,8 @@ class DynamicBroyden(_ItsOwnEstimator, JacobianEstimatorConfig):
         else:
             a = self.rate_smoothing
             rate = (1.0 - a) * np.asarray(rate) + a * np.asarray(target_du) / step.dt_s
-        J = estimate.J
-        s_move = float(np.linalg.norm(dF))
-        if s_move >= self.min_step_m:
-            candidate = dynamic_broyden_update(estimate.J, dF, du, target_du)
-            if np.linalg.norm(candidate - J) <= self.max_relative_change * np.linalg.norm(J):
-                J = candidate
+        J, _ = broyden_update(estimate.J, dF, du, self.min_step_m, self.max_relative_change,
+                              target_du=target_du)
         return dc.replace(_estimate(J), du_dt=frozen_array(np.array(rate, float)))
 
     def rescale(self, estimate, k) -> JacobianEstimate:

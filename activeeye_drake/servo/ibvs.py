@@ -33,7 +33,7 @@ from activeeye_drake.scenario import register_control_law
 from activeeye_drake.servo.calibrated import CHANGE_AT_M, CalibratedController, CalibratedLaw
 from activeeye_drake.servo.protocol import (CAMERAS, FINAL_STAGE, NO_PROGRESS, PURSUIT_STAGE,
                                             Action, Fail, LookAgain, MoveArm)
-from activeeye_drake.servo_math import capped_step, stalled, triangulate
+from activeeye_drake.servo_math import capped_step, smoothed_image_rates, stalled, triangulate
 
 
 # The weight of the newest look in the target's smoothed velocity.
@@ -73,11 +73,13 @@ class IbvsController(CalibratedController):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self._stages[PURSUIT_STAGE] = self._servo3d
+        # (A controller made without an Ibvs law has the baseline's: none.)
+        self._feed_forward = getattr(self.law, "feed_forward", False)
 
     def target_motion(self, s) -> dict | None:
         """Each camera's target image rate, px/s, once measured: what look
         validation is told to expect (with feed_forward only)."""
-        if not getattr(self.law, "feed_forward", False) or not s.target_uv_rate:
+        if not self._feed_forward or not s.target_uv_rate:
             return None
         return dict(s.target_uv_rate)
 
@@ -90,18 +92,15 @@ class IbvsController(CalibratedController):
             a = FEED_FORWARD_SMOOTHING
             v = (T - s.last_T) / dt
             s.v_T = v if s.v_T is None else (1 - a) * s.v_T + a * v
-            for c in CAMERAS:
-                rate = (np.asarray(look.target_uv[c], float) - s.last_target_uv[c]) / dt
-                old = s.target_uv_rate.get(c)
-                s.target_uv_rate[c] = rate if old is None else (1 - a) * old + a * rate
+            s.target_uv_rate = smoothed_image_rates(s.target_uv_rate, s.last_target_uv,
+                                                    look.target_uv, dt, a)
         s.last_T, s.last_look_s = T, look.time_s
         s.last_target_uv = {c: np.asarray(look.target_uv[c], float) for c in CAMERAS}
 
     def _lead_m(self, s) -> np.ndarray:
         """The target's predicted move over the loop's period, m (zero
         without feed_forward, or before it is measured)."""
-        if (not getattr(self.law, "feed_forward", False) or s.v_T is None
-                or not np.isfinite(s.cycle_s)):
+        if not self._feed_forward or s.v_T is None or not np.isfinite(s.cycle_s):
             return np.zeros(3)
         return s.v_T * s.cycle_s
 

@@ -45,8 +45,8 @@ from activeeye_drake.servo.protocol import (CAMERAS, FINAL_STAGE, ILL_CONDITIONE
                                             LookAgain, MoveArm, RescaleForZoom, Situation,
                                             Zoom, final_look_u)
 from activeeye_drake.servo_math import (capped_step, condition_number, offset_goal,
-                                        servo_displacement, stalled, target_pseudo_image,
-                                        zoom_factor)
+                                        servo_displacement, smoothed_image_rates, stalled,
+                                        target_pseudo_image, zoom_factor)
 from activeeye_drake.values import CopiesContainers
 
 
@@ -187,11 +187,9 @@ class UncalibratedController(WideSearch, Recovery):
             # (Continuous: the arm is still on its way at the next look.)
             return None
         change = -s.estimate.J @ np.asarray(s.last_move_m, float)
-        if s.estimate.du_dt is not None and np.isfinite(s.cycle_s):
-            # The target's own motion over the loop's period, as the
-            # estimator predicts it.
-            change = change + np.asarray(s.estimate.du_dt, float) * s.cycle_s
-        return s.last_u, change
+        target = self._predicted_change(s)
+        # With the target's own motion over the loop's period, where predicted.
+        return s.last_u, change if target is None else change + target
 
     def target_motion(self, s: UncalibratedState) -> dict | None:
         """How the target moves in each camera, px/s, as the servo's looks
@@ -380,7 +378,8 @@ class UncalibratedController(WideSearch, Recovery):
             w = _target_terms(look)
             dt = look.time_s - s.last_look_s
             s.cycle_s = dt
-            self._measure_target_rate(s, look, dt)
+            s.target_uv_rate = smoothed_image_rates(s.target_uv_rate, s.last_target_uv,
+                                                    look.target_uv, dt, TARGET_RATE_SMOOTHING)
             moved = s.last_move_m
             if s.continuous and s.flange_at_look_m is not None \
                     and s.last_flange_at_look_m is not None:
@@ -413,6 +412,7 @@ class UncalibratedController(WideSearch, Recovery):
             return self._learn_near_target(s, look)
         s.iterations += 1
         held = s.now_s - s.pursuit_started_s >= s.pursuit_s   # False before it began
+        target = self._predicted_change(s)
         if s.stage == "refine" and size < self.c.converged_px and s.pursuit_s > 0 and not held:
             # Acquired (or again, after a search): hold it there for the
             # pursuit's time, counted from the first acquisition.
@@ -423,42 +423,27 @@ class UncalibratedController(WideSearch, Recovery):
             # Visual feedback off: one last move, offset removed, against
             # where the target is predicted to be once it ends.
             s.stage = FINAL_STAGE
-            return MoveArm(FINAL_STAGE, servo_displacement(J, self._predicted(s, u), np.zeros(3),
-                                                           1.0, 1.0))
+            return MoveArm(FINAL_STAGE, servo_displacement(
+                J, u if target is None else u + target, np.zeros(3), 1.0, 1.0))
         s.last_u, s.last_target_w, s.last_look_s = u, _target_terms(look), look.time_s
         s.last_flange_at_look_m = s.flange_at_look_m
         s.last_target_uv = {c: None if look.target_uv.get(c) is None
                             else np.array(look.target_uv[c], float) for c in CAMERAS}
         move = servo_displacement(J, u, offset_goal(J, offset), self.c.gain, np.inf)
-        if s.estimate.du_dt is not None and np.isfinite(s.cycle_s):
+        if target is not None:
             # The target's predicted change over the loop's period, met in
             # full (the Gauss-Newton step of Piepmeier et al. 2004).
-            move = move + np.linalg.solve(J, np.asarray(s.estimate.du_dt) * s.cycle_s)
+            move = move + np.linalg.solve(J, target)
         s.last_move_m = capped_step(move, self.c.max_step_m)
         return MoveArm(s.stage, s.last_move_m, settle=not s.continuous)
 
     @staticmethod
-    def _measure_target_rate(s, look: Look, dt: float) -> None:
-        """Each camera's target image rate, from the last servo look to this
-        one (the head held still between them), smoothed."""
-        if not dt > 0:
-            return
-        a = TARGET_RATE_SMOOTHING
-        for camera in CAMERAS:
-            before, now = s.last_target_uv.get(camera), look.target_uv.get(camera)
-            if before is None or now is None:
-                continue
-            rate = (np.asarray(now, float) - before) / dt
-            old = s.target_uv_rate.get(camera)
-            s.target_uv_rate[camera] = rate if old is None else (1 - a) * old + a * rate
-
-    @staticmethod
-    def _predicted(s, u: np.ndarray) -> np.ndarray:
-        """``u`` carried over the loop's period by the target's predicted
-        change (``u`` itself where the estimator predicts none)."""
-        if s.estimate.du_dt is None or not np.isfinite(s.cycle_s):
-            return u
-        return u + np.asarray(s.estimate.du_dt, float) * s.cycle_s
+    def _predicted_change(s) -> np.ndarray | None:
+        """The pseudo-image's change over the loop's period that the
+        estimator predicts of the target, px (None where it predicts none)."""
+        if s.estimate is None or s.estimate.du_dt is None or not np.isfinite(s.cycle_s):
+            return None
+        return np.asarray(s.estimate.du_dt, float) * s.cycle_s
 
     def _stepped(self, s, look) -> Action:
         """J refined by the last servo step: the step's look decides the next."""
