@@ -138,6 +138,38 @@ def test_the_observations_see_the_target_where_its_path_has_it():
     assert max(checked) < 1e-6
 
 
+def test_the_rendered_images_see_the_target_move():
+    # At the rendered level the disk is posed in the plant and SceneGraph, so
+    # the corner the tracker finds in each rendered image follows the
+    # projection of the configured path (to the tracker's sub-pixel accuracy)
+    # while the path carries it many pixels from where it started.
+    scenario = load_scenario(
+        "sims/default.yaml",
+        "{servo: {active_head: false, final_focal_length_mm: 25}, "
+        "target_motion: !Line {velocity_mm_s: [0, 4, 2]}, trial: {max_sim_time_s: 3}}")
+    assert scenario.sensor.fidelity == "rendered"
+    trial = build_trial(scenario)
+    rig = trial.rig
+    off_path, travelled = [], []
+
+    def compare(trial, context):
+        for camera in ("left_camera", "right_camera"):
+            observation = rig.diagram.GetOutputPort(f"{camera}.observation").Eval(
+                rig.diagram.GetMyContextFromRoot(context))
+            if not (observation.target.found and np.isfinite(observation.time_s)):
+                continue
+            now, start = _corner_path(trial, 3, [observation.time_s, 0.0])
+            found = observation.target.corner_px
+            off_path.append(float(np.abs(found - project_world_point(rig, context, camera, now)).max()))
+            travelled.append(float(np.linalg.norm(
+                found - project_world_point(rig, context, camera, start))))
+
+    run_trial(trial, seed=3, during=compare)
+    assert len(off_path) >= 20
+    assert max(off_path) < 0.5
+    assert max(travelled) > 8.0
+
+
 def test_a_still_target_adds_nothing():
     plain = load_scenario("sims/default.yaml", KINEMATIC)
     still = load_scenario("sims/default.yaml", KINEMATIC,
