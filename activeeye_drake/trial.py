@@ -16,7 +16,7 @@ from pydrake.systems.framework import Context, EventStatus
 
 # The trial Diagram is wired in diagram.py; build_trial is named here too,
 # beside run_trial, as the one place a trial is made and run.
-from activeeye_drake.diagram import Trial, build_trial, initial_memory  # noqa: F401
+from activeeye_drake.diagram import Trial, build_trial, initial_memory, target_trail  # noqa: F401
 from activeeye_drake.rig.arms import servo_joint_limits
 from activeeye_drake.referee.ground_truth import (frame_position_in_world, teach_pendant_error_m,
                                                   true_jacobian)
@@ -284,7 +284,8 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     advance_s = time.perf_counter() - advance_start
     memory = supervisor_memory(trial, context)
     if images_dir is not None:
-        write_camera_images(trial.rig, context, images_dir)
+        write_camera_images(trial.rig, context, images_dir,
+                            None if trial.rig.ground_truth_log is None else target_trail(trial.rig))
     if video_path is not None:
         write_video(trial.look_recorder.frames, video_path)
     capture_log = trial.capture_log.GetOutputPort("log").Eval(

@@ -170,6 +170,30 @@ def test_the_rendered_images_see_the_target_move():
     assert max(travelled) > 8.0
 
 
+def test_the_path_is_drawn_over_the_outline_of_a_target_moving_along_its_edge():
+    # Moving along its face, the target corner's path runs along the disk's
+    # own top edge: drawn under the outline it would not be seen.
+    from activeeye_drake.rig.corner_tracking import CameraObservation, DiskObservation
+    from activeeye_drake.views.overlay import (LEGEND_ROW_PX, TARGET_COLOUR, TRAIL_COLOUR,
+                                               annotated_view)
+    quad = np.array([[100.0, 50.0], [200.0, 50.0], [200.0, 150.0], [100.0, 150.0]])
+    target = DiskObservation(found=True, corner_px=quad[1], quad_px=quad)
+    lost = DiskObservation(found=False, reason="out_of_view")
+    observation = CameraObservation(0.0, np.array([160.0, 120.0]), target, lost)
+    rgb = np.zeros((240, 320, 3), np.uint8)
+    trail = np.array([[120.0, 50.0], [200.0, 50.0]])
+    plain = annotated_view(rgb, observation)
+    drawn = annotated_view(rgb, observation, trail_px=trail)
+
+    def nearest(pixel):   # of the two colours (lines are antialiased)
+        gaps = [np.linalg.norm(pixel.astype(float) - c) for c in (TARGET_COLOUR, TRAIL_COLOUR)]
+        return (TARGET_COLOUR, TRAIL_COLOUR)[int(np.argmin(gaps))]
+    assert nearest(plain[50, 150]) == TARGET_COLOUR
+    assert nearest(drawn[50, 150]) == TRAIL_COLOUR
+    assert nearest(drawn[50, 110]) == TARGET_COLOUR   # the edge beyond the path
+    assert drawn.shape[0] == plain.shape[0] + LEGEND_ROW_PX
+
+
 def test_a_still_target_adds_nothing():
     plain = load_scenario("sims/default.yaml", KINEMATIC)
     still = load_scenario("sims/default.yaml", KINEMATIC,

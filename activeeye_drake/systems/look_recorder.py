@@ -6,7 +6,6 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from activeeye_drake.views.overlay import draw_trail
 from activeeye_drake.views.video import look_caption, look_frame
 
 
@@ -54,18 +53,17 @@ class LookRecorder(LeafSystem):
             return
         self._last_time = left.time_s
         frames = [self._ports[f"{side}_frame"].Eval(context) for side in ("left", "right")]
-        views = []
+        views, trails = [], []
         for name in ("left_camera", "right_camera"):
             camera = self._cameras[name]
             camera_context = camera.GetMyContextFromRoot(self.root_context)
-            view = camera.render(camera_context, full_frame=True, windows=()).rgb
-            if self._trail is not None:
-                view = draw_trail(view, self._trail(self.root_context, name))
-            views.append(view)
+            views.append(camera.render(camera_context, full_frame=True, windows=()).rgb)
+            trails.append(None if self._trail is None else self._trail(self.root_context, name))
         memory = self._ports["memory"].Eval(context)
         pseudo = self._ports["pseudo_image"].Eval(context)
         caption = look_caption(memory.looks + 1, left.time_s, memory.stage,
                                pseudo.u if pseudo.valid else None,
                                frames[0].truth.focal_length_mm)
         self.frames.append(look_frame(views[0], views[1], (left, right),
-                                      (frames[0].windows, frames[1].windows), caption))
+                                      (frames[0].windows, frames[1].windows), caption,
+                                      tuple(trails)))

@@ -15,14 +15,17 @@ from activeeye_drake.rig.sensor import PixelWindow
 TARGET_COLOUR = (0, 255, 255)      # cyan, on the blue target disk
 REFERENCE_COLOUR = (0, 255, 0)     # green, on the red reference disk the arm holds
 WINDOW_COLOUR = (255, 220, 0)      # the finely integrated windows
+TRAIL_COLOUR = (255, 0, 255)       # magenta, a moving target corner's path
 LEGEND_ROW_PX = 18
 
 
 def draw_tracking(rgb: np.ndarray, observation: CameraObservation,
-                  windows: tuple[PixelWindow, ...] = ()) -> np.ndarray:
+                  windows: tuple[PixelWindow, ...] = (),
+                  trail_px: np.ndarray | None = None) -> np.ndarray:
     """RGB copy of ``rgb`` with the finely integrated windows (yellow) and
-    each disk's fitted face outline and tracked corner (a cross); no text
-    (see :func:`tracking_legend`), so nothing in the view is covered."""
+    each disk's fitted face outline and tracked corner (a cross), and a
+    moving target's path (``trail_px``, see :func:`draw_trail`) over them; no
+    text (see :func:`tracking_legend`), so nothing in the view is covered."""
     image = np.ascontiguousarray(rgb).copy()
     for w in windows:
         cv2.rectangle(image, (w.x0, w.y0), (w.x0 + w.width - 1, w.y0 + w.height - 1),
@@ -31,16 +34,18 @@ def draw_tracking(rgb: np.ndarray, observation: CameraObservation,
                          (observation.reference, REFERENCE_COLOUR)):
         if disk.found:
             _draw_disk(image, disk, colour)
-    return image
+    # Last, so a path along the target's own edge (a target moving along
+    # its face) is not hidden under that edge's outline.
+    return image if trail_px is None else draw_trail(image, trail_px)
 
 
 def tracking_legend(observation: CameraObservation, width_px: int, title: str = "",
-                    windows: int = 0) -> np.ndarray:
+                    windows: int = 0, trail: bool = False) -> np.ndarray:
     """A dark strip to go under a view: which disk is which, in the colours
     the overlay draws them in, and each tracked corner in pixels from the
     image centre (u right, v down), or why it was not tracked; with
     ``windows`` drawn, what their rectangles are; ``title`` (the camera) at
-    its right end."""
+    its right end; with ``trail``, what the magenta path is."""
     rows = []
     for label, disk, colour in (("target (blue disk)", observation.target, TARGET_COLOUR),
                                 ("reference (red disk, held by the arm)", observation.reference,
@@ -53,6 +58,8 @@ def tracking_legend(observation: CameraObservation, width_px: int, title: str = 
     if windows:
         rows.append((f"yellow: the {windows} windows rendered finely (the pixels integrated) "
                      "around the tracked edges", WINDOW_COLOUR))
+    if trail:
+        rows.append(("magenta: the target corner's true path so far", TRAIL_COLOUR))
     strip = np.full((len(rows) * LEGEND_ROW_PX + 6, width_px, 3), 24, np.uint8)
     for i, (text, colour) in enumerate(rows):
         cv2.putText(strip, text, (8, LEGEND_ROW_PX * (i + 1)), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
@@ -65,11 +72,12 @@ def tracking_legend(observation: CameraObservation, width_px: int, title: str = 
 
 
 def annotated_view(rgb: np.ndarray, observation: CameraObservation,
-                   windows: tuple[PixelWindow, ...] = (), title: str = "") -> np.ndarray:
+                   windows: tuple[PixelWindow, ...] = (), title: str = "",
+                   trail_px: np.ndarray | None = None) -> np.ndarray:
     """The view with its overlay, its legend strip underneath."""
-    image = draw_tracking(rgb, observation, windows)
+    image = draw_tracking(rgb, observation, windows, trail_px)
     return np.vstack([image, tracking_legend(observation, image.shape[1], title,
-                                             len(windows))])
+                                             len(windows), trail_px is not None)])
 
 
 def _draw_disk(image: np.ndarray, disk: DiskObservation, colour) -> None:
@@ -84,10 +92,6 @@ def _draw_disk(image: np.ndarray, disk: DiskObservation, colour) -> None:
         cv2.line(image, a, b, colour, 1, cv2.LINE_AA, shift=4)
 
 
-# The moving target's path in a view (RGB).
-TRAIL_COLOUR = (255, 150, 0)
-
-
 def draw_trail(rgb: np.ndarray, points_px: np.ndarray, colour=TRAIL_COLOUR) -> np.ndarray:
     """A copy of ``rgb`` with a path drawn through ``points_px`` (N x 2,
     pixel-centre coordinates; NaN points, behind the camera, left out)."""
@@ -96,15 +100,16 @@ def draw_trail(rgb: np.ndarray, points_px: np.ndarray, colour=TRAIL_COLOUR) -> n
     points = points[np.all(np.isfinite(points), axis=1)] if len(points) else points
     if len(points) >= 2:
         cv2.polylines(out, [np.round(points).astype(np.int32).reshape(-1, 1, 2)], False,
-                      colour, 1, cv2.LINE_AA)
+                      colour, 2, cv2.LINE_AA)
     return out
 
 
-def write_camera_images(rig, root_context, directory) -> list[Path]:
+def write_camera_images(rig, root_context, directory, trail=None) -> list[Path]:
     """Each camera's view, and the same with what its tracker saw in its last
     frame, as PNG files in ``directory``; returns their paths. The view is
     rendered whole now (a captured frame may hold only the tracked regions),
-    from the state the last frame was taken in or a later one."""
+    from the state the last frame was taken in or a later one. ``trail``,
+    ``trail(root_context, camera)``, gives a moving target's path to draw."""
     from activeeye_drake.rig.scene import CAMERA_NAMES
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -118,8 +123,9 @@ def write_camera_images(rig, root_context, directory) -> list[Path]:
         camera = rig.cameras[name]
         rgb = camera.render(camera.GetMyContextFromRoot(root_context), full_frame=True).rgb
         for suffix, image in (("", rgb),
-                              ("_tracked", annotated_view(rgb, observation, frame.windows,
-                                                          name.replace("_", " ")))):
+                              ("_tracked", annotated_view(
+                                  rgb, observation, frame.windows, name.replace("_", " "),
+                                  None if trail is None else trail(root_context, name)))):
             path = directory / f"{name}{suffix}.png"
             cv2.imwrite(str(path), np.ascontiguousarray(image[:, :, ::-1]))
             written.append(path)

@@ -24,12 +24,16 @@ CAPTION_KEY = ("u = (u_t - u_f, v_t - v_f, rsd), px: target corner minus referen
 def look_frame(left_rgb: np.ndarray, right_rgb: np.ndarray,
                observations: tuple[CameraObservation, CameraObservation],
                windows: tuple[tuple[PixelWindow, ...], tuple[PixelWindow, ...]],
-               caption: str) -> np.ndarray:
+               caption: str,
+               trails: tuple[np.ndarray | None, np.ndarray | None] = (None, None)) -> np.ndarray:
     """One video frame (RGB): the left and right views, each with what its
-    tracker saw drawn on it and its legend underneath, side by side over a
-    caption bar (the look, and a key to its numbers)."""
-    views = [annotated_view(rgb, observation, w, f"{name} camera") for rgb, observation, w, name
-             in zip((left_rgb, right_rgb), observations, windows, ("left", "right"))]
+    tracker saw drawn on it (and a moving target's path, ``trails``) and its
+    legend underneath, side by side over a caption bar (the look, and a key
+    to its numbers)."""
+    views = [annotated_view(rgb, observation, w, f"{name} camera", trail)
+             for rgb, observation, w, name, trail
+             in zip((left_rgb, right_rgb), observations, windows, ("left", "right"),
+                    trails)]
     row = np.hstack([views[0], np.full((views[0].shape[0], 4, 3), 40, np.uint8), views[1]])
     bar = np.full((46, row.shape[1], 3), 24, np.uint8)
     cv2.putText(bar, caption, (8, 19), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 1,
