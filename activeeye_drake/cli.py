@@ -338,7 +338,9 @@ def trial_summary(record: dict) -> str:
     ]
     if record.get("target_motion"):
         lines.insert(2, f"  the target moved: {record['target_motion']['described']} (the error "
-                        "below is at the trial's end, after the final move and the rest)")
+                        "below is at the trial's end, after the final move and the rest"
+                        + ("; the trial is judged by its hold, under pursuit)"
+                           if record.get("pursuit_s") else ")"))
         pursuit = record.get("pursuit")
         if pursuit is None and record.get("pursuit_s"):
             lines.append("  pursuit: the target was never acquired")

@@ -38,3 +38,18 @@ def test_a_failed_trial_says_why_and_where():
 def test_zoom_factors_are_explained_once():
     text = trial_summary(record(focal_mm=45.0, k_measured=[1.4, 1.286], k_true=[1.4001, 1.2857]))
     assert "k = f'/f, measured from the target's apparent size (true): 1.4000 (1.4001)" in text
+
+
+def test_a_held_pursuit_outside_the_bound_at_its_end_says_what_judged_it():
+    # The target moves on after the final move, so the error at the trial's
+    # end can lie outside the bound of a trial that held it.
+    text = trial_summary(record(
+        error_mm=[0.2, -1.1, 0.05], pursuit_s=10.0,
+        target_motion={"described": "line 2 mm/s along [0.0, 2.0, 0.0]"},
+        pursuit=dict(acquire_s=5.1, held_s=10.0, rms_mm=[0.3, 0.2, 0.06],
+                     max_mm=[0.8, 0.4, 0.2], lag_s=0.0)))
+    lines = text.splitlines()
+    assert lines[1].startswith("  converged")
+    assert "the trial is judged by its hold, under pursuit" in lines[2]
+    assert "OUTSIDE on Y (-1.100 beyond ±0.820)" in text
+    assert "pursuit: acquired at 5.10 s, held 10.00 s" in text
