@@ -192,6 +192,9 @@ def test_the_path_is_drawn_over_the_outline_of_a_target_moving_along_its_edge():
     assert nearest(drawn[50, 150]) == TRAIL_COLOUR
     assert nearest(drawn[50, 110]) == TARGET_COLOUR   # the edge beyond the path
     assert drawn.shape[0] == plain.shape[0] + LEGEND_ROW_PX
+    # A still target's path is a point: nothing to name.
+    still = annotated_view(rgb, observation, trail_px=np.array([[200.0, 50.0]] * 5))
+    assert still.shape[0] == plain.shape[0]
 
 
 def test_a_still_target_adds_nothing():

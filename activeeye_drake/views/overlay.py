@@ -77,7 +77,16 @@ def annotated_view(rgb: np.ndarray, observation: CameraObservation,
     """The view with its overlay, its legend strip underneath."""
     image = draw_tracking(rgb, observation, windows, trail_px)
     return np.vstack([image, tracking_legend(observation, image.shape[1], title,
-                                             len(windows), trail_px is not None)])
+                                             len(windows), _drawn_path(trail_px))])
+
+
+def _drawn_path(points_px: np.ndarray | None) -> bool:
+    """Whether a path spans a pixel or more (a still target's does not)."""
+    if points_px is None or len(points_px) < 2:
+        return False
+    points = np.asarray(points_px, float)
+    points = points[np.all(np.isfinite(points), axis=1)]
+    return len(points) >= 2 and float(np.ptp(points, axis=0).max()) >= 1.0
 
 
 def _draw_disk(image: np.ndarray, disk: DiskObservation, colour) -> None:
