@@ -229,7 +229,7 @@ def _add_look_recorder(p: TrialParts) -> None:
     p.look_recorder = builder.AddNamedSystem("look_recorder", LookRecorder(
         p.rig.cameras, scenario.sensor.frame_period_s,
         scenario.perception.tracker_delay_s + scenario.plant_config.time_step,
-        trail=None if p.rig.ground_truth_log is None else target_trail(p.rig)))
+        trail=target_trail(p.rig)))
     for side in ("left", "right"):
         builder.Connect(d.GetOutputPort(f"{side}_camera.observation"),
                         p.look_recorder.GetInputPort(f"{side}_observation"))
@@ -273,8 +273,11 @@ def build_trial(scenario: Scenario, meshcat: Meshcat | None = None,
 def target_trail(rig: Rig):
     """``trail(root_context, camera)`` for the look recorder: the target
     corner's path so far (the ground truth's samples), in that camera's
-    pixels as it looks now."""
+    pixels as it looks now; None where nothing logs the target (it stands
+    still and is not pursued)."""
     log = rig.ground_truth_log
+    if log is None:
+        return None
 
     def trail(root_context, camera: str) -> np.ndarray:
         samples = log.GetOutputPort("log").Eval(log.GetMyContextFromRoot(root_context)).samples

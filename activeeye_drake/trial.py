@@ -284,8 +284,7 @@ def run_trial(trial: Trial, seed: int, on_context=None, during=None,
     advance_s = time.perf_counter() - advance_start
     memory = supervisor_memory(trial, context)
     if images_dir is not None:
-        write_camera_images(trial.rig, context, images_dir,
-                            None if trial.rig.ground_truth_log is None else target_trail(trial.rig))
+        write_camera_images(trial.rig, context, images_dir, target_trail(trial.rig))
     if video_path is not None:
         write_video(trial.look_recorder.frames, video_path)
     capture_log = trial.capture_log.GetOutputPort("log").Eval(

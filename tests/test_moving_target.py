@@ -113,6 +113,16 @@ def test_the_plant_holds_the_target_on_its_path(level, motion):
     assert np.abs(path[:, 1:] - expected).max() < 1e-6
 
 
+def _target_sightings(rig, context):
+    """(camera, observation) for each camera whose observation now has the
+    target."""
+    for camera in ("left_camera", "right_camera"):
+        observation = rig.diagram.GetOutputPort(f"{camera}.observation").Eval(
+            rig.diagram.GetMyContextFromRoot(context))
+        if observation.target.found and np.isfinite(observation.time_s):
+            yield camera, observation
+
+
 def test_the_observations_see_the_target_where_its_path_has_it():
     scenario = load_scenario(
         "sims/default.yaml", PROJECTED, NO_NOISE,
@@ -124,11 +134,7 @@ def test_the_observations_see_the_target_where_its_path_has_it():
     checked = []
 
     def compare(trial, context):
-        for camera in ("left_camera", "right_camera"):
-            observation = rig.diagram.GetOutputPort(f"{camera}.observation").Eval(
-                rig.diagram.GetMyContextFromRoot(context))
-            if not (observation.target.found and np.isfinite(observation.time_s)):
-                continue
+        for camera, observation in _target_sightings(rig, context):
             p_W = _corner_path(trial, 2, [observation.time_s])[0]
             uv = project_world_point(rig, context, camera, p_W)
             checked.append(float(np.abs(observation.target.corner_px - uv).max()))
@@ -153,11 +159,7 @@ def test_the_rendered_images_see_the_target_move():
     off_path, travelled = [], []
 
     def compare(trial, context):
-        for camera in ("left_camera", "right_camera"):
-            observation = rig.diagram.GetOutputPort(f"{camera}.observation").Eval(
-                rig.diagram.GetMyContextFromRoot(context))
-            if not (observation.target.found and np.isfinite(observation.time_s)):
-                continue
+        for camera, observation in _target_sightings(rig, context):
             now, start = _corner_path(trial, 3, [observation.time_s, 0.0])
             found = observation.target.corner_px
             off_path.append(float(np.abs(found - project_world_point(rig, context, camera, now)).max()))

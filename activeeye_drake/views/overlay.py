@@ -24,7 +24,7 @@ def draw_tracking(rgb: np.ndarray, observation: CameraObservation,
                   trail_px: np.ndarray | None = None) -> np.ndarray:
     """RGB copy of ``rgb`` with the finely integrated windows (yellow) and
     each disk's fitted face outline and tracked corner (a cross), and a
-    moving target's path (``trail_px``, see :func:`draw_trail`) over them; no
+    moving target's path (``trail_px``, N x 2 pixels) over them; no
     text (see :func:`tracking_legend`), so nothing in the view is covered."""
     image = np.ascontiguousarray(rgb).copy()
     for w in windows:
@@ -36,7 +36,7 @@ def draw_tracking(rgb: np.ndarray, observation: CameraObservation,
             _draw_disk(image, disk, colour)
     # Last, so a path along the target's own edge (a target moving along
     # its face) is not hidden under that edge's outline.
-    return image if trail_px is None else draw_trail(image, trail_px)
+    return image if trail_px is None else _draw_trail(image, trail_px)
 
 
 def tracking_legend(observation: CameraObservation, width_px: int, title: str = "",
@@ -80,15 +80,6 @@ def annotated_view(rgb: np.ndarray, observation: CameraObservation,
                                              len(windows), _drawn_path(trail_px))])
 
 
-def _drawn_path(points_px: np.ndarray | None) -> bool:
-    """Whether a path spans a pixel or more (a still target's does not)."""
-    if points_px is None or len(points_px) < 2:
-        return False
-    points = np.asarray(points_px, float)
-    points = points[np.all(np.isfinite(points), axis=1)]
-    return len(points) >= 2 and float(np.ptp(points, axis=0).max()) >= 1.0
-
-
 def _draw_disk(image: np.ndarray, disk: DiskObservation, colour) -> None:
     scale = 16  # sub-pixel drawing: cv2 shift of 4 bits
     if np.all(np.isfinite(disk.quad_px)):
@@ -101,16 +92,28 @@ def _draw_disk(image: np.ndarray, disk: DiskObservation, colour) -> None:
         cv2.line(image, a, b, colour, 1, cv2.LINE_AA, shift=4)
 
 
-def draw_trail(rgb: np.ndarray, points_px: np.ndarray, colour=TRAIL_COLOUR) -> np.ndarray:
-    """A copy of ``rgb`` with a path drawn through ``points_px`` (N x 2,
-    pixel-centre coordinates; NaN points, behind the camera, left out)."""
-    out = np.ascontiguousarray(rgb).copy()
-    points = np.asarray(points_px, float)
-    points = points[np.all(np.isfinite(points), axis=1)] if len(points) else points
+def _finite_points(points_px) -> np.ndarray:
+    """The N x 2 pixels of a path without its NaN points (behind the camera)."""
+    points = np.asarray(points_px, float).reshape(-1, 2)
+    return points[np.all(np.isfinite(points), axis=1)]
+
+
+def _drawn_path(points_px: np.ndarray | None) -> bool:
+    """Whether a path spans a pixel or more (a still target's does not)."""
+    if points_px is None:
+        return False
+    points = _finite_points(points_px)
+    return len(points) >= 2 and float(np.ptp(points, axis=0).max()) >= 1.0
+
+
+def _draw_trail(image: np.ndarray, points_px: np.ndarray) -> np.ndarray:
+    """``image`` with a path drawn through ``points_px`` (pixel-centre
+    coordinates) in place."""
+    points = _finite_points(points_px)
     if len(points) >= 2:
-        cv2.polylines(out, [np.round(points).astype(np.int32).reshape(-1, 1, 2)], False,
-                      colour, 2, cv2.LINE_AA)
-    return out
+        cv2.polylines(image, [np.round(points).astype(np.int32).reshape(-1, 1, 2)], False,
+                      TRAIL_COLOUR, 2, cv2.LINE_AA)
+    return image
 
 
 def write_camera_images(rig, root_context, directory, trail=None) -> list[Path]:
